@@ -1,0 +1,342 @@
+"""BVH reader and writer.
+
+Reads studio BVH the way Blender's importer does (position channels replace OFFSET components)
+and writes it back without damage: the hierarchy as read, unchanged motion values as their
+original text tokens, changed values in fixed notation.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from itertools import chain
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import BVHError
+from ..fileio import TEXT_ENCODING, TEXT_ERRORS, atomic_write_text
+from .motion import Motion, SourceText
+from .skeleton import VALID_CHANNELS, Joint, Skeleton
+
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
+_RARE_BREAKS = re.compile("[\x0b\x0c\x1c-\x1e\x85\u2028\u2029]")
+_CONTROL_BYTES = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")
+
+
+def read_bvh(path: str | os.PathLike, lenient: bool = False) -> Motion:
+    """Read a BVH file; raise BVHError naming the file and line for anything malformed."""
+    p = Path(path)
+    if p.is_dir():
+        raise BVHError(str(path), "is a directory, not a BVH file")
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise BVHError(str(path), "no such file") from None
+    except OSError as exc:
+        raise BVHError(str(path), f"cannot read: {exc.strerror or exc}") from None
+    return parse_bvh(data, str(path), lenient=lenient)
+
+
+def parse_bvh(data: bytes | str, source: str = "<string>", lenient: bool = False) -> Motion:
+    """Parse BVH text (bytes or str) into a Motion that remembers its source tokens."""
+    if isinstance(data, bytes):
+        if not data.strip():
+            raise BVHError(source, "empty file", 1)
+        bad = _first_binary_byte(data)
+        if bad is not None:
+            line = data.count(b"\n", 0, bad) + 1
+            raise BVHError(source, f"binary data (byte 0x{data[bad]:02x} at offset {bad}), "
+                           "not a BVH text file", line)
+        text = data.decode(TEXT_ENCODING, TEXT_ERRORS)
+    else:
+        text = data
+        if not text.strip():
+            raise BVHError(source, "empty file", 1)
+    # str.splitlines also breaks on a few rare separators; use it only when none is present.
+    lines = _LINE_BREAK.split(text) if _RARE_BREAKS.search(text) else text.splitlines()
+    if text.endswith(("\n", "\r")):
+        lines.append("")
+    newline = _dominant_newline(text)
+    joints, motion_line = _parse_hierarchy(lines, source)
+    skeleton = Skeleton(joints)
+    return _parse_motion(lines, motion_line, skeleton, source, newline, lenient)
+
+
+def _first_binary_byte(data: bytes) -> int | None:
+    """Offset of the first control byte that no text file holds (NUL, etc.), or None."""
+    m = _CONTROL_BYTES.search(data, 0, 1 << 16)  # junk shows itself in the first 64 KiB
+    if m:
+        return m.start()
+    nul = data.find(b"\x00")
+    return nul if nul >= 0 else None
+
+
+def _dominant_newline(text: str) -> str:
+    crlf = text.count("\r\n")
+    lf = text.count("\n") - crlf
+    cr = text.count("\r") - crlf
+    return max((crlf, "\r\n"), (lf, "\n"), (cr, "\r"))[1] if (crlf or lf or cr) else "\n"
+
+
+def _number(token: str, source: str, line: int, what: str) -> float:
+    try:
+        value = float(token)
+    except ValueError:
+        raise BVHError(source, f"{what}: '{token}' is not a number", line) from None
+    if not np.isfinite(value):
+        raise BVHError(source, f"{what}: '{token}' is not a finite number", line)
+    return value
+
+
+def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[Joint], int]:
+    """Parse HIERARCHY up to MOTION; return the joints and the index of the MOTION line."""
+    i = _skip_blank(lines, 0)
+    if i >= len(lines) or lines[i].strip() != "HIERARCHY":
+        found = lines[i].strip()[:40] if i < len(lines) else "end of file"
+        raise BVHError(source, f"expected HIERARCHY, found '{found}'", i + 1)
+    joints: list[Joint] = []
+    seen: dict[str, int] = {}
+    # Each open block: (kind, joint index, line opened); kind is "joint" or "end".
+    stack: list[tuple[str, int, int]] = []
+    pending: tuple[str, int, int] | None = None  # a block header waiting for its "{"
+    end_offset: list | None = None
+    i += 1
+    while i < len(lines):
+        raw = lines[i]
+        lineno = i + 1
+        stripped = raw.strip()
+        i += 1
+        if not stripped:
+            continue
+        words = stripped.split()
+        key = words[0]
+        if pending is not None:
+            if key != "{":
+                raise BVHError(source, f"expected '{{' after line {pending[2]}, found '{key}'",
+                               lineno)
+            stack.append(pending)
+            pending = None
+            words = words[1:]
+            if not words:
+                continue
+            stripped = " ".join(words)
+            key = words[0]
+        if key in ("ROOT", "JOINT"):
+            if key == "ROOT" and stack:
+                raise BVHError(source, "ROOT inside another joint", lineno)
+            if key == "JOINT" and (not stack or stack[-1][0] != "joint"):
+                raise BVHError(source, "JOINT outside a joint block", lineno)
+            name = stripped[len(key):].strip()
+            opens = name.endswith("{")
+            if opens:
+                name = name[:-1].rstrip()
+            if not name:
+                raise BVHError(source, f"{key} without a name", lineno)
+            if name in seen:
+                raise BVHError(source, f"duplicate joint name '{name}' (first on line "
+                               f"{seen[name]})", lineno)
+            seen[name] = lineno
+            parent = stack[-1][1] if stack else -1
+            joints.append(Joint(name=name, parent=parent, offset=np.zeros(3), channels=[]))
+            block = ("joint", len(joints) - 1, lineno)
+            if opens:
+                stack.append(block)
+            else:
+                pending = block
+        elif key == "End" and len(words) >= 2 and words[1] == "Site":
+            if not stack or stack[-1][0] != "joint":
+                raise BVHError(source, "End Site outside a joint block", lineno)
+            block = ("end", stack[-1][1], lineno)
+            end_offset = None
+            if words[-1] == "{":
+                stack.append(block)
+            else:
+                pending = block
+        elif key == "OFFSET":
+            if not stack:
+                raise BVHError(source, "OFFSET outside a joint block", lineno)
+            if len(words) != 4:
+                raise BVHError(source, f"OFFSET needs 3 numbers, found {len(words) - 1}", lineno)
+            values = np.array([_number(t, source, lineno, "OFFSET") for t in words[1:]])
+            kind, idx, _ = stack[-1]
+            if kind == "joint":
+                joints[idx].offset = values
+                joints[idx].offset_text = words[1:]
+            else:
+                end_offset = [values, words[1:]]
+        elif key == "CHANNELS":
+            if not stack or stack[-1][0] != "joint":
+                raise BVHError(source, "CHANNELS outside a joint block", lineno)
+            joint = joints[stack[-1][1]]
+            if len(words) < 2 or not words[1].isdigit():
+                raise BVHError(source, "CHANNELS needs a count", lineno)
+            count = int(words[1])
+            names = words[2:]
+            if count > 6:
+                raise BVHError(source, f"CHANNELS count {count} is over 6", lineno)
+            if len(names) != count:
+                raise BVHError(source, f"CHANNELS says {count} but lists {len(names)}", lineno)
+            for ch in names:
+                if ch not in VALID_CHANNELS:
+                    raise BVHError(source, f"unknown channel name '{ch}'", lineno)
+            if len(set(names)) != len(names):
+                raise BVHError(source, "a channel is listed twice", lineno)
+            joint.channels = names
+        elif key == "}":
+            for extra in words:
+                if extra != "}":
+                    raise BVHError(source, f"unexpected '{extra}' after '}}'", lineno)
+                if not stack:
+                    raise BVHError(source, "'}' without an open block", lineno)
+                kind, idx, opened = stack.pop()
+                if kind == "end":
+                    if end_offset is None:
+                        raise BVHError(source, f"End Site opened on line {opened} has no "
+                                       "OFFSET", lineno)
+                    joints[idx].end_sites.append((end_offset[0], end_offset[1]))
+                    end_offset = None
+        elif key == "MOTION":
+            if stack or pending:
+                block = (stack or [pending])[-1]
+                raise BVHError(source, f"MOTION before the block opened on line {block[2]} "
+                               "is closed", lineno)
+            if not joints:
+                raise BVHError(source, "no ROOT before MOTION", lineno)
+            return joints, i - 1
+        else:
+            raise BVHError(source, f"unexpected '{key}' in HIERARCHY", lineno)
+    if stack or pending:
+        block = (stack or [pending])[-1]
+        raise BVHError(source, f"truncated: block opened on line {block[2]} is never closed",
+                       len(lines))
+    raise BVHError(source, "missing MOTION section", len(lines))
+
+
+def _skip_blank(lines: list[str], i: int) -> int:
+    while i < len(lines) and not lines[i].strip():
+        i += 1
+    return i
+
+
+def _header_value(lines: list[str], i: int, label: str, source: str) -> tuple[str, int]:
+    """Read a 'Frames: N' / 'Frame Time: t' line; return its value token and line index."""
+    i = _skip_blank(lines, i)
+    if i >= len(lines):
+        raise BVHError(source, f"truncated: missing '{label}' line", len(lines))
+    stripped = lines[i].strip()
+    if not stripped.startswith(label):
+        raise BVHError(source, f"expected '{label}', found '{stripped[:40]}'", i + 1)
+    value = stripped[len(label):].strip()
+    if len(value.split()) != 1:
+        raise BVHError(source, f"'{label}' needs one value, found '{value}'", i + 1)
+    return value, i
+
+
+def _parse_motion(lines: list[str], motion_line: int, skeleton: Skeleton, source: str,
+                  newline: str, lenient: bool) -> Motion:
+    count_text, i = _header_value(lines, motion_line + 1, "Frames:", source)
+    frames_line = i + 1
+    if not count_text.isdigit():
+        raise BVHError(source, f"Frames: '{count_text}' is not a whole number", frames_line)
+    declared = int(count_text)
+    time_text, i = _header_value(lines, i + 1, "Frame Time:", source)
+    frame_time = _number(time_text, source, i + 1, "Frame Time")
+    if frame_time <= 0:
+        raise BVHError(source, f"Frame Time must be positive, found '{time_text}'", i + 1)
+    data_start = i + 1
+    data_lines: list[str] = []
+    numbers: list[int] = []
+    for k in range(data_start, len(lines)):
+        if lines[k].strip():
+            data_lines.append(lines[k])
+            numbers.append(k + 1)
+    warnings: list[str] = []
+    if len(data_lines) != declared:
+        msg = f"Frames: says {declared} but there are {len(data_lines)} data lines"
+        if not lenient:
+            raise BVHError(source, msg + " (--lenient reads the data lines)", frames_line)
+        warnings.append(f"{source}:{frames_line}: {msg}; read the data lines")
+    width = skeleton.num_channels
+    rows = [line.split() for line in data_lines]
+    for row, lineno in zip(rows, numbers):
+        if len(row) != width:
+            raise BVHError(source, f"data line has {len(row)} values, expected {width}",
+                           lineno)
+    try:
+        values = np.array(list(chain.from_iterable(rows)), dtype=np.float64)
+    except ValueError:
+        values = None
+    if values is None or not np.all(np.isfinite(values)):
+        for row, lineno in zip(rows, numbers):
+            for token in row:
+                _number(token, source, lineno, "motion value")
+    values = values.reshape(len(rows), width)
+    text = SourceText(values=values.copy(), lines=data_lines, frame_time_text=time_text,
+                      newline=newline)
+    return Motion(skeleton=skeleton, values=values, frame_time=frame_time, source=text,
+                  warnings=warnings)
+
+
+def format_value(value: float) -> str:
+    """Fixed notation (never an exponent), rounded to 6 decimals, trailing zeros trimmed."""
+    text = np.format_float_positional(value, precision=6, unique=False, fractional=True,
+                                      trim="-")
+    return "0" if text in ("-0", "-0.") else text
+
+
+def format_bvh(motion: Motion) -> str:
+    """The BVH text of a motion: hierarchy as read, untouched values as their source tokens."""
+    src = motion.source
+    nl = src.newline if src else "\n"
+    out: list[str] = ["HIERARCHY"]
+    _format_hierarchy(motion.skeleton, out)
+    out.append("MOTION")
+    out.append(f"Frames: {motion.num_frames}")
+    time_text = src.frame_time_text if src else format_value(motion.frame_time)
+    out.append(f"Frame Time: {time_text}")
+    comparable = (src is not None and src.values.shape == motion.values.shape)
+    if comparable:
+        changed = ~((motion.values == src.values)
+                    | (np.isnan(motion.values) & np.isnan(src.values)))
+        changed_rows = changed.any(axis=1)
+    for f in range(motion.num_frames):
+        row = motion.values[f]
+        if comparable and not changed_rows[f]:
+            out.append(src.lines[f])
+        elif comparable:
+            tokens = src.lines[f].split()
+            for c in np.flatnonzero(changed[f]):
+                tokens[c] = format_value(row[c])
+            out.append(" ".join(tokens))
+        else:
+            out.append(" ".join(format_value(v) for v in row))
+    return nl.join(out) + nl
+
+
+def _format_hierarchy(skeleton: Skeleton, out: list[str]) -> None:
+    def emit(j: int, depth: int) -> None:
+        joint = skeleton.joints[j]
+        pad = "\t" * depth
+        out.append(f"{pad}{'ROOT' if joint.parent < 0 else 'JOINT'} {joint.name}")
+        out.append(pad + "{")
+        offset = joint.offset_text or [format_value(v) for v in joint.offset]
+        out.append(f"{pad}\tOFFSET {' '.join(offset)}")
+        out.append(f"{pad}\tCHANNELS {len(joint.channels)}"
+                   + "".join(" " + c for c in joint.channels))
+        for child in skeleton.children[j]:
+            emit(child, depth + 1)
+        for off, text in joint.end_sites:
+            out.append(f"{pad}\tEnd Site")
+            out.append(pad + "\t{")
+            out.append(f"{pad}\t\tOFFSET {' '.join(text or [format_value(v) for v in off])}")
+            out.append(pad + "\t}")
+        out.append(pad + "}")
+
+    for root in skeleton.roots():
+        emit(root, 0)
+
+
+def write_bvh(motion: Motion, path: str | os.PathLike) -> None:
+    """Write the motion to `path` atomically."""
+    atomic_write_text(path, format_bvh(motion))

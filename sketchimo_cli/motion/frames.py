@@ -1,0 +1,26 @@
+"""Frame selections like `0-99,120` (0-based, inclusive ranges)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def parse_frame_spec(spec: str | None, num_frames: int) -> np.ndarray:
+    """Frame indices named by `spec` (all frames when None); ValueError says what is wrong."""
+    if spec is None or spec.strip() == "":
+        return np.arange(num_frames)
+    out: list[int] = []
+    for part in spec.split(","):
+        part = part.strip()
+        first, sep, last = part.partition("-")
+        try:
+            lo = int(first)
+            hi = int(last) if sep else lo
+        except ValueError:
+            raise ValueError(f"'{part}' is not a frame or a range like 0-99") from None
+        if lo > hi:
+            raise ValueError(f"range '{part}' runs backwards")
+        if lo < 0 or hi >= num_frames:
+            raise ValueError(f"frame range '{part}' is outside 0-{num_frames - 1}")
+        out.extend(range(lo, hi + 1))
+    return np.array(out, dtype=int)
