@@ -1,0 +1,33 @@
+"""Shared test fixtures: paths to the project's sample motions and to ../shared real clips."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "sample_motions"
+SHARED_MOCAP = ROOT.parent / "shared" / "mocap"
+
+
+def shared_clips() -> list[Path]:
+    """The real studio clips in ../shared/mocap (empty when that folder is absent)."""
+    return sorted(SHARED_MOCAP.glob("*.bvh")) if SHARED_MOCAP.is_dir() else []
+
+
+def shared_clip_params():
+    """pytest params over the shared clips, or one skipped param saying why."""
+    clips = shared_clips()
+    if not clips:
+        return [pytest.param(None, marks=pytest.mark.skip(
+            reason=f"real clips not available: {SHARED_MOCAP} is absent"))]
+    return [pytest.param(c, id=c.stem) for c in clips]
+
+
+def shared_clip(name: str) -> Path:
+    """One named shared clip, skipping the test with a clear reason when it is absent."""
+    path = SHARED_MOCAP / name
+    if not path.is_file():
+        pytest.skip(f"real clip not available: {path} is absent")
+    return path
