@@ -1,0 +1,164 @@
+"""One edit's sketch plan: its space, range, candidate targets, the chosen one and the
+stroke constraints (c_i, d_i) the solver must meet. This is what `sketchimo space` shows."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..motion.kinematics import forward_kinematics
+from ..motion.motion import Motion
+from ..spec.camera import Camera
+from ..spec.model import EditSpec, Settings
+from .bounds import speed_based_range, view_dependent_range
+from .matching import choose_target, correspond, match_cost
+from .spaces import SketchSpace, build_space
+from .targets import TargetDefinition, chain_top, moving_joints, offered_targets
+
+TIE_PX = 1.0  # Eq. 11 costs this close (pixels) count as a tie, broken by depth
+TIMING_BRUSHES = ("retime", "linearize")
+
+
+@dataclass
+class Candidate:
+    """A target placed in the sketch space: one vertex per joint (lines) or frame (paths)."""
+
+    kind: str
+    joints: tuple[int, ...]
+    frames: np.ndarray   # the frame of each vertex
+    points: np.ndarray   # vertices as shown in the space (n x 3)
+    px: np.ndarray       # projected (n x 2)
+    depths: np.ndarray   # camera depth of each vertex as shown (n)
+    cost: float = 0.0
+    reverse: bool = False
+
+
+@dataclass
+class EditPlan:
+    """Everything about one edit that is fixed before the solve."""
+
+    edit: EditSpec
+    camera: Camera
+    space: SketchSpace
+    frame_range: tuple[int, int]
+    candidates: list[Candidate]
+    chosen: int
+    stroke_targets: np.ndarray     # the stroke point c_i of each chosen-target vertex (n x 2)
+    top_joint: int
+    moving: list[int]
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def target(self) -> Candidate:
+        return self.candidates[self.chosen]
+
+
+def _place(defn: TargetDefinition, space: SketchSpace, positions: np.ndarray,
+           rotations: np.ndarray, frames: np.ndarray) -> Candidate:
+    t_c = space.t_c
+    if defn.kind in ("body_line", "relational_line"):
+        pts = np.array([space.shown_joint(positions, rotations, j, [t_c])[0]
+                        for j in defn.joints])
+        vertex_frames = np.full(len(defn.joints), t_c)
+    elif defn.kind == "joint_path":
+        pts = space.shown_joint(positions, rotations, defn.joints[0], frames)
+        vertex_frames = frames
+    else:  # average path (Eq. 20)
+        pts = np.mean([space.shown_joint(positions, rotations, j, frames)
+                       for j in defn.joints], axis=0)
+        vertex_frames = frames
+    px, depth = space.camera.project(pts)
+    return Candidate(defn.kind, defn.joints, vertex_frames, pts, px, depth)
+
+
+def edit_range(edit: EditSpec, motion: Motion, positions: np.ndarray, space: SketchSpace,
+               settings: Settings) -> tuple[int, int]:
+    """The explicit range, the speed-based one for timing brushes (Eq. 24), or Eq. 9-10."""
+    if edit.frame_range is not None:
+        return edit.frame_range
+    height = motion.skeleton.height()
+    if edit.brush.kind in TIMING_BRUSHES:
+        joint = motion.skeleton.index[edit.select.joints[-1]]
+        step = np.linalg.norm(np.diff(positions[:, joint], axis=0), axis=1)
+        speed = np.concatenate([[step[0] if len(step) else 0.0], step])
+        speed = speed / motion.frame_time / height
+        return speed_based_range(speed, edit.frame, settings.speed_threshold,
+                                 settings.max_frames)
+    centroids = positions.mean(axis=1) + space.warp
+    return view_dependent_range(centroids, space.camera, edit.frame, height, settings.eta_px,
+                                settings.frames_per_height, settings.max_frames)
+
+
+def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings,
+              fk: tuple[np.ndarray, np.ndarray] | None = None) -> EditPlan:
+    """Build an edit's sketch space and constraints from the motion the edit receives."""
+    sk = motion.skeleton
+    positions, rotations = fk if fk is not None else forward_kinematics(sk, motion.values)
+    frame_joint = sk.index[edit.space.local] if edit.space.local else None
+    space = build_space(sk, positions, rotations, camera, edit.frame, frame_joint,
+                        edit.space.dynamic)
+    first, last = edit_range(edit, motion, positions, space, settings)
+    frames = np.arange(first, last + 1)
+    stroke = np.asarray(edit.stroke, dtype=float)
+    candidates = []
+    for defn in offered_targets(sk, edit.select):
+        cand = _place(defn, space, positions, rotations, frames)
+        cand.cost, cand.reverse = match_cost(cand.px, stroke)
+        candidates.append(cand)
+    chosen = _chosen_index(edit, candidates, sk)
+    target = candidates[chosen]
+    warnings = []
+    if np.any(target.depths <= 0):
+        warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
+    return EditPlan(edit, camera, space, (first, last), candidates, chosen,
+                    correspond(target.px, stroke, target.reverse),
+                    chain_top(sk, edit.select), moving_joints(sk, edit.select), warnings)
+
+
+def _chosen_index(edit: EditSpec, candidates: list[Candidate], skeleton) -> int:
+    kind = edit.target.kind
+    if kind == "auto":
+        depths = [float(np.mean(c.depths)) for c in candidates]
+        return choose_target([c.cost for c in candidates], depths, TIE_PX)
+    for i, cand in enumerate(candidates):
+        if cand.kind == kind and (edit.target.joint is None
+                                  or skeleton.names[cand.joints[0]] == edit.target.joint):
+            return i
+    offered = ", ".join(c.kind for c in candidates)
+    raise ValueError(f"target {kind} is not offered by this selection (offers: {offered})")
+
+
+def plan_to_dict(plan: EditPlan, skeleton) -> dict:
+    """The JSON form `sketchimo space` writes for one edit."""
+    names = skeleton.names
+    space = plan.space
+    kind = "global" if space.parent_joint is None else "local"
+    target = plan.target
+    return {
+        "edit": plan.edit.index,
+        "frame": plan.edit.frame,
+        "camera": plan.camera.name,
+        "space": {"kind": kind + ("+dynamic" if space.alpha else ""),
+                  "frame_joint": names[space.frame_joint] if space.frame_joint is not None
+                  else None,
+                  "dynamic": space.alpha},
+        "range": [int(plan.frame_range[0]), int(plan.frame_range[1])],
+        "candidates": [{
+            "kind": c.kind,
+            "joints": [names[j] for j in c.joints],
+            "points_px": c.px.tolist(),
+            "depths": c.depths.tolist(),
+            "cost": c.cost,
+            "reversed": c.reverse,
+        } for c in plan.candidates],
+        "chosen": plan.chosen,
+        "correspondence": [{
+            "vertex": i,
+            "frame": int(target.frames[i]),
+            "stroke_px": plan.stroke_targets[i].tolist(),
+            "depth": float(target.depths[i]),
+        } for i in range(len(target.frames))],
+        "top_joint": names[plan.top_joint],
+        "warnings": list(plan.warnings),
+    }

@@ -1,0 +1,92 @@
+"""Sketch targets (paper Sec. 4): which polylines a selection offers for sketching."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..motion.skeleton import Skeleton
+from ..spec.model import Selection
+
+
+@dataclass(frozen=True)
+class TargetDefinition:
+    """A candidate target before it is placed in a sketch space.
+
+    `joints` is, for a body line, the chain from the first selected joint to the second; for a
+    joint path, the one joint; for an average path or relational line, the set in given order.
+    """
+
+    kind: str
+    joints: tuple[int, ...]
+
+
+def lowest_common_ancestor(skeleton: Skeleton, a: int, b: int) -> int | None:
+    """The deepest joint that is an ancestor-or-self of both (None across separate roots)."""
+    up_a = [a] + skeleton.ancestors(a)
+    up_b = set([b] + skeleton.ancestors(b))
+    return next((j for j in up_a if j in up_b), None)
+
+
+def chain_between(skeleton: Skeleton, a: int, b: int) -> list[int]:
+    """The shortest path in the skeleton tree from joint a to joint b, both included."""
+    top = lowest_common_ancestor(skeleton, a, b)
+    if top is None:
+        raise ValueError(f"'{skeleton.names[a]}' and '{skeleton.names[b]}' are not connected")
+    up = [a] + skeleton.ancestors(a)
+    down = [b] + skeleton.ancestors(b)
+    first = up[: up.index(top) + 1]
+    second = down[: down.index(top)]
+    return first + second[::-1]
+
+
+def selection_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
+    return [skeleton.index[name] for name in selection.joints]
+
+
+def chain_top(skeleton: Skeleton, selection: Selection) -> int:
+    """The top-most joint of a selection (it keeps its world position during the edit)."""
+    joints = selection_joints(skeleton, selection)
+    top = joints[0]
+    for j in joints[1:]:
+        top = lowest_common_ancestor(skeleton, top, j)
+    if selection.kind == "single" and skeleton.parents[top] >= 0:
+        return int(skeleton.parents[top])  # one non-root joint: FK control from its parent
+    return int(top)
+
+
+def drawn_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
+    """Joints whose paths can be drawn: the end joints that are not the chain's top-most."""
+    joints = selection_joints(skeleton, selection)
+    if selection.kind in ("average", "relational", "single"):
+        return joints
+    top = chain_top(skeleton, selection)
+    return [j for j in dict.fromkeys(joints) if j != top]
+
+
+def offered_targets(skeleton: Skeleton, selection: Selection) -> list[TargetDefinition]:
+    """The targets a selection offers, in a fixed order (ties in Eq. 11 are broken by depth)."""
+    joints = selection_joints(skeleton, selection)
+    if selection.kind == "chain":
+        chain = chain_between(skeleton, joints[0], joints[1])
+        out = [TargetDefinition("body_line", tuple(chain))]
+        out += [TargetDefinition("joint_path", (j,)) for j in drawn_joints(skeleton, selection)]
+        return out
+    if selection.kind == "single":
+        return [TargetDefinition("joint_path", (joints[0],))]
+    if selection.kind == "average":
+        return [TargetDefinition("average_path", tuple(joints))]
+    return [TargetDefinition("relational_line", tuple(joints))]
+
+
+def moving_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
+    """Joints whose rotations the edit may change: the chains from the top-most joint down to
+    each drawn or selected joint, excluding the end joints themselves (their own rotation
+    does not move their position)."""
+    top = chain_top(skeleton, selection)
+    ends = selection_joints(skeleton, selection)
+    moving: dict[int, None] = {}
+    for end in ends:
+        for j in reversed(skeleton.ancestors(end)):
+            if j == top or top in skeleton.ancestors(j):
+                moving[j] = None
+    return sorted(moving)

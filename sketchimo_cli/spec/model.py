@@ -1,0 +1,102 @@
+"""The stroke spec as typed objects: cameras, edits (selection, space, target, range, brush,
+stroke) and settings. Built by spec.schema.load_spec from a validated YAML file."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import Camera
+
+SPEC_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Selection:
+    """What the user picked: `chain` (two end joints), `single` (one joint),
+    `average` or `relational` (a joint set)."""
+
+    kind: str
+    joints: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class SpaceSpec:
+    """Sketch space: local frame joint (None = global) and dynamic warp factor alpha (0 = none)."""
+
+    local: str | None = None
+    dynamic: float = 0.0
+
+
+@dataclass(frozen=True)
+class TargetSpec:
+    """`auto`, `body_line`, `joint_path` (with its joint), `average_path` or `relational_line`."""
+
+    kind: str = "auto"
+    joint: str | None = None
+
+
+@dataclass(frozen=True)
+class BrushSpec:
+    """`line` (level = finest B-spline level h), `retime` (weight), `linearize`, `smooth`."""
+
+    kind: str = "line"
+    level: int = 3
+    weight: float = 1.0
+    radius_px: float = 25.0
+
+
+@dataclass
+class Settings:
+    """Solver weights and editing-range parameters (see stroke_specs/README.md)."""
+
+    w_pose: float = 0.01
+    w_sketch: float = 100.0
+    w_depth: float = 1.0
+    w_constraint: float = 1.0
+    w_root: float = 1.0
+    eta_px: float = 400.0
+    frames_per_height: float = 15.0
+    max_frames: int = 120
+    speed_threshold: float = 0.5
+    profile: str | None = None
+    contact_joints: list[str] | None = None
+
+
+@dataclass
+class EditSpec:
+    """One edit, in spec order; `path` is its YAML path (edits[i]) for messages."""
+
+    index: int
+    camera: str
+    frame: int
+    select: Selection
+    space: SpaceSpec
+    target: TargetSpec
+    frame_range: tuple[int, int] | None
+    brush: BrushSpec
+    stroke: np.ndarray
+    path: str = ""
+    line: int | None = None
+
+
+@dataclass
+class Spec:
+    """A whole spec file; `lines` maps YAML paths like `edits[2].stroke[0]` to line numbers."""
+
+    version: int
+    cameras: dict[str, Camera]
+    edits: list[EditSpec]
+    settings: Settings
+    source: str = "<spec>"
+    lines: dict[str, int] = field(default_factory=dict)
+
+    def line_of(self, path: str) -> int | None:
+        """The line of a YAML path, or of its nearest enclosing path that has one."""
+        while path:
+            if path in self.lines:
+                return self.lines[path]
+            cut = max(path.rfind("."), path.rfind("["))
+            path = path[:cut] if cut > 0 else ""
+        return None
