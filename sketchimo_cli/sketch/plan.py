@@ -14,7 +14,7 @@ from ..spec.model import EditSpec, Settings
 from .bounds import speed_based_range, view_dependent_range
 from .matching import choose_target, correspond, match_cost
 from .spaces import SketchSpace, build_space
-from .targets import TargetDefinition, chain_top, moving_joints, offered_targets
+from .targets import chain_top, moving_joints, offered_targets
 
 TIE_PX = 1.0  # Eq. 11 costs this close (pixels) count as a tie, broken by depth
 TIMING_BRUSHES = ("retime", "linearize")
@@ -54,22 +54,23 @@ class EditPlan:
         return self.candidates[self.chosen]
 
 
-def _place(defn: TargetDefinition, space: SketchSpace, positions: np.ndarray,
-           rotations: np.ndarray, frames: np.ndarray) -> Candidate:
+def place_candidate(kind: str, joints: tuple[int, ...], space: SketchSpace,
+                    positions: np.ndarray, rotations: np.ndarray,
+                    frames: np.ndarray) -> Candidate:
+    """A target's vertices as shown in the space, projected, from world FK of a motion."""
     t_c = space.t_c
-    if defn.kind in ("body_line", "relational_line"):
-        pts = np.array([space.shown_joint(positions, rotations, j, [t_c])[0]
-                        for j in defn.joints])
-        vertex_frames = np.full(len(defn.joints), t_c)
-    elif defn.kind == "joint_path":
-        pts = space.shown_joint(positions, rotations, defn.joints[0], frames)
+    if kind in ("body_line", "relational_line"):
+        pts = np.array([space.shown_joint(positions, rotations, j, [t_c])[0] for j in joints])
+        vertex_frames = np.full(len(joints), t_c)
+    elif kind == "joint_path":
+        pts = space.shown_joint(positions, rotations, joints[0], frames)
         vertex_frames = frames
     else:  # average path (Eq. 20)
-        pts = np.mean([space.shown_joint(positions, rotations, j, frames)
-                       for j in defn.joints], axis=0)
+        pts = np.mean([space.shown_joint(positions, rotations, j, frames) for j in joints],
+                      axis=0)
         vertex_frames = frames
     px, depth = space.camera.project(pts)
-    return Candidate(defn.kind, defn.joints, vertex_frames, pts, px, depth)
+    return Candidate(kind, joints, vertex_frames, pts, px, depth)
 
 
 def edit_range(edit: EditSpec, motion: Motion, positions: np.ndarray, space: SketchSpace,
@@ -103,7 +104,7 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     stroke = np.asarray(edit.stroke, dtype=float)
     candidates = []
     for defn in offered_targets(sk, edit.select):
-        cand = _place(defn, space, positions, rotations, frames)
+        cand = place_candidate(defn.kind, defn.joints, space, positions, rotations, frames)
         cand.cost, cand.reverse = match_cost(cand.px, stroke)
         candidates.append(cand)
     chosen = _chosen_index(edit, candidates, sk)

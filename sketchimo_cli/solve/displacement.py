@@ -1,0 +1,49 @@
+"""Hierarchical cubic B-spline displacement maps (Lee & Shin 1999; paper Eq. 12).
+
+A level-h map over the range [a, b] uses 2^(h+1) uniform knot intervals; only the basis
+functions whose support lies inside [a, b] are kept, so the map and its first two derivatives
+vanish at both end frames and beyond: those frames stay untouched and there is no seam.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+RIDGE = 1e-8  # keeps under-determined fits (few constrained frames) well posed
+
+
+def level_intervals(level: int, first: int, last: int) -> int:
+    """Knot intervals at a level: 4 at level 1, doubling per level, at most one per frame."""
+    return max(4, min(2 ** (level + 1), last - first))
+
+
+def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> np.ndarray:
+    """Values of the interior cubic B-splines at frames (len(frames) x intervals-3)."""
+    step = (last - first) / intervals
+    # Three padding knots each side make [first, last] the base interval; the six basis
+    # functions that reach past an end are then dropped.
+    knots = first + step * np.arange(-3, intervals + 4)
+    t = np.asarray(frames, dtype=float)
+    inside = (t > first) & (t < last)
+    out = np.zeros((len(t), intervals - 3))
+    if inside.any():
+        full = BSpline.design_matrix(t[inside], knots, 3).toarray()
+        out[inside] = full[:, 3:-3]
+    return out
+
+
+def fit_displacement(frames: np.ndarray, values: np.ndarray, first: int, last: int,
+                     level: int) -> np.ndarray:
+    """Least-squares level-`level` map through per-frame displacements (n x d) at `frames`;
+    returns the map's coefficients (m x d)."""
+    basis = basis_matrix(frames, first, last, level_intervals(level, first, last))
+    lhs = basis.T @ basis + RIDGE * np.eye(basis.shape[1])
+    return np.linalg.solve(lhs, basis.T @ values)
+
+
+def evaluate_displacement(coefficients: np.ndarray, frames: np.ndarray, first: int, last: int,
+                          level: int) -> np.ndarray:
+    """The map at frames (n x d): exactly zero at and outside the range's end frames."""
+    basis = basis_matrix(frames, first, last, level_intervals(level, first, last))
+    return basis @ coefficients

@@ -1,0 +1,390 @@
+"""Apply one planned sketch edit: hierarchical IK + B-spline displacement fitting (Sec. 6.2),
+then write the displaced rotations back into each joint's own Euler channels."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..motion.kinematics import forward_kinematics, local_rotations, local_translations
+from ..motion.motion import Motion
+from ..sketch.plan import EditPlan, place_candidate
+from ..spec.model import Settings
+from . import ik
+from .displacement import evaluate_displacement, fit_displacement
+
+if TYPE_CHECKING:
+    from ..motion.contacts import Contact
+    from ..motion.profiles import Profile
+
+LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
+NO_LIMIT = 1e3           # radians: an axis without limits
+
+
+@dataclass
+class EditResult:
+    motion: Motion
+    report: dict
+    warnings: list[str] = field(default_factory=list)
+
+
+def _descends(skeleton, joint: int, ancestor: int) -> bool:
+    return joint == ancestor or ancestor in skeleton.ancestors(joint)
+
+
+def _contact_limbs(skeleton, effectors: list[int], moving: set[int]) -> list[int]:
+    """Joints above each contact effector (not already moving, not branch points) that may
+    turn to keep the effector in place."""
+    limbs: dict[int, None] = {}
+    for e in effectors:
+        for j in skeleton.ancestors(e)[:LIMB_JOINTS]:
+            if j in moving or len(skeleton.children[j]) != 1:
+                break
+            limbs[j] = None
+    return list(limbs)
+
+
+def _inverse_right_jacobian(phi: np.ndarray) -> np.ndarray:
+    """J_r^{-1}(phi) of SO(3): Log(Exp(phi) Exp(v)) ~ phi + J_r^{-1}(phi) v."""
+    theta = float(np.linalg.norm(phi))
+    k = np.array([[0, -phi[2], phi[1]], [phi[2], 0, -phi[0]], [-phi[1], phi[0], 0]])
+    if theta < 1e-6:
+        return np.eye(3) + 0.5 * k + k @ k / 12.0
+    coef = 1.0 / theta ** 2 - (1 + np.cos(theta)) / (2 * theta * np.sin(theta))
+    return np.eye(3) + 0.5 * k + coef * (k @ k)
+
+
+class EditProblem:
+    """The region, variables and per-frame parameters of one edit."""
+
+    def __init__(self, motion: Motion, plan: EditPlan, profile: Profile,
+                 contacts: list[Contact], settings: Settings):
+        sk = motion.skeleton
+        self.motion, self.plan, self.profile, self.settings = motion, plan, profile, settings
+        self.skeleton = sk
+        top = plan.top_joint
+        target = plan.target
+        first, last = plan.frame_range
+        self.first, self.last = first, last
+        root_path = (target.kind == "joint_path" and sk.parents[target.joints[0]] < 0)
+        root = target.joints[0] if root_path else None
+        self.root_axes = tuple(sorted(sk.position_columns(root))) if root is not None else ()
+        moving = {j for j in plan.moving if len(sk.joints[j].rotation_order) == 3}
+        drawn = set(target.joints)
+        affected = [j for j in range(len(sk))
+                    if any(_descends(sk, j, m) and j != m for m in moving)
+                    or (root is not None and _descends(sk, j, root))]
+        held = sorted({c.joint for c in contacts if c.joint in affected
+                       and not any(_descends(sk, c.joint, d) for d in drawn)})
+        limbs = [j for j in _contact_limbs(sk, held, moving)
+                 if len(sk.joints[j].rotation_order) == 3]
+        self.moving = sorted(moving | set(limbs))
+        self.contacts = [c for c in contacts if c.joint in held]
+        frame_parent = plan.space.parent_joint
+        needed = set(target.joints) | set(held) | set(self.moving)
+        if frame_parent is not None and _descends(sk, frame_parent, top):
+            needed.add(frame_parent)
+        region: set[int] = set()
+        for j in needed:
+            chain = [j] + sk.ancestors(j)
+            region.update(chain[: chain.index(top) + 1])
+        self.region = sorted(region)
+        ridx = {j: r for r, j in enumerate(self.region)}
+        self.ridx = ridx
+        self.anchor = int(sk.parents[top]) if sk.parents[top] >= 0 else None
+        axes, rigidity, limited = [], [], []
+        for pos, j in enumerate(self.moving):
+            dof = profile.dof(j)
+            axes.append(tuple(tuple(float(x) for x in a) for a in dof.axes))
+            rigidity.append(float(dof.rigidity))
+            if dof.limits_deg and len(dof.axes):
+                limited.append(pos)
+        self.limited = limited
+        self.vertex_joints = self._vertex_joints()
+        w = settings
+        self.layout = ik.Layout(
+            parents=tuple(ridx.get(int(sk.parents[j]), -1) if j != top else -1
+                          for j in self.region),
+            moving=tuple(ridx[j] for j in self.moving),
+            axes=tuple(axes),
+            rigidity=tuple(rigidity),
+            root_axes=self.root_axes,
+            frame_parent=ridx.get(frame_parent, -1) if frame_parent is not None else -1,
+            vertices=tuple(ridx[j] for j in self.vertex_joints),
+            contacts=tuple(ridx[c] for c in held),
+            limited=tuple(limited),
+            weights=(w.w_pose, w.w_sketch, w.w_depth, w.w_constraint, w.w_root),
+            height=sk.height(),
+        )
+        self.held = held
+        self.solve_frames = self._solve_frames()
+
+    def _vertex_joints(self) -> list[int]:
+        return list(self.plan.target.joints)
+
+    def _solve_frames(self) -> np.ndarray:
+        kind = self.plan.target.kind
+        t_c = self.plan.edit.frame
+        if kind == "body_line" or self.last - self.first < 2:
+            return np.array([t_c])
+        return np.arange(self.first + 1, self.last)
+
+    def vertex_targets(self, t: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per vertex at frame t: shown-space offset, stroke point c, depth d."""
+        plan = self.plan
+        target = plan.target
+        n = len(self.vertex_joints)
+        offsets = np.zeros((n, 3))
+        kind = target.kind
+        if kind == "body_line":
+            return offsets, plan.stroke_targets, target.depths
+        k = t - self.first
+        if kind == "joint_path":
+            return offsets, plan.stroke_targets[k:k + 1], target.depths[k:k + 1]
+        if kind == "average_path":
+            for i, j in enumerate(self.vertex_joints):
+                offsets[i] = target.points[k] - self.original_shown[j][k]
+            return offsets, np.repeat(plan.stroke_targets[k:k + 1], n, 0), \
+                np.repeat(target.depths[k:k + 1], n)
+        # Relational line: carry the stroke's screen offset at t_c over the range.
+        shift = plan.stroke_targets - target.px
+        px = np.array([self.original_px[j][k] for j in self.vertex_joints]) + shift
+        depth = np.array([self.original_depth[j][k] for j in self.vertex_joints])
+        return offsets, px, depth
+
+    def prepare_original(self, positions: np.ndarray, rotations: np.ndarray) -> None:
+        """Shown-space points of vertex joints on the edit's input (for abstract targets)."""
+        frames = np.arange(self.first, self.last + 1)
+        space = self.plan.space
+        self.original_shown, self.original_px, self.original_depth = {}, {}, {}
+        for j in self.vertex_joints:
+            pts = space.shown_joint(positions, rotations, j, frames)
+            px, depth = space.camera.project(pts)
+            self.original_shown[j], self.original_px[j], self.original_depth[j] = pts, px, depth
+
+    def parameters(self, values: np.ndarray) -> np.ndarray:
+        """Per-frame parameter rows for the solve frames, from the current motion."""
+        sk, lay = self.skeleton, self.layout
+        pl = ik.ParamLayout(lay)
+        frames = self.solve_frames
+        pos, rot = forward_kinematics(sk, values[frames])
+        lrot = local_rotations(sk, values[frames])
+        ltr = local_translations(sk, values[frames])
+        space, cam = self.plan.space, self.plan.camera
+        out = np.zeros((len(frames), pl.size))
+        out[:, pl.slice("anchor_R")] = (rot[:, self.anchor].reshape(-1, 9)
+                                        if self.anchor is not None else np.eye(3).reshape(9))
+        out[:, pl.slice("anchor_p")] = pos[:, self.anchor] if self.anchor is not None else 0.0
+        out[:, pl.slice("local_R")] = lrot[:, self.region].reshape(len(frames), -1)
+        out[:, pl.slice("local_t")] = ltr[:, self.region].reshape(len(frames), -1)
+        out[:, pl.slice("frozen_R")] = space.frozen_rotation.reshape(9)
+        out[:, pl.slice("frozen_p")] = space.frozen_position
+        parent = space.parent_joint
+        if parent is not None and lay.frame_parent < 0:
+            out[:, pl.slice("outer_parent_R")] = rot[:, parent].reshape(-1, 9)
+            out[:, pl.slice("outer_parent_p")] = pos[:, parent]
+        else:
+            out[:, pl.slice("outer_parent_R")] = np.eye(3).reshape(9)
+        out[:, pl.slice("warp")] = space.warp[frames]
+        out[:, pl.slice("cam_R")] = cam.world_from_camera[:3, :3].reshape(9)
+        out[:, pl.slice("cam_p")] = cam.position
+        out[:, pl.slice("intrinsics")] = [cam.fx, cam.fy, cam.cx, cam.cy]
+        for row, t in enumerate(frames):
+            offsets, px, depth = self.vertex_targets(int(t))
+            out[row, pl.slice("vertex_offset")] = offsets.reshape(-1)
+            out[row, pl.slice("vertex_px")] = np.asarray(px).reshape(-1)
+            out[row, pl.slice("vertex_depth")] = depth
+        out[:, pl.slice("vertex_weight")] = 1.0
+        self._contact_params(out, pl, frames, pos)
+        self._limit_params(out, pl, lrot)
+        return out
+
+    def _contact_params(self, out, pl, frames, pos) -> None:
+        targets = out[:, pl.slice("contact_target")].reshape(len(frames), -1, 3)
+        active = out[:, pl.slice("contact_active")]
+        for i, joint in enumerate(self.held):
+            for c in self.contacts:
+                if c.joint != joint:
+                    continue
+                on = (frames >= c.first) & (frames <= c.last)
+                active[on, i] = 1.0
+            targets[:, i] = self.hold_positions[frames, joint]
+        out[:, pl.slice("contact_target")] = targets.reshape(len(frames), -1)
+        out[:, pl.slice("contact_active")] = active
+
+    def _limit_params(self, out, pl, lrot) -> None:
+        n = len(self.limited)
+        if not n:
+            return
+        frames = lrot.shape[0]
+        base = np.zeros((frames, n, 3))
+        jinv = np.zeros((frames, n, 9))
+        lo = np.full((frames, n, 3), -NO_LIMIT)
+        hi = np.full((frames, n, 3), NO_LIMIT)
+        for i, mpos in enumerate(self.limited):
+            j = self.moving[mpos]
+            phi = Rotation.from_matrix(lrot[:, j]).as_rotvec()
+            base[:, i] = phi
+            jinv[:, i] = np.array([_inverse_right_jacobian(f).reshape(9) for f in phi])
+            for axis, (low, high) in self.profile.dof(j).limits_deg.items():
+                # Never demand more than the input already satisfies.
+                lo[:, i, axis] = np.minimum(np.radians(low), phi[:, axis])
+                hi[:, i, axis] = np.maximum(np.radians(high), phi[:, axis])
+        out[:, pl.slice("limit_base")] = base.reshape(frames, -1)
+        out[:, pl.slice("limit_jinv")] = jinv.reshape(frames, -1)
+        out[:, pl.slice("limit_lo")] = lo.reshape(frames, -1)
+        out[:, pl.slice("limit_hi")] = hi.reshape(frames, -1)
+
+    def displacement_vectors(self, z: np.ndarray) -> np.ndarray:
+        """Rotation vectors (n x moving x 3) and root translation (n x 3), flattened per row."""
+        rows = z.shape[0]
+        out = np.zeros((rows, len(self.moving) * 3 + 3))
+        col = 0
+        for m, axes in enumerate(self.layout.axes):
+            k = len(axes)
+            if k:
+                out[:, 3 * m:3 * m + 3] = z[:, col:col + k] @ np.array(axes)
+            col += k
+        for axis in self.root_axes:
+            out[:, len(self.moving) * 3 + axis] = z[:, col]
+            col += 1
+        return out
+
+
+def apply_displacement(motion: Motion, problem: EditProblem, disp: np.ndarray,
+                       frames: np.ndarray) -> None:
+    """Compose displacements (rows over `frames`) onto the motion's channels in place."""
+    sk = motion.skeleton
+    lrot = local_rotations(sk, motion.values[frames])
+    for m, j in enumerate(problem.moving):
+        vec = disp[:, 3 * m:3 * m + 3]
+        if not np.any(vec):
+            continue
+        new = Rotation.from_matrix(lrot[:, j]) * Rotation.from_rotvec(vec)
+        motion.set_rotations(j, frames, new)
+    if problem.root_axes:
+        root = problem.plan.target.joints[0]
+        cols = sk.position_columns(root)
+        u = disp[:, len(problem.moving) * 3:]
+        for axis in problem.root_axes:
+            motion.values[frames, cols[axis]] += u[:, axis]
+
+
+def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Contact],
+             settings: Settings) -> EditResult:
+    """Solve one edit on `motion` (left unchanged) and return the edited copy and its report."""
+    timings = {"compile_s": 0.0, "ik_s": 0.0, "fit_s": 0.0}
+    sk = motion.skeleton
+    positions, rotations = forward_kinematics(sk, motion.values)
+    problem = EditProblem(motion, plan, profile, contacts, settings)
+    problem.hold_positions = positions
+    problem.prepare_original(positions, rotations)
+    edited = motion.copy()
+    first, last = problem.first, problem.last
+    interior = np.arange(first + 1, last)
+    direct = len(interior) == 0 or (last - first) < 2
+    warnings: list[str] = []
+    if direct:
+        interior = np.array([plan.edit.frame])
+        warnings.append(f"{plan.edit.path}: range [{first}, {last}] is too short for a smooth "
+                        "displacement map; the frame is edited directly")
+    statuses, iterations, success = [], 0, True
+    levels = plan.edit.brush.level if plan.edit.brush.kind == "line" else 3
+    for level in range(1, max(1, levels) + 1):
+        params = problem.parameters(edited.values)
+        start = time.perf_counter()
+        compiled = ik.batch_solver.cache_info().currsize
+        result = ik.solve_frames(problem.layout, params)
+        elapsed = time.perf_counter() - start
+        if ik.batch_solver.cache_info().currsize > compiled:
+            timings["compile_s"] += elapsed
+        else:
+            timings["ik_s"] += elapsed
+        statuses.append(result.status)
+        iterations += result.iterations
+        success &= result.success
+        start = time.perf_counter()
+        disp = problem.displacement_vectors(result.z)
+        if direct:
+            apply_displacement(edited, problem, disp, interior)
+            timings["fit_s"] += time.perf_counter() - start
+            break
+        coef = fit_displacement(problem.solve_frames, disp, first, last, level)
+        dense = evaluate_displacement(coef, interior, first, last, level)
+        apply_displacement(edited, problem, dense, interior)
+        timings["fit_s"] += time.perf_counter() - start
+    report = edit_report(motion, edited, plan, problem, positions)
+    report["solver"] = {"status": statuses[-1] if statuses else "nothing to solve",
+                        "success": bool(success), "iterations": iterations,
+                        "levels": len(statuses)}
+    report["timings"] = timings
+    return EditResult(edited, report, warnings)
+
+
+def _residuals(plan: EditPlan, candidate) -> np.ndarray:
+    return np.linalg.norm(candidate.px - plan.stroke_targets, axis=1)
+
+
+def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProblem,
+                positions_before: np.ndarray) -> dict:
+    """The per-edit figures: residuals, depth change, displacement, contacts, limits."""
+    sk = before.skeleton
+    pos_after, rot_after = forward_kinematics(sk, after.values)
+    frames = np.arange(plan.frame_range[0], plan.frame_range[1] + 1)
+    target = plan.target
+    placed = place_candidate(target.kind, target.joints, plan.space, pos_after, rot_after,
+                             frames)
+    res_before = _residuals(plan, target)
+    res_after = _residuals(plan, placed)
+    height = sk.height()
+    moved = np.linalg.norm(pos_after - positions_before, axis=2)
+    drift = 0.0
+    for c in problem.contacts:
+        span = slice(c.first, c.last + 1)
+        drift = max(drift, float(moved[span, c.joint].max(initial=0.0)))
+    return {
+        "target": {"kind": target.kind, "joints": [sk.names[j] for j in target.joints]},
+        "candidates": [{"kind": c.kind, "joints": [sk.names[j] for j in c.joints],
+                        "cost": c.cost} for c in plan.candidates],
+        "chosen": plan.chosen,
+        "range": [int(plan.frame_range[0]), int(plan.frame_range[1])],
+        "residual_px": {
+            "before": {"mean": float(res_before.mean()), "max": float(res_before.max())},
+            "after": {"mean": float(res_after.mean()), "max": float(res_after.max())},
+            "per_vertex_after": res_after.tolist(),
+        },
+        "depth_change": {"max": float(np.max(np.abs(placed.depths - target.depths))),
+                         "max_of_height": float(np.max(np.abs(placed.depths - target.depths))
+                                                / height)},
+        "max_joint_displacement": {"max": float(moved.max()),
+                                   "of_height": float(moved.max() / height)},
+        "moving_joints": [sk.names[j] for j in problem.moving],
+        "held_contacts": [{"joint": sk.names[c.joint], "first": c.first, "last": c.last}
+                          for c in problem.contacts],
+        "contact_drift": {"max": drift, "of_height": drift / height},
+        "limit_violations": limit_report(problem, before, after),
+    }
+
+
+def limit_report(problem: EditProblem, before: Motion, after: Motion) -> dict:
+    """Frames where the edit pushed a limited joint past its limits (beyond the input's)."""
+    sk = before.skeleton
+    count, worst = 0, 0.0
+    rot_b = local_rotations(sk, before.values)
+    rot_a = local_rotations(sk, after.values)
+    for mpos in problem.limited:
+        j = problem.moving[mpos]
+        phi_b = np.degrees(Rotation.from_matrix(rot_b[:, j]).as_rotvec())
+        phi_a = np.degrees(Rotation.from_matrix(rot_a[:, j]).as_rotvec())
+        for axis, (lo, hi) in problem.profile.dof(j).limits_deg.items():
+            excess_b = np.maximum(phi_b[:, axis] - hi, lo - phi_b[:, axis]).clip(0)
+            excess_a = np.maximum(phi_a[:, axis] - hi, lo - phi_a[:, axis]).clip(0)
+            grew = excess_a - excess_b
+            bad = grew > 1e-3
+            count += int(bad.sum())
+            worst = max(worst, float(grew.max(initial=0.0)))
+    return {"count": count, "max_excess_deg": worst}

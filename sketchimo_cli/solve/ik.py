@@ -1,0 +1,286 @@
+"""Sketch-based IK (paper Eq. 13-19) with casadi/IPOPT, one NLP over all constrained frames.
+
+Unknowns per frame are displacements of the current pose: exp-map rotation offsets along
+each moving joint's allowed axes (q_i = q_i^b exp(A_i^T z_i)) and, for a root-path edit, the
+root translation u. The per-frame objective is a sum of squares
+
+    w_P * sum_i alpha_i |z_i|^2 + w_root |u / H|^2
+  + w_S * sum_v |(proj(s_v) - c_v) / PIXEL_UNIT|^2 + w_D * sum_v ((depth(s_v) - d_v) / H)^2
+  + w_C * (sum_e |(r_e - c_e) / CONTACT_UNIT|^2 + sum_l |g_l / LIMIT_UNIT|^2)
+
+with H the skeleton height and s_v a target vertex as shown in the sketch space (local
+transform and warp, Eq. 16-18). The normalisations make the paper's default weights behave:
+100 px of stroke error weighs like 1 radian of rotation at w_S / w_P = 10^4, a 0.1% of H
+contact slip like 1 px, and a 1-degree limit excess like 10 px.
+The symbolic kernel is built once per layout (region, target kind, space) and cached.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+PIXEL_UNIT = 100.0          # px
+CONTACT_UNIT_OF_HEIGHT = 1e-3
+LIMIT_UNIT = np.radians(0.1)
+SMOOTH_MAX_EPS = np.radians(0.5)
+TAYLOR_BELOW = 1e-8         # theta^2 under which the exp map uses its Taylor series
+
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+    "ipopt.mumps_pivot_order": 0,
+    "ipopt.linear_solver": "mumps",
+    "ipopt.max_iter": 200,
+    "ipopt.tol": 1e-10,
+    "ipopt.acceptable_tol": 1e-6,
+    "ipopt.hessian_approximation": "exact",
+}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The structure of one IK problem; everything numeric arrives as per-frame parameters.
+
+    `parents[r]` is the region index of region joint r's parent, or -1 for the anchor (the
+    fixed world transform of the region's top joint's parent, identity for a root).
+    """
+
+    parents: tuple[int, ...]
+    moving: tuple[int, ...]                 # region indices with rotation variables
+    axes: tuple[tuple[tuple[float, ...], ...], ...]   # per moving joint: allowed local axes
+    rigidity: tuple[float, ...]
+    root_axes: tuple[int, ...]              # world axes of root translation variables
+    frame_parent: int                       # region index of k's parent, -1 if outside
+    vertices: tuple[int, ...]               # region index of each target vertex's joint
+    contacts: tuple[int, ...]               # region indices of contact effectors
+    limited: tuple[int, ...]                # positions in `moving` that have limits
+    weights: tuple[float, float, float, float, float]   # w_P, w_S, w_D, w_C, w_root
+    height: float
+
+    @property
+    def num_vars(self) -> int:
+        return sum(len(a) for a in self.axes) + len(self.root_axes)
+
+
+def _exp_map(v):
+    """Rotation matrix of a rotation vector, with a Taylor branch at 0 (Hessians stay finite)."""
+    theta2 = ca.dot(v, v)
+    small = theta2 < TAYLOR_BELOW
+    safe2 = ca.if_else(small, 1.0, theta2)
+    theta = ca.sqrt(safe2)
+    a = ca.if_else(small, 1 - theta2 / 6 + theta2 ** 2 / 120, ca.sin(theta) / theta)
+    b = ca.if_else(small, 0.5 - theta2 / 24 + theta2 ** 2 / 720, (1 - ca.cos(theta)) / safe2)
+    k = ca.skew(v)
+    return ca.SX.eye(3) + a * k + b * (k @ k)
+
+
+class ParamLayout:
+    """Offsets of each named block inside the per-frame parameter vector."""
+
+    def __init__(self, layout: Layout):
+        n = len(layout.parents)
+        self.blocks: dict[str, tuple[int, int]] = {}
+        size = 0
+
+        def add(name: str, length: int) -> None:
+            nonlocal size
+            self.blocks[name] = (size, length)
+            size += length
+
+        add("anchor_R", 9)
+        add("anchor_p", 3)
+        add("local_R", 9 * n)
+        add("local_t", 3 * n)
+        add("frozen_R", 9)
+        add("frozen_p", 3)
+        add("outer_parent_R", 9)
+        add("outer_parent_p", 3)
+        add("warp", 3)
+        add("cam_R", 9)
+        add("cam_p", 3)
+        add("intrinsics", 4)
+        nv = len(layout.vertices)
+        add("vertex_offset", 3 * nv)
+        add("vertex_px", 2 * nv)
+        add("vertex_depth", nv)
+        add("vertex_weight", nv)
+        nc = len(layout.contacts)
+        add("contact_target", 3 * nc)
+        add("contact_active", nc)
+        nl = len(layout.limited)
+        add("limit_base", 3 * nl)
+        add("limit_jinv", 9 * nl)
+        add("limit_lo", 3 * nl)
+        add("limit_hi", 3 * nl)
+        self.size = size
+
+    def slice(self, name: str) -> slice:
+        start, length = self.blocks[name]
+        return slice(start, start + length)
+
+
+def _mat(p, start: int):
+    """3x3 matrix from 9 row-major entries of a column vector."""
+    return ca.reshape(p[start:start + 9], 3, 3).T
+
+
+def _smooth_excess(x):
+    """Smooth max(0, x) (Tassa et al. 2012 style): zero slope far inside, linear outside."""
+    return 0.5 * (x + ca.sqrt(x * x + SMOOTH_MAX_EPS ** 2)) - 0.5 * SMOOTH_MAX_EPS
+
+
+def build_residuals(layout: Layout):
+    """The per-frame residual vector r(z, p) whose squared norm is the objective."""
+    pl = ParamLayout(layout)
+    z = ca.SX.sym("z", layout.num_vars)
+    p = ca.SX.sym("p", pl.size)
+    w_p, w_s, w_d, w_c, w_root = layout.weights
+    res = []
+    offset = 0
+    rot_disp = {}
+    for m, axes in zip(layout.moving, layout.axes):
+        k = len(axes)
+        zi = z[offset:offset + k]
+        offset += k
+        v = ca.mtimes(ca.DM(np.array(axes, dtype=float)).T, zi) if k else ca.SX.zeros(3)
+        rot_disp[m] = (v, zi)
+    u = ca.SX.zeros(3)
+    for axis in layout.root_axes:
+        u[axis] = z[offset]
+        offset += 1
+
+    anchor_r = _mat(p, pl.slice("anchor_R").start)
+    anchor_p = p[pl.slice("anchor_p")]
+    lr0, lt0 = pl.slice("local_R").start, pl.slice("local_t").start
+    world_r, world_p = [], []
+    for r, parent in enumerate(layout.parents):
+        rot = _mat(p, lr0 + 9 * r)
+        trans = p[lt0 + 3 * r: lt0 + 3 * r + 3]
+        if r in rot_disp:
+            rot = rot @ _exp_map(rot_disp[r][0])
+        if parent < 0:
+            if r == 0 and layout.root_axes:
+                trans = trans + u
+            world_p.append(anchor_p + anchor_r @ trans)
+            world_r.append(anchor_r @ rot)
+        else:
+            world_p.append(world_p[parent] + world_r[parent] @ trans)
+            world_r.append(world_r[parent] @ rot)
+
+    frozen_r = _mat(p, pl.slice("frozen_R").start)
+    frozen_p = p[pl.slice("frozen_p")]
+    if layout.frame_parent >= 0:
+        par_r, par_p = world_r[layout.frame_parent], world_p[layout.frame_parent]
+    else:
+        par_r = _mat(p, pl.slice("outer_parent_R").start)
+        par_p = p[pl.slice("outer_parent_p")]
+    warp = p[pl.slice("warp")]
+    cam_r = _mat(p, pl.slice("cam_R").start)
+    cam_p = p[pl.slice("cam_p")]
+    fx, fy, cx, cy = (p[pl.slice("intrinsics").start + i] for i in range(4))
+    vo, vpx = pl.slice("vertex_offset").start, pl.slice("vertex_px").start
+    vd, vw = pl.slice("vertex_depth").start, pl.slice("vertex_weight").start
+    sqrt_s, sqrt_d = np.sqrt(w_s), np.sqrt(w_d)
+    for i, r in enumerate(layout.vertices):
+        shown = frozen_r @ (par_r.T @ (world_p[r] - par_p)) + frozen_p + warp
+        shown = shown + p[vo + 3 * i: vo + 3 * i + 3]
+        cam = cam_r.T @ (shown - cam_p)
+        depth = -cam[2]
+        x = cx + fx * cam[0] / depth
+        y = cy - fy * cam[1] / depth
+        weight = ca.sqrt(p[vw + i])
+        res.append(weight * sqrt_s * (x - p[vpx + 2 * i]) / PIXEL_UNIT)
+        res.append(weight * sqrt_s * (y - p[vpx + 2 * i + 1]) / PIXEL_UNIT)
+        res.append(weight * sqrt_d * (depth - p[vd + i]) / layout.height)
+
+    sqrt_c = np.sqrt(w_c)
+    ct, ca_ = pl.slice("contact_target").start, pl.slice("contact_active").start
+    contact_unit = CONTACT_UNIT_OF_HEIGHT * layout.height
+    for i, r in enumerate(layout.contacts):
+        diff = (world_p[r] - p[ct + 3 * i: ct + 3 * i + 3]) / contact_unit
+        res.append(sqrt_c * p[ca_ + i] * diff)
+
+    lb, lj = pl.slice("limit_base").start, pl.slice("limit_jinv").start
+    llo, lhi = pl.slice("limit_lo").start, pl.slice("limit_hi").start
+    for i, mpos in enumerate(layout.limited):
+        v = rot_disp[layout.moving[mpos]][0]
+        phi = p[lb + 3 * i: lb + 3 * i + 3] + _mat(p, lj + 9 * i) @ v
+        over = _smooth_excess(phi - p[lhi + 3 * i: lhi + 3 * i + 3])
+        under = _smooth_excess(p[llo + 3 * i: llo + 3 * i + 3] - phi)
+        res.append(sqrt_c * (over + under) / LIMIT_UNIT)
+
+    sqrt_p = np.sqrt(w_p)
+    for m, alpha in zip(layout.moving, layout.rigidity):
+        res.append(sqrt_p * np.sqrt(alpha) * rot_disp[m][1])
+    if layout.root_axes:
+        res.append(np.sqrt(w_p * w_root) * u[list(layout.root_axes)] / layout.height)
+    return z, p, ca.vertcat(*res) if res else ca.SX.zeros(1)
+
+
+@lru_cache(maxsize=64)
+def frame_kernels(layout: Layout) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """Per-frame SX kernels built once per layout: objective, gradient and Hessian in z."""
+    z, p, res = build_residuals(layout)
+    f = ca.sumsqr(res)
+    grad, hess = ca.gradient(f, z), ca.hessian(f, z)[0]
+    return (ca.Function("frame_f", [z, p], [f]),
+            ca.Function("frame_grad", [z, p], [grad]),
+            ca.Function("frame_hess", [z, p], [hess]))
+
+
+@lru_cache(maxsize=64)
+def frame_residuals(layout: Layout) -> ca.Function:
+    z, p, res = build_residuals(layout)
+    return ca.Function("frame_residuals", [z, p], [res])
+
+
+@lru_cache(maxsize=128)
+def batch_solver(layout: Layout, frames: int) -> ca.Function:
+    """One IPOPT NLP over `frames` independent frames.
+
+    The per-frame kernels are mapped over the frames and handed to IPOPT as its objective,
+    gradient and (block-diagonal) Hessian, so casadi never differentiates the batched graph.
+    """
+    f, g, h = frame_kernels(layout)
+    nz, npar = layout.num_vars, f.size1_in(1)
+    x = ca.MX.sym("x", nz * frames)
+    p = ca.MX.sym("p", npar * frames)
+    zs, ps = ca.reshape(x, nz, frames), ca.reshape(p, npar, frames)
+    cost = ca.sum2(f.map(frames)(zs, ps))
+    grad = ca.reshape(g.map(frames)(zs, ps), -1, 1)
+    blocks = ca.horzsplit(h.map(frames)(zs, ps), nz)
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", 0)
+    hess = lam_f * ca.triu(ca.diagcat(*blocks))
+    grad_f = ca.Function("grad_f", [x, p], [cost, grad], ["x", "p"], ["f", "grad"])
+    hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g], [hess],
+                           ["x", "p", "lam_f", "lam_g"], ["hess"])
+    options = dict(IPOPT_OPTIONS, grad_f=grad_f, hess_lag=hess_lag)
+    return ca.nlpsol("sketch_ik", "ipopt", {"x": x, "p": p, "f": cost}, options)
+
+
+@dataclass
+class SolveResult:
+    z: np.ndarray          # frames x num_vars
+    success: bool
+    status: str
+    iterations: int
+
+
+def solve_frames(layout: Layout, params: np.ndarray) -> SolveResult:
+    """Solve every frame's IK at once; params is frames x param_size; starts from z = 0."""
+    frames = params.shape[0]
+    nz = layout.num_vars
+    if nz == 0 or frames == 0:
+        return SolveResult(np.zeros((frames, nz)), True, "nothing to solve", 0)
+    solver = batch_solver(layout, frames)
+    out = solver(x0=np.zeros(nz * frames), p=params.reshape(-1))
+    stats = solver.stats()
+    z = np.array(out["x"]).reshape(frames, nz)
+    return SolveResult(z, bool(stats.get("success", False)), str(stats.get("return_status")),
+                       int(stats.get("iter_count", 0)))
