@@ -1,6 +1,7 @@
 """Hierarchical cubic B-spline displacement maps (Lee & Shin 1999; paper Eq. 12).
 
-A level-h map over the range [a, b] uses 2^(h+1) uniform knot intervals; only the basis
+A level-h map over the range [a, b] uses 2^(h+2) uniform knot intervals (at most one per
+frame); only the basis
 functions whose support lies inside [a, b] are kept, so the map and its first two derivatives
 vanish at both end frames and beyond: those frames stay untouched and there is no seam.
 """
@@ -14,8 +15,9 @@ RIDGE = 1e-8  # keeps under-determined fits (few constrained frames) well posed
 
 
 def level_intervals(level: int, first: int, last: int) -> int:
-    """Knot intervals at a level: 4 at level 1, doubling per level, at most one per frame."""
-    return max(4, min(2 ** (level + 1), last - first))
+    """Knot intervals at a level: 8 at level 1, doubling per level, at most one per frame
+    (never under 4, the fewest that leave one interior basis function)."""
+    return max(4, min(2 ** (level + 2), last - first))
 
 
 def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> np.ndarray:

@@ -99,27 +99,25 @@ class EditProblem:
         axes, rigidity, limited = [], [], []
         for pos, j in enumerate(self.moving):
             dof = profile.dof(j)
-            axes.append(tuple(tuple(float(x) for x in a) for a in dof.axes))
+            axes.append(np.asarray(dof.axes, dtype=float).reshape(-1, 3))
             rigidity.append(float(dof.rigidity))
             if dof.limits_deg and len(dof.axes):
                 limited.append(pos)
-        self.limited = limited
+        self.axes, self.rigidity, self.limited = axes, rigidity, limited
         self.vertex_joints = self._vertex_joints()
         w = settings
         self.layout = ik.Layout(
             parents=tuple(ridx.get(int(sk.parents[j]), -1) if j != top else -1
                           for j in self.region),
             moving=tuple(ridx[j] for j in self.moving),
-            axes=tuple(axes),
-            rigidity=tuple(rigidity),
+            dof_counts=tuple(len(a) for a in axes),
             root_axes=self.root_axes,
             frame_parent=ridx.get(frame_parent, -1) if frame_parent is not None else -1,
             vertices=tuple(ridx[j] for j in self.vertex_joints),
             contacts=tuple(ridx[c] for c in held),
             limited=tuple(limited),
-            weights=(w.w_pose, w.w_sketch, w.w_depth, w.w_constraint, w.w_root),
-            height=sk.height(),
         )
+        self.scales = [w.w_pose, w.w_sketch, w.w_depth, w.w_constraint, w.w_root, sk.height()]
         self.held = held
         self.solve_frames = self._solve_frames()
 
@@ -176,6 +174,10 @@ class EditProblem:
         ltr = local_translations(sk, values[frames])
         space, cam = self.plan.space, self.plan.camera
         out = np.zeros((len(frames), pl.size))
+        out[:, pl.slice("scales")] = self.scales
+        if self.axes:
+            out[:, pl.slice("axes")] = np.concatenate([a.reshape(-1) for a in self.axes])
+        out[:, pl.slice("rigidity")] = self.rigidity
         out[:, pl.slice("anchor_R")] = (rot[:, self.anchor].reshape(-1, 9)
                                         if self.anchor is not None else np.eye(3).reshape(9))
         out[:, pl.slice("anchor_p")] = pos[:, self.anchor] if self.anchor is not None else 0.0
@@ -244,10 +246,10 @@ class EditProblem:
         rows = z.shape[0]
         out = np.zeros((rows, len(self.moving) * 3 + 3))
         col = 0
-        for m, axes in enumerate(self.layout.axes):
+        for m, axes in enumerate(self.axes):
             k = len(axes)
             if k:
-                out[:, 3 * m:3 * m + 3] = z[:, col:col + k] @ np.array(axes)
+                out[:, 3 * m:3 * m + 3] = z[:, col:col + k] @ axes
             col += k
         for axis in self.root_axes:
             out[:, len(self.moving) * 3 + axis] = z[:, col]
@@ -297,13 +299,12 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     for level in range(1, max(1, levels) + 1):
         params = problem.parameters(edited.values)
         start = time.perf_counter()
-        compiled = ik.batch_solver.cache_info().currsize
+        if problem.layout.num_vars:
+            ik.batch_solver(problem.layout, params.shape[0])  # built once, then cached
+        timings["compile_s"] += time.perf_counter() - start
+        start = time.perf_counter()
         result = ik.solve_frames(problem.layout, params)
-        elapsed = time.perf_counter() - start
-        if ik.batch_solver.cache_info().currsize > compiled:
-            timings["compile_s"] += elapsed
-        else:
-            timings["ik_s"] += elapsed
+        timings["ik_s"] += time.perf_counter() - start
         statuses.append(result.status)
         iterations += result.iterations
         success &= result.success

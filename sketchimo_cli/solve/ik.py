@@ -23,6 +23,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from .jit import compile_function
+
 PIXEL_UNIT = 100.0          # px
 CONTACT_UNIT_OF_HEIGHT = 1e-3
 LIMIT_UNIT = np.radians(0.1)
@@ -36,7 +38,7 @@ IPOPT_OPTIONS = {
     "ipopt.mumps_pivot_order": 0,
     "ipopt.linear_solver": "mumps",
     "ipopt.max_iter": 200,
-    "ipopt.tol": 1e-10,
+    "ipopt.tol": 1e-8,
     "ipopt.acceptable_tol": 1e-6,
     "ipopt.hessian_approximation": "exact",
 }
@@ -52,19 +54,16 @@ class Layout:
 
     parents: tuple[int, ...]
     moving: tuple[int, ...]                 # region indices with rotation variables
-    axes: tuple[tuple[tuple[float, ...], ...], ...]   # per moving joint: allowed local axes
-    rigidity: tuple[float, ...]
+    dof_counts: tuple[int, ...]             # per moving joint: number of allowed axes
     root_axes: tuple[int, ...]              # world axes of root translation variables
     frame_parent: int                       # region index of k's parent, -1 if outside
     vertices: tuple[int, ...]               # region index of each target vertex's joint
     contacts: tuple[int, ...]               # region indices of contact effectors
     limited: tuple[int, ...]                # positions in `moving` that have limits
-    weights: tuple[float, float, float, float, float]   # w_P, w_S, w_D, w_C, w_root
-    height: float
 
     @property
     def num_vars(self) -> int:
-        return sum(len(a) for a in self.axes) + len(self.root_axes)
+        return sum(self.dof_counts) + len(self.root_axes)
 
 
 def _exp_map(v):
@@ -92,6 +91,9 @@ class ParamLayout:
             self.blocks[name] = (size, length)
             size += length
 
+        add("scales", 6)       # w_P, w_S, w_D, w_C, w_root, skeleton height
+        add("axes", 3 * sum(layout.dof_counts))
+        add("rigidity", len(layout.moving))
         add("anchor_R", 9)
         add("anchor_p", 3)
         add("local_R", 9 * n)
@@ -139,15 +141,17 @@ def build_residuals(layout: Layout):
     pl = ParamLayout(layout)
     z = ca.SX.sym("z", layout.num_vars)
     p = ca.SX.sym("p", pl.size)
-    w_p, w_s, w_d, w_c, w_root = layout.weights
+    sc = pl.slice("scales").start
+    w_p, w_s, w_d, w_c, w_root, height = (p[sc + i] for i in range(6))
     res = []
     offset = 0
     rot_disp = {}
-    for m, axes in zip(layout.moving, layout.axes):
-        k = len(axes)
+    ax0 = pl.slice("axes").start
+    for m, k in zip(layout.moving, layout.dof_counts):
         zi = z[offset:offset + k]
+        axes = ca.reshape(p[ax0 + 3 * offset: ax0 + 3 * (offset + k)], 3, k)  # columns
         offset += k
-        v = ca.mtimes(ca.DM(np.array(axes, dtype=float)).T, zi) if k else ca.SX.zeros(3)
+        v = axes @ zi if k else ca.SX.zeros(3)
         rot_disp[m] = (v, zi)
     u = ca.SX.zeros(3)
     for axis in layout.root_axes:
@@ -185,7 +189,7 @@ def build_residuals(layout: Layout):
     fx, fy, cx, cy = (p[pl.slice("intrinsics").start + i] for i in range(4))
     vo, vpx = pl.slice("vertex_offset").start, pl.slice("vertex_px").start
     vd, vw = pl.slice("vertex_depth").start, pl.slice("vertex_weight").start
-    sqrt_s, sqrt_d = np.sqrt(w_s), np.sqrt(w_d)
+    sqrt_s, sqrt_d = ca.sqrt(w_s), ca.sqrt(w_d)
     for i, r in enumerate(layout.vertices):
         shown = frozen_r @ (par_r.T @ (world_p[r] - par_p)) + frozen_p + warp
         shown = shown + p[vo + 3 * i: vo + 3 * i + 3]
@@ -196,11 +200,11 @@ def build_residuals(layout: Layout):
         weight = ca.sqrt(p[vw + i])
         res.append(weight * sqrt_s * (x - p[vpx + 2 * i]) / PIXEL_UNIT)
         res.append(weight * sqrt_s * (y - p[vpx + 2 * i + 1]) / PIXEL_UNIT)
-        res.append(weight * sqrt_d * (depth - p[vd + i]) / layout.height)
+        res.append(weight * sqrt_d * (depth - p[vd + i]) / height)
 
-    sqrt_c = np.sqrt(w_c)
+    sqrt_c = ca.sqrt(w_c)
     ct, ca_ = pl.slice("contact_target").start, pl.slice("contact_active").start
-    contact_unit = CONTACT_UNIT_OF_HEIGHT * layout.height
+    contact_unit = CONTACT_UNIT_OF_HEIGHT * height
     for i, r in enumerate(layout.contacts):
         diff = (world_p[r] - p[ct + 3 * i: ct + 3 * i + 3]) / contact_unit
         res.append(sqrt_c * p[ca_ + i] * diff)
@@ -214,23 +218,27 @@ def build_residuals(layout: Layout):
         under = _smooth_excess(p[llo + 3 * i: llo + 3 * i + 3] - phi)
         res.append(sqrt_c * (over + under) / LIMIT_UNIT)
 
-    sqrt_p = np.sqrt(w_p)
-    for m, alpha in zip(layout.moving, layout.rigidity):
-        res.append(sqrt_p * np.sqrt(alpha) * rot_disp[m][1])
+    sqrt_p = ca.sqrt(w_p)
+    rig = pl.slice("rigidity").start
+    for i, m in enumerate(layout.moving):
+        res.append(sqrt_p * ca.sqrt(p[rig + i]) * rot_disp[m][1])
     if layout.root_axes:
-        res.append(np.sqrt(w_p * w_root) * u[list(layout.root_axes)] / layout.height)
+        res.append(ca.sqrt(w_p * w_root) * u[list(layout.root_axes)] / height)
     return z, p, ca.vertcat(*res) if res else ca.SX.zeros(1)
 
 
 @lru_cache(maxsize=64)
-def frame_kernels(layout: Layout) -> tuple[ca.Function, ca.Function, ca.Function]:
-    """Per-frame SX kernels built once per layout: objective, gradient and Hessian in z."""
+def frame_kernels(layout: Layout) -> tuple[ca.Function, ...]:
+    """Per-frame SX kernels built once per layout: objective, gradient and Hessian in z,
+    compiled when a C compiler is available."""
     z, p, res = build_residuals(layout)
     f = ca.sumsqr(res)
     grad, hess = ca.gradient(f, z), ca.hessian(f, z)[0]
-    return (ca.Function("frame_f", [z, p], [f]),
-            ca.Function("frame_grad", [z, p], [grad]),
-            ca.Function("frame_hess", [z, p], [hess]))
+    kernels = (ca.Function("sketch_f", [z, p], [f]),
+               ca.Function("sketch_grad", [z, p], [grad]),
+               ca.Function("sketch_hess", [z, p], [hess]))
+    return (compile_function(kernels[0], with_reverse=True)[0],
+            compile_function(kernels[1])[0], compile_function(kernels[2])[0])
 
 
 @lru_cache(maxsize=64)
