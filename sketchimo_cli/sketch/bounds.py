@@ -17,13 +17,13 @@ def view_dependent_range(centroids: np.ndarray, camera: Camera, t_c: int, height
     f(d) = frames_per_height * d / height: a camera twice as far bounds twice as many frames.
     """
     px, depth = camera.project(centroids)
-    limit = min(frames_per_height * max(float(depth[t_c]), 0.0) / height, float(max_frames))
+    limit = frames_per_height * max(float(depth[t_c]), 0.0) / height
     step = np.linalg.norm(np.diff(px, axis=0), axis=1)  # step[t-1] = l(t)
     last = centroids.shape[0] - 1
 
     def extent(direction: int) -> int:
         count, travel, t = 0, 0.0, t_c
-        while 0 <= t + direction <= last and count + 1 < limit:
+        while 0 <= t + direction <= last and count + 1 < limit and count < max_frames:
             travel += step[min(t, t + direction)]  # screen length from t to the next frame
             if travel >= eta_px:
                 break
