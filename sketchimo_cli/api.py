@@ -6,19 +6,27 @@ import csv
 import io
 import json
 import os
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
 from .fileio import atomic_write_text
-from .motion.bvh import read_bvh, write_bvh
+from .motion.bvh import format_bvh, read_bvh, write_bvh
 from .motion.frames import parse_frame_spec
 from .motion.kinematics import joint_positions
 from .motion.motion import Motion
+from .pipeline import RunResult, run_spec
+from .report.report import build_report, report_json
+from .sketch.plan import plan_to_dict
+from .spec.model import Spec
+from .spec.schema import check_spec_against_motion, load_spec
 
 __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_positions",
-           "check_output_path"]
+           "check_output_path", "load_spec", "validate", "sketch_spaces", "edit_clip",
+           "EditOutcome", "run_spec"]
 
 
 def load_motion(path: str | os.PathLike, lenient: bool = False) -> Motion:
@@ -117,3 +125,84 @@ def format_positions(result: dict, fmt: str) -> str:
 def write_text_output(text: str, output: str | os.PathLike) -> None:
     """Write a report or export atomically."""
     atomic_write_text(output, text)
+
+
+def validate(spec_path: str | os.PathLike, clip: str | os.PathLike | None = None,
+             lenient: bool = False) -> tuple[Spec, list[str]]:
+    """Check a spec against its schema and, given a clip, against the clip; return warnings."""
+    spec = load_spec(spec_path)
+    warnings: list[str] = []
+    if clip is not None:
+        motion = load_motion(clip, lenient=lenient)
+        warnings = check_spec_against_motion(spec, motion.skeleton, motion.num_frames)
+    return spec, warnings
+
+
+def _checked(clip, spec_path, lenient: bool) -> tuple[Motion, Spec, list[str]]:
+    motion = load_motion(clip, lenient=lenient)
+    spec = load_spec(spec_path)
+    warnings = list(motion.warnings)
+    warnings += check_spec_against_motion(spec, motion.skeleton, motion.num_frames)
+    return motion, spec, warnings
+
+
+def sketch_spaces(clip: str | os.PathLike, spec_path: str | os.PathLike,
+                  edit: int | None = None, lenient: bool = False) -> tuple[list[dict], list[str]]:
+    """The sketch space of each edit (or only edit `edit`), each built on the motion the
+    earlier edits leave; returns the JSON dicts and the warnings."""
+    motion, spec, warnings = _checked(clip, spec_path, lenient)
+    if edit is not None and not 0 <= edit < len(spec.edits):
+        raise InputError("--edit", f"edit {edit} does not exist (the spec has "
+                         f"{len(spec.edits)} edits)")
+    wanted = range(len(spec.edits)) if edit is None else [edit]
+    out = []
+    current = motion
+    done = 0
+    for i in wanted:
+        if i > done:  # solve the edits before this one, then plan it
+            current = run_spec(current, _slice_spec(spec, done, i)).motion
+            done = i
+        plan_run = run_spec(current, _slice_spec(spec, i, i + 1), solve=False)
+        out.append(plan_to_dict(plan_run.plans[0], motion.skeleton, motion.frame_time))
+        warnings += plan_run.warnings
+    return out, warnings
+
+
+def _slice_spec(spec: Spec, first: int, last: int) -> Spec:
+    return Spec(spec.version, spec.cameras, spec.edits[first:last], spec.settings, spec.source,
+                spec.lines)
+
+
+@dataclass
+class EditOutcome:
+    """What `edit_clip` produced: the run, its report and the edited BVH text."""
+
+    run: RunResult
+    report: dict
+    bvh_text: str
+    warnings: list[str]
+
+    @property
+    def status(self) -> str:
+        return self.report["status"]
+
+
+def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
+              output: str | os.PathLike | None = None, max_residual_px: float = 3.0,
+              lenient: bool = False, progress=None) -> EditOutcome:
+    """Apply a spec's edits to a clip; write the result to `output` (atomically) if given."""
+    start = time.perf_counter()
+    motion, spec, warnings = _checked(clip, spec_path, lenient)
+    run = run_spec(motion, spec, progress=progress)
+    text = format_bvh(run.motion)
+    report = build_report(run, motion.skeleton, str(clip), str(spec_path),
+                          str(output) if output is not None else None, max_residual_px,
+                          time.perf_counter() - start)
+    report["warnings"] = warnings + report["warnings"]
+    if output is not None:
+        atomic_write_text(output, text)
+    return EditOutcome(run, report, text, report["warnings"])
+
+
+def report_text(report: dict) -> str:
+    return report_json(report)

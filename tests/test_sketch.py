@@ -699,7 +699,7 @@ def test_plan_to_dict_local_dynamic_space():
     spec = edit(sel, [[106, 22], [109, 22]], 1, (0, 2), space=SpaceSpec("LeftElbow", 0.5))
     camera = cam((0, 5, 20), (0, 5, 0))
     plan = plan_edit(motion, spec, camera, Settings())
-    out = plan_to_dict(plan, motion.skeleton)
+    out = plan_to_dict(plan, motion.skeleton, motion.frame_time)
     assert out["space"] == {"kind": "local+dynamic", "frame_joint": "LeftElbow", "dynamic": 0.5}
     assert out["range"] == [0, 2]
     assert out["top_joint"] == "LeftShoulder"

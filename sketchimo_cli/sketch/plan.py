@@ -32,6 +32,7 @@ class Candidate:
     depths: np.ndarray   # camera depth of each vertex as shown (n)
     cost: float = 0.0
     reverse: bool = False
+    speed: np.ndarray | None = None   # per vertex, file units per second (paths only)
 
 
 @dataclass
@@ -70,7 +71,12 @@ def place_candidate(kind: str, joints: tuple[int, ...], space: SketchSpace,
                       axis=0)
         vertex_frames = frames
     px, depth = space.camera.project(pts)
-    return Candidate(kind, joints, vertex_frames, pts, px, depth)
+    speed = None
+    if kind in ("joint_path", "average_path"):
+        world = positions[:, list(joints)].mean(axis=1)
+        speed = np.linalg.norm(np.gradient(world, axis=0), axis=1)[frames] if len(world) > 1 \
+            else np.zeros(len(frames))
+    return Candidate(kind, joints, vertex_frames, pts, px, depth, speed=speed)
 
 
 def edit_range(edit: EditSpec, motion: Motion, positions: np.ndarray, space: SketchSpace,
@@ -130,8 +136,8 @@ def _chosen_index(edit: EditSpec, candidates: list[Candidate], skeleton) -> int:
     raise ValueError(f"target {kind} is not offered by this selection (offers: {offered})")
 
 
-def plan_to_dict(plan: EditPlan, skeleton) -> dict:
-    """The JSON form `sketchimo space` writes for one edit."""
+def plan_to_dict(plan: EditPlan, skeleton, frame_time: float) -> dict:
+    """The JSON form `sketchimo space` writes for one edit (speeds in file units per s)."""
     names = skeleton.names
     space = plan.space
     kind = "global" if space.parent_joint is None else "local"
@@ -145,6 +151,7 @@ def plan_to_dict(plan: EditPlan, skeleton) -> dict:
                   else None,
                   "dynamic": space.alpha},
         "range": [int(plan.frame_range[0]), int(plan.frame_range[1])],
+        "resolution": [plan.camera.width, plan.camera.height],
         "candidates": [{
             "kind": c.kind,
             "joints": [names[j] for j in c.joints],
@@ -152,7 +159,10 @@ def plan_to_dict(plan: EditPlan, skeleton) -> dict:
             "depths": c.depths.tolist(),
             "cost": c.cost,
             "reversed": c.reverse,
+            "frames": [int(f) for f in c.frames],
+            **({"speed": (c.speed / frame_time).tolist()} if c.speed is not None else {}),
         } for c in plan.candidates],
+        "stroke_px": np.asarray(plan.edit.stroke, dtype=float).tolist(),
         "chosen": plan.chosen,
         "correspondence": [{
             "vertex": i,

@@ -74,7 +74,7 @@ class EditProblem:
         root = target.joints[0] if root_path else None
         self.root_axes = tuple(sorted(sk.position_columns(root))) if root is not None else ()
         moving = {j for j in plan.moving if len(sk.joints[j].rotation_order) == 3}
-        drawn = set(target.joints)
+        drawn = {j for j in target.joints if sk.parents[j] >= 0}  # a root path holds the feet
         affected = [j for j in range(len(sk))
                     if any(_descends(sk, j, m) and j != m for m in moving)
                     or (root is not None and _descends(sk, j, root))]
@@ -301,6 +301,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         start = time.perf_counter()
         if problem.layout.num_vars:
             ik.batch_solver(problem.layout, params.shape[0])  # built once, then cached
+            ik.batch_solver(problem.layout, params.shape[0], "exact")
         timings["compile_s"] += time.perf_counter() - start
         start = time.perf_counter()
         result = ik.solve_frames(problem.layout, params)

@@ -29,6 +29,7 @@ PIXEL_UNIT = 100.0          # px
 CONTACT_UNIT_OF_HEIGHT = 1e-3
 LIMIT_UNIT = np.radians(0.1)
 SMOOTH_MAX_EPS = np.radians(0.5)
+GAUSS_NEWTON_MAX_ITER = 30
 TAYLOR_BELOW = 1e-8         # theta^2 under which the exp map uses its Taylor series
 
 IPOPT_OPTIONS = {
@@ -132,8 +133,8 @@ def _mat(p, start: int):
 
 
 def _smooth_excess(x):
-    """Smooth max(0, x) (Tassa et al. 2012 style): zero slope far inside, linear outside."""
-    return 0.5 * (x + ca.sqrt(x * x + SMOOTH_MAX_EPS ** 2)) - 0.5 * SMOOTH_MAX_EPS
+    """Smooth max(0, x) (Tassa et al. 2012 style): 0 far inside, x outside, eps/2 at x = 0."""
+    return 0.5 * (x + ca.sqrt(x * x + SMOOTH_MAX_EPS ** 2))
 
 
 def build_residuals(layout: Layout):
@@ -234,11 +235,13 @@ def frame_kernels(layout: Layout) -> tuple[ca.Function, ...]:
     z, p, res = build_residuals(layout)
     f = ca.sumsqr(res)
     grad, hess = ca.gradient(f, z), ca.hessian(f, z)[0]
+    jac = ca.jacobian(res, z)
     kernels = (ca.Function("sketch_f", [z, p], [f]),
                ca.Function("sketch_grad", [z, p], [grad]),
-               ca.Function("sketch_hess", [z, p], [hess]))
-    return (compile_function(kernels[0], with_reverse=True)[0],
-            compile_function(kernels[1])[0], compile_function(kernels[2])[0])
+               ca.Function("sketch_hess", [z, p], [hess]),
+               ca.Function("sketch_gn", [z, p], [2 * jac.T @ jac]))
+    return (compile_function(kernels[0], with_reverse=True)[0],) + tuple(
+        compile_function(k)[0] for k in kernels[1:])
 
 
 @lru_cache(maxsize=64)
@@ -248,13 +251,16 @@ def frame_residuals(layout: Layout) -> ca.Function:
 
 
 @lru_cache(maxsize=128)
-def batch_solver(layout: Layout, frames: int) -> ca.Function:
+def batch_solver(layout: Layout, frames: int, hessian: str = "gauss-newton") -> ca.Function:
     """One IPOPT NLP over `frames` independent frames.
 
     The per-frame kernels are mapped over the frames and handed to IPOPT as its objective,
     gradient and (block-diagonal) Hessian, so casadi never differentiates the batched graph.
+    `hessian` is "gauss-newton" (2 J^T J of the residuals: positive semi-definite, so IPOPT
+    takes full Newton steps; capped in iterations) or "exact".
     """
-    f, g, h = frame_kernels(layout)
+    f, g, h_exact, h_gn = frame_kernels(layout)
+    h = h_gn if hessian == "gauss-newton" else h_exact
     nz, npar = layout.num_vars, f.size1_in(1)
     x = ca.MX.sym("x", nz * frames)
     p = ca.MX.sym("p", npar * frames)
@@ -269,6 +275,8 @@ def batch_solver(layout: Layout, frames: int) -> ca.Function:
     hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g], [hess],
                            ["x", "p", "lam_f", "lam_g"], ["hess"])
     options = dict(IPOPT_OPTIONS, grad_f=grad_f, hess_lag=hess_lag)
+    if hessian == "gauss-newton":
+        options["ipopt.max_iter"] = GAUSS_NEWTON_MAX_ITER
     return ca.nlpsol("sketch_ik", "ipopt", {"x": x, "p": p, "f": cost}, options)
 
 
@@ -286,9 +294,15 @@ def solve_frames(layout: Layout, params: np.ndarray) -> SolveResult:
     nz = layout.num_vars
     if nz == 0 or frames == 0:
         return SolveResult(np.zeros((frames, nz)), True, "nothing to solve", 0)
-    solver = batch_solver(layout, frames)
-    out = solver(x0=np.zeros(nz * frames), p=params.reshape(-1))
-    stats = solver.stats()
-    z = np.array(out["x"]).reshape(frames, nz)
-    return SolveResult(z, bool(stats.get("success", False)), str(stats.get("return_status")),
-                       int(stats.get("iter_count", 0)))
+    x0 = np.zeros(nz * frames)
+    iterations = 0
+    for hessian in ("gauss-newton", "exact"):  # exact Hessian only when Gauss-Newton stalls
+        solver = batch_solver(layout, frames, hessian)
+        out = solver(x0=x0, p=params.reshape(-1))
+        stats = solver.stats()
+        iterations += int(stats.get("iter_count", 0))
+        x0 = np.array(out["x"]).ravel()
+        if stats.get("success", False):
+            break
+    return SolveResult(x0.reshape(frames, nz), bool(stats.get("success", False)),
+                       str(stats.get("return_status")), iterations)

@@ -1,0 +1,487 @@
+"""Skeleton profiles: per-joint degrees of freedom, joint limits and rigidity for the IK solver.
+
+A profile is a YAML file (built-ins live beside this module) that says, per joint:
+
+* ``dof``: ``ball`` (3 DoF, the default), ``hinge`` (1 DoF about ``axis``), ``two_dof`` (the two
+  ``axes`` allowed, twist about the remaining axis locked) or ``fixed`` (0 DoF). Axes are in the
+  joint's LOCAL frame as the family's rest pose (the BVH OFFSETs) defines it. The solver edits a
+  joint by a displacement ``R = R_original @ exp(v)`` (paper Eq. 4-5), so the DoF restrict the
+  edit, not the original motion: a hinge still keeps whatever twist the capture had.
+* ``limits``: bounds in degrees on the components of the joint's local rotation written as a
+  rotation vector relative to the identity, ``Rotation.from_matrix(R).as_rotvec(degrees=True)``,
+  per local axis ``x``/``y``/``z`` (any subset).
+* ``rigidity``: alpha_i of E_P (paper Eq. 14), >= 0, default 1; larger is stiffer.
+
+Joints are picked by ``name`` (exact) or ``match`` (a regular expression, ``re.search``), both
+tested on the joint name with any ``namespace:`` prefix removed (``mixamorig7:LeftForeArm`` ->
+``LeftForeArm``); an exact ``name`` also matches the full name. The first entry that matches a
+joint wins. ``detect`` (``all_of``/``any_of``/``none_of`` name lists) lets `detect_profile`
+recognise a skeleton family.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import yaml
+from scipy.spatial.transform import Rotation
+
+from ...errors import InputError
+
+PROFILE_DIR = Path(__file__).resolve().parent
+DOF_TYPES = ("ball", "hinge", "two_dof", "fixed")
+AXIS_NAMES = ("x", "y", "z")
+GENERIC = "generic"
+
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_TOP_KEYS = {"profile", "name", "description", "detect", "joints"}
+_DETECT_KEYS = {"all_of", "any_of", "none_of"}
+_JOINT_KEYS = {"name", "match", "dof", "axis", "axes", "limits", "rigidity", "note"}
+
+
+@dataclass(frozen=True, eq=False)
+class JointDoF:
+    """One joint's editable rotation axes (k x 3 unit rows, local frame), limits and rigidity."""
+
+    axes: np.ndarray
+    limits_deg: dict[int, tuple[float, float]] = field(default_factory=dict)
+    rigidity: float = 1.0
+    kind: str = "ball"
+
+    @property
+    def num_dof(self) -> int:
+        return int(self.axes.shape[0])
+
+
+BALL = JointDoF(axes=np.eye(3), limits_deg={}, rigidity=1.0, kind="ball")
+BALL.axes.setflags(write=False)
+
+
+@dataclass(frozen=True, eq=False)
+class Profile:
+    """Per-joint DoF of one skeleton; joints absent from `joints` are free balls, rigidity 1."""
+
+    name: str
+    joints: dict[int, JointDoF]
+    source: str = ""
+
+    def dof(self, joint: int) -> JointDoF:
+        return self.joints.get(int(joint), BALL)
+
+
+# ---------------------------------------------------------------------------------------------
+# names and built-ins
+
+
+def strip_namespace(name: str) -> str:
+    """The joint name without a ``namespace:`` prefix (``mixamorig7:Hips`` -> ``Hips``)."""
+    return name.rsplit(":", 1)[-1]
+
+
+def _builtin_files() -> dict[str, Path]:
+    return {p.stem: p for p in sorted(PROFILE_DIR.glob("*.yaml"))}
+
+
+def builtin_profiles() -> list[str]:
+    """Names of the built-in profiles (``generic`` included)."""
+    names = set(_builtin_files())
+    names.add(GENERIC)
+    return sorted(names)
+
+
+def generic_profile() -> Profile:
+    """Every joint a ball joint with no limits and rigidity 1."""
+    return Profile(name=GENERIC, joints={}, source="<built-in generic>")
+
+
+def load_profile(name_or_path: str, skeleton) -> Profile:
+    """A built-in profile by name, or a profile YAML file by path, resolved on `skeleton`."""
+    key = str(name_or_path)
+    files = _builtin_files()
+    if key in files:
+        return _resolve(_read_yaml(files[key]), skeleton, str(files[key]))
+    if key == GENERIC:
+        return generic_profile()
+    path = Path(key)
+    if not path.is_file():
+        raise InputError(key, "no such profile file, and not a built-in profile "
+                         f"(built-ins: {', '.join(builtin_profiles())})")
+    return _resolve(_read_yaml(path), skeleton, str(path))
+
+
+def detect_profile(skeleton) -> Profile:
+    """The built-in profile whose ``detect`` rule fits the joint names best, else ``generic``.
+
+    A rule fits when every ``all_of`` name is present, at least one ``any_of`` name is (if the
+    list is given) and no ``none_of`` name is; names are compared after namespace stripping.
+    Among fitting rules the one naming the most present joints wins (ties: by profile name).
+    """
+    names = {strip_namespace(n) for n in skeleton.names}
+    best: tuple[int, str] | None = None
+    docs = {}
+    for stem, path in _builtin_files().items():
+        doc = _read_yaml(path)
+        docs[stem] = (doc, path)
+        detect = doc.data.get("detect") or {}
+        if not detect:
+            continue
+        all_of = set(detect.get("all_of") or [])
+        any_of = set(detect.get("any_of") or [])
+        none_of = set(detect.get("none_of") or [])
+        if not all_of <= names or (any_of and not any_of & names) or none_of & names:
+            continue
+        score = len(all_of) + len(any_of & names)
+        if best is None or (-score, stem) < (-best[0], best[1]):
+            best = (score, stem)
+    if best is None:
+        return generic_profile()
+    doc, path = docs[best[1]]
+    return _resolve(doc, skeleton, str(path))
+
+
+# ---------------------------------------------------------------------------------------------
+# limits
+
+
+def rotation_vectors_deg(local_rotations: np.ndarray) -> np.ndarray:
+    """F x J x 3 x 3 local rotation matrices -> F x J x 3 rotation vectors in degrees."""
+    mats = np.asarray(local_rotations, dtype=float)
+    flat = Rotation.from_matrix(mats.reshape(-1, 3, 3)).as_rotvec(degrees=True)
+    return flat.reshape(mats.shape[:-2] + (3,))
+
+
+def limit_violation_deg(profile: Profile, skeleton, local_rotations: np.ndarray) -> np.ndarray:
+    """F x J: how far (degrees) each joint's rotation vector lies outside its limit box.
+
+    The distance is the Euclidean norm of the per-axis excess (0 inside the limits); joints
+    without limits are always 0.
+    """
+    mats = np.asarray(local_rotations, dtype=float)
+    if mats.ndim == 3:
+        mats = mats[None]
+    frames, count = mats.shape[0], mats.shape[1]
+    out = np.zeros((frames, count))
+    limited = [j for j in range(count) if profile.dof(j).limits_deg]
+    if not limited:
+        return out
+    rv = rotation_vectors_deg(mats[:, limited])
+    for k, j in enumerate(limited):
+        excess = np.zeros((frames, 3))
+        for axis, (lo, hi) in profile.dof(j).limits_deg.items():
+            comp = rv[:, k, axis]
+            excess[:, axis] = np.maximum(lo - comp, 0.0) + np.maximum(comp - hi, 0.0)
+        out[:, j] = np.linalg.norm(excess, axis=1)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# deriving axes from data (used to write the built-ins, and by the tests to check them)
+
+
+def bone_direction(skeleton, joint: int) -> np.ndarray | None:
+    """Unit direction of the joint's bone in its local frame: its first child's OFFSET (or its
+    End Site's), or None when that is zero-length or the joint is a leaf without End Site."""
+    kids = skeleton.children[joint]
+    if kids:
+        off = np.asarray(skeleton.offsets[kids[0]], dtype=float)
+    elif skeleton.joints[joint].end_sites:
+        off = np.asarray(skeleton.joints[joint].end_sites[0][0], dtype=float)
+    else:
+        return None
+    n = float(np.linalg.norm(off))
+    return off / n if n > 1e-9 else None
+
+
+def swing_twist(rotations: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Split local rotations (N x 3 x 3) as R = swing @ twist, twist about `axis`.
+
+    Returns the swing rotation vectors (N x 3, degrees, perpendicular to `axis`) and the twist
+    angles (N, degrees, about `axis`).
+    """
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    q = Rotation.from_matrix(np.asarray(rotations).reshape(-1, 3, 3)).as_quat()  # x y z w
+    along = q[:, :3] @ axis
+    tw = np.concatenate([along[:, None] * axis, q[:, 3:4]], axis=1)
+    norm = np.linalg.norm(tw, axis=1, keepdims=True)
+    tw = np.where(norm > 1e-12, tw / np.maximum(norm, 1e-12), np.array([0, 0, 0, 1.0]))
+    twist = Rotation.from_quat(tw)
+    swing = Rotation.from_quat(q) * twist.inv()
+    return swing.as_rotvec(degrees=True), twist.as_rotvec(degrees=True) @ axis
+
+
+def displacement_axes(dof: JointDoF, rotations: np.ndarray,
+                      bone: np.ndarray | None) -> np.ndarray:
+    """The DoF axes for a displacement applied on the right, R_new = R @ exp(v) (paper Eq. 5).
+
+    Returns N x k x 3 for N rotations. Profile axes are fixed in the joint's local (parent-side)
+    frame: captured knees and elbows fit R = exp(angle * axis) @ twist far better than
+    twist @ exp(angle * axis) (Mixamo knee: swing share 0.9995 against 0.98). When the original
+    has twist T about the bone, bending about `axis` is R @ exp(t * T^-1 axis); this returns
+    T^-1 axis for hinges. Two-DoF axes span the plane normal to the bone, which T maps onto
+    itself, and ball / fixed joints have nothing to turn, so those are returned as they are.
+    """
+    rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    axes = np.broadcast_to(dof.axes, (rotations.shape[0],) + dof.axes.shape).copy()
+    if dof.kind != "hinge" or bone is None:
+        return axes
+    _, twist = swing_twist(rotations, bone)
+    untwist = Rotation.from_rotvec(-np.radians(twist)[:, None] * bone / np.linalg.norm(bone))
+    return untwist.apply(axes[:, 0])[:, None, :]
+
+
+@dataclass(frozen=True, eq=False)
+class AxisFit:
+    """The principal rotation axis of some observed local rotations.
+
+    `swing_share` is the fraction of the bending (swing, twist about the bone removed) the axis
+    explains, as squared rotation angle; `total_share` the fraction of the whole rotation
+    (twist included); `angles` the observed rotation about the axis per sample (degrees).
+    """
+
+    axis: np.ndarray
+    swing_share: float
+    total_share: float
+    angles: np.ndarray
+
+
+def axis_share(rotvecs: np.ndarray, axis: np.ndarray) -> float:
+    """Fraction of sum |rotvec|^2 that lies along `axis` (1 when there is no rotation)."""
+    rotvecs = np.asarray(rotvecs, dtype=float).reshape(-1, 3)
+    total = float(np.sum(rotvecs**2))
+    if total <= 1e-12:
+        return 1.0
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    return float(np.sum((rotvecs @ axis) ** 2) / total)
+
+
+def fit_hinge_axis(rotations: np.ndarray, bone: np.ndarray | None) -> AxisFit:
+    """Principal axis (SVD of rotation vectors) of local rotations N x 3 x 3.
+
+    With a `bone` direction the twist about the bone is removed first: a hinge cannot represent
+    it (the solver keeps it from the original motion), and in some families (Mixamo forearms) it
+    is larger than the bending itself, which would otherwise pull the axis towards the bone. The
+    sign is chosen so the mean rotation about the axis is positive (flexion positive).
+    """
+    rotations = np.asarray(rotations).reshape(-1, 3, 3)
+    full = Rotation.from_matrix(rotations).as_rotvec(degrees=True)
+    swing = swing_twist(rotations, bone)[0] if bone is not None else full
+    _, s, vt = np.linalg.svd(swing, full_matrices=False)
+    axis = vt[0]
+    if float(np.mean(swing @ axis)) < 0:
+        axis = -axis
+    return AxisFit(axis=axis, swing_share=axis_share(swing, axis),
+                   total_share=axis_share(full, axis), angles=swing @ axis)
+
+
+# ---------------------------------------------------------------------------------------------
+# YAML reading and validation
+
+
+@dataclass
+class _Doc:
+    data: dict
+    root: yaml.Node | None
+    source: str
+
+
+def _read_yaml(path: Path) -> _Doc:
+    """Parse and validate a profile file (cached while the file is unchanged)."""
+    try:
+        stamp = path.stat()
+    except OSError:
+        return _parse_yaml(path, None, None)
+    return _parse_yaml(path, stamp.st_mtime_ns, stamp.st_size)
+
+
+@lru_cache(maxsize=64)
+def _parse_yaml(path: Path, mtime_ns: int | None, size: int | None) -> _Doc:
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(source, f"cannot read profile: {exc.strerror or exc}") from None
+    try:
+        root = yaml.compose(text, Loader=_LOADER)
+        data = yaml.load(text, Loader=_LOADER)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise InputError(source, f"not valid YAML: {problem}",
+                         mark.line + 1 if mark is not None else None) from None
+    if not isinstance(data, dict):
+        raise InputError(source, "a profile must be a YAML mapping with 'profile', 'name' and "
+                         "'joints'", 1)
+    doc = _Doc(data=data, root=root, source=source)
+    _validate_top(doc)
+    return doc
+
+
+def _line(doc: _Doc, path: tuple) -> int | None:
+    """1-based line of the YAML node at `path` (keys and list indices), or of its nearest parent."""
+    node = doc.root
+    line = node.start_mark.line + 1 if node is not None else None
+    for key in path:
+        nxt = None
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if k.value == key:
+                    nxt = v
+                    line = k.start_mark.line + 1
+                    break
+        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
+            nxt = node.value[key]
+            line = nxt.start_mark.line + 1
+        if nxt is None:
+            break
+        node = nxt
+    return line
+
+
+def _fail(doc: _Doc, path: tuple, message: str) -> InputError:
+    where = "".join(f"[{p}]" if isinstance(p, int) else (f".{p}" if i else p)
+                    for i, p in enumerate(path))
+    return InputError(doc.source, f"{where}: {message}" if where else message, _line(doc, path))
+
+
+def _validate_top(doc: _Doc) -> None:
+    data = doc.data
+    for key in data:
+        if key not in _TOP_KEYS:
+            raise _fail(doc, (key,), f"unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
+    version = data.get("profile")
+    if isinstance(version, bool) or version != 1:
+        raise _fail(doc, ("profile",), f"must be 1 (the profile format version), got "
+                    f"{data.get('profile')!r}")
+    if not isinstance(data.get("name"), str) or not data["name"].strip():
+        raise _fail(doc, ("name",), "must be a non-empty string")
+    detect = data.get("detect")
+    if detect is not None:
+        if not isinstance(detect, dict):
+            raise _fail(doc, ("detect",), "must be a mapping of all_of / any_of / none_of")
+        for key, value in detect.items():
+            if key not in _DETECT_KEYS:
+                raise _fail(doc, ("detect", key),
+                            f"unknown key (allowed: {', '.join(sorted(_DETECT_KEYS))})")
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise _fail(doc, ("detect", key), "must be a list of joint names")
+    joints = data.get("joints")
+    if joints is None:
+        data["joints"] = []
+    elif not isinstance(joints, list):
+        raise _fail(doc, ("joints",), "must be a list of joint entries")
+    for i, entry in enumerate(data["joints"]):
+        _validate_entry(doc, i, entry)
+
+
+def _number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
+
+
+def _vector(doc: _Doc, path: tuple, value) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != 3 or not all(_number(v) for v in value):
+        raise _fail(doc, path, f"must be 3 numbers [x, y, z], got {value!r}")
+    vec = np.array(value, dtype=float)
+    n = float(np.linalg.norm(vec))
+    if n < 1e-9:
+        raise _fail(doc, path, "must not be the zero vector")
+    return vec / n
+
+
+def _validate_entry(doc: _Doc, i: int, entry) -> None:
+    here = ("joints", i)
+    if not isinstance(entry, dict):
+        raise _fail(doc, here, "must be a mapping with 'name' or 'match'")
+    for key in entry:
+        if key not in _JOINT_KEYS:
+            raise _fail(doc, here + (key,),
+                        f"unknown key (allowed: {', '.join(sorted(_JOINT_KEYS))})")
+    has_name, has_match = "name" in entry, "match" in entry
+    if has_name == has_match:
+        raise _fail(doc, here, "needs exactly one of 'name' (exact joint name) or 'match' "
+                    "(regular expression)")
+    if has_name and not isinstance(entry["name"], str):
+        raise _fail(doc, here + ("name",), "must be a string")
+    if has_match:
+        if not isinstance(entry["match"], str):
+            raise _fail(doc, here + ("match",), "must be a string (a regular expression)")
+        try:
+            entry["_regex"] = re.compile(entry["match"])
+        except re.error as exc:
+            raise _fail(doc, here + ("match",), f"bad regular expression: {exc}") from None
+    dof = entry.get("dof", "ball")
+    if dof not in DOF_TYPES:
+        raise _fail(doc, here + ("dof",), f"unknown DoF type {dof!r} (allowed: "
+                    f"{', '.join(DOF_TYPES)})")
+    if dof == "hinge":
+        if "axis" not in entry:
+            raise _fail(doc, here, "a hinge needs 'axis': [x, y, z] in the joint's local frame")
+        if "axes" in entry:
+            raise _fail(doc, here + ("axes",), "a hinge takes 'axis' (one vector), not 'axes'")
+        entry["_axes"] = _vector(doc, here + ("axis",), entry["axis"])[None]
+    elif dof == "two_dof":
+        if "axis" in entry:
+            raise _fail(doc, here + ("axis",), "a two_dof joint takes 'axes' (two vectors)")
+        axes = entry.get("axes")
+        if not isinstance(axes, list) or len(axes) != 2:
+            raise _fail(doc, here + ("axes",) if "axes" in entry else here,
+                        "a two_dof joint needs 'axes': [[x, y, z], [x, y, z]], the two "
+                        "allowed local axes")
+        a = _vector(doc, here + ("axes", 0), axes[0])
+        b = _vector(doc, here + ("axes", 1), axes[1])
+        b = b - (b @ a) * a
+        if np.linalg.norm(b) < 1e-3:
+            raise _fail(doc, here + ("axes",), "the two axes are parallel")
+        entry["_axes"] = np.vstack([a, b / np.linalg.norm(b)])
+    else:
+        for key in ("axis", "axes"):
+            if key in entry:
+                raise _fail(doc, here + (key,), f"a {dof} joint takes no '{key}'")
+        entry["_axes"] = np.eye(3) if dof == "ball" else np.zeros((0, 3))
+    limits = entry.get("limits", {})
+    if not isinstance(limits, dict):
+        raise _fail(doc, here + ("limits",), "must be a mapping like {x: [lo, hi]}")
+    parsed = {}
+    for key, value in limits.items():
+        if key not in AXIS_NAMES:
+            raise _fail(doc, here + ("limits", key), "unknown axis (allowed: x, y, z)")
+        if (not isinstance(value, list) or len(value) != 2
+                or not all(_number(v) for v in value)):
+            raise _fail(doc, here + ("limits", key), f"must be [lo, hi] in degrees, got "
+                        f"{value!r}")
+        lo, hi = float(value[0]), float(value[1])
+        if lo > hi:
+            raise _fail(doc, here + ("limits", key), f"lo > hi ({lo:g} > {hi:g})")
+        parsed[AXIS_NAMES.index(key)] = (lo, hi)
+    entry["_limits"] = parsed
+    rigidity = entry.get("rigidity", 1.0)
+    if not _number(rigidity) or rigidity < 0:
+        raise _fail(doc, here + ("rigidity",), f"must be a number >= 0, got {rigidity!r}")
+    note = entry.get("note")
+    if note is not None and not isinstance(note, str):
+        raise _fail(doc, here + ("note",), "must be a string")
+
+
+def _entry_matches(entry: dict, name: str) -> bool:
+    short = strip_namespace(name)
+    if "name" in entry:
+        return entry["name"] in (name, short)
+    return entry["_regex"].search(short) is not None
+
+
+def _resolve(doc: _Doc, skeleton, source: str) -> Profile:
+    joints: dict[int, JointDoF] = {}
+    entries = doc.data["joints"]
+    for j, name in enumerate(skeleton.names):
+        for entry in entries:
+            if _entry_matches(entry, name):
+                axes = np.array(entry["_axes"], dtype=float)
+                axes.setflags(write=False)
+                joints[j] = JointDoF(axes=axes, limits_deg=dict(entry["_limits"]),
+                                     rigidity=float(entry.get("rigidity", 1.0)),
+                                     kind=entry.get("dof", "ball"))
+                break
+    return Profile(name=doc.data["name"], joints=joints, source=source)

@@ -1,0 +1,77 @@
+"""The one-way data flow of an edit run: clip + spec -> plans -> solves -> edited clip.
+
+Each edit is planned on the motion the earlier edits leave, solved, and its result feeds the
+next; contacts are detected once on the input clip.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from .errors import SpecError
+from .motion.contacts import Contact, detect_contacts
+from .motion.kinematics import forward_kinematics
+from .motion.motion import Motion
+from .motion.profiles import Profile, detect_profile, load_profile
+from .sketch.plan import EditPlan, plan_edit
+from .solve.edit import EditResult, run_edit
+from .spec.model import EditSpec, Spec
+
+
+@dataclass
+class RunResult:
+    """The edited motion, each edit's plan and report, and everything worth a warning."""
+
+    motion: Motion
+    plans: list[EditPlan]
+    reports: list[dict]
+    profile: Profile
+    contacts: list[Contact]
+    warnings: list[str] = field(default_factory=list)
+    timings: list[dict] = field(default_factory=list)
+
+
+def choose_profile(spec: Spec, motion: Motion) -> Profile:
+    """The spec's profile override, else the built-in one that matches the joint names."""
+    if spec.settings.profile:
+        return load_profile(spec.settings.profile, motion.skeleton)
+    return detect_profile(motion.skeleton)
+
+
+def run_spec(motion: Motion, spec: Spec, solve: bool = True, upto: int | None = None,
+             progress: Callable[[int, int], None] | None = None) -> RunResult:
+    """Apply the spec's edits in order (or only plan them when solve is False).
+
+    `upto` stops after that many edits; `progress(done, total)` is called after each edit.
+    """
+    profile = choose_profile(spec, motion)
+    contacts = detect_contacts(motion, spec.settings.contact_joints) if solve else []
+    current = motion
+    plans, reports, warnings, timings = [], [], [], []
+    edits = spec.edits if upto is None else spec.edits[:upto]
+    for i, edit in enumerate(edits):
+        fk = forward_kinematics(current.skeleton, current.values)
+        start = time.perf_counter()
+        plan = plan_edit_checked(current, spec, edit, fk)
+        plan_s = time.perf_counter() - start
+        plans.append(plan)
+        warnings.extend(plan.warnings)
+        if solve:
+            result: EditResult = run_edit(current, plan, profile, contacts, spec.settings)
+            current = result.motion
+            timings.append({"plan_s": plan_s, **result.report.pop("timings")})
+            reports.append(result.report)
+            warnings.extend(result.warnings)
+        if progress:
+            progress(i + 1, len(edits))
+    return RunResult(current, plans, reports, profile, contacts, warnings, timings)
+
+
+def plan_edit_checked(motion: Motion, spec: Spec, edit: EditSpec, fk=None) -> EditPlan:
+    """Build one edit's sketch plan; a target the selection does not offer is a SpecError."""
+    try:
+        return plan_edit(motion, edit, spec.cameras[edit.camera], spec.settings, fk)
+    except ValueError as exc:
+        raise SpecError(spec.source, f"{edit.path}: {exc}", spec.line_of(edit.path)) from None

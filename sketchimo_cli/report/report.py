@@ -1,0 +1,62 @@
+"""The versioned JSON report of an edit run. Everything but `timings` is deterministic, so a
+CI job can drop that one key and compare reports byte for byte."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+from .. import __version__
+
+REPORT_SCHEMA_VERSION = 1
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def edit_status(edit_report: dict, max_residual_px: float) -> str:
+    """`ok`, `solver_failed` or `residual_over_limit` for one edit."""
+    if not edit_report["solver"]["success"]:
+        return "solver_failed"
+    if edit_report["residual_px"]["after"]["max"] > max_residual_px:
+        return "residual_over_limit"
+    return "ok"
+
+
+def build_report(run, skeleton, clip: str, spec: str, output: str | None,
+                 max_residual_px: float, total_s: float) -> dict:
+    """The whole report of a run (see stroke_specs/report_v1.schema.json)."""
+    edits = []
+    for plan, rep in zip(run.plans, run.reports):
+        entry = {"edit": plan.edit.index, "frame": plan.edit.frame, "camera": plan.camera.name,
+                 "space": {"frame_joint": (skeleton.names[plan.space.frame_joint]
+                                           if plan.space.frame_joint is not None else None),
+                           "dynamic": plan.space.alpha},
+                 "brush": plan.edit.brush.kind, **rep}
+        entry["status"] = edit_status(rep, max_residual_px)
+        edits.append(entry)
+    statuses = [e["status"] for e in edits]
+    overall = next((s for s in ("solver_failed", "residual_over_limit") if s in statuses), "ok")
+    return {
+        "schema_version": REPORT_SCHEMA_VERSION,
+        "tool": {"name": "sketchimo", "version": __version__},
+        "inputs": {"clip": clip, "clip_sha256": file_sha256(clip),
+                   "spec": spec, "spec_sha256": file_sha256(spec)},
+        "output": output,
+        "profile": run.profile.name,
+        "contacts": [{"joint": skeleton.names[c.joint], "first": int(c.first),
+                      "last": int(c.last)} for c in run.contacts],
+        "max_residual_px": max_residual_px,
+        "status": overall,
+        "edits": edits,
+        "warnings": list(run.warnings),
+        "timings": {"total_s": total_s, "edits": run.timings},
+    }
+
+
+def report_json(report: dict) -> str:
+    """Stable JSON text: sorted keys, fixed indentation, a final newline."""
+    return json.dumps(report, indent=2, sort_keys=True) + "\n"
