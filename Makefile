@@ -12,8 +12,14 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+DEMO := out/demo
+
 demo: $(STAMP)
-	$(BIN)/python -m sketchimo_cli.demo
+	mkdir -p $(DEMO)
+	$(BIN)/sketchimo edit sample_motions/wave.bvh stroke_specs/examples/wave_hand_path.yaml \
+		-o $(DEMO)/wave_edited.bvh --report $(DEMO)/wave_report.json
+	@echo "edited clip: $(DEMO)/wave_edited.bvh"
+	@echo "report:      $(DEMO)/wave_report.json"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -19,6 +19,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+        os.chmod(tmp, _final_mode(target))  # mkstemp makes 0600; give the file its usual mode
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -28,3 +29,13 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write text (already holding its line endings) atomically, byte-exact for odd names."""
     atomic_write_bytes(path, text.encode(TEXT_ENCODING, TEXT_ERRORS))
+
+
+def _final_mode(target: Path) -> int:
+    """The replaced file's mode, or 0666 less the umask for a new file."""
+    try:
+        return target.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask

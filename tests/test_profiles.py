@@ -307,12 +307,16 @@ def test_displacement_axes_bend_about_the_profile_axis():
     dof = detect_profile(skeleton).dof(j)
     bone = bone_direction(skeleton, j)
     axis = dof.axes[0]
+    assert abs(axis @ bone) < 1e-3
     original = (Rotation.from_rotvec(np.radians(40) * axis)
                 * Rotation.from_rotvec(np.radians(25) * bone)).as_matrix()
     moved = displacement_axes(dof, original, bone)
     assert moved.shape == (1, 1, 3)
     bend = Rotation.from_rotvec(np.radians(15) * moved[0, 0]).as_matrix()
     expected = Rotation.from_rotvec(np.radians(15) * axis).as_matrix() @ original
-    assert np.allclose(original @ bend, expected, atol=1e-9)
+    # exact for an axis normal to the bone; this one is 0.014 deg off normal
+    assert np.allclose(original @ bend, expected, atol=1e-4)
+    assert not np.allclose(original @ Rotation.from_rotvec(np.radians(15) * axis).as_matrix(),
+                           expected, atol=1e-2)        # the untwisted axis would bend wrongly
     ball = detect_profile(skeleton).dof(skeleton.index["mixamorig7:LeftArm"])
     assert np.allclose(displacement_axes(ball, original, bone)[0], np.eye(3))

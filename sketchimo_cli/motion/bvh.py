@@ -293,7 +293,8 @@ def format_bvh(motion: Motion) -> str:
     _format_hierarchy(motion.skeleton, out)
     out.append("MOTION")
     out.append(f"Frames: {motion.num_frames}")
-    time_text = src.frame_time_text if src else format_value(motion.frame_time)
+    time_text = src.frame_time_text if src else np.format_float_positional(
+        motion.frame_time, precision=7, unique=False, trim="-")
     out.append(f"Frame Time: {time_text}")
     comparable = (src is not None and src.values.shape == motion.values.shape)
     if comparable:

@@ -214,6 +214,22 @@ def _all_points(data: dict) -> list[Point | None]:
     return pts
 
 
+def _dense(polylines: Iterable[Sequence[Point | None]], st: _Style) -> list[Point]:
+    """The polylines' vertices plus points every few pixels along their edges, so a long
+    edge with no vertex inside the legend box still counts as lying under it (at most 256
+    samples an edge, so a wild off-image vertex cannot blow up the work)."""
+    step = max(4.0, 10.0 * st.unit)
+    out: list[Point] = []
+    for line in polylines:
+        for run in _runs(line):
+            out.append(run[0])
+            for a, b in zip(run[:-1], run[1:]):
+                n = min(256, max(1, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / step)))
+                out += [(a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n)
+                        for k in range(1, n + 1)]
+    return out
+
+
 def _candidates(data: dict) -> list[dict]:
     cands = data.get("candidates")
     return [c for c in cands if isinstance(c, dict)] if isinstance(cands, list) else []
@@ -426,7 +442,7 @@ class _LegendLine:
 
 
 def _legend(lines: list[_LegendLine], width: float, height: float, st: _Style,
-            avoid: Sequence[Point | None], top: float = 0.0) -> list[str]:
+            avoid: Sequence[Point], top: float = 0.0) -> list[str]:
     """A caption box in the image corner that covers the fewest drawn points (ties go to
     top-left, top-right, bottom-left, bottom-right), text cut to fit 60% of the width."""
     font = st.small
@@ -448,7 +464,7 @@ def _legend(lines: list[_LegendLine], width: float, height: float, st: _Style,
     margin = max(6.0, 14.0 * st.unit)
     corners = [(margin, top + margin), (width - margin - box_w, top + margin),
                (margin, height - margin - box_h), (width - margin - box_w, height - margin - box_h)]
-    pts = [p for p in avoid if p is not None]
+    pts = list(avoid)
 
     def covered(corner: Point) -> int:
         x0, y0 = corner
@@ -482,13 +498,13 @@ def _space_label(data: dict) -> str:
     """The sketch space as text: kind, its frame joint and the dynamic warping factor."""
     space = data.get("space") if isinstance(data.get("space"), dict) else {}
     kind = str(space.get("kind", "?"))
-    parts = [f"space {kind}"]
+    parts = []
     if space.get("frame_joint"):
-        parts.append(f"frame joint {space['frame_joint']}")
+        parts.append(f"frame {space['frame_joint']}")
     dyn = _finite(space.get("dynamic"))
     if dyn:
         parts.append(f"dynamic {_num(dyn)}")
-    return ", ".join(parts)
+    return f"space {kind}" + (f" ({', '.join(parts)})" if parts else "")
 
 
 def _range_label(data: dict) -> str:
@@ -505,10 +521,9 @@ def _range_label(data: dict) -> str:
 def _header_lines(data: dict, what: str) -> list[_LegendLine]:
     t_c = _t_c(data)
     return [
-        _LegendLine(f"{what} {data.get('edit', '?')}  camera {data.get('camera', '?')}  "
+        _LegendLine(f"{what} {data.get('edit', '?')} | camera {data.get('camera', '?')} | "
                     f"t_c = {t_c if t_c is not None else '?'}", bold=True),
-        _LegendLine(f"{_space_label(data)}"),
-        _LegendLine(_range_label(data)),
+        _LegendLine(f"{_space_label(data)} | {_range_label(data)}"),
     ]
 
 
@@ -584,12 +599,17 @@ def space_svg(space: dict) -> str:
                                   dashed=kind == "relational_line"))
     if not cands:
         legend.append(_LegendLine("no candidates"))
-    legend.append(_LegendLine("stroke (dot = start, arrow = end)", swatch=STROKE))
-    legend.append(_LegendLine("path width grows with joint speed"))
+    legend.append(_LegendLine("stroke (dot = start, arrow = end); path width ~ joint speed",
+                              swatch=STROKE))
 
     out += _correspondence(space, cands, chosen, st)
     out += rings
-    out += _legend(legend, width, height, st, _all_points(space))
+    # the legend avoids the stroke and the chosen target four times as hard as the others
+    strong = [_points(space.get("stroke_px"))]
+    if chosen is not None:
+        strong.append(_points(cands[chosen].get("points_px")))
+    muted = [_points(c.get("points_px")) for i, c in enumerate(cands) if i != chosen]
+    out += _legend(legend, width, height, st, _dense(muted, st) + _dense(strong, st) * 4)
     out += _stroke(_points(space.get("stroke_px")), st)
     out.append("</svg>")
     return "\n".join(out) + "\n"
@@ -668,10 +688,12 @@ def edit_svg(edit: dict) -> str:
                            dashed=kind == "relational_line"),
                _LegendLine(f"edited {joints}{_speed_note(_speed_range(edited_speed))}",
                            swatch=CHOSEN, bold=True, dashed=kind == "relational_line"),
-               _LegendLine("stroke (thin, dot = start, arrow = end)", swatch=STROKE)]
-    if kind in PATH_KINDS:
-        legend.append(_LegendLine("path width grows with joint speed (shared scale)"))
-    out += _legend(legend, width, height, st, original + edited + _points(edit.get("stroke_px")))
+               _LegendLine("stroke (dot = start, arrow = end)"
+                           + ("; path width ~ joint speed, one scale" if kind in PATH_KINDS
+                              else ""), swatch=STROKE)]
+    out += _legend(legend, width, height, st,
+                   _dense([original], st)
+                   + _dense([edited, _points(edit.get("stroke_px"))], st) * 4)
     out += _plot_panel(edit, width, height, panel_h, st)
     out.append("</svg>")
     return "\n".join(out) + "\n"
@@ -914,7 +936,9 @@ def _compact(value: object, depth: int = 0) -> str:
             return f"{len(value)} values, {_num(min(nums))}..{_num(max(nums))}"  # type: ignore[type-var]
         items = [_compact(v, depth + 1) for v in value[:8]]
         more = f", ... ({len(value)} in all)" if len(value) > 8 else ""
-        return "; ".join(items) + more if depth == 0 else "[" + ", ".join(items) + more + "]"
+        flat = all(not isinstance(v, (dict, list, tuple)) for v in value)
+        joined = (", " if flat else "; ").join(items) + more
+        return joined if depth == 0 else f"[{joined}]"
     return str(value)
 
 
@@ -940,7 +964,7 @@ def html_report(report: dict, edit_svgs: list[str]) -> str:
         if isinstance(report.get("edits"), list) else []
     clip = inputs.get("clip")
     title = f"SketchiMo edit report{': ' + str(clip) if clip else ''}"
-    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8"/>',
            f"<title>{_text(title)}</title>", f"<style>{_CSS}</style>", "</head>", "<body>",
            f"<h1>{_text(title)}</h1>", '<dl class="inputs">']
     rows = [("tool version", tool.get("version")), ("clip", clip),

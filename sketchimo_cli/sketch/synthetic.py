@@ -1,0 +1,60 @@
+"""Synthetic strokes a user could have drawn and the skeleton can reach.
+
+A stroke is made by turning some joints (or shifting the root) by a smooth bump over the
+edit's range, projecting the target in its sketch space on that deformed motion, and
+resampling the polyline to evenly spaced, tablet-like points. Used for the example specs and
+for regression specs on real clips: the right answer is known to exist.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..motion.kinematics import forward_kinematics, local_rotations
+from ..motion.motion import Motion
+from .matching import sample_at
+from .plan import EditPlan, place_candidate
+
+
+def bump_weights(first: int, last: int, t_c: int, static: bool) -> np.ndarray:
+    """sin^2 over the range (zero at both ends), or 1 at t_c only for a static target."""
+    frames = np.arange(first, last + 1)
+    if static:
+        return (frames == t_c).astype(float)
+    return np.sin(np.pi * (frames - first) / max(last - first, 1)) ** 2
+
+
+def deformed_motion(motion: Motion, plan: EditPlan, turns: list[tuple[str, tuple, float]],
+                    shift: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Motion:
+    """A copy with each (joint, local axis, degrees) turn and the root shift applied by the
+    bump weights over the plan's range."""
+    sk = motion.skeleton
+    first, last = plan.frame_range
+    frames = np.arange(first, last + 1)
+    weight = bump_weights(first, last, plan.edit.frame, plan.target.kind == "body_line")
+    edited = motion.copy()
+    rots = local_rotations(sk, motion.values[frames])
+    for name, axis, degrees in turns:
+        j = sk.index[name]
+        unit = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+        turn = Rotation.from_rotvec(np.outer(weight * np.radians(degrees), unit))
+        edited.set_rotations(j, frames, Rotation.from_matrix(rots[:, j]) * turn)
+    root = sk.roots()[0]
+    for axis, col in sk.position_columns(root).items():
+        edited.values[frames, col] += weight * shift[axis]
+    return edited
+
+
+def synthetic_stroke(motion: Motion, plan: EditPlan, turns: list[tuple[str, tuple, float]],
+                     shift: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                     decimals: int = 1) -> np.ndarray:
+    """The stroke (n x 2 pixels, rounded) that the deformed motion's target would draw."""
+    deformed = deformed_motion(motion, plan, turns, shift)
+    first, last = plan.frame_range
+    pos, rot = forward_kinematics(motion.skeleton, deformed.values)
+    target = plan.target
+    moved = place_candidate(target.kind, target.joints, plan.space, pos, rot,
+                            np.arange(first, last + 1))
+    count = max(24, 2 * len(moved.px) + 1)
+    return np.round(sample_at(moved.px, np.linspace(0.0, 1.0, count)), decimals)
