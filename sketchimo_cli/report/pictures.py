@@ -795,19 +795,21 @@ def _plot_panel(edit: dict, width: float, top: float, panel_h: float, st: _Style
                    f'text-anchor="middle" fill="#444444">t_c = {t_c}</text>')
     rows = [top + 2.9 * font, top + 4.0 * font]
     out += _series(frames, resid, "residual", "px", STROKE, "left", px, left, right,
-                   y_top, y_bot, rows[0], st, "stroke residual (px)")
+                   y_top, y_bot, rows[0], st, "stroke residual (px)", "residual (px)")
     out += _series(frames, disp, "displacement", "", DISPLACEMENT, "right", px, left, right,
-                   y_top, y_bot, rows[1], st, "max joint displacement (file units)")
+                   y_top, y_bot, rows[1], st, "max joint displacement (file units)",
+                   "displacement")
     out.append("</g>")
     return out
 
 
 def _series(frames: list[float | None], values: list[float | None], name: str, unit: str,
             colour: str, side: str, px, left: float, right: float, y_top: float,
-            y_bot: float, key_y: float, st: _Style, label: str) -> list[str]:
+            y_bot: float, key_y: float, st: _Style, label: str, short: str) -> list[str]:
     """One plotted series on its own axis (left or right side, from 0 to a nice maximum):
-    axis ticks, the rotated axis label, the line with dots, rings at its min and max, and a
-    key row above the plot naming it with the min/max values and their frames."""
+    axis ticks, the rotated axis label (`short` when `label` is longer than the axis), the
+    line with dots, rings at its min and max, and a key row above the plot naming it with
+    the min/max values and their frames."""
     pairs = [(f, v) for f, v in zip(frames, values) if f is not None and v is not None]
     if not pairs:
         return []
@@ -844,9 +846,10 @@ def _series(frames: list[float | None], values: list[float | None], name: str, u
     lx = axis_x + tick_dir * 4.6 * small
     ly = (y_top + y_bot) / 2
     rot = -90 if side == "left" else 90
+    axis_label = label if len(label) * 0.58 * small <= y_bot - y_top else short
     out.append(f'<text class="axis-label" x="{_num(lx)}" y="{_num(ly)}" text-anchor="middle" '
                f'transform="rotate({rot} {_num(lx)} {_num(ly)})" fill="{colour}">'
-               f"{_text(label)}</text>")
+               f"{_text(axis_label)}</text>")
     pts = [(px(f), py(v)) for f, v in pairs]
     if len(pts) >= 2:
         out.append(f'<polyline points="{_pts_attr(pts)}" fill="none" stroke="{colour}" '

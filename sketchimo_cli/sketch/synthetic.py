@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..motion.contacts import default_effectors, estimate_up
 from ..motion.kinematics import forward_kinematics, local_rotations
 from ..motion.motion import Motion
 from .matching import sample_at
@@ -58,3 +59,23 @@ def synthetic_stroke(motion: Motion, plan: EditPlan, turns: list[tuple[str, tupl
                             np.arange(first, last + 1))
     count = max(24, 2 * len(moved.px) + 1)
     return np.round(sample_at(moved.px, np.linspace(0.0, 1.0, count)), decimals)
+
+
+def framing_camera(motion: Motion, frame: int, view: str = "side", distance: float = 3.0,
+                   fov_y: float = 40.0, resolution=(1920, 1080)) -> dict:
+    """A look-at camera (spec form) aimed at the pose centroid at `frame`, `distance` skeleton
+    heights away along a horizontal world axis ("side": the first horizontal axis, "front":
+    the second), with the clip's own up axis (estimated from the feet)."""
+    pos, _ = forward_kinematics(motion.skeleton, motion.values)
+    up = estimate_up(pos, default_effectors(motion.skeleton))
+    axis = int(np.argmax(np.abs(up)))
+    horizontal = [a for a in range(3) if a != axis]
+    centroid = pos[frame].mean(axis=0)
+    direction = np.zeros(3)
+    direction[horizontal[0] if view == "side" else horizontal[1]] = 1.0
+    eye = centroid + distance * motion.skeleton.height() * direction
+    up_vec = [0.0, 0.0, 0.0]
+    up_vec[axis] = float(np.sign(up[axis]) or 1.0)
+    return {"position": [round(float(v), 3) for v in eye],
+            "look_at": [round(float(v), 3) for v in centroid], "up": up_vec, "fov_y": fov_y,
+            "resolution": list(resolution)}

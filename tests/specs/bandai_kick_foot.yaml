@@ -5,7 +5,7 @@ cameras:
     position: [550.166, 81.398, 4.001]
     look_at: [-0.922, 81.398, 4.001]
     up: [0.0, 1.0, 0.0]
-    fov_y: 40
+    fov_y: 40.0
     resolution: [1920, 1080]
 edits:
 - camera: side

@@ -5,7 +5,7 @@ cameras:
     position: [87.092, 18.659, 17.036]
     look_at: [8.888, 18.659, 17.036]
     up: [0.0, 1.0, 0.0]
-    fov_y: 40
+    fov_y: 40.0
     resolution: [1920, 1080]
 edits:
 - camera: side

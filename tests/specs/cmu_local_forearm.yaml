@@ -5,7 +5,7 @@ cameras:
     position: [9.09, 16.075, 124.802]
     look_at: [9.09, 16.075, 46.598]
     up: [0.0, 1.0, 0.0]
-    fov_y: 40
+    fov_y: 40.0
     resolution: [1920, 1080]
 edits:
 - camera: front

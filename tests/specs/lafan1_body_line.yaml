@@ -5,7 +5,7 @@ cameras:
     position: [183.421, 89.749, -279.523]
     look_at: [-179.769, 89.749, -279.523]
     up: [0.0, 1.0, 0.0]
-    fov_y: 40
+    fov_y: 40.0
     resolution: [1920, 1080]
 edits:
 - camera: side

@@ -20,7 +20,7 @@ from sketchimo_cli.motion.bvh import read_bvh  # noqa: E402
 from sketchimo_cli.motion.contacts import default_effectors, estimate_up  # noqa: E402
 from sketchimo_cli.motion.kinematics import forward_kinematics  # noqa: E402
 from sketchimo_cli.pipeline import run_spec  # noqa: E402
-from sketchimo_cli.sketch.synthetic import synthetic_stroke  # noqa: E402
+from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke  # noqa: E402
 from sketchimo_cli.spec.schema import parse_spec  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "mocap"
@@ -61,27 +61,10 @@ SPECS = {
 }
 
 
-def camera_for(motion, frame: int, view: str) -> dict:
-    """A look-at camera 3 heights from the pose centroid, horizontal, up = the clip's up."""
-    pos, _ = forward_kinematics(motion.skeleton, motion.values)
-    up = estimate_up(pos, default_effectors(motion.skeleton))
-    axis = int(np.argmax(np.abs(up)))
-    horizontal = [a for a in range(3) if a != axis]
-    centroid = pos[frame].mean(axis=0)
-    direction = np.zeros(3)
-    direction[horizontal[0] if view == "side" else horizontal[1]] = 1.0
-    eye = centroid + 3.0 * motion.skeleton.height() * direction
-    up_vec = [0.0, 0.0, 0.0]
-    up_vec[axis] = float(np.sign(up[axis]) or 1.0)
-    return {"position": [round(float(v), 3) for v in eye],
-            "look_at": [round(float(v), 3) for v in centroid], "up": up_vec, "fov_y": 40,
-            "resolution": [1920, 1080]}
-
-
 def make(name: str) -> str:
     clip, edit, view, turns, shift_of_height = SPECS[name]
     motion = read_bvh(SHARED / clip)
-    camera = camera_for(motion, edit["frame"], view)
+    camera = framing_camera(motion, edit["frame"], view)
     draft = {"sketchimo": 1, "cameras": {view: camera},
              "edits": [{"camera": view, **edit, "stroke": [[0.0, 0.0], [1.0, 1.0]]}]}
     plan = run_spec(motion, parse_spec(yaml.safe_dump(draft), name), solve=False).plans[0]

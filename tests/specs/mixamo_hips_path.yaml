@@ -5,7 +5,7 @@ cameras:
     position: [799.095, 81.604, 130.663]
     look_at: [200.073, 81.604, 130.663]
     up: [0.0, 1.0, 0.0]
-    fov_y: 40
+    fov_y: 40.0
     resolution: [1920, 1080]
 edits:
 - camera: side

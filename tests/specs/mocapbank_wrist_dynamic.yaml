@@ -5,7 +5,7 @@ cameras:
     position: [-33.166, 46.761, 736.926]
     look_at: [-33.166, 46.761, 235.146]
     up: [0.0, 1.0, 0.0]
-    fov_y: 40
+    fov_y: 40.0
     resolution: [1920, 1080]
 edits:
 - camera: front
