@@ -12,6 +12,10 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 RIDGE = 1e-8  # keeps under-determined fits (few constrained frames) well posed
+# Weight of the map's own second differences in the fit, at 60 fps: attenuates the jaggies of
+# a hand-drawn stroke (a 67 ms wiggle to 1/9) while 330 ms shapes pass at 98%. It scales with
+# (fps / 60)^4 so the cut-off stays the same in seconds at any frame rate.
+CURVATURE_PENALTY_60FPS = 2.0
 
 
 def level_intervals(level: int, first: int, last: int) -> int:
@@ -36,11 +40,17 @@ def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> n
 
 
 def fit_displacement(frames: np.ndarray, values: np.ndarray, first: int, last: int,
-                     level: int) -> np.ndarray:
-    """Least-squares level-`level` map through per-frame displacements (n x d) at `frames`;
-    returns the map's coefficients (m x d)."""
-    basis = basis_matrix(frames, first, last, level_intervals(level, first, last))
-    lhs = basis.T @ basis + RIDGE * np.eye(basis.shape[1])
+                     level: int, fps: float = 60.0) -> np.ndarray:
+    """Penalised least-squares level-`level` map through per-frame displacements (n x d) at
+    `frames`, plus the curvature penalty on its second differences over the range; returns
+    the map's coefficients (m x d)."""
+    intervals = level_intervals(level, first, last)
+    basis = basis_matrix(frames, first, last, intervals)
+    dense = basis_matrix(np.arange(first, last + 1), first, last, intervals)
+    curvature = np.diff(dense, 2, axis=0)
+    penalty = CURVATURE_PENALTY_60FPS * (fps / 60.0) ** 4
+    lhs = basis.T @ basis + penalty * curvature.T @ curvature \
+        + RIDGE * np.eye(basis.shape[1])
     return np.linalg.solve(lhs, basis.T @ values)
 
 

@@ -12,15 +12,20 @@ from scipy.spatial.transform import Rotation
 
 from ..motion.kinematics import forward_kinematics, local_rotations, local_translations
 from ..motion.motion import Motion
+from ..motion.profiles import bone_direction, displacement_axes
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
-from .displacement import evaluate_displacement, fit_displacement
+from .displacement import evaluate_displacement, fit_displacement, level_intervals
 
 if TYPE_CHECKING:
     from ..motion.contacts import Contact
     from ..motion.profiles import Profile
 
+DEFAULT_LEVEL = 3        # B-spline detail level for brushes without their own
+CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while contacts slip more
+EASE_SHARE = 0.1         # of the range: stroke goals ease in over this share ...
+EASE_MIN = 3.0           # ... and at least this many frames
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
 NO_LIMIT = 1e3           # radians: an axis without limits
 
@@ -30,6 +35,19 @@ class EditResult:
     motion: Motion
     report: dict
     warnings: list[str] = field(default_factory=list)
+
+
+def ease_in_out(frames: np.ndarray, first: int, last: int) -> np.ndarray:
+    """How much of the stroke's offset each frame is asked to follow: 1 inside the range,
+    easing (sin^2) to 0 over EASE_SHARE of it (at least EASE_MIN frames) at both ends.
+
+    The range's end frames cannot move; a stroke whose length differs from the path's asks
+    for an offset that grows linearly from them (the arc-length correspondence drifts), which
+    would make a velocity pop at the range boundary. Easing the goal in keeps the edit C1.
+    """
+    width = max(EASE_MIN, EASE_SHARE * (last - first))
+    dist = np.minimum(frames - first, last - frames) / width
+    return np.sin(0.5 * np.pi * np.clip(dist, 0.0, 1.0)) ** 2
 
 
 def _descends(skeleton, joint: int, ancestor: int) -> bool:
@@ -120,6 +138,7 @@ class EditProblem:
         self.scales = [w.w_pose, w.w_sketch, w.w_depth, w.w_constraint, w.w_root, sk.height()]
         self.held = held
         self.solve_frames = self._solve_frames()
+        self.ease = ease_in_out(np.arange(first, last + 1), first, last)
 
     def _vertex_joints(self) -> list[int]:
         return list(self.plan.target.joints)
@@ -141,15 +160,17 @@ class EditProblem:
         if kind == "body_line":
             return offsets, plan.stroke_targets, target.depths
         k = t - self.first
+        ease = self.ease[k]
         if kind == "joint_path":
-            return offsets, plan.stroke_targets[k:k + 1], target.depths[k:k + 1]
+            goal = target.px[k] + ease * (plan.stroke_targets[k] - target.px[k])
+            return offsets, goal[None], target.depths[k:k + 1]
         if kind == "average_path":
             for i, j in enumerate(self.vertex_joints):
                 offsets[i] = target.points[k] - self.original_shown[j][k]
-            return offsets, np.repeat(plan.stroke_targets[k:k + 1], n, 0), \
-                np.repeat(target.depths[k:k + 1], n)
+            goal = target.px[k] + ease * (plan.stroke_targets[k] - target.px[k])
+            return offsets, np.repeat(goal[None], n, 0), np.repeat(target.depths[k:k + 1], n)
         # Relational line: carry the stroke's screen offset at t_c over the range.
-        shift = plan.stroke_targets - target.px
+        shift = ease * (plan.stroke_targets - target.px)
         px = np.array([self.original_px[j][k] for j in self.vertex_joints]) + shift
         depth = np.array([self.original_depth[j][k] for j in self.vertex_joints])
         return offsets, px, depth
@@ -175,8 +196,10 @@ class EditProblem:
         space, cam = self.plan.space, self.plan.camera
         out = np.zeros((len(frames), pl.size))
         out[:, pl.slice("scales")] = self.scales
-        if self.axes:
-            out[:, pl.slice("axes")] = np.concatenate([a.reshape(-1) for a in self.axes])
+        self.frame_axes = self._frame_axes(lrot)
+        if self.frame_axes:
+            out[:, pl.slice("axes")] = np.concatenate(
+                [a.reshape(len(frames), -1) for a in self.frame_axes], axis=1)
         out[:, pl.slice("rigidity")] = self.rigidity
         out[:, pl.slice("anchor_R")] = (rot[:, self.anchor].reshape(-1, 9)
                                         if self.anchor is not None else np.eye(3).reshape(9))
@@ -203,6 +226,18 @@ class EditProblem:
         out[:, pl.slice("vertex_weight")] = 1.0
         self._contact_params(out, pl, frames, pos)
         self._limit_params(out, pl, lrot)
+        return out
+
+    def _frame_axes(self, lrot: np.ndarray) -> list[np.ndarray]:
+        """Per moving joint, its allowed local axes at each solve frame (n x k x 3): a hinge's
+        axis follows the twist the capture carries about the bone."""
+        out = []
+        for j, axes in zip(self.moving, self.axes):
+            if len(axes) == 1:
+                dof = self.profile.dof(j)
+                out.append(displacement_axes(dof, lrot[:, j], bone_direction(self.skeleton, j)))
+            else:
+                out.append(np.broadcast_to(axes, (lrot.shape[0],) + axes.shape))
         return out
 
     def _contact_params(self, out, pl, frames, pos) -> None:
@@ -242,14 +277,15 @@ class EditProblem:
         out[:, pl.slice("limit_hi")] = hi.reshape(frames, -1)
 
     def displacement_vectors(self, z: np.ndarray) -> np.ndarray:
-        """Rotation vectors (n x moving x 3) and root translation (n x 3), flattened per row."""
+        """Rotation vectors (n x moving x 3) and root translation (n x 3), flattened per row,
+        from the solution z at the solve frames (axes as set by the last `parameters`)."""
         rows = z.shape[0]
         out = np.zeros((rows, len(self.moving) * 3 + 3))
         col = 0
-        for m, axes in enumerate(self.axes):
-            k = len(axes)
+        for m, axes in enumerate(self.frame_axes):
+            k = axes.shape[1]
             if k:
-                out[:, 3 * m:3 * m + 3] = z[:, col:col + k] @ axes
+                out[:, 3 * m:3 * m + 3] = np.einsum("nk,nka->na", z[:, col:col + k], axes)
             col += k
         for axis in self.root_axes:
             out[:, len(self.moving) * 3 + axis] = z[:, col]
@@ -295,8 +331,10 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         warnings.append(f"{plan.edit.path}: range [{first}, {last}] is too short for a smooth "
                         "displacement map; the frame is edited directly")
     statuses, iterations, success = [], 0, True
-    levels = plan.edit.brush.level if plan.edit.brush.kind == "line" else 3
-    for level in range(1, max(1, levels) + 1):
+    levels = plan.edit.brush.level if plan.edit.brush.kind == "line" else DEFAULT_LEVEL
+    level = 0
+    while True:
+        level += 1
         params = problem.parameters(edited.values)
         start = time.perf_counter()
         if problem.layout.num_vars:
@@ -315,16 +353,38 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             apply_displacement(edited, problem, disp, interior)
             timings["fit_s"] += time.perf_counter() - start
             break
-        coef = fit_displacement(problem.solve_frames, disp, first, last, level)
+        coef = fit_displacement(problem.solve_frames, disp, first, last, level, motion.fps)
         dense = evaluate_displacement(coef, interior, first, last, level)
         apply_displacement(edited, problem, dense, interior)
         timings["fit_s"] += time.perf_counter() - start
+        if level >= levels and not _refine_for_contacts(problem, edited, positions, level):
+            break
     report = edit_report(motion, edited, plan, problem, positions)
     report["solver"] = {"status": statuses[-1] if statuses else "nothing to solve",
                         "success": bool(success), "iterations": iterations,
                         "levels": len(statuses)}
     report["timings"] = timings
     return EditResult(edited, report, warnings)
+
+
+def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarray,
+                         level: int) -> bool:
+    """Whether a finer level is needed (Lee & Shin's refinement): a held contact still slips
+    more than CONTACT_REFINE of the skeleton height, and the level can still get finer."""
+    first, last = problem.first, problem.last
+    if not problem.contacts or level_intervals(level, first, last) >= last - first:
+        return False
+    pos = forward_kinematics(problem.skeleton, edited.values[first:last + 1])[0]
+    limit = CONTACT_REFINE * problem.skeleton.height()
+    for c in problem.contacts:
+        lo, hi = max(c.first, first), min(c.last, last)
+        if lo > hi:
+            continue
+        slip = np.linalg.norm(pos[lo - first:hi - first + 1, c.joint] - before[lo:hi + 1, c.joint],
+                              axis=1)
+        if slip.max() > limit:
+            return True
+    return False
 
 
 def _residuals(plan: EditPlan, candidate) -> np.ndarray:

@@ -133,8 +133,11 @@ def _mat(p, start: int):
 
 
 def _smooth_excess(x):
-    """Smooth max(0, x) (Tassa et al. 2012 style): 0 far inside, x outside, eps/2 at x = 0."""
-    return 0.5 * (x + ca.sqrt(x * x + SMOOTH_MAX_EPS ** 2))
+    """A smooth max(0, x) that is exactly 0 inside the limits (a modified smooth max after
+    Tassa et al. 2012): 0 for x <= 0, x^2 / (2 eps) up to eps, then x - eps / 2 (C1), so a
+    joint resting on its limit feels no push and an excess is penalised about linearly."""
+    quad = x * x / (2 * SMOOTH_MAX_EPS)
+    return ca.if_else(x <= 0, 0, ca.if_else(x < SMOOTH_MAX_EPS, quad, x - 0.5 * SMOOTH_MAX_EPS))
 
 
 def build_residuals(layout: Layout):

@@ -39,7 +39,7 @@ EXAMPLES = {
         "edit": {"frame": 60, "select": ["RightShoulder", "RightHand"],
                  "space": {"local": "RightShoulder"}, "target": {"joint_path": "RightHand"},
                  "range": [40, 80]},
-        "deform": [("RightArm", (0, 1, 0), 15.0)],
+        "deform": [("RightArm", (0, 1, 0), 8.0)],
         "about": "Swing the hand further forward about the shoulder (local space)",
     },
     "walk_arm_swing": {

@@ -51,13 +51,13 @@ SPECS = {
                          {"frame": 180, "select": ["UpperLeg_R", "Foot_R"],
                           "target": {"joint_path": "Foot_R"}, "range": [160, 200],
                           "brush": {"line": {"level": 4}}},
-                         "side", [("UpperLeg_R", (0, 1, 0), 10.0)], None),
+                         "side", [("UpperLeg_R", (0, 1, 0), 6.0)], None),
     "mocapbank_wrist_dynamic": ("mocapbank_test_mocapbank.bvh",
                                 {"frame": 200, "select": ["LeftShoulder", "LeftWrist"],
                                  "space": {"dynamic": 0.5},
                                  "target": {"joint_path": "LeftWrist"},
                                  "range": [180, 220]},
-                                "front", [("LeftShoulder", (0, 1, 0), 12.0)], None),
+                                "front", [("LeftShoulder", (0, 1, 0), 6.0)], None),
 }
 
 

@@ -1,0 +1,696 @@
+"""`sketchimo batch`: many clip + spec edits from one YAML manifest, in worker processes.
+
+`load_manifest` reads and checks a manifest (format `spec/batch_v1.schema.json`, described in
+stroke_specs/BATCH.md) with the stroke spec loader's YAML-with-lines reader and its error
+style: every problem is one line `manifest.yaml:LINE: jobs[3].clip: no such file 'x.bvh'`.
+All manifest problems are found before anything runs and raised together as one
+`ManifestError`; a manifest with any problem runs nothing and writes nothing.
+
+`run_batch` then runs the jobs, each with `api.edit_clip` (in this process with jobs=1, in
+spawned worker processes otherwise). Workers only compute; the parent writes each job's
+BVH and report atomically once the job is done, so a job that fails writes nothing and no file
+is ever half-written. Results come back in manifest order whatever the completion order;
+`summary_table` and `summary_json` report them.
+
+Job statuses:
+
+  ok                   the edit landed on every stroke (and matched its golden clip)
+  residual_over_limit  an edit's largest stroke residual stays over max_residual_px
+  solver_failed        IPOPT did not converge on an edit
+  regression           the edited clip differs from its golden clip by more than tol
+  error                bad input in that job (the one-line message says what), or a crash
+  skipped              not run: an earlier job failed and keep_going was not asked for
+
+Like `sketchimo edit`, the BVH and the report are still written for residual_over_limit,
+solver_failed and regression (unless strict=True, which writes only the report), but the job
+counts as failed. An `error` or `skipped` job writes nothing.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import multiprocessing
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import jsonschema
+
+from .errors import InputError, SpecError
+from .spec.schema import _explain, _join, _line_of, _number, _read_yaml, _where
+
+__all__ = ["BATCH_VERSION", "STATUSES", "FAILED_STATUSES", "Job", "Manifest", "ManifestError",
+           "JobResult", "BatchResult", "batch_schema", "load_manifest", "parse_manifest",
+           "run_batch", "summary_table", "summary_json", "summary_json_text"]
+
+BATCH_VERSION = 1
+SUMMARY_VERSION = 1
+SCHEMA_FILE = "batch_v1.schema.json"
+DEFAULT_MAX_RESIDUAL_PX = 3.0
+STATUSES = ("ok", "residual_over_limit", "solver_failed", "regression", "error", "skipped")
+FAILED_STATUSES = frozenset(STATUSES) - {"ok"}
+_EDITED = ("ok", "residual_over_limit", "solver_failed", "regression")  # a BVH was produced
+_PATH_KEYS = ("clip", "spec", "output", "report", "golden")
+_INPUT_KEYS = ("clip", "spec", "golden")
+_OUTPUT_KEYS = ("output", "report")
+_INPUT_WHAT = {"clip": "a BVH clip", "spec": "a stroke spec", "golden": "a BVH clip"}
+
+
+# --------------------------------------------------------------------------- the manifest
+
+class ManifestError(SpecError):
+    """Every problem of a manifest, in file order; the exception itself reads as the first."""
+
+    def __init__(self, problems: list[SpecError]):
+        self.problems = list(problems)
+        first = self.problems[0]
+        super().__init__(first.source, first.message, first.line)
+
+    def lines(self) -> list[str]:
+        """One line per problem: `manifest.yaml:LINE: jobs[3].clip: ...`."""
+        return [p.one_line() for p in self.problems]
+
+
+@dataclass
+class Job:
+    """One job of a manifest. Paths are absolute; `given` holds them as the manifest wrote
+    them (relative to the manifest's folder), which is how reports and summaries name them."""
+
+    index: int
+    path: str                 # YAML path, "jobs[3]"
+    line: int | None          # line of the job in the manifest
+    clip: str
+    spec: str
+    output: str
+    report: str | None
+    golden: str | None
+    tol: float | None
+    max_residual_px: float
+    given: dict[str, str] = field(default_factory=dict)
+
+    def name(self, key: str) -> str | None:
+        """The file name (no folders) of a path field, as the manifest gave it."""
+        text = self.given.get(key)
+        return Path(text).name if text else None
+
+
+@dataclass
+class Manifest:
+    """A checked manifest: its jobs in file order, and the line of every YAML path."""
+
+    path: str                 # as given to load_manifest
+    folder: str               # absolute: relative paths in the manifest start here
+    version: int
+    max_residual_px: float
+    jobs: list[Job]
+    lines: dict[str, int] = field(default_factory=dict)
+
+    def line_of(self, path: str) -> int | None:
+        return _line_of(self.lines, path)
+
+
+@functools.lru_cache(maxsize=1)
+def batch_schema() -> dict:
+    """The version-1 batch manifest JSON Schema (draft 2020-12) as a dict."""
+    text = resources.files("sketchimo_cli.spec").joinpath(SCHEMA_FILE).read_text(
+        encoding="utf-8")
+    return json.loads(text)
+
+
+@functools.lru_cache(maxsize=1)
+def _validator() -> jsonschema.Draft202012Validator:
+    return jsonschema.Draft202012Validator(batch_schema())
+
+
+def load_manifest(path: str | os.PathLike) -> Manifest:
+    """Read and check a manifest file; raise ManifestError listing every problem.
+
+    Checks, after the schema: every clip, spec and golden exists and is a readable file;
+    every output and report folder exists and is writable, and no output or report is a
+    folder, another job's output or report, any job's input, or the manifest itself.
+    """
+    source = str(path)
+    p = Path(path)
+    if p.is_dir():
+        raise ManifestError([SpecError(source, "is a directory, not a batch manifest")])
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise ManifestError([SpecError(source, "no such file")]) from None
+    except OSError as exc:
+        raise ManifestError([SpecError(source, f"cannot read: {exc.strerror or exc}")]) \
+            from None
+    return parse_manifest(data, source, p.parent, manifest_file=p)
+
+
+def parse_manifest(data: bytes | str, source: str = "<manifest>",
+                   folder: str | os.PathLike | None = None,
+                   manifest_file: str | os.PathLike | None = None) -> Manifest:
+    """Parse manifest text as `load_manifest` does; relative paths start at `folder` (default:
+    the working directory). `manifest_file`, when given, counts as an input nothing may
+    overwrite."""
+    try:
+        tree, lines, root_line = _read_manifest_yaml(data, source)
+        _validate(tree, lines, root_line, source)
+        _check_finite(tree, lines, source)
+    except SpecError as exc:
+        raise ManifestError([exc]) from None
+    base = os.path.abspath(folder if folder is not None else os.getcwd())
+    default_limit = float(tree.get("max_residual_px", DEFAULT_MAX_RESIDUAL_PX))
+    jobs = []
+    for i, raw in enumerate(tree["jobs"]):
+        jpath = _join("jobs", i)
+        given = {k: raw[k] for k in _PATH_KEYS if k in raw}
+        paths = {k: os.path.abspath(os.path.join(base, v)) for k, v in given.items()}
+        jobs.append(Job(
+            index=i, path=jpath, line=_line_of(lines, jpath), clip=paths["clip"],
+            spec=paths["spec"], output=paths["output"], report=paths.get("report"),
+            golden=paths.get("golden"),
+            tol=float(raw["tol"]) if "tol" in raw else None,
+            max_residual_px=float(raw.get("max_residual_px", default_limit)), given=given))
+    manifest = Manifest(source, base, int(tree["sketchimo_batch"]), default_limit, jobs, lines)
+    problems = _check_files(manifest, manifest_file)
+    if problems:
+        raise ManifestError(problems)
+    return manifest
+
+
+def _read_manifest_yaml(data: bytes | str, source: str) -> tuple[dict, dict[str, int], int]:
+    if isinstance(data, bytes):
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            line = data.count(b"\n", 0, exc.start) + 1
+            raise SpecError(source, f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+                            f"{exc.start})", line) from None
+    else:
+        text = data[1:] if data.startswith("\ufeff") else data
+    try:
+        tree, lines, root_line = _read_yaml(text, source)
+    except SpecError as exc:
+        if exc.message.startswith("empty file"):
+            raise SpecError(source, "empty file (a batch manifest needs 'sketchimo_batch' and "
+                            "'jobs')", exc.line) from None
+        raise
+    if isinstance(tree, dict) and "sketchimo" in tree and not {"sketchimo_batch", "jobs"} & set(
+            tree):
+        raise SpecError(source, "top level: this is a stroke spec, not a batch manifest (a "
+                        "manifest has 'sketchimo_batch: 1' and 'jobs'; see "
+                        "stroke_specs/BATCH.md)", root_line)
+    return tree, lines, root_line
+
+
+def _explain_batch(error: jsonschema.ValidationError) -> tuple[str, str]:
+    path = ""
+    for part in error.absolute_path:
+        path = _join(path, part)
+    if error.validator == "const" and path == "sketchimo_batch":
+        value = error.instance
+        shown = _number(value) if isinstance(value, (int, float)) and not isinstance(
+            value, bool) else f"'{value}'" if isinstance(value, str) else str(value)
+        return path, (f"unsupported manifest version {shown}: this sketchimo reads version "
+                      f"{BATCH_VERSION}")
+    if error.validator == "dependentRequired" and isinstance(error.instance, dict):
+        for key, needs in error.validator_value.items():
+            missing = [n for n in needs if n not in error.instance]
+            if key in error.instance and missing:
+                if key == "tol":
+                    return _join(path, key), ("'tol' is only used with 'golden' (give the "
+                                              "golden clip to compare with, or remove tol)")
+                return _join(path, key), (f"'{key}' needs '{missing[0]}' (the largest allowed "
+                                          "world-position distance to the golden clip, in the "
+                                          "clip's file units)")
+    return _explain(error)
+
+
+def _validate(data, lines: dict[str, int], root_line: int, source: str) -> None:
+    """The first schema problem in file order (as spec.schema does for stroke specs)."""
+    errors = list(_validator().iter_errors(data))
+    if not errors:
+        return
+    typo_at = {tuple(e.absolute_path) for e in errors if e.validator == "additionalProperties"}
+    kept = [e for e in errors
+            if not (e.validator == "required" and tuple(e.absolute_path) in typo_at)]
+    explained = [_explain_batch(e) for e in kept]
+    order = sorted(range(len(explained)),
+                   key=lambda i: _line_of(lines, explained[i][0], root_line))
+    path, message = explained[order[0]]
+    raise SpecError(source, f"{_where(path)}: {message}", _line_of(lines, path, root_line))
+
+
+def _check_finite(tree: dict, lines: dict[str, int], source: str) -> None:
+    """YAML .nan and .inf pass a JSON Schema `number` and its bounds; refuse them."""
+    numbers = [("max_residual_px", tree.get("max_residual_px"))]
+    for i, raw in enumerate(tree["jobs"]):
+        numbers += [(_join(_join("jobs", i), k), raw.get(k)) for k in ("tol", "max_residual_px")]
+    for path, value in numbers:
+        try:
+            finite = value is None or math.isfinite(float(value))
+        except OverflowError:
+            finite = False
+        if not finite:
+            raise SpecError(source, f"{path}: must be a finite number (got {_number(value)})",
+                            _line_of(lines, path))
+
+
+def _identity(path: str) -> set[tuple]:
+    """Keys under which two paths are the same file: the resolved path and, for an existing
+    file, its device and inode (hard links, case-insensitive file systems)."""
+    keys: set[tuple] = {("path", os.path.normcase(os.path.realpath(path)))}
+    try:
+        st = os.stat(path)
+    except OSError:
+        return keys
+    keys.add(("inode", st.st_dev, st.st_ino))
+    return keys
+
+
+def _input_problem(abs_path: str, text: str, key: str) -> str | None:
+    if not os.path.exists(abs_path):
+        hint = ""
+        if not os.path.isabs(text) and os.path.exists(text) \
+                and os.path.abspath(text) != abs_path:
+            hint = (" (paths are relative to the manifest's folder; this one exists relative "
+                    "to the working directory)")
+        return f"no such file '{text}'{hint}"
+    if os.path.isdir(abs_path):
+        return f"'{text}' is a directory, not {_INPUT_WHAT[key]}"
+    if not os.access(abs_path, os.R_OK):
+        return f"cannot read '{text}' (permission denied)"
+    return None
+
+
+def _output_problem(abs_path: str, text: str) -> str | None:
+    if os.path.isdir(abs_path):
+        return f"'{text}' is a directory"
+    parent = os.path.dirname(abs_path)
+    shown = os.path.dirname(text) or "."
+    if not os.path.isdir(parent):
+        return f"output folder '{shown}' does not exist"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"output folder '{shown}' is not writable"
+    return None
+
+
+def _check_files(manifest: Manifest, manifest_file: str | os.PathLike | None) \
+        -> list[SpecError]:
+    """Every file-system problem of every job, in file order."""
+    problems: list[tuple[int, int, SpecError]] = []
+
+    def fail(path: str, message: str) -> None:
+        line = manifest.line_of(path)
+        problems.append((line if line is not None else 0, len(problems),
+                         SpecError(manifest.path, f"{path}: {message}", line)))
+
+    inputs: list[tuple[set[tuple], str]] = []
+    if manifest_file is not None:
+        inputs.append((_identity(os.path.abspath(manifest_file)), "the manifest itself"))
+    for job in manifest.jobs:
+        for key in _INPUT_KEYS:
+            abs_path = getattr(job, key)
+            if abs_path is None:
+                continue
+            where = _join(job.path, key)
+            problem = _input_problem(abs_path, job.given[key], key)
+            if problem:
+                fail(where, problem)
+            line = manifest.line_of(where)
+            inputs.append((_identity(abs_path), f"{where} (line {line})"))
+
+    outputs: list[tuple[set[tuple], str]] = []
+    for job in manifest.jobs:
+        for key in _OUTPUT_KEYS:
+            abs_path = getattr(job, key)
+            if abs_path is None:
+                continue
+            where = _join(job.path, key)
+            text = job.given[key]
+            ids = _identity(abs_path)
+            problem = _output_problem(abs_path, text)
+            if problem is None:
+                hit = next((name for keys, name in inputs if keys & ids), None)
+                if hit is not None:
+                    problem = f"'{text}' would overwrite the input {hit}"
+            if problem is None:
+                hit = next((name for keys, name in outputs if keys & ids), None)
+                if hit is not None:
+                    problem = (f"'{text}' is also written by {hit} (every output and report "
+                               "must be a different file)")
+            if problem:
+                fail(where, problem)
+            outputs.append((ids, f"{where} (line {manifest.line_of(where)})"))
+    return [p for _, _, p in sorted(problems, key=lambda t: (t[0], t[1]))]
+
+
+# --------------------------------------------------------------------------- running
+
+@dataclass
+class JobResult:
+    """What became of one job. Paths (`written`) are as the manifest gave them."""
+
+    index: int
+    status: str
+    message: str | None = None
+    edit_status: str | None = None      # the edit report's own status, when the edit ran
+    edits: int | None = None            # edits in the spec
+    residual_px: float | None = None    # largest stroke residual after the solve, all edits
+    golden: dict | None = None          # the comparison with the golden clip (compact)
+    warnings: list[str] = field(default_factory=list)
+    written: list[str] = field(default_factory=list)
+    seconds: float | None = None
+    report: dict | None = None          # the full edit report (not part of the summary)
+
+    @property
+    def failed(self) -> bool:
+        return self.status in FAILED_STATUSES
+
+
+@dataclass
+class BatchResult:
+    """Every job's result in manifest order, and how the batch ran."""
+
+    manifest: Manifest
+    jobs: list[JobResult]
+    dry_run: bool
+    workers: int
+    seconds: float
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return {s: sum(r.status == s for r in self.jobs) for s in STATUSES}
+
+    @property
+    def ok(self) -> bool:
+        return all(r.status == "ok" for r in self.jobs)
+
+    @property
+    def exit_code(self) -> int:
+        """0 when every job is ok, 1 when any failed (a bad manifest is exit 2, raised by
+        load_manifest as an InputError before anything runs)."""
+        return 0 if self.ok else 1
+
+
+@dataclass
+class _Outcome:
+    """A worker's answer: the result plus the text the parent is to write."""
+
+    result: JobResult
+    bvh_text: str | None = None
+    report_text: str | None = None
+
+
+def _execute(job: Job, dry_run: bool) -> _Outcome:
+    """Run one job (in a worker process or in this one). Never raises for a job's failure."""
+    start = time.perf_counter()
+    try:
+        outcome = _validate_job(job) if dry_run else _edit_job(job)
+    except InputError as exc:
+        outcome = _Outcome(JobResult(job.index, "error", message=exc.one_line()))
+    except Exception as exc:  # a crash in one job must not take the batch down
+        outcome = _Outcome(JobResult(job.index, "error",
+                                     message=f"internal error: {type(exc).__name__}: {exc}"))
+    outcome.result.seconds = time.perf_counter() - start
+    return outcome
+
+
+def _edit_job(job: Job) -> _Outcome:
+    from . import api
+    from .motion.bvh import parse_bvh
+
+    edited = api.edit_clip(job.clip, job.spec, None, job.max_residual_px)
+    report = edited.report
+    # Name the files as the manifest does: the report is then the same wherever the batch
+    # runs from, whatever the folder it is checked out in.
+    report["inputs"]["clip"] = job.given["clip"]
+    report["inputs"]["spec"] = job.given["spec"]
+    report["output"] = job.given["output"]
+    residuals = [e["residual_px"]["after"]["max"] for e in report["edits"]]
+    result = JobResult(job.index, edited.status, edit_status=edited.status,
+                       edits=len(report["edits"]),
+                       residual_px=max(residuals) if residuals else None,
+                       warnings=list(edited.warnings), report=report)
+    result.message = _edit_message(report)
+    if job.golden is not None:
+        from .report.diff import compare_motions
+
+        golden = api.load_motion(job.golden)
+        diff = compare_motions(parse_bvh(edited.bvh_text, job.given["output"]), golden,
+                               job.tol, job.given["output"], job.given["golden"])
+        result.golden = _compact_diff(diff)
+        if not diff["within_tolerance"] and result.status == "ok":
+            result.status = "regression"
+            worst = diff["worst"]
+            result.message = (f"differs from golden '{job.given['golden']}' by "
+                              f"{diff['max']:.6g} (at {worst['joint']} frame {worst['frame']})"
+                              f", over tol {job.tol:g}, on {diff['frames_over_count']} of "
+                              f"{diff['frames']} frames")
+    return _Outcome(result, edited.bvh_text, api.report_text(report))
+
+
+def _edit_message(report: dict) -> str | None:
+    failed = [e for e in report["edits"] if e["status"] == "solver_failed"]
+    if failed:
+        e = failed[0]
+        return f"edit {e['edit']}: the solver failed ({e['solver']['status']})"
+    over = [e for e in report["edits"] if e["status"] == "residual_over_limit"]
+    if over:
+        e = max(over, key=lambda e: e["residual_px"]["after"]["max"])
+        return (f"edit {e['edit']}: max stroke residual {e['residual_px']['after']['max']:.3f} "
+                f"px is over {report['max_residual_px']:g} px")
+    return None
+
+
+def _compact_diff(diff: dict) -> dict:
+    keep = ("tol", "within_tolerance", "max", "rms", "worst", "joints_over",
+            "frames_over_count", "frames_over_ranges", "warnings")
+    return {"golden": diff["b"], **{k: diff[k] for k in keep}}
+
+
+def _validate_job(job: Job) -> _Outcome:
+    """Dry run: read the clip and the spec, check them together, build every edit's sketch
+    space on the input clip, and check the golden clip is comparable with the clip."""
+    from . import api
+    from .spec.schema import check_spec_against_motion
+
+    motion = api.load_motion(job.clip)
+    spec = api.load_spec(job.spec)
+    warnings = list(motion.warnings)
+    warnings += check_spec_against_motion(spec, motion.skeleton, motion.num_frames)
+    run = api.run_spec(motion, spec, solve=False)
+    warnings += run.warnings
+    if job.golden is not None:
+        from .report.diff import check_comparable
+
+        check_comparable(motion, api.load_motion(job.golden), job.given["clip"],
+                         job.given["golden"])
+    return _Outcome(JobResult(job.index, "ok", edits=len(spec.edits), warnings=warnings))
+
+
+def _crashed(job: Job, exc: BaseException) -> _Outcome:
+    if isinstance(exc, BrokenProcessPool):
+        message = "the worker process running this job ended unexpectedly (killed, or out of " \
+                  "memory?)"
+    else:
+        message = f"internal error: {type(exc).__name__}: {exc}"
+    return _Outcome(JobResult(job.index, "error", message=message))
+
+
+def _commit(job: Job, outcome: _Outcome, dry_run: bool, strict: bool) -> JobResult:
+    """Write a finished job's files (in the parent, atomically); a job that cannot write all
+    of them leaves none of its new files."""
+    from . import api
+
+    result = outcome.result
+    if dry_run or result.status not in _EDITED or outcome.bvh_text is None:
+        return result
+    files = []
+    if not (strict and result.status != "ok"):
+        files.append((job.output, job.given["output"], outcome.bvh_text))
+    if job.report is not None and outcome.report_text is not None:
+        files.append((job.report, job.given["report"], outcome.report_text))
+    done: list[str] = []
+    for abs_path, text, content in files:
+        try:
+            api.write_text_output(content, abs_path)
+        except OSError as exc:
+            for written in done:
+                Path(written).unlink(missing_ok=True)
+            result.status = "error"
+            result.message = f"{abs_path}: cannot write: {exc.strerror or exc}"
+            result.written = []
+            return result
+        done.append(abs_path)
+        result.written.append(text)
+    return result
+
+
+def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
+              dry_run: bool = False,
+              progress: Callable[[int, int, JobResult], None] | None = None,
+              strict: bool = False) -> BatchResult:
+    """Run a manifest's jobs and write their outputs; return every job's result.
+
+    `jobs` is the number of worker processes (1: run in this process, one after another).
+    Without `keep_going`, no job is started after one fails; with jobs > 1 the jobs already
+    running then are finished, written and reported. `dry_run` checks every job (always all
+    of them) and writes nothing. `progress(done, total, result)` is called in this process as
+    each job finishes (in completion order). `strict` writes no BVH for a job that is not ok.
+
+    With jobs > 1 the workers are spawned (not forked) processes, so a script calling this
+    needs the usual `if __name__ == "__main__":` guard.
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise InputError("--jobs", f"must be a whole number >= 1 (got {jobs})")
+    start = time.perf_counter()
+    total = len(manifest.jobs)
+    workers = min(jobs, total)
+    stop_on_failure = not (keep_going or dry_run)
+    results: dict[int, JobResult] = {}
+
+    def finish(job: Job, outcome: _Outcome) -> bool:
+        result = _commit(job, outcome, dry_run, strict)
+        results[job.index] = result
+        if progress is not None:
+            progress(len(results), total, result)
+        return result.failed
+
+    if workers <= 1:
+        for job in manifest.jobs:
+            if finish(job, _execute(job, dry_run)) and stop_on_failure:
+                break
+    else:
+        _run_pool(manifest.jobs, workers, dry_run, stop_on_failure, finish)
+
+    first_failed = next((j for j in manifest.jobs if j.index in results
+                         and results[j.index].failed), None)
+    ordered = []
+    for job in manifest.jobs:
+        if job.index in results:
+            ordered.append(results[job.index])
+            continue
+        because = f"{first_failed.path} failed" if first_failed is not None else "stopped"
+        ordered.append(JobResult(job.index, "skipped",
+                                 message=f"not run: {because} (use --keep-going to run every "
+                                         "job)"))
+    return BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start)
+
+
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    # Spawned, not forked: a fresh interpreter per worker, the same on every platform, and no
+    # fork of a process that already runs BLAS threads.
+    return ProcessPoolExecutor(max_workers=workers,
+                               mp_context=multiprocessing.get_context("spawn"))
+
+
+def _run_pool(jobs: list[Job], workers: int, dry_run: bool, stop_on_failure: bool,
+              finish: Callable[[Job, _Outcome], bool]) -> None:
+    """At most `workers` jobs in flight, submitted in manifest order; none submitted after a
+    failure when stop_on_failure. A pool whose worker died is replaced."""
+    queue = list(jobs)
+    running: dict[Future, Job] = {}
+    pool = _new_pool(workers)
+    stopped = False
+    try:
+        while True:
+            while not stopped and queue and len(running) < workers:
+                job = queue.pop(0)
+                try:
+                    running[pool.submit(_execute, job, dry_run)] = job
+                except BrokenProcessPool:
+                    queue.insert(0, job)
+                    break
+            if not running:
+                if stopped or not queue:
+                    break
+                pool.shutdown(wait=True)  # broken: start over with a fresh pool
+                pool = _new_pool(workers)
+                continue
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=lambda f: running[f].index):
+                job = running.pop(fut)
+                try:
+                    outcome = fut.result()
+                except Exception as exc:  # BrokenProcessPool, or an unpicklable result
+                    outcome = _crashed(job, exc)
+                if finish(job, outcome) and stop_on_failure:
+                    stopped = True
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+# --------------------------------------------------------------------------- summaries
+
+def _fmt(value: float | None, digits: int) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def summary_table(result: BatchResult) -> str:
+    """Aligned text: one row per job, then the failed jobs' messages and a count line."""
+    header = ("job", "clip", "spec", "status", "residual px", "seconds")
+    rows = [header]
+    for job, r in zip(result.manifest.jobs, result.jobs):
+        rows.append((str(job.index), job.name("clip") or "", job.name("spec") or "",
+                     r.status, _fmt(r.residual_px, 3), _fmt(r.seconds, 2)))
+    widths = [max(len(row[c]) for row in rows) for c in range(len(header))]
+    right = {0, 4, 5}
+    lines = []
+    for row in rows:
+        cells = [cell.rjust(w) if c in right else cell.ljust(w)
+                 for c, (cell, w) in enumerate(zip(row, widths))]
+        lines.append("  ".join(cells).rstrip())
+    for job, r in zip(result.manifest.jobs, result.jobs):
+        if r.failed and r.status != "skipped" and r.message:
+            where = f" (line {job.line})" if job.line is not None else ""
+            lines.append(f"{job.path}{where}: {r.status}: {r.message}")
+    counts = ", ".join(f"{n} {s.replace('_', ' ')}" for s, n in result.counts.items() if n)
+    mode = "dry run, nothing written; " if result.dry_run else ""
+    plural = "s" if result.workers != 1 else ""
+    lines.append(f"{len(result.jobs)} job{'s' if len(result.jobs) != 1 else ''}: {counts} "
+                 f"({mode}{result.seconds:.2f} s, {result.workers} worker{plural})")
+    return "\n".join(lines) + "\n"
+
+
+def summary_json(result: BatchResult) -> dict:
+    """The JSON summary. Everything that depends on the run rather than on the inputs (times,
+    the number of workers) is under the one key `timings`, so a CI can drop it and compare."""
+    jobs = []
+    for job, r in zip(result.manifest.jobs, result.jobs):
+        jobs.append({
+            "index": job.index,
+            "line": job.line,
+            **{k: job.given.get(k) for k in _PATH_KEYS},
+            "tol": job.tol,
+            "max_residual_px": job.max_residual_px,
+            "status": r.status,
+            "message": r.message,
+            "edit_status": r.edit_status,
+            "edits": r.edits,
+            "residual_px": r.residual_px,
+            "golden_diff": r.golden,
+            "warnings": list(r.warnings),
+            "written": list(r.written),
+        })
+    return {
+        "sketchimo_batch_summary": SUMMARY_VERSION,
+        "manifest": result.manifest.path,
+        "dry_run": result.dry_run,
+        "ok": result.ok,
+        "counts": result.counts,
+        "jobs": jobs,
+        "timings": {"total_s": result.seconds, "workers": result.workers,
+                    "jobs": [{"index": r.index, "seconds": r.seconds} for r in result.jobs]},
+    }
+
+
+def summary_json_text(result: BatchResult) -> str:
+    """`summary_json` as stable text: fixed indentation, a final newline."""
+    return json.dumps(summary_json(result), indent=2) + "\n"

@@ -1,0 +1,112 @@
+"""Smoothing brush math on joint paths (paper Sec. 7.3, Eq. 25).
+
+The brushed stretch of a joint path (n x 3 per-frame positions) is smoothed by a Laplacian
+least squares in 3D: the detail (Laplacian coordinates) of the brushed points is damped by the
+brush weight while the unbrushed points are held to their original positions, and the range's
+two end frames are fixed exactly. The smoothed positions become soft constraints for the IK
+optimisation (the solver does that; this module is pure numpy / scipy.sparse).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from .retime import _check_mask, _check_points, _check_positive
+
+DEFAULT_SMOOTH_WEIGHT = 3.0
+"""Recommended brush weight w for `smooth_path`. The brushed points' Laplacians aim at
+sigma / (1 + w^2): w = 3 damps the detail 10x. On a 40-frame stretch of 1.5-unit noise on a
+50-unit sine (tests/test_retime_smooth.py) the second-difference energy drops ~95x and points
+outside the stretch move <= 0.16% of the path's extent. w = 1 only halves the detail (energy
+~4x: too weak to be a reliable "remove the noise"); w = 2 gives ~25x. Note Eq. 25 has no
+position term inside the stretch, so a large w also flattens the stretch's own large-scale
+bend towards the chord between its neighbours (~13 units off the clean sine at w = 3)."""
+
+
+def laplacian_matrix(n: int) -> sp.csr_matrix:
+    """The (n - 2) x n uniform path Laplacian: row t - 1 gives
+    L(s(t)) = s(t) - (s(t - 1) + s(t + 1)) / 2 for the interior vertices t = 1 .. n - 2."""
+    if n < 3:
+        return sp.csr_matrix((0, n))
+    rows = np.repeat(np.arange(n - 2), 3)
+    cols = (np.arange(n - 2)[:, None] + np.arange(3)[None, :]).ravel()
+    vals = np.tile([-0.5, 1.0, -0.5], n - 2)
+    return sp.csr_matrix((vals, (rows, cols)), shape=(n - 2, n))
+
+
+def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.ndarray:
+    """Smoothed positions (n x 3) of a path after a smoothing brush over the `brushed` vertices.
+
+    Eq. 25, with S the range's points, S^S the brushed ones and S^R the rest:
+
+        argmin_s  sum_{t interior} |sigma(t) - L(s(t))|^2          (keep the original detail)
+                + sum_{r in S^R}  |s'_r - s_r|^2                     (hold the rest in place)
+                + sum_{t in S^S interior} |w L(s(t))|^2              (damp the brushed detail)
+        s.t. s(0) = s'(0), s(n-1) = s'(n-1)                          (range ends fixed)
+
+    with sigma(t) = L(s'(t)) the original Laplacian coordinates, s' the original points and
+    L(s(t)) = s(t) - (s(t-1) + s(t+1)) / 2 (defined on interior vertices only, so an end
+    vertex contributes no Laplacian term and is held exactly instead).
+
+    The detail term runs over *all* interior points, brushed ones included, as in the paper's
+    sum over S -- deliberately. At a brushed point the two Laplacian terms combine into
+    (1 + w^2) |L(s) - sigma / (1 + w^2)|^2 + const: the brush scales the local detail by
+    1 / (1 + w^2), which is what makes w the "smoothing power" (brush size) of Sec. 7.3. If
+    the brushed points had only the |w L|^2 term, w would barely matter: with no competing
+    term inside the stretch it would collapse to the same near-chord for every w. The
+    unbrushed points keep both their detail and their position terms, so the change fades
+    out within a few frames of the stretch's ends instead of leaving a kink there.
+
+    The normal equations (pentadiagonal, sparse) are solved once with a sparse LU for the
+    three coordinates. They are always well posed for n >= 3: the Laplacian rows on every
+    interior vertex with both ends fixed already have full rank. Paths of fewer than three
+    points, and an empty mask, come back unchanged (copied).
+
+    Recommended weight: DEFAULT_SMOOTH_WEIGHT (3). Raises ValueError for weight <= 0.
+    """
+    pts = _check_points(points)
+    w = _check_positive(weight, "weight")
+    n = len(pts)
+    mask = _check_mask(brushed, n)
+    if n < 3 or not mask.any():
+        return pts.copy()
+
+    lap = laplacian_matrix(n)                       # (n-2) x n
+    sigma = lap @ pts                               # original Laplacian coordinates
+    inner_brushed = mask[1:-1]
+    # Per interior row: weight^2 of the Laplacian term, and its target.
+    #   unbrushed: |L - sigma|^2;  brushed: |L - sigma|^2 + w^2 |L|^2
+    #            = (1 + w^2) |L - sigma / (1 + w^2)|^2 + const
+    lap_w2 = np.where(inner_brushed, 1.0 + w * w, 1.0)
+    lap_target = sigma / lap_w2[:, None]
+    held = ~mask                                    # data term on the unbrushed points
+
+    free = np.arange(1, n - 1)
+    fixed = np.array([0, n - 1])
+    lap_free = lap[:, free]
+    lap_fixed = lap[:, fixed]
+    # Normal equations over the interior unknowns, end points moved to the right-hand side.
+    dw = sp.diags(lap_w2)
+    data = sp.diags(held[free].astype(float))
+    normal = (lap_free.T @ dw @ lap_free + data).tocsc()
+    rhs = lap_free.T @ (lap_w2[:, None] * (lap_target - lap_fixed @ pts[fixed]))
+    rhs = rhs + held[free, None] * pts[free]
+    solved = splu(normal).solve(np.asarray(rhs))
+
+    out = pts.copy()
+    out[free] = solved
+    return out
+
+
+def second_difference_energy(points: np.ndarray, mask: np.ndarray) -> float:
+    """Sum of |s(t+1) - 2 s(t) + s(t-1)|^2 over the interior vertices t with mask[t] -- the
+    roughness measure the smoothing brush should lower (end vertices have no second
+    difference and never count)."""
+    pts = _check_points(points)
+    m = _check_mask(mask, len(pts), "mask")
+    if len(pts) < 3:
+        return 0.0
+    d2 = pts[2:] - 2.0 * pts[1:-1] + pts[:-2]
+    return float(np.sum(d2[m[1:-1]] ** 2))

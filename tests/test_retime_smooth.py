@@ -1,0 +1,342 @@
+"""Re-timing (Sec. 7.2, Eq. 23) and smoothing (Sec. 7.3, Eq. 25) brush math on polylines."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_banded
+
+from sketchimo_cli.solve.retime import (
+    MIN_REST_SCALE,
+    arc_length_parameters,
+    brushed_mask,
+    brushed_runs,
+    brushed_segments,
+    linearize_parameters,
+    path_speed,
+    positions_at_parameters,
+    retime_parameters,
+)
+from sketchimo_cli.solve.smooth import (
+    DEFAULT_SMOOTH_WEIGHT,
+    second_difference_energy,
+    smooth_path,
+)
+
+
+def line(xs) -> np.ndarray:
+    """A straight path along x through the given abscissae."""
+    xs = np.asarray(xs, dtype=float)
+    return np.column_stack([xs, np.zeros_like(xs), np.zeros_like(xs)])
+
+
+def distance_to_polyline(q: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Distance of each point of q to the polyline poly (independent of the module's helper)."""
+    out = np.full(len(q), np.inf)
+    for a, b in zip(poly[:-1], poly[1:]):
+        ab = b - a
+        len2 = ab @ ab
+        t = np.zeros(len(q)) if len2 == 0 else np.clip((q - a) @ ab / len2, 0.0, 1.0)
+        out = np.minimum(out, np.linalg.norm(q - (a + t[:, None] * ab), axis=1))
+    return out
+
+
+def mask_of(n: int, first: int, last: int) -> np.ndarray:
+    m = np.zeros(n, dtype=bool)
+    m[first:last + 1] = True
+    return m
+
+
+def step_ratios(params: np.ndarray, base: np.ndarray, brushed: np.ndarray):
+    """(mean step over brushed segments / original, same for the unbrushed segments)."""
+    seg = brushed_segments(brushed)
+    new, old = np.diff(params), np.diff(base)
+    return new[seg].mean() / old[seg].mean(), new[~seg].mean() / old[~seg].mean()
+
+
+# --------------------------------------------------------------------------- brushing
+
+
+def test_brushed_mask_uses_stroke_segments_not_just_vertices():
+    path = np.array([[0, 0], [10, 0], [20, 0], [30, 0], [40, 0]], dtype=float)
+    # A two-point stroke from (5, 3) to (25, 3): its vertices are >= 5 px from every path
+    # vertex, but the segment passes 3 px above (10, 0) and (20, 0).
+    stroke = np.array([[5, 3], [25, 3]], dtype=float)
+    assert brushed_mask(path, stroke, 4.0).tolist() == [False, True, True, False, False]
+    # (0, 0) is 5.83 px from the stroke's end (5, 3), (30, 0) 5.83 px from (25, 3).
+    assert brushed_mask(path, stroke, 5.8).tolist() == [False, True, True, False, False]
+    assert brushed_mask(path, stroke, 5.9).tolist() == [True, True, True, True, False]
+    # The radius is inclusive: (10, 0) is exactly 3 px away.
+    assert brushed_mask(path, stroke, 3.0).tolist() == [False, True, True, False, False]
+    assert not brushed_mask(path, stroke, 2.999).any()
+
+
+def test_brushed_mask_dab_and_two_stretches():
+    path = np.column_stack([np.arange(10.0) * 10, np.zeros(10)])
+    dab = np.array([[41.0, 1.0]])
+    assert np.flatnonzero(brushed_mask(path, dab, 5.0)).tolist() == [4]
+    # A stroke that dips to the path twice (at x = 20 and x = 70) brushes two separate runs.
+    stroke = np.array([[15, 1], [25, 1], [30, 50], [60, 50], [65, 1], [75, 1]], dtype=float)
+    mask = brushed_mask(path, stroke, 2.0)
+    assert brushed_runs(mask) == [(2, 2), (7, 7)]
+    # At 6 px the neighbours, 5.1 px from the dips' ends, join: (10, 0) from (15, 1) etc.
+    assert brushed_runs(brushed_mask(path, stroke, 6.0)) == [(1, 3), (6, 8)]
+
+
+def test_brushed_runs():
+    m = np.array([0, 1, 1, 0, 1, 0, 1, 1], dtype=bool)
+    assert brushed_runs(m) == [(1, 2), (4, 4), (6, 7)]
+    assert brushed_runs(np.zeros(4, bool)) == []
+    assert brushed_runs(np.ones(3, bool)) == [(0, 2)]
+    assert brushed_runs(np.zeros(0, bool)) == []
+
+
+def test_brushed_segments_need_both_vertices():
+    m = np.array([0, 1, 1, 1, 0, 1, 0], dtype=bool)
+    assert brushed_segments(m).tolist() == [False, True, True, False, False, False]
+
+
+# --------------------------------------------------------------------------- linearize
+
+
+def test_linearize_uneven_straight_line_by_hand():
+    pts = line([0, 1, 3, 6, 10])
+    np.testing.assert_allclose(arc_length_parameters(pts), [0, 0.1, 0.3, 0.6, 1.0])
+    every = linearize_parameters(pts, np.ones(5, bool))
+    np.testing.assert_allclose(every, [0, 0.25, 0.5, 0.75, 1.0])
+    np.testing.assert_allclose(positions_at_parameters(pts, every)[:, 0], [0, 2.5, 5, 7.5, 10])
+    # A run over vertices 1..3: its ends (0.1, 0.6) stay, vertex 2 goes half way between.
+    middle = linearize_parameters(pts, mask_of(5, 1, 3))
+    np.testing.assert_allclose(middle, [0, 0.1, 0.35, 0.6, 1.0])
+    # Nothing brushed, or a run too short to have an interior vertex: unchanged.
+    np.testing.assert_allclose(linearize_parameters(pts, np.zeros(5, bool)), [0, .1, .3, .6, 1])
+    np.testing.assert_allclose(linearize_parameters(pts, mask_of(5, 2, 3)), [0, .1, .3, .6, 1])
+
+
+# --------------------------------------------------------------------------- retime
+
+
+def test_retime_speed_up_uniform_line():
+    pts = line(np.arange(21.0))                    # 20 equal segments
+    brushed = mask_of(21, 8, 12)                   # segments 9..12: 4 of 20, share S = 0.2
+    base = arc_length_parameters(pts)
+    params = retime_parameters(pts, brushed, 2.0)
+    fast, rest = step_ratios(params, base, brushed)
+    assert fast >= 1.5
+    assert rest < 1.0
+    # Exactly: brushed segments 2x, the rest scaled by (1 - 2 * 0.2) / 0.8 = 0.75.
+    assert fast == pytest.approx(2.0, abs=1e-12)
+    assert rest == pytest.approx(0.75, abs=1e-12)
+    assert params[0] == 0.0 and params[-1] == 1.0
+    assert np.all(np.diff(params) >= 0)
+
+
+def test_retime_slow_down_uniform_line():
+    pts = line(np.arange(21.0))
+    brushed = mask_of(21, 8, 12)
+    base = arc_length_parameters(pts)
+    params = retime_parameters(pts, brushed, 0.5)
+    slow, rest = step_ratios(params, base, brushed)
+    assert 1.0 / slow >= 1.5
+    assert rest > 1.0
+    assert slow == pytest.approx(0.5, abs=1e-12)
+    assert rest == pytest.approx((1 - 0.5 * 0.2) / 0.8, abs=1e-12)
+    assert params[0] == 0.0 and params[-1] == 1.0
+    assert np.all(np.diff(params) > 0)
+
+
+def test_retime_speed_measured_with_path_speed():
+    """The same ratios seen as joint speeds (file units / s) of the re-timed positions."""
+    pts = line(np.arange(21.0) * 3.0)
+    brushed = mask_of(21, 6, 14)
+    for w in (2.0, 0.5):
+        new = positions_at_parameters(pts, retime_parameters(pts, brushed, w))
+        ratio = path_speed(new, 1 / 30)[7:14].mean() / path_speed(pts, 1 / 30)[7:14].mean()
+        assert (ratio >= 1.5) if w > 1 else (1 / ratio >= 1.5)
+
+
+def test_retime_positions_stay_on_curved_polyline():
+    rng = np.random.default_rng(3)
+    t = np.linspace(0, 3 * np.pi, 60)
+    pts = np.column_stack([40 * np.cos(t), 40 * np.sin(t), 8 * t])   # a helix segment
+    pts[20:30] += rng.normal(0, 2.0, (10, 3))                      # and some kinks
+    brushed = mask_of(60, 15, 35)
+    for w in (0.3, 0.5, 2.0, 4.0):
+        params = retime_parameters(pts, brushed, w)
+        assert params[0] == 0.0 and params[-1] == 1.0
+        assert np.all(np.diff(params) >= 0)
+        new = positions_at_parameters(pts, params)
+        assert distance_to_polyline(new, pts).max() <= 1e-9
+        np.testing.assert_allclose(new[[0, -1]], pts[[0, -1]], atol=1e-9)
+    # Unchanged parameters give back the original points.
+    np.testing.assert_allclose(positions_at_parameters(pts, arc_length_parameters(pts)), pts,
+                               atol=1e-9)
+
+
+def test_retime_caps_a_speed_up_larger_than_the_range():
+    pts = line(np.arange(11.0))
+    brushed = mask_of(11, 0, 6)                    # share 0.6: w = 3 would want 1.8 of 1.0
+    params = retime_parameters(pts, brushed, 3.0)
+    base = arc_length_parameters(pts)
+    fast, rest = step_ratios(params, base, brushed)
+    assert rest == pytest.approx(MIN_REST_SCALE, abs=1e-12)
+    assert fast == pytest.approx((1 - MIN_REST_SCALE * 0.4) / 0.6, abs=1e-12)
+    assert fast > 1.5
+    assert np.all(np.diff(params) > 0)
+    assert params[0] == 0.0 and params[-1] == 1.0 and params.max() <= 1.0
+
+
+def test_retime_keeps_held_frames_held():
+    """Zero-length segments (a planted foot) in the rest stay zero length: the rest is
+    scaled, not shifted, so stationary frames do not start to creep or run backwards."""
+    pts = line([0, 0, 0, 1, 2, 3, 4, 5, 6, 6, 6])
+    params = retime_parameters(pts, mask_of(11, 3, 7), 2.5)
+    d = np.diff(params)
+    assert d[0] == 0.0 and d[1] == 0.0 and d[-1] == 0.0 and d[-2] == 0.0
+    assert np.all(d >= 0)
+
+
+def test_retime_trivial_cases():
+    pts = line(np.arange(6.0))
+    base = arc_length_parameters(pts)
+    np.testing.assert_allclose(retime_parameters(pts, np.zeros(6, bool), 2.0), base)
+    np.testing.assert_allclose(retime_parameters(pts, np.ones(6, bool), 2.0), base)
+    np.testing.assert_allclose(retime_parameters(pts, mask_of(6, 2, 2), 2.0), base)  # 1 vertex
+    np.testing.assert_allclose(retime_parameters(pts, mask_of(6, 1, 4), 1.0), base)
+    still = np.zeros((4, 3))
+    np.testing.assert_allclose(retime_parameters(still, np.ones(4, bool), 2.0),
+                               np.linspace(0, 1, 4))
+    np.testing.assert_allclose(positions_at_parameters(still, [0, 0.5, 1]), np.zeros((3, 3)))
+
+
+def _banded_laplacian_1d(a: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Solve min sum_i a_i (target_i - (p_i - p_{i-1}))^2 with p_0 = 0, p_{n-1} = 1 through
+    its tridiagonal normal equations (the generic weighted form of Eq. 23)."""
+    n = len(a) + 1
+    m = n - 2
+    ab = np.zeros((3, m))
+    ab[1] = a[:-1] + a[1:]                         # vertex j (1..n-2): a_j + a_{j+1}
+    ab[0, 1:] = -a[1:-1]
+    ab[2, :-1] = -a[1:-1]
+    rhs = a[:-1] * target[:-1] - a[1:] * target[1:]
+    rhs[-1] += a[-1] * 1.0                         # p_{n-1} = 1 moved to the right-hand side
+    return np.concatenate(([0.0], solve_banded((1, 1), ab, rhs), [1.0]))
+
+
+def test_retime_is_the_weighted_eq23_laplacian():
+    """The closed form equals the tridiagonal solve of Eq. 23 weighted as documented
+    (relative error on the rest, a near-hard brushed target); and Eq. 23 taken literally
+    would only reach (1 + w) / 2 -- the reason for the weighting."""
+    rng = np.random.default_rng(5)
+    pts = np.cumsum(rng.uniform(0.5, 2.0, (30, 3)), axis=0)
+    brushed = mask_of(30, 10, 18)
+    sigma = np.diff(arc_length_parameters(pts))
+    seg = brushed_segments(brushed)
+    w = 2.0
+    target = np.where(seg, w * sigma, sigma)
+    exact = retime_parameters(pts, brushed, w)
+    for stiffness, tol in ((1e3, 1e-3), (1e6, 1e-6)):      # converges as the weight grows
+        a = np.where(seg, stiffness, 1.0) / sigma
+        np.testing.assert_allclose(_banded_laplacian_1d(a, target), exact, atol=tol)
+
+    uniform = line(np.arange(21.0))
+    brushed = mask_of(21, 8, 12)
+    sigma = np.full(20, 0.05)
+    seg = brushed_segments(brushed)
+    literal = _banded_laplacian_1d(np.where(seg, 2.0, 1.0),                # both sums of Eq. 23
+                                   np.where(seg, (1 + w) / 2 * sigma, sigma))
+    literal_fast, _ = step_ratios(literal, arc_length_parameters(uniform), brushed)
+    assert literal_fast < 1.5
+
+
+# --------------------------------------------------------------------------- speed
+
+
+def test_path_speed_by_hand():
+    pts = line([0, 1, 3, 6, 10])
+    # ends one-sided: 1/dt and 4/dt; inside central: (3-0)/2, (6-1)/2, (10-3)/2 per dt.
+    np.testing.assert_allclose(path_speed(pts, 0.5), [2.0, 3.0, 5.0, 7.0, 8.0])
+    assert path_speed(pts[:1], 0.5).tolist() == [0.0]
+
+
+# --------------------------------------------------------------------------- smoothing
+
+
+def noisy_sine(seed: int = 11):
+    n = 120
+    t = np.arange(n, dtype=float)
+    clean = np.column_stack([2.0 * t, 50 * np.sin(2 * np.pi * t / 120),
+                             10 * np.cos(2 * np.pi * t / 60)])
+    brushed = mask_of(n, 40, 79)                   # a 40-point stretch
+    noisy = clean.copy()
+    noisy[brushed] += np.random.default_rng(seed).normal(0.0, 1.5, (40, 3))
+    return clean, noisy, brushed
+
+
+@pytest.mark.parametrize("seed", [11, 12, 13])
+def test_smooth_removes_noise_and_leaves_the_rest(seed):
+    clean, noisy, brushed = noisy_sine(seed)
+    out = smooth_path(noisy, brushed, DEFAULT_SMOOTH_WEIGHT)
+    ratio = second_difference_energy(noisy, brushed) / second_difference_energy(out, brushed)
+    assert ratio >= 4.0
+    extent = np.ptp(noisy, axis=0).max()
+    moved = np.linalg.norm(out - noisy, axis=1)[~brushed].max()
+    assert moved <= 0.01 * extent
+    np.testing.assert_array_equal(out[[0, -1]], noisy[[0, -1]])
+
+
+def test_smooth_weight_controls_power():
+    _, noisy, brushed = noisy_sine()
+    energies = [second_difference_energy(smooth_path(noisy, brushed, w), brushed)
+                for w in (0.5, 1.0, 2.0, 3.0, 6.0)]
+    assert all(a > b for a, b in zip(energies, energies[1:]))
+
+
+def test_smooth_ends_fixed_when_brushed_and_trivial_cases():
+    _, noisy, _ = noisy_sine()
+    everything = np.ones(len(noisy), bool)
+    out = smooth_path(noisy, everything, 3.0)
+    np.testing.assert_array_equal(out[[0, -1]], noisy[[0, -1]])
+    assert second_difference_energy(out, everything) < second_difference_energy(noisy, everything)
+    np.testing.assert_array_equal(smooth_path(noisy, np.zeros(len(noisy), bool), 3.0), noisy)
+    short = noisy[:2]
+    np.testing.assert_array_equal(smooth_path(short, np.ones(2, bool), 3.0), short)
+
+
+def test_smooth_leaves_a_straight_evenly_sampled_line():
+    pts = line(np.arange(12.0) * 2)
+    np.testing.assert_allclose(smooth_path(pts, mask_of(12, 3, 8), 5.0), pts, atol=1e-9)
+
+
+def test_second_difference_energy_by_hand():
+    pts = line([0, 1, 3, 6, 10])                   # second differences at 1, 2, 3: 1, 1, 1
+    assert second_difference_energy(pts, np.ones(5, bool)) == pytest.approx(3.0)
+    assert second_difference_energy(pts, mask_of(5, 0, 1)) == pytest.approx(1.0)
+    assert second_difference_energy(pts, mask_of(5, 4, 4)) == 0.0
+
+
+# --------------------------------------------------------------------------- errors
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
+def test_non_positive_parameters_raise(bad):
+    pts = line(np.arange(5.0))
+    m = np.ones(5, bool)
+    with pytest.raises(ValueError, match="weight must be a finite number > 0"):
+        retime_parameters(pts, m, bad)
+    with pytest.raises(ValueError, match="weight must be a finite number > 0"):
+        smooth_path(pts, m, bad)
+    with pytest.raises(ValueError, match="radius_px must be a finite number > 0"):
+        brushed_mask(pts[:, :2], pts[:2, :2], bad)
+    with pytest.raises(ValueError, match="frame_time must be a finite number > 0"):
+        path_speed(pts, bad)
+
+
+def test_shape_errors():
+    pts = line(np.arange(5.0))
+    with pytest.raises(ValueError, match="brushed must be a boolean array of length 5"):
+        retime_parameters(pts, np.ones(4, bool), 2.0)
+    with pytest.raises(ValueError, match=r"points must be an \(n x 3\) array"):
+        smooth_path(pts[:, :2], np.ones(5, bool), 2.0)
+    with pytest.raises(ValueError, match="stroke_px must have at least one point"):
+        brushed_mask(pts[:, :2], np.zeros((0, 2)), 1.0)
