@@ -516,19 +516,27 @@ def _commit(job: Job, outcome: _Outcome, dry_run: bool, strict: bool) -> JobResu
     if job.report is not None and outcome.report_text is not None:
         files.append((job.report, job.given["report"], outcome.report_text))
     done: list[str] = []
-    for abs_path, text, content in files:
-        try:
-            api.write_text_output(content, abs_path)
-        except OSError as exc:
-            for written in done:
-                Path(written).unlink(missing_ok=True)
-            result.status = "error"
-            result.message = f"{abs_path}: cannot write: {exc.strerror or exc}"
-            result.written = []
-            return result
-        done.append(abs_path)
-        result.written.append(text)
+    try:
+        for abs_path, text, content in files:
+            try:
+                api.write_text_output(content, abs_path)
+            except OSError as exc:
+                _unlink_all(done)
+                result.status = "error"
+                result.message = f"{abs_path}: cannot write: {exc.strerror or exc}"
+                result.written = []
+                return result
+            done.append(abs_path)
+            result.written.append(text)
+    except BaseException:  # interrupted between the BVH and the report: keep neither
+        _unlink_all(done)
+        raise
     return result
+
+
+def _unlink_all(paths: list[str]) -> None:
+    for path in paths:
+        Path(path).unlink(missing_ok=True)
 
 
 def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,

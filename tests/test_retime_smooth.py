@@ -6,15 +6,13 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_banded
 
+from sketchimo_cli.sketch.brushing import brushed_mask, brushed_runs
+from sketchimo_cli.sketch.matching import arc_parameters, sample_at
 from sketchimo_cli.solve.retime import (
     MIN_REST_SCALE,
-    arc_length_parameters,
-    brushed_mask,
-    brushed_runs,
     brushed_segments,
     linearize_parameters,
     path_speed,
-    positions_at_parameters,
     retime_parameters,
 )
 from sketchimo_cli.solve.smooth import (
@@ -101,10 +99,10 @@ def test_brushed_segments_need_both_vertices():
 
 def test_linearize_uneven_straight_line_by_hand():
     pts = line([0, 1, 3, 6, 10])
-    np.testing.assert_allclose(arc_length_parameters(pts), [0, 0.1, 0.3, 0.6, 1.0])
+    np.testing.assert_allclose(arc_parameters(pts), [0, 0.1, 0.3, 0.6, 1.0])
     every = linearize_parameters(pts, np.ones(5, bool))
     np.testing.assert_allclose(every, [0, 0.25, 0.5, 0.75, 1.0])
-    np.testing.assert_allclose(positions_at_parameters(pts, every)[:, 0], [0, 2.5, 5, 7.5, 10])
+    np.testing.assert_allclose(sample_at(pts, every)[:, 0], [0, 2.5, 5, 7.5, 10])
     # A run over vertices 1..3: its ends (0.1, 0.6) stay, vertex 2 goes half way between.
     middle = linearize_parameters(pts, mask_of(5, 1, 3))
     np.testing.assert_allclose(middle, [0, 0.1, 0.35, 0.6, 1.0])
@@ -119,7 +117,7 @@ def test_linearize_uneven_straight_line_by_hand():
 def test_retime_speed_up_uniform_line():
     pts = line(np.arange(21.0))                    # 20 equal segments
     brushed = mask_of(21, 8, 12)                   # segments 9..12: 4 of 20, share S = 0.2
-    base = arc_length_parameters(pts)
+    base = arc_parameters(pts)
     params = retime_parameters(pts, brushed, 2.0)
     fast, rest = step_ratios(params, base, brushed)
     assert fast >= 1.5
@@ -134,7 +132,7 @@ def test_retime_speed_up_uniform_line():
 def test_retime_slow_down_uniform_line():
     pts = line(np.arange(21.0))
     brushed = mask_of(21, 8, 12)
-    base = arc_length_parameters(pts)
+    base = arc_parameters(pts)
     params = retime_parameters(pts, brushed, 0.5)
     slow, rest = step_ratios(params, base, brushed)
     assert 1.0 / slow >= 1.5
@@ -150,7 +148,7 @@ def test_retime_speed_measured_with_path_speed():
     pts = line(np.arange(21.0) * 3.0)
     brushed = mask_of(21, 6, 14)
     for w in (2.0, 0.5):
-        new = positions_at_parameters(pts, retime_parameters(pts, brushed, w))
+        new = sample_at(pts, retime_parameters(pts, brushed, w))
         ratio = path_speed(new, 1 / 30)[7:14].mean() / path_speed(pts, 1 / 30)[7:14].mean()
         assert (ratio >= 1.5) if w > 1 else (1 / ratio >= 1.5)
 
@@ -165,11 +163,11 @@ def test_retime_positions_stay_on_curved_polyline():
         params = retime_parameters(pts, brushed, w)
         assert params[0] == 0.0 and params[-1] == 1.0
         assert np.all(np.diff(params) >= 0)
-        new = positions_at_parameters(pts, params)
+        new = sample_at(pts, params)
         assert distance_to_polyline(new, pts).max() <= 1e-9
         np.testing.assert_allclose(new[[0, -1]], pts[[0, -1]], atol=1e-9)
     # Unchanged parameters give back the original points.
-    np.testing.assert_allclose(positions_at_parameters(pts, arc_length_parameters(pts)), pts,
+    np.testing.assert_allclose(sample_at(pts, arc_parameters(pts)), pts,
                                atol=1e-9)
 
 
@@ -177,7 +175,7 @@ def test_retime_caps_a_speed_up_larger_than_the_range():
     pts = line(np.arange(11.0))
     brushed = mask_of(11, 0, 6)                    # share 0.6: w = 3 would want 1.8 of 1.0
     params = retime_parameters(pts, brushed, 3.0)
-    base = arc_length_parameters(pts)
+    base = arc_parameters(pts)
     fast, rest = step_ratios(params, base, brushed)
     assert rest == pytest.approx(MIN_REST_SCALE, abs=1e-12)
     assert fast == pytest.approx((1 - MIN_REST_SCALE * 0.4) / 0.6, abs=1e-12)
@@ -198,7 +196,7 @@ def test_retime_keeps_held_frames_held():
 
 def test_retime_trivial_cases():
     pts = line(np.arange(6.0))
-    base = arc_length_parameters(pts)
+    base = arc_parameters(pts)
     np.testing.assert_allclose(retime_parameters(pts, np.zeros(6, bool), 2.0), base)
     np.testing.assert_allclose(retime_parameters(pts, np.ones(6, bool), 2.0), base)
     np.testing.assert_allclose(retime_parameters(pts, mask_of(6, 2, 2), 2.0), base)  # 1 vertex
@@ -206,7 +204,7 @@ def test_retime_trivial_cases():
     still = np.zeros((4, 3))
     np.testing.assert_allclose(retime_parameters(still, np.ones(4, bool), 2.0),
                                np.linspace(0, 1, 4))
-    np.testing.assert_allclose(positions_at_parameters(still, [0, 0.5, 1]), np.zeros((3, 3)))
+    np.testing.assert_allclose(sample_at(still, [0, 0.5, 1]), np.zeros((3, 3)))
 
 
 def _banded_laplacian_1d(a: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -230,7 +228,7 @@ def test_retime_is_the_weighted_eq23_laplacian():
     rng = np.random.default_rng(5)
     pts = np.cumsum(rng.uniform(0.5, 2.0, (30, 3)), axis=0)
     brushed = mask_of(30, 10, 18)
-    sigma = np.diff(arc_length_parameters(pts))
+    sigma = np.diff(arc_parameters(pts))
     seg = brushed_segments(brushed)
     w = 2.0
     target = np.where(seg, w * sigma, sigma)
@@ -245,7 +243,7 @@ def test_retime_is_the_weighted_eq23_laplacian():
     seg = brushed_segments(brushed)
     literal = _banded_laplacian_1d(np.where(seg, 2.0, 1.0),                # both sums of Eq. 23
                                    np.where(seg, (1 + w) / 2 * sigma, sigma))
-    literal_fast, _ = step_ratios(literal, arc_length_parameters(uniform), brushed)
+    literal_fast, _ = step_ratios(literal, arc_parameters(uniform), brushed)
     assert literal_fast < 1.5
 
 

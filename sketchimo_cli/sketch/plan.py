@@ -12,9 +12,10 @@ from ..motion.motion import Motion
 from ..spec.camera import Camera
 from ..spec.model import EditSpec, Settings
 from .bounds import speed_based_range, view_dependent_range
+from .brushing import brushed_mask
 from .matching import choose_target, correspond, match_cost
 from .spaces import SketchSpace, build_space
-from .targets import chain_top, moving_joints, offered_targets
+from .targets import chain_top, drawn_joints, moving_joints, offered_targets
 
 TIE_PX = 1.0  # Eq. 11 costs this close (pixels) count as a tie, broken by depth
 TIMING_BRUSHES = ("retime", "linearize")
@@ -49,6 +50,7 @@ class EditPlan:
     top_joint: int
     moving: list[int]
     warnings: list[str] = field(default_factory=list)
+    brushed: np.ndarray | None = None   # target vertices under a non-line brush
 
     @property
     def target(self) -> Candidate:
@@ -86,7 +88,9 @@ def edit_range(edit: EditSpec, motion: Motion, positions: np.ndarray, space: Ske
         return edit.frame_range
     height = motion.skeleton.height()
     if edit.brush.kind in TIMING_BRUSHES:
-        joint = motion.skeleton.index[edit.select.joints[-1]]
+        name = edit.target.joint or motion.skeleton.names[
+            drawn_joints(motion.skeleton, edit.select)[-1]]
+        joint = motion.skeleton.index[name]
         step = np.linalg.norm(np.diff(positions[:, joint], axis=0), axis=1)
         speed = np.concatenate([[step[0] if len(step) else 0.0], step])
         speed = speed / motion.frame_time / height
@@ -118,16 +122,31 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     warnings = []
     if np.any(target.depths <= 0):
         warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
+    brushed = None
+    if edit.brush.kind != "line":
+        brushed = brushed_mask(target.px, stroke, edit.brush.radius_px)
+        if not brushed.any():
+            raise ValueError(f"the {edit.brush.kind} stroke touches no part of "
+                             f"{sk.names[target.joints[0]]}'s path (no frame within "
+                             f"{edit.brush.radius_px:g} px of it)")
     return EditPlan(edit, camera, space, (first, last), candidates, chosen,
                     correspond(target.px, stroke, target.reverse),
-                    chain_top(sk, edit.select), moving_joints(sk, edit.select), warnings)
+                    chain_top(sk, edit.select), moving_joints(sk, edit.select), warnings,
+                    brushed)
 
 
 def _chosen_index(edit: EditSpec, candidates: list[Candidate], skeleton) -> int:
     kind = edit.target.kind
     if kind == "auto":
-        depths = [float(np.mean(c.depths)) for c in candidates]
-        return choose_target([c.cost for c in candidates], depths, TIE_PX)
+        # Re-timing and smoothing brush a path over time: only paths are candidates then.
+        allowed = [i for i, c in enumerate(candidates)
+                   if edit.brush.kind == "line" or c.kind in ("joint_path", "average_path")]
+        if not allowed:
+            raise ValueError(f"a {edit.brush.kind} brush needs a joint path; this selection "
+                             "offers none")
+        depths = [float(np.mean(candidates[i].depths)) for i in allowed]
+        pick = choose_target([candidates[i].cost for i in allowed], depths, TIE_PX)
+        return allowed[pick]
     for i, cand in enumerate(candidates):
         if cand.kind == kind and (edit.target.joint is None
                                   or skeleton.names[cand.joints[0]] == edit.target.joint):
@@ -171,5 +190,7 @@ def plan_to_dict(plan: EditPlan, skeleton, frame_time: float) -> dict:
             "depth": float(target.depths[i]),
         } for i in range(len(target.frames))],
         "top_joint": names[plan.top_joint],
+        "brush": plan.edit.brush.kind,
+        **({"brushed": [bool(b) for b in plan.brushed]} if plan.brushed is not None else {}),
         "warnings": list(plan.warnings),
     }

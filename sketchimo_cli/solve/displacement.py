@@ -40,15 +40,15 @@ def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> n
 
 
 def fit_displacement(frames: np.ndarray, values: np.ndarray, first: int, last: int,
-                     level: int, fps: float = 60.0) -> np.ndarray:
+                     level: int, fps: float = 60.0, smooth: bool = True) -> np.ndarray:
     """Penalised least-squares level-`level` map through per-frame displacements (n x d) at
-    `frames`, plus the curvature penalty on its second differences over the range; returns
-    the map's coefficients (m x d)."""
+    `frames`, plus (when `smooth`) the curvature penalty on its second differences over the
+    range; returns the map's coefficients (m x d)."""
     intervals = level_intervals(level, first, last)
     basis = basis_matrix(frames, first, last, intervals)
     dense = basis_matrix(np.arange(first, last + 1), first, last, intervals)
     curvature = np.diff(dense, 2, axis=0)
-    penalty = CURVATURE_PENALTY_60FPS * (fps / 60.0) ** 4
+    penalty = CURVATURE_PENALTY_60FPS * (fps / 60.0) ** 4 if smooth else 0.0
     lhs = basis.T @ basis + penalty * curvature.T @ curvature \
         + RIDGE * np.eye(basis.shape[1])
     return np.linalg.solve(lhs, basis.T @ values)

@@ -16,16 +16,15 @@ from ..motion.profiles import bone_direction, displacement_axes
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
+from .brushes import brush_goals, brush_report, ease_in_out
 from .displacement import evaluate_displacement, fit_displacement, level_intervals
 
 if TYPE_CHECKING:
     from ..motion.contacts import Contact
     from ..motion.profiles import Profile
 
-DEFAULT_LEVEL = 3        # B-spline detail level for brushes without their own
+BRUSH_LEVEL = 6          # B-spline level of timing and smoothing brushes (a knot per frame)
 CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while contacts slip more
-EASE_SHARE = 0.1         # of the range: stroke goals ease in over this share ...
-EASE_MIN = 3.0           # ... and at least this many frames
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
 NO_LIMIT = 1e3           # radians: an axis without limits
 
@@ -35,19 +34,6 @@ class EditResult:
     motion: Motion
     report: dict
     warnings: list[str] = field(default_factory=list)
-
-
-def ease_in_out(frames: np.ndarray, first: int, last: int) -> np.ndarray:
-    """How much of the stroke's offset each frame is asked to follow: 1 inside the range,
-    easing (sin^2) to 0 over EASE_SHARE of it (at least EASE_MIN frames) at both ends.
-
-    The range's end frames cannot move; a stroke whose length differs from the path's asks
-    for an offset that grows linearly from them (the arc-length correspondence drifts), which
-    would make a velocity pop at the range boundary. Easing the goal in keeps the edit C1.
-    """
-    width = max(EASE_MIN, EASE_SHARE * (last - first))
-    dist = np.minimum(frames - first, last - frames) / width
-    return np.sin(0.5 * np.pi * np.clip(dist, 0.0, 1.0)) ** 2
 
 
 def _descends(skeleton, joint: int, ancestor: int) -> bool:
@@ -135,10 +121,23 @@ class EditProblem:
             contacts=tuple(ridx[c] for c in held),
             limited=tuple(limited),
         )
-        self.scales = [w.w_pose, w.w_sketch, w.w_depth, w.w_constraint, w.w_root, sk.height()]
+        self.scales = [w.w_pose, w.w_sketch, self._depth_weight(), w.w_constraint, w.w_root,
+                       sk.height()]
         self.held = held
         self.solve_frames = self._solve_frames()
-        self.ease = ease_in_out(np.arange(first, last + 1), first, last)
+        self.goals = brush_goals(plan)
+
+    def _depth_weight(self) -> float:
+        """w_D for this edit. A line brush only keeps depth (the paper's w_D); the goals of
+        re-timing and smoothing brushes are 3D positions, so their depth is weighted like
+        their screen position: a depth error costs what the same distance across the view
+        would cost in pixels (focal length x height / mean depth, per PIXEL_UNIT)."""
+        w = self.settings
+        if self.plan.edit.brush.kind == "line":
+            return w.w_depth
+        depth = float(np.mean(np.abs(self.plan.target.depths))) or 1.0
+        px_per_height = self.plan.camera.fx * self.skeleton.height() / depth
+        return w.w_sketch * (px_per_height / ik.PIXEL_UNIT) ** 2
 
     def _vertex_joints(self) -> list[int]:
         return list(self.plan.target.joints)
@@ -157,20 +156,19 @@ class EditProblem:
         n = len(self.vertex_joints)
         offsets = np.zeros((n, 3))
         kind = target.kind
+        goals = self.goals
         if kind == "body_line":
-            return offsets, plan.stroke_targets, target.depths
+            return offsets, goals.px, goals.depth
         k = t - self.first
-        ease = self.ease[k]
         if kind == "joint_path":
-            goal = target.px[k] + ease * (plan.stroke_targets[k] - target.px[k])
-            return offsets, goal[None], target.depths[k:k + 1]
+            return offsets, goals.px[k:k + 1], goals.depth[k:k + 1]
         if kind == "average_path":
             for i, j in enumerate(self.vertex_joints):
                 offsets[i] = target.points[k] - self.original_shown[j][k]
-            goal = target.px[k] + ease * (plan.stroke_targets[k] - target.px[k])
-            return offsets, np.repeat(goal[None], n, 0), np.repeat(target.depths[k:k + 1], n)
-        # Relational line: carry the stroke's screen offset at t_c over the range.
-        shift = ease * (plan.stroke_targets - target.px)
+            return offsets, np.repeat(goals.px[k:k + 1], n, 0), \
+                np.repeat(goals.depth[k:k + 1], n)
+        # Relational line: carry the stroke's (eased) screen offset at t_c over the range.
+        shift = ease_in_out(np.array([t]), self.first, self.last)[0] * (goals.px - target.px)
         px = np.array([self.original_px[j][k] for j in self.vertex_joints]) + shift
         depth = np.array([self.original_depth[j][k] for j in self.vertex_joints])
         return offsets, px, depth
@@ -331,7 +329,11 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         warnings.append(f"{plan.edit.path}: range [{first}, {last}] is too short for a smooth "
                         "displacement map; the frame is edited directly")
     statuses, iterations, success = [], 0, True
-    levels = plan.edit.brush.level if plan.edit.brush.kind == "line" else DEFAULT_LEVEL
+    # A line brush follows a hand-drawn stroke: its level sets the detail and the fit damps
+    # the stroke's jaggies. Timing and smoothing brushes have clean goals that may need
+    # frame-level displacement (cancelling noise, a speed change): finest level, no damping.
+    line = plan.edit.brush.kind == "line"
+    levels = plan.edit.brush.level if line else BRUSH_LEVEL
     level = 0
     while True:
         level += 1
@@ -353,7 +355,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             apply_displacement(edited, problem, disp, interior)
             timings["fit_s"] += time.perf_counter() - start
             break
-        coef = fit_displacement(problem.solve_frames, disp, first, last, level, motion.fps)
+        coef = fit_displacement(problem.solve_frames, disp, first, last, level, motion.fps,
+                                smooth=line)
         dense = evaluate_displacement(coef, interior, first, last, level)
         apply_displacement(edited, problem, dense, interior)
         timings["fit_s"] += time.perf_counter() - start
@@ -387,8 +390,10 @@ def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarra
     return False
 
 
-def _residuals(plan: EditPlan, candidate) -> np.ndarray:
-    return np.linalg.norm(candidate.px - plan.stroke_targets, axis=1)
+def _residuals(plan: EditPlan, candidate, goals) -> np.ndarray:
+    """Pixel distance of each vertex to the stroke (line brush) or to the brush's goal."""
+    wanted = plan.stroke_targets if plan.edit.brush.kind == "line" else goals.px
+    return np.linalg.norm(candidate.px - wanted, axis=1)
 
 
 def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProblem,
@@ -400,8 +405,8 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
     target = plan.target
     placed = place_candidate(target.kind, target.joints, plan.space, pos_after, rot_after,
                              frames)
-    res_before = _residuals(plan, target)
-    res_after = _residuals(plan, placed)
+    res_before = _residuals(plan, target, problem.goals)
+    res_after = _residuals(plan, placed, problem.goals)
     height = sk.height()
     moved = np.linalg.norm(pos_after - positions_before, axis=2)
     drift = 0.0
@@ -429,6 +434,8 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
                           for c in problem.contacts],
         "contact_drift": {"max": drift, "of_height": drift / height},
         "limit_violations": limit_report(problem, before, after),
+        **({"brush": brush_report(plan, problem.goals, placed.points, before.frame_time)}
+           if plan.edit.brush.kind != "line" else {}),
     }
 
 

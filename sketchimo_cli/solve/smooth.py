@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .retime import _check_mask, _check_points, _check_positive
+from ..sketch.brushing import check_mask, check_points, check_positive
 
 DEFAULT_SMOOTH_WEIGHT = 3.0
 """Recommended brush weight w for `smooth_path`. The brushed points' Laplacians aim at
@@ -66,10 +66,10 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
 
     Recommended weight: DEFAULT_SMOOTH_WEIGHT (3). Raises ValueError for weight <= 0.
     """
-    pts = _check_points(points)
-    w = _check_positive(weight, "weight")
+    pts = check_points(points)
+    w = check_positive(weight, "weight")
     n = len(pts)
-    mask = _check_mask(brushed, n)
+    mask = check_mask(brushed, n)
     if n < 3 or not mask.any():
         return pts.copy()
 
@@ -104,8 +104,8 @@ def second_difference_energy(points: np.ndarray, mask: np.ndarray) -> float:
     """Sum of |s(t+1) - 2 s(t) + s(t-1)|^2 over the interior vertices t with mask[t] -- the
     roughness measure the smoothing brush should lower (end vertices have no second
     difference and never count)."""
-    pts = _check_points(points)
-    m = _check_mask(mask, len(pts), "mask")
+    pts = check_points(points)
+    m = check_mask(mask, len(pts), "mask")
     if len(pts) < 3:
         return 0.0
     d2 = pts[2:] - 2.0 * pts[1:-1] + pts[:-2]

@@ -1,0 +1,470 @@
+"""`sketchimo batch`: every bad manifest is one line naming the manifest, the line and the YAML
+path; jobs give byte-identical outputs and reports across --jobs values; a failed job writes
+nothing; keep-going, stop-on-failure, dry runs, goldens and summaries."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+from sketchimo_cli import api, batch
+from sketchimo_cli.batch import ManifestError, load_manifest, run_batch
+from sketchimo_cli.errors import InputError, SpecError
+
+from .conftest import ROOT, SAMPLES
+
+EXAMPLES = ROOT / "stroke_specs" / "examples"
+GOOD_SPECS = ["wave_hand_path.yaml", "walk_arm_swing.yaml", "jump_body_line.yaml",
+              "wave_local_arc.yaml"]
+
+# A spec that passes its schema but names a joint the sample skeleton does not have (line 7).
+BROKEN_SPEC = """\
+sketchimo: 1
+cameras:
+  front: {position: [0, 100, 400], look_at: [0, 100, 0]}
+edits:
+  - camera: front
+    frame: 10
+    select: [RightShoulder, NoSuchJoint]
+    stroke: [[900, 400], [950, 380]]
+"""
+
+
+def _clip_of(spec: Path) -> str:
+    """The sample clip an example spec names in its header comment."""
+    match = re.search(r"# Clip: sample_motions/(\S+?\.bvh)", spec.read_text())
+    assert match, f"{spec} names no clip"
+    return match.group(1)
+
+
+@pytest.fixture
+def work(tmp_path: Path) -> Path:
+    """A folder with the sample clips, four example specs, a broken spec and out/."""
+    for clip in SAMPLES.glob("*.bvh"):
+        shutil.copy(clip, tmp_path / clip.name)
+    for name in GOOD_SPECS:
+        shutil.copy(EXAMPLES / name, tmp_path / name)
+    (tmp_path / "broken.yaml").write_text(BROKEN_SPEC)
+    (tmp_path / "out").mkdir()
+    return tmp_path
+
+
+def _job(spec: str, out: str, report: bool = True, **extra) -> str:
+    """One job line. The residual limit is generous by default: these tests are about the
+    batch, not about how close the solver gets to the example strokes."""
+    clip = "wave.bvh" if spec == "broken.yaml" else _clip_of(EXAMPLES / spec)
+    extra.setdefault("max_residual_px", 100)
+    fields = [f"clip: {clip}", f"spec: {spec}", f"output: out/{out}.bvh"]
+    if report:
+        fields.append(f"report: out/{out}.json")
+    fields += [f"{k}: {v}" for k, v in extra.items()]
+    return "  - {" + ", ".join(fields) + "}\n"
+
+
+def _manifest(folder: Path, jobs: list[str], name: str = "manifest.yaml",
+              head: str = "") -> Path:
+    path = folder / name
+    path.write_text("sketchimo_batch: 1\n" + head + "jobs:\n" + "".join(jobs))
+    return path
+
+
+def _good_jobs() -> list[str]:
+    return [_job(spec, f"job{i}") for i, spec in enumerate(GOOD_SPECS)]
+
+
+def _outputs(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted((folder / "out").iterdir())}
+
+
+def _without_timings(report: bytes) -> dict:
+    data = json.loads(report)
+    data.pop("timings")
+    return data
+
+
+# --------------------------------------------------------------------------- schema, loading
+
+def test_schema_is_valid_and_linked_beside_the_spec_schema():
+    schema = batch.batch_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    link = ROOT / "stroke_specs" / "batch_v1.schema.json"
+    assert link.is_symlink()
+    assert json.loads(link.read_text()) == schema
+
+
+def test_load_manifest_resolves_paths_against_the_manifest_folder(work: Path, monkeypatch):
+    sub = work / "sub"
+    sub.mkdir()
+    path = _manifest(work, [
+        "  - clip: wave.bvh\n    spec: wave_hand_path.yaml\n    output: sub/a.bvh\n",
+        "  - {clip: ../" + work.name + "/walk.bvh, spec: walk_arm_swing.yaml, output: b.bvh, "
+        "report: sub/b.json, golden: walk.bvh, tol: 0.01, max_residual_px: 5}\n",
+    ], head="max_residual_px: 2.5\n")
+    monkeypatch.chdir(sub)  # the working directory does not matter
+    manifest = load_manifest(path)
+    assert manifest.version == 1 and manifest.max_residual_px == 2.5
+    a, b = manifest.jobs
+    assert (a.index, a.path, a.line, b.line) == (0, "jobs[0]", 4, 7)
+    assert a.clip == str(work / "wave.bvh") and a.output == str(sub / "a.bvh")
+    assert a.report is None and a.golden is None and a.tol is None
+    assert a.max_residual_px == 2.5 and b.max_residual_px == 5.0
+    assert b.clip == str(work / "walk.bvh") and b.golden == str(work / "walk.bvh")
+    assert b.tol == 0.01 and b.report == str(sub / "b.json")
+    assert b.given["clip"] == f"../{work.name}/walk.bvh"
+    assert manifest.line_of("jobs[1].report") == 7
+
+
+def test_the_issue_s_example_line(work: Path):
+    bad = _job("wave_hand_path.yaml", "job3").replace("wave.bvh", "x.bvh")
+    path = _manifest(work, _good_jobs()[:3] + [bad])
+    with pytest.raises(SpecError) as info:
+        load_manifest(path)
+    assert str(info.value) == f"{path}:6: jobs[3].clip: no such file 'x.bvh'"
+    assert info.value.line == 6
+
+
+def _bad(work: Path, body: str) -> ManifestError:
+    path = work / "manifest.yaml"
+    path.write_text(body)
+    with pytest.raises(ManifestError) as info:
+        load_manifest(path)
+    return info.value
+
+
+J0 = "  - {clip: wave.bvh, spec: wave_hand_path.yaml, output: out/a.bvh}\n"
+J1 = "  - {clip: walk.bvh, spec: walk_arm_swing.yaml, output: out/b.bvh}\n"
+
+
+@pytest.mark.parametrize("body, line, expected", [
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0
+                 + "  - {clip: nope.bvh, spec: walk_arm_swing.yaml, output: out/b.bvh}\n",
+                 4, "jobs[1].clip: no such file 'nope.bvh'", id="missing-clip"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - clip: out\n    spec: wave_hand_path.yaml\n"
+                 "    output: out/a.bvh\n",
+                 3, "jobs[0].clip: 'out' is a directory, not a BVH clip", id="clip-is-dir"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - clip: wave.bvh\n    spec: wave.yaml\n"
+                 "    output: out/a.bvh\n",
+                 4, "jobs[0].spec: no such file 'wave.yaml'", id="missing-spec"),
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0 + J1.replace("out/b.bvh", "out/a.bvh"),
+                 4, "jobs[1].output: 'out/a.bvh' is also written by jobs[0].output (line 3)",
+                 id="duplicate-output"),
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0 + J1.replace("}", ", report: out/a.bvh}"),
+                 4, "jobs[1].report: 'out/a.bvh' is also written by jobs[0].output",
+                 id="report-is-another-output"),
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0.replace("}", ", report: out/a.bvh}"),
+                 3, "jobs[0].report: 'out/a.bvh' is also written by jobs[0].output",
+                 id="report-is-own-output"),
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0 + J1.replace("out/b.bvh", "wave.bvh"),
+                 4, "jobs[1].output: 'wave.bvh' would overwrite the input jobs[0].clip "
+                    "(line 3)", id="output-is-an-input"),
+    pytest.param("sketchimo_batch: 1\njobs:\n"
+                 + J0.replace("out/a.bvh", "out/../walk_arm_swing.yaml") + J1,
+                 3, "would overwrite the input jobs[1].spec (line 4)",
+                 id="output-is-a-later-job-s-input"),
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0.replace("out/a.bvh", "manifest.yaml"),
+                 3, "jobs[0].output: 'manifest.yaml' would overwrite the input the manifest "
+                    "itself", id="output-is-the-manifest"),
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0.replace("out/a.bvh", "renders/a.bvh"),
+                 3, "jobs[0].output: output folder 'renders' does not exist",
+                 id="missing-output-folder"),
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0.replace("out/a.bvh", "out"),
+                 3, "jobs[0].output: 'out' is a directory", id="output-is-dir"),
+    pytest.param("sketchimo_batch: 1\njobs:\n"
+                 + J0.replace("}", ", golden: gone.bvh, tol: 0.1}"),
+                 3, "jobs[0].golden: no such file 'gone.bvh'", id="missing-golden"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - clip: wave.bvh\n    spec: wave_hand_path.yaml"
+                 "\n    output: out/a.bvh\n    golden: wave.bvh\n",
+                 6, "jobs[0].golden: 'golden' needs 'tol'", id="golden-without-tol"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - clip: wave.bvh\n    spec: wave_hand_path.yaml"
+                 "\n    output: out/a.bvh\n    tol: 0.1\n",
+                 6, "jobs[0].tol: 'tol' is only used with 'golden'", id="tol-without-golden"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - clip: wave.bvh\n    spec: wave_hand_path.yaml"
+                 "\n    output: out/a.bvh\n    golden: walk.bvh\n    tol: -1\n",
+                 7, "jobs[0].tol: -1 is out of range: must be >= 0", id="negative-tol"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - clip: wave.bvh\n    spec: wave_hand_path.yaml"
+                 "\n    output: out/a.bvh\n    golden: walk.bvh\n    tol: .inf\n",
+                 7, "jobs[0].tol: must be a finite number (got .inf)", id="infinite-tol"),
+    pytest.param("sketchimo_batch: 1\nmax_residual_px: 0\njobs:\n" + J0,
+                 2, "max_residual_px: 0 is out of range: must be > 0", id="zero-limit"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - clip: wave.bvh\n    spec: wave_hand_path.yaml"
+                 "\n    outptu: out/a.bvh\n",
+                 5, "jobs[0].outptu: unknown key 'outptu' (did you mean 'output'?)",
+                 id="typo"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - clip: wave.bvh\n    spec: wave_hand_path.yaml"
+                 "\n", 3, "jobs[0]: missing required key 'output'", id="missing-output"),
+    pytest.param("sketchimo_batch: 2\njobs:\n" + J0, 1, "sketchimo_batch: unsupported manifest "
+                 "version 2: this sketchimo reads version 1", id="version"),
+    pytest.param("sketchimo_batch: 1\njobs: []\n", 2, "jobs: needs at least 1 job",
+                 id="no-jobs"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - {clip: 12, spec: s.yaml, output: o.bvh}\n",
+                 3, "jobs[0].clip: expected a string, got the integer 12", id="wrong-type"),
+    pytest.param("sketchimo_batch: 1\njobs:\n  - {clip: wave.bvh, spec: [\n", 4,
+                 "invalid YAML", id="yaml-syntax"),
+    pytest.param("sketchimo_batch: 1\njobs:\n" + J0 + J1.replace("spec:", "clip:"), 4,
+                 "jobs[1]: duplicate key 'clip' (first on line 4)", id="duplicate-key"),
+    pytest.param("# nothing here\n", 1, "empty file (a batch manifest needs 'sketchimo_batch' "
+                 "and 'jobs')", id="empty"),
+    pytest.param("sketchimo: 1\ncameras: {}\nedits: []\n", 1, "top level: this is a stroke "
+                 "spec, not a batch manifest", id="a-stroke-spec"),
+])
+def test_bad_manifest_is_one_line_with_its_line(work: Path, body: str, line: int,
+                                                expected: str):
+    error = _bad(work, body)
+    assert isinstance(error, SpecError) and isinstance(error, InputError)
+    assert error.line == line, error.one_line()
+    assert error.source == str(work / "manifest.yaml")
+    assert expected in error.message, error.one_line()
+    assert "\n" not in error.one_line()
+    assert error.one_line().startswith(f"{work / 'manifest.yaml'}:{line}: ")
+
+
+def test_every_file_problem_is_listed_in_file_order(work: Path):
+    error = _bad(work, "sketchimo_batch: 1\njobs:\n"
+                 "  - {clip: a.bvh, spec: wave_hand_path.yaml, output: out/a.bvh}\n"
+                 "  - {clip: wave.bvh, spec: b.yaml, output: nowhere/b.bvh}\n"
+                 "  - {clip: walk.bvh, spec: walk_arm_swing.yaml, output: out/a.bvh}\n")
+    lines = error.lines()
+    assert len(lines) == 4, lines
+    assert [ln.split(": ")[0].rsplit(":", 1)[1] for ln in lines] == ["3", "4", "4", "5"]
+    assert "jobs[0].clip: no such file 'a.bvh'" in lines[0]
+    assert "jobs[1].spec: no such file 'b.yaml'" in lines[1]
+    assert "jobs[1].output: output folder 'nowhere' does not exist" in lines[2]
+    assert "jobs[2].output: 'out/a.bvh' is also written by jobs[0].output" in lines[3]
+    assert str(error) == lines[0]
+
+
+def test_hard_links_and_symlinked_folders_are_the_same_file(work: Path):
+    os.link(work / "wave.bvh", work / "out" / "linked.bvh")
+    (work / "alias").symlink_to(work / "out")
+    error = _bad(work, "sketchimo_batch: 1\njobs:\n"
+                 + J0.replace("out/a.bvh", "out/linked.bvh")
+                 + J1.replace("out/b.bvh", "alias/a.bvh")
+                 + J1.replace("out/b.bvh", "out/a.bvh"))
+    lines = error.lines()
+    assert "jobs[0].output: 'out/linked.bvh' would overwrite the input jobs[0].clip" in lines[0]
+    assert "jobs[2].output: 'out/a.bvh' is also written by jobs[1].output" in lines[1]
+
+
+def test_unwritable_output_folder(work: Path, monkeypatch):
+    locked = work / "locked"
+    locked.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: False
+                        if os.path.abspath(p) == str(locked) and mode & os.W_OK
+                        else real_access(p, mode, **kw))
+    error = _bad(work, "sketchimo_batch: 1\njobs:\n" + J0
+                 + J1.replace("out/b.bvh", "locked/b.bvh"))
+    assert error.one_line() == (f"{work / 'manifest.yaml'}:4: jobs[1].output: output folder "
+                                "'locked' is not writable")
+
+
+@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0,
+                    reason="needs a non-root POSIX user for a real read-only folder")
+def test_unwritable_output_folder_for_real(work: Path):
+    locked = work / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        error = _bad(work, "sketchimo_batch: 1\njobs:\n"
+                     + J0.replace("out/a.bvh", "locked/a.bvh"))
+    finally:
+        locked.chmod(0o755)
+    assert "output folder 'locked' is not writable" in error.message
+
+
+def test_missing_or_directory_manifest(tmp_path: Path):
+    with pytest.raises(ManifestError, match="no such file"):
+        load_manifest(tmp_path / "nope.yaml")
+    with pytest.raises(ManifestError, match="is a directory, not a batch manifest"):
+        load_manifest(tmp_path)
+
+
+def test_jobs_must_be_at_least_one(work: Path):
+    manifest = load_manifest(_manifest(work, [J0]))
+    with pytest.raises(InputError, match="--jobs"):
+        run_batch(manifest, jobs=0)
+
+
+# --------------------------------------------------------------------------- running
+
+def test_jobs_1_and_2_give_byte_identical_outputs_and_reports(work: Path):
+    path = _manifest(work, _good_jobs())
+    manifest = load_manifest(path)
+    seen: list[tuple[int, int, object]] = []
+    first = run_batch(manifest, jobs=1, progress=lambda d, t, r: seen.append((d, t, r.index)))
+    assert [r.status for r in first.jobs] == ["ok"] * 4, batch.summary_table(first)
+    assert first.exit_code == 0 and first.ok and first.workers == 1
+    assert [(d, t) for d, t, _ in seen] == [(1, 4), (2, 4), (3, 4), (4, 4)]
+    one = _outputs(work)
+    assert sorted(one) == sorted(f"job{i}.{ext}" for i in range(4) for ext in ("bvh", "json"))
+    shutil.rmtree(work / "out")
+    (work / "out").mkdir()
+
+    second = run_batch(load_manifest(path), jobs=2)
+    assert second.workers == 2
+    two = _outputs(work)
+    assert sorted(two) == sorted(one)
+    for name in one:
+        if name.endswith(".bvh"):
+            assert one[name] == two[name], name
+        else:
+            assert _without_timings(one[name]) == _without_timings(two[name]), name
+    a, b = batch.summary_json(first), batch.summary_json(second)
+    assert a.pop("timings")["workers"] == 1 and b.pop("timings")["workers"] == 2
+    assert a == b
+
+    report = json.loads(one["job0.json"])  # names files as the manifest does
+    assert report["inputs"]["clip"] == "wave.bvh"
+    assert report["inputs"]["spec"] == "wave_hand_path.yaml"
+    assert report["output"] == "out/job0.bvh"
+    direct = api.edit_clip(work / "wave.bvh", work / "wave_hand_path.yaml")
+    assert direct.bvh_text.encode() == one["job0.bvh"]  # the same edit as `sketchimo edit`
+
+
+def test_keep_going_runs_the_others_and_the_broken_job_writes_nothing(work: Path):
+    jobs = _good_jobs()
+    jobs[1] = _job("broken.yaml", "job1")
+    result = run_batch(load_manifest(_manifest(work, jobs)), jobs=1, keep_going=True)
+    assert [r.status for r in result.jobs] == ["ok", "error", "ok", "ok"]
+    broken = result.jobs[1]
+    assert broken.message == (f"{work / 'broken.yaml'}:7: edits[0].select[1]: no joint "
+                              "'NoSuchJoint' in the skeleton")
+    assert broken.written == [] and broken.report is None
+    assert sorted(_outputs(work)) == ["job0.bvh", "job0.json", "job2.bvh", "job2.json",
+                                      "job3.bvh", "job3.json"]
+    assert result.exit_code == 1 and not result.ok
+    assert result.counts == {"ok": 3, "residual_over_limit": 0, "solver_failed": 0,
+                             "regression": 0, "error": 1, "skipped": 0}
+    table = batch.summary_table(result)
+    assert f"jobs[1] (line 4): error: {broken.message}" in table
+    assert "4 jobs: 3 ok, 1 error" in table
+
+
+def test_without_keep_going_later_jobs_are_skipped(work: Path):
+    jobs = _good_jobs()
+    jobs[1] = _job("broken.yaml", "job1")
+    result = run_batch(load_manifest(_manifest(work, jobs)), jobs=1)
+    assert [r.status for r in result.jobs] == ["ok", "error", "skipped", "skipped"]
+    assert result.jobs[2].message == "not run: jobs[1] failed (use --keep-going to run every " \
+                                     "job)"
+    assert sorted(_outputs(work)) == ["job0.bvh", "job0.json"]
+    assert result.exit_code == 1
+
+
+def test_without_keep_going_in_workers_no_job_starts_after_a_failure(work: Path):
+    jobs = [_job("broken.yaml", "job0")] + [_job(s, f"job{i + 1}") for i, s in
+                                            enumerate(GOOD_SPECS)]
+    result = run_batch(load_manifest(_manifest(work, jobs)), jobs=2)
+    statuses = [r.status for r in result.jobs]
+    assert statuses[0] == "error"
+    # Jobs already running when job 0 failed are finished and reported; no new one starts.
+    ran = [s for s in statuses[1:] if s != "skipped"]
+    assert ran == ["ok"] * len(ran) and statuses[1:] == ran + ["skipped"] * (4 - len(ran))
+    assert statuses[-1] == "skipped"
+    expected = {f"job{i}.{ext}" for i, s in enumerate(statuses) if s == "ok"
+                for ext in ("bvh", "json")}
+    assert set(_outputs(work)) == expected
+
+
+def test_dry_run_checks_every_job_and_writes_nothing(work: Path):
+    jobs = _good_jobs()
+    jobs[1] = _job("broken.yaml", "job1")
+    jobs.append(_job("wave_hand_path.yaml", "job4", golden="jump.bvh", tol=0.1))
+    for n in (1, 2):
+        result = run_batch(load_manifest(_manifest(work, jobs)), jobs=n, dry_run=True)
+        assert [r.status for r in result.jobs] == ["ok", "error", "ok", "ok", "error"]
+        assert "no joint 'NoSuchJoint'" in result.jobs[1].message
+        assert "not comparable with wave.bvh" in result.jobs[4].message
+        assert all(r.written == [] for r in result.jobs)
+        assert result.jobs[0].edits == 1
+        assert list((work / "out").iterdir()) == []
+        assert result.exit_code == 1
+        assert "dry run, nothing written" in batch.summary_table(result)
+        assert batch.summary_json(result)["dry_run"] is True
+
+
+def test_golden_within_and_over_tolerance(work: Path):
+    first = run_batch(load_manifest(_manifest(work, [_job("wave_hand_path.yaml", "a")])))
+    assert first.ok
+    shutil.copy(work / "out" / "a.bvh", work / "golden.bvh")
+    jobs = [_job("wave_hand_path.yaml", "a", golden="golden.bvh", tol=0),
+            _job("wave_hand_path.yaml", "b", golden="wave.bvh", tol=0.01)]
+    result = run_batch(load_manifest(_manifest(work, jobs)), keep_going=True)
+    same, moved = result.jobs
+    assert same.status == "ok" and same.golden["within_tolerance"] and same.golden["max"] == 0
+    assert same.golden["golden"] == "golden.bvh"
+    assert moved.status == "regression" and moved.edit_status == "ok"
+    assert not moved.golden["within_tolerance"] and moved.golden["max"] > 0.01
+    assert moved.message.startswith("differs from golden 'wave.bvh' by ")
+    # Like `sketchimo edit` over its residual limit: written, but the job failed.
+    assert moved.written == ["out/b.bvh", "out/b.json"] and result.exit_code == 1
+    summary = batch.summary_json(result)
+    assert summary["counts"]["regression"] == 1
+    assert summary["jobs"][1]["golden_diff"]["frames_over_count"] > 0
+
+
+def test_residual_over_limit_writes_unless_strict(work: Path):
+    jobs = [_job("wave_hand_path.yaml", "a", max_residual_px=0.001)]
+    result = run_batch(load_manifest(_manifest(work, jobs)))
+    (job,) = result.jobs
+    assert job.status == "residual_over_limit" and job.failed
+    assert "max stroke residual" in job.message and "over 0.001 px" in job.message
+    assert job.written == ["out/a.bvh", "out/a.json"]
+    assert json.loads((work / "out" / "a.json").read_text())["max_residual_px"] == 0.001
+    shutil.rmtree(work / "out")
+    (work / "out").mkdir()
+    strict = run_batch(load_manifest(_manifest(work, jobs)), strict=True)
+    assert strict.jobs[0].written == ["out/a.json"]
+    assert sorted(_outputs(work)) == ["a.json"]
+
+
+def test_a_job_that_cannot_write_its_report_leaves_nothing(work: Path, monkeypatch):
+    real = api.write_text_output
+
+    def failing(text, output):
+        if str(output).endswith(".json"):
+            raise OSError(28, "No space left on device")
+        real(text, output)
+
+    monkeypatch.setattr(api, "write_text_output", failing)
+    result = run_batch(load_manifest(_manifest(work, [_job("wave_hand_path.yaml", "a")])))
+    (job,) = result.jobs
+    assert job.status == "error" and "cannot write: No space left on device" in job.message
+    assert job.written == [] and list((work / "out").iterdir()) == []
+
+
+def test_summary_json_keeps_every_timing_under_timings(work: Path):
+    jobs = [_job("wave_hand_path.yaml", "a"), _job("broken.yaml", "b"),
+            _job("walk_arm_swing.yaml", "c")]
+    result = run_batch(load_manifest(_manifest(work, jobs)))
+    summary = batch.summary_json(result)
+    assert summary["sketchimo_batch_summary"] == 1 and summary["ok"] is False
+    assert [j["status"] for j in summary["jobs"]] == ["ok", "error", "skipped"]
+    assert summary["jobs"][0]["written"] == ["out/a.bvh", "out/a.json"]
+    assert summary["jobs"][0]["line"] == 3 and summary["jobs"][2]["clip"] == "walk.bvh"
+    timings = summary.pop("timings")
+    assert set(timings) == {"total_s", "workers", "jobs"}
+    assert [t["index"] for t in timings["jobs"]] == [0, 1, 2]
+    assert timings["jobs"][2]["seconds"] is None
+
+    def keys(value):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                yield k
+                yield from keys(v)
+        elif isinstance(value, list):
+            for v in value:
+                yield from keys(v)
+
+    assert not [k for k in keys(summary) if k.endswith("_s") or k == "seconds"]
+    assert json.loads(batch.summary_json_text(result)) == batch.summary_json(result)
+    table = batch.summary_table(result).splitlines()
+    assert table[0].split() == ["job", "clip", "spec", "status", "residual", "px", "seconds"]
+    assert table[1].split()[:4] == ["0", "wave.bvh", "wave_hand_path.yaml", "ok"]
+    assert table[3].split()[3:] == ["skipped", "-", "-"]
