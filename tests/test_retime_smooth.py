@@ -8,8 +8,10 @@ from scipy.linalg import solve_banded
 
 from sketchimo_cli.sketch.brushing import brushed_mask, brushed_runs
 from sketchimo_cli.sketch.matching import arc_parameters, sample_at
+from sketchimo_cli.solve.displacement import ease_in_out
 from sketchimo_cli.solve.retime import (
     MIN_REST_SCALE,
+    RETIME_EASE_SHARE,
     brushed_segments,
     linearize_parameters,
     path_speed,
@@ -176,10 +178,12 @@ def test_retime_caps_a_speed_up_larger_than_the_range():
     brushed = mask_of(11, 0, 6)                    # share 0.6: w = 3 would want 1.8 of 1.0
     params = retime_parameters(pts, brushed, 3.0)
     base = arc_parameters(pts)
-    fast, rest = step_ratios(params, base, brushed)
-    assert rest == pytest.approx(MIN_REST_SCALE, abs=1e-12)
-    assert fast == pytest.approx((1 - MIN_REST_SCALE * 0.4) / 0.6, abs=1e-12)
-    assert fast > 1.5
+    fast, _ = step_ratios(params, base, brushed)
+    # The rest's slowest segment runs at exactly MIN_REST_SCALE of its speed, none slower.
+    seg = brushed_segments(brushed)
+    rest_ratios = (np.diff(params) / np.diff(base))[~seg]
+    assert rest_ratios.min() == pytest.approx(MIN_REST_SCALE, abs=1e-12)
+    assert fast > 1.0
     assert np.all(np.diff(params) > 0)
     assert params[0] == 0.0 and params[-1] == 1.0 and params.max() <= 1.0
 
@@ -233,8 +237,10 @@ def test_retime_is_the_weighted_eq23_laplacian():
     w = 2.0
     target = np.where(seg, w * sigma, sigma)
     exact = retime_parameters(pts, brushed, w)
+    hat = ease_in_out(np.arange(len(sigma)) + 0.5, 0, len(sigma), RETIME_EASE_SHARE)
+    target = sigma * (1 + np.where(seg, w - 1, 0) * hat)
     for stiffness, tol in ((1e3, 1e-3), (1e6, 1e-6)):      # converges as the weight grows
-        a = np.where(seg, stiffness, 1.0) / sigma
+        a = np.where(seg, stiffness / sigma, 1.0 / (sigma * hat))
         np.testing.assert_allclose(_banded_laplacian_1d(a, target), exact, atol=tol)
 
     uniform = line(np.arange(21.0))

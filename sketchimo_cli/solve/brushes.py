@@ -13,11 +13,9 @@ import numpy as np
 
 from ..sketch.matching import sample_at
 from ..sketch.plan import EditPlan
+from .displacement import ease_in_out
 from .retime import linearize_parameters, path_speed, retime_parameters
 from .smooth import second_difference_energy, smooth_path
-
-EASE_SHARE = 0.1         # of the range: stroke goals ease in over this share ...
-EASE_MIN = 3.0           # ... and at least this many frames
 
 
 @dataclass
@@ -27,19 +25,6 @@ class BrushGoals:
     px: np.ndarray
     depth: np.ndarray
     points: np.ndarray | None = None   # the brushed path in the sketch space (non-line brushes)
-
-
-def ease_in_out(frames: np.ndarray, first: int, last: int) -> np.ndarray:
-    """How much of the stroke's offset each frame is asked to follow: 1 inside the range,
-    easing (sin^2) to 0 over EASE_SHARE of it (at least EASE_MIN frames) at both ends.
-
-    The range's end frames cannot move; a stroke whose length differs from the path's asks
-    for an offset that grows linearly from them (the arc-length correspondence drifts), which
-    would make a velocity pop at the range boundary. Easing the goal in keeps the edit C1.
-    """
-    width = max(EASE_MIN, EASE_SHARE * (last - first))
-    dist = np.minimum(frames - first, last - frames) / width
-    return np.sin(0.5 * np.pi * np.clip(dist, 0.0, 1.0)) ** 2
 
 
 def brush_goals(plan: EditPlan) -> BrushGoals:

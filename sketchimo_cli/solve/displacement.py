@@ -16,6 +16,8 @@ RIDGE = 1e-8  # keeps under-determined fits (few constrained frames) well posed
 # a hand-drawn stroke (a 67 ms wiggle to 1/9) while 330 ms shapes pass at 98%. It scales with
 # (fps / 60)^4 so the cut-off stays the same in seconds at any frame rate.
 CURVATURE_PENALTY_60FPS = 2.0
+EASE_SHARE = 0.1         # of the range: goals ease in over this share at each end ...
+EASE_MIN = 3.0           # ... and over at least this many frames
 
 
 def level_intervals(level: int, first: int, last: int) -> int:
@@ -59,3 +61,18 @@ def evaluate_displacement(coefficients: np.ndarray, frames: np.ndarray, first: i
     """The map at frames (n x d): exactly zero at and outside the range's end frames."""
     basis = basis_matrix(frames, first, last, level_intervals(level, first, last))
     return basis @ coefficients
+
+
+def ease_in_out(frames: np.ndarray, first: int, last: int,
+                share: float = EASE_SHARE) -> np.ndarray:
+    """How much of an edit's change each frame (fractional frames allowed) is asked to take:
+    1 inside the range, easing (sin^2) to 0 over `share` of it (at least EASE_MIN frames) at
+    both ends.
+
+    The range's end frames cannot move; a stroke whose length differs from the path's asks
+    for an offset that grows linearly from them (the arc-length correspondence drifts), which
+    would make a velocity pop at the range boundary. Easing the goal in keeps the edit C1.
+    """
+    width = max(EASE_MIN, share * (last - first))
+    dist = np.minimum(frames - first, last - frames) / width
+    return np.sin(0.5 * np.pi * np.clip(dist, 0.0, 1.0)) ** 2

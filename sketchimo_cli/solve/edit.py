@@ -16,8 +16,8 @@ from ..motion.profiles import bone_direction, displacement_axes
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
-from .brushes import brush_goals, brush_report, ease_in_out
-from .displacement import evaluate_displacement, fit_displacement, level_intervals
+from .brushes import brush_goals, brush_report
+from .displacement import ease_in_out, evaluate_displacement, fit_displacement, level_intervals
 
 if TYPE_CHECKING:
     from ..motion.contacts import Contact

@@ -16,6 +16,11 @@ import numpy as np
 
 from ..sketch.brushing import brushed_runs, check_mask, check_points, check_positive
 from ..sketch.matching import arc_parameters
+from .displacement import ease_in_out
+
+RETIME_EASE_SHARE = 0.2
+"""Share of the range at each end over which a re-timing eases in (speed unchanged at the
+range's end frames, so the edit meets the untouched frames without a velocity seam)."""
 
 MIN_REST_SCALE = 0.1
 """Speeding up a brushed stretch steals arc length from the unbrushed rest of the range (the
@@ -51,22 +56,24 @@ def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float) ->
     brushed excess is large. We keep Eq. 23's form -- a weighted 1D Laplacian least squares
     on the differences with both ends fixed -- but weight it so it does what the brush means:
 
-    * brushed segments: the target w sigma_i replaces the original term and carries a
-      weight -> infinity (a hard target), so their speed ratio is exactly w;
-    * unbrushed segments: relative error, sum |sigma_i - d_i|^2 / sigma_i.
+    * brushed segments: the target (1 + (w - 1) h_i) sigma_i replaces the original term and
+      carries a weight -> infinity (a hard target): exactly w times faster, except that the
+      change eases in over the range's first and last RETIME_EASE_SHARE
+      (h_i = displacement.ease_in_out at the segment's middle: 1 inside, 0 at the ends);
+    * unbrushed segments: error relative to sigma_i h_i, sum |sigma_i - d_i|^2 /
+      (sigma_i h_i).
 
-    The tridiagonal normal equations of this weighted 1D Laplacian decouple (the n - 1
-    differences are free except that they sum to p_{n-1} - p_0 = 1): the Lagrange condition
-    a_i (d_i - t_i) = mu gives d_i = t_i + mu sigma_i for the unbrushed segments, i.e. the
-    rest is scaled uniformly by c = (1 - w S) / (1 - S), S the brushed share of the original
-    length. So the rest keeps its own relative speed profile (ease-ins stay ease-ins, held
-    frames stay held), and p is monotone non-decreasing by construction.
+    The differences are free except that they sum to p_{n-1} - p_0 = 1, so the Lagrange
+    condition gives d_i = sigma_i (1 + mu h_i) for the unbrushed segments, with
+    mu = -(w - 1) B / A, B and A the h-weighted original lengths of the brushed part and of
+    the rest. The rest keeps its own speed profile scaled by 1 + mu h_i (held frames stay
+    held), the speed at the range's two ends is unchanged (h -> 0), and p is monotone.
 
-    Cap: w S can exceed 1 (the brushed part would want more than the whole range). The
-    effective weight is capped so that c >= MIN_REST_SCALE, i.e.
-    w_eff = min(w, (1 - MIN_REST_SCALE (1 - S)) / S) (always >= 1, so a speed-up never turns
-    into a slow-down). Slow-downs (w < 1) need no cap. With nothing brushed, or everything
-    brushed (no rest to compensate with, S = 1), the original parameters are returned.
+    Cap: a big speed-up would make 1 + mu h_i negative (time running backwards). The
+    effective weight is capped so the rest never runs below MIN_REST_SCALE of its speed:
+    w_eff = min(w, 1 + (1 - MIN_REST_SCALE) A / B) (always >= 1, so a speed-up never turns
+    into a slow-down). Slow-downs (w < 1) need no cap. With nothing brushed, or nothing left
+    to compensate with, the original parameters are returned.
 
     Raises ValueError for weight <= 0 or mismatched shapes.
     """
@@ -83,9 +90,16 @@ def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float) ->
     rest = 1.0 - share
     if share <= 0.0 or rest <= 1e-12 or w == 1.0:
         return base
-    w_eff = min(w, (1.0 - MIN_REST_SCALE * rest) / share)
-    scale = (1.0 - w_eff * share) / rest
-    d = np.where(seg, w_eff * sigma, scale * sigma)
+    # Both the change and its compensation ease in from the range's ends, so the speed there
+    # stays what it was (no seam where the edit meets the untouched frames).
+    hat = ease_in_out(np.arange(n - 1) + 0.5, 0, n - 1, RETIME_EASE_SHARE)
+    brushed_eased = float((sigma * hat)[seg].sum())
+    absorb = float((sigma * hat)[~seg].sum())
+    if absorb <= 1e-12 or brushed_eased <= 1e-12:
+        return base
+    w_eff = min(w, 1.0 + (1.0 - MIN_REST_SCALE) * absorb / brushed_eased)
+    mu = -(w_eff - 1.0) * brushed_eased / absorb
+    d = sigma * (1.0 + np.where(seg, w_eff - 1.0, mu) * hat)
     params = np.concatenate(([0.0], np.cumsum(d)))
     params = np.clip(params, 0.0, 1.0)
     params[-1] = 1.0

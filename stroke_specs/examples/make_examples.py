@@ -74,10 +74,11 @@ EXAMPLES = {
     "walk_hand_retime": {
         "clip": "walk.bvh", "view": "side",
         "edit": {"frame": 150, "select": ["LeftShoulder", "LeftHand"],
-                 "target": {"joint_path": "LeftHand"}, "range": [120, 180],
-                 "brush": {"retime": {"weight": 2.0, "radius_px": 6}}},
+                 "space": {"local": "LeftShoulder"}, "target": {"joint_path": "LeftHand"},
+                 "range": [120, 180], "brush": {"retime": {"weight": 2.0, "radius_px": 6}}},
         "brush_part": (0.35, 0.65),
-        "about": "Speed up the middle of the left hand's swing 2x (re-timing brush)",
+        "about": ("Speed up the middle of the left hand's swing 2x, relative to the torso "
+                  "(re-timing brush in local space)"),
     },
     "wave_hand_linearize": {
         "clip": "wave.bvh", "view": "front",
