@@ -17,9 +17,11 @@ DEMO := out/demo
 demo: $(STAMP)
 	mkdir -p $(DEMO)
 	$(BIN)/sketchimo edit sample_motions/wave.bvh stroke_specs/examples/wave_hand_path.yaml \
-		-o $(DEMO)/wave_edited.bvh --report $(DEMO)/wave_report.json
+		-o $(DEMO)/wave_edited.bvh --report $(DEMO)/wave_report.json \
+		--html $(DEMO)/wave_report.html
 	@echo "edited clip: $(DEMO)/wave_edited.bvh"
 	@echo "report:      $(DEMO)/wave_report.json"
+	@echo "pictures:    $(DEMO)/wave_report.html"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -206,3 +206,46 @@ def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
 
 def report_text(report: dict) -> str:
     return report_json(report)
+
+
+def edit_pictures(outcome: EditOutcome) -> list[dict]:
+    """Per edit, the dict `report.pictures.edit_svg` draws: its sketch space as planned, the
+    stroke, the edited polyline and the per-frame residual and displacement."""
+    skeleton = outcome.run.motion.skeleton
+    frame_time = outcome.run.motion.frame_time
+    out = []
+    for plan, edit in zip(outcome.run.plans, outcome.report["edits"]):
+        picture = plan_to_dict(plan, skeleton, frame_time)
+        picture.update({k: edit[k] for k in ("edited_px", "per_frame", "residual_px")})
+        out.append(picture)
+    return out
+
+
+def html_page(outcome: EditOutcome) -> str:
+    """The self-contained HTML report of an edit run (one SVG per edit)."""
+    from .report.pictures import edit_svg, html_report
+
+    return html_report(outcome.report, [edit_svg(p) for p in edit_pictures(outcome)])
+
+
+def edit_svgs(outcome: EditOutcome) -> list[str]:
+    from .report.pictures import edit_svg
+
+    return [edit_svg(p) for p in edit_pictures(outcome)]
+
+
+def check_against_golden(outcome: EditOutcome, golden: str | os.PathLike, tol: float) -> dict:
+    """Compare the edited motion with a golden BVH (world positions, file units)."""
+    from .report.diff import compare_motions
+
+    return compare_motions(outcome.run.motion, load_motion(golden), tol, "edited", str(golden))
+
+
+def dry_run(clip: str | os.PathLike, spec_path: str | os.PathLike,
+            lenient: bool = False) -> tuple[list[dict], list[str]]:
+    """Validate a clip and spec and build every edit's sketch space on the input clip;
+    write nothing. Returns the spaces and the warnings."""
+    motion, spec, warnings = _checked(clip, spec_path, lenient)
+    run = run_spec(motion, spec, solve=False)
+    return [plan_to_dict(p, motion.skeleton, motion.frame_time) for p in run.plans], \
+        warnings + run.warnings

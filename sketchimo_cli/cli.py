@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 import click
@@ -129,30 +130,64 @@ def svg_numbered(path: str, index: int) -> str:
 @main.command()
 @click.argument("clip", type=click.Path(dir_okay=True))
 @click.argument("spec", type=click.Path(dir_okay=True))
-@click.option("-o", "--output", required=True, help="The edited BVH.")
+@click.option("-o", "--output", default=None, help="The edited BVH (required unless --dry-run).")
 @click.option("--report", "report_path", default=None, help="REPORT.json ('-' is stdout).")
+@click.option("--html", "html_path", default=None,
+              help="REPORT.html: one self-contained page with a picture of each edit.")
+@click.option("--svg-dir", default=None, help="Folder for one SVG picture per edit.")
+@click.option("--check", "golden", default=None,
+              help="GOLDEN.bvh: compare the result's world positions with it (exit 1 over "
+                   "--tol).")
+@click.option("--tol", type=float, default=None,
+              help="Tolerance of --check, a world-position distance in the clip's units.")
 @click.option("--max-residual-px", type=float, default=3.0, show_default=True,
               help="Exit 3 when an edit's max stroke residual stays over this.")
 @click.option("--strict", is_flag=True, help="Write no BVH when the exit code would be 3.")
+@click.option("--dry-run", is_flag=True,
+              help="Validate everything and build the sketch spaces; write nothing.")
 @click.option("--overwrite", is_flag=True, help="Allow the output to replace an input.")
 @click.option("--lenient", is_flag=True, help="Read the data lines when Frames: disagrees.")
-@click.option("-q", "--quiet", is_flag=True, help="No progress or summary on stderr.")
-def edit(clip: str, spec: str, output: str, report_path: str | None, max_residual_px: float,
-         strict: bool, overwrite: bool, lenient: bool, quiet: bool) -> None:
-    """Apply a spec's sketch edits to a clip and write the edited BVH (exit 3: an edit
-    missed its stroke or the solver failed)."""
-    outputs = [output] + ([report_path] if report_path and report_path != "-" else [])
-    for path in outputs:
-        api.check_output_path(path, [clip, spec], overwrite=overwrite)
-    if len(set(outputs)) != len(outputs):
-        raise InputError(output, "the BVH and the report would be the same file")
+@click.option("-q", "--quiet", is_flag=True, help="Only errors on stderr.")
+@click.option("-v", "--verbose", is_flag=True, help="Per-edit solver details on stderr.")
+def edit(clip: str, spec: str, output: str | None, report_path: str | None,
+         html_path: str | None, svg_dir: str | None, golden: str | None, tol: float | None,
+         max_residual_px: float, strict: bool, dry_run: bool, overwrite: bool, lenient: bool,
+         quiet: bool, verbose: bool) -> None:
+    """Apply a spec's sketch edits to a clip and write the edited BVH.
+
+    Exit 0: every edit landed; 3: an edit missed its stroke or the solver failed; 1: the
+    result differs from --check GOLDEN by more than --tol; 2: bad input.
+    """
+    if golden is not None and tol is None:
+        raise InputError("--check", "needs --tol (a distance in the clip's units)")
+    if dry_run:
+        spaces, warnings = api.dry_run(clip, spec, lenient)
+        _warn_lines(warnings, quiet)
+        if not quiet:
+            click.echo(f"{spec}: valid against {clip}; {len(spaces)} sketch spaces built "
+                       "(dry run: nothing written)", err=True)
+        return
+    if output is None:
+        raise InputError("-o", "an output BVH is required (or use --dry-run)")
+    files = [p for p in (output, report_path, html_path) if p and p != "-"]
+    inputs = [clip, spec] + ([golden] if golden else [])
+    for path in files:
+        api.check_output_path(path, inputs, overwrite=overwrite)
+    if len(set(files)) != len(files):
+        raise InputError(output, "two outputs would be the same file")
+    if svg_dir is not None and not os.path.isdir(svg_dir):
+        raise InputError(svg_dir, "--svg-dir folder does not exist")
     with click.progressbar(length=1, label="editing", file=sys.stderr,
-                           hidden=quiet) as bar:
+                           hidden=quiet or not sys.stderr.isatty()) as bar:
         def progress(done: int, total: int) -> None:
             bar.length = total
             bar.update(1)
 
         outcome = api.edit_clip(clip, spec, None, max_residual_px, lenient, progress)
+    check = api.check_against_golden(outcome, golden, tol) if golden else None
+    if check is not None:
+        outcome.report["check"] = {k: check[k] for k in ("tol", "within_tolerance", "max",
+                                                          "rms", "worst")}
     failed = outcome.status != "ok"
     if not (failed and strict):
         api.write_text_output(outcome.bvh_text, output)
@@ -162,19 +197,106 @@ def edit(clip: str, spec: str, output: str, report_path: str | None, max_residua
             sys.stdout.write(text)
         else:
             api.write_text_output(text, report_path)
-    for line in outcome.warnings:
-        click.echo(f"sketchimo: warning: {line}", err=True)
+    if html_path:
+        api.write_text_output(api.html_page(outcome), html_path)
+    if svg_dir:
+        for i, picture in enumerate(api.edit_svgs(outcome)):
+            api.write_text_output(picture, os.path.join(svg_dir, f"edit-{i}.svg"))
+    _warn_lines(outcome.warnings, quiet)
     if not quiet:
-        for e in outcome.report["edits"]:
-            r = e["residual_px"]["after"]
-            click.echo(f"edit {e['edit']}: {e['target']['kind']} "
-                       f"{','.join(e['target']['joints'])} frames {e['range'][0]}-"
-                       f"{e['range'][1]}: residual mean {r['mean']:.3f} px, max "
-                       f"{r['max']:.3f} px, {e['status']}", err=True)
+        _summarise(outcome, verbose)
+        if check is not None:
+            from .report.diff import format_diff
+            click.echo(format_diff(check).rstrip(), err=True)
     if failed:
         click.echo(f"sketchimo: {outcome.status.replace('_', ' ')}"
                    + (" (no BVH written: --strict)" if strict else ""), err=True)
         sys.exit(3)
+    if check is not None and not check["within_tolerance"]:
+        sys.exit(1)
+
+
+def _warn_lines(lines: list[str], quiet: bool = False) -> None:
+    for line in lines:
+        click.echo(f"sketchimo: warning: {line}", err=True)
+
+
+def _summarise(outcome, verbose: bool) -> None:
+    for e in outcome.report["edits"]:
+        r = e["residual_px"]["after"]
+        click.echo(f"edit {e['edit']}: {e['target']['kind']} {','.join(e['target']['joints'])}"
+                   f" frames {e['range'][0]}-{e['range'][1]}: residual mean {r['mean']:.3f} px,"
+                   f" max {r['max']:.3f} px, {e['status']}", err=True)
+        if verbose:
+            solver = e["solver"]
+            times = outcome.report["timings"]["edits"][e["edit"]]
+            click.echo(f"  solver {solver['status']} ({solver['iterations']} iterations, "
+                       f"{solver['levels']} levels); moving {', '.join(e['moving_joints'])}; "
+                       f"contact drift {e['contact_drift']['max']:.4g}; ik {times['ik_s']:.3f}"
+                       f" s, fit {times['fit_s']:.3f} s, compile {times['compile_s']:.3f} s",
+                       err=True)
+
+
+@main.command()
+@click.argument("a", type=click.Path(dir_okay=True))
+@click.argument("b", type=click.Path(dir_okay=True))
+@click.option("--tol", type=float, default=None,
+              help="World-position tolerance in the clip's units (default 1e-4 of the "
+                   "skeleton height).")
+@click.option("--json", "as_json", is_flag=True, help="Print the comparison as JSON.")
+@click.option("--lenient", is_flag=True, help="Read the data lines when Frames: disagrees.")
+def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> None:
+    """Compare two clips' world joint positions (exit 0 within --tol, 1 over it, 2 when the
+    clips are not comparable)."""
+    from .report.diff import NotComparable, compare_motions, exit_code, format_diff
+
+    motion_a = api.load_motion(a, lenient=lenient)
+    motion_b = api.load_motion(b, lenient=lenient)
+    if tol is None:
+        tol = 1e-4 * motion_a.skeleton.height()
+    try:
+        result = compare_motions(motion_a, motion_b, tol, a, b)
+    except NotComparable as exc:
+        if as_json:
+            click.echo(json.dumps(exc.as_dict(), indent=2))
+        raise
+    click.echo(json.dumps(result, indent=2) if as_json else format_diff(result).rstrip())
+    sys.exit(exit_code(result))
+
+
+@main.command("batch")
+@click.argument("manifest_path", metavar="MANIFEST", type=click.Path(dir_okay=True))
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes (1: run the jobs in this process, one after another).")
+@click.option("--keep-going", is_flag=True, help="Run every job even after one fails.")
+@click.option("--dry-run", is_flag=True,
+              help="Check every job and build its sketch spaces; write nothing.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar or table on stderr.")
+def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool,
+                  quiet: bool) -> None:
+    """Run the edit jobs of a YAML manifest (stroke_specs/BATCH.md); print a JSON summary
+    (exit 1: a job failed; 2: a bad manifest, nothing run)."""
+    from . import batch as batch_mod
+
+    try:
+        manifest = batch_mod.load_manifest(manifest_path)
+    except batch_mod.ManifestError as exc:
+        for line in exc.lines():
+            click.echo(f"sketchimo: error: {line}", err=True)
+        sys.exit(2)
+    with click.progressbar(length=len(manifest.jobs), label="batch", file=sys.stderr,
+                           hidden=quiet) as bar:
+        def progress(done: int, total: int, result) -> None:
+            bar.update(1)
+
+        result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress)
+    for job in result.jobs:
+        for line in job.warnings:
+            click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)
+    if not quiet:
+        click.echo(batch_mod.summary_table(result), err=True, nl=False)
+    sys.stdout.write(batch_mod.summary_json_text(result))
+    sys.exit(result.exit_code)
 
 
 if __name__ == "__main__":

@@ -409,6 +409,10 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
     res_after = _residuals(plan, placed, problem.goals)
     height = sk.height()
     moved = np.linalg.norm(pos_after - positions_before, axis=2)
+    path_kind = target.kind in ("joint_path", "average_path")
+    per_frame = {"frames": [int(f) for f in frames],
+                 "residual_px": res_after.tolist() if path_kind else [],
+                 "displacement": moved[frames].max(axis=1).tolist()}
     drift = 0.0
     for c in problem.contacts:
         span = slice(c.first, c.last + 1)
@@ -434,6 +438,8 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
                           for c in problem.contacts],
         "contact_drift": {"max": drift, "of_height": drift / height},
         "limit_violations": limit_report(problem, before, after),
+        "edited_px": placed.px.tolist(),
+        "per_frame": per_frame,
         **({"brush": brush_report(plan, problem.goals, placed.points, before.frame_time)}
            if plan.edit.brush.kind != "line" else {}),
     }
