@@ -235,10 +235,13 @@ def edit_svgs(outcome: EditOutcome) -> list[str]:
 
 
 def check_against_golden(outcome: EditOutcome, golden: str | os.PathLike, tol: float) -> dict:
-    """Compare the edited motion with a golden BVH (world positions, file units)."""
+    """Compare the edited BVH, as it is written, with a golden BVH (world positions, file
+    units)."""
+    from .motion.bvh import parse_bvh
     from .report.diff import compare_motions
 
-    return compare_motions(outcome.run.motion, load_motion(golden), tol, "edited", str(golden))
+    written = parse_bvh(outcome.bvh_text.encode("utf-8", "surrogateescape"), "edited")
+    return compare_motions(written, load_motion(golden), tol, "edited", str(golden))
 
 
 def dry_run(clip: str | os.PathLike, spec_path: str | os.PathLike,

@@ -1,0 +1,159 @@
+"""The CLI's report and regression surface: diff, edit --check, --dry-run, --html, --svg-dir,
+batch over many jobs with a broken one, and byte-identical runs."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from sketchimo_cli.cli import main
+
+from .conftest import ROOT, SAMPLES
+
+EXAMPLES = sorted((ROOT / "stroke_specs" / "examples").glob("*.yaml"))
+SKETCHIMO = [sys.executable, "-m", "sketchimo_cli.cli"]
+
+
+def clip_of(spec: Path) -> Path:
+    return ROOT / re.search(r"sample_motions/[\w.-]+\.bvh", spec.read_text()).group(0)
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def edited(tmp_path_factory):
+    """One real edit with every output: BVH, report, HTML, SVGs."""
+    out = tmp_path_factory.mktemp("edited")
+    spec = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
+    result = run("edit", clip_of(spec), spec, "-o", out / "o.bvh", "--report", out / "r.json",
+                 "--html", out / "r.html", "--svg-dir", out, "-q")
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_diff_exit_codes(edited):
+    wave = SAMPLES / "wave.bvh"
+    same = run("diff", wave, wave)
+    assert same.exit_code == 0 and "within tolerance" in same.output
+    over = run("diff", wave, edited / "o.bvh", "--tol", "0.1", "--json")
+    assert over.exit_code == 1
+    result = json.loads(over.output)
+    assert not result["within_tolerance"] and result["worst"]["joint"].startswith("RightHand")
+    within = run("diff", wave, edited / "o.bvh", "--tol", "100")
+    assert within.exit_code == 0
+    other = run("diff", wave, SAMPLES / "walk.bvh")
+    assert other.exit_code == 2 and "not comparable" in other.output
+    assert "240 frames" in other.output and "300" in other.output
+
+
+def test_edit_check_against_golden(tmp_path, edited):
+    spec = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
+    ok = run("edit", clip_of(spec), spec, "-o", tmp_path / "a.bvh", "--check",
+             edited / "o.bvh", "--tol", "1e-6", "-q")
+    assert ok.exit_code == 0, ok.output
+    regression = run("edit", clip_of(spec), spec, "-o", tmp_path / "b.bvh", "--check",
+                     SAMPLES / "wave.bvh", "--tol", "0.1", "--report", tmp_path / "b.json",
+                     "-q")
+    assert regression.exit_code == 1
+    assert json.loads((tmp_path / "b.json").read_text())["check"]["within_tolerance"] is False
+    missing_tol = run("edit", clip_of(spec), spec, "-o", tmp_path / "c.bvh", "--check",
+                      SAMPLES / "wave.bvh")
+    assert missing_tol.exit_code == 2 and not (tmp_path / "c.bvh").exists()
+
+
+def test_dry_run_writes_nothing(tmp_path):
+    spec = ROOT / "stroke_specs" / "examples" / "jump_body_line.yaml"
+    result = run("edit", clip_of(spec), spec, "-o", tmp_path / "o.bvh", "--report",
+                 tmp_path / "r.json", "--dry-run")
+    assert result.exit_code == 0, result.output
+    assert list(tmp_path.iterdir()) == []
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(spec.read_text().replace("select: [Spine, Head]", "select: [Spine, Haed]"))
+    result = run("edit", clip_of(spec), bad, "--dry-run")
+    assert result.exit_code == 2 and "did you mean 'Head'" in result.output
+
+
+def test_html_is_self_contained_and_svgs_written(edited):
+    html = (edited / "r.html").read_text()
+    assert "<svg" in html and "wave_hand_path.yaml" in html
+    assert not re.search(r"(src|href)=\"(https?:)?//", html)
+    assert "http://" not in html.replace("http://www.w3.org/2000/svg", "")
+    svg = (edited / "edit-0.svg").read_text()
+    assert svg.startswith("<svg") and "stroke" in svg
+
+
+def test_report_has_sha256_versions_and_timings_under_one_key(edited):
+    report = json.loads((edited / "r.json").read_text())
+    assert report["schema_version"] == 1 and report["tool"]["name"] == "sketchimo"
+    assert len(report["inputs"]["clip_sha256"]) == 64
+    timing_keys = [k for k in _all_keys(report) if k.split(".")[-1].endswith("_s")]
+    assert timing_keys and all(k.startswith("timings") for k in timing_keys)
+
+
+def _all_keys(node, prefix=""):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield f"{prefix}{k}"
+            yield from _all_keys(v, f"{prefix}{k}.")
+    elif isinstance(node, list):
+        for item in node:
+            yield from _all_keys(item, prefix)
+
+
+def test_demo_twice_is_byte_identical(tmp_path):
+    """`make demo`'s edit, run twice from the command line: identical BVH and report."""
+    spec = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
+    outputs = []
+    for k in range(2):
+        bvh, rep = tmp_path / f"o{k}.bvh", tmp_path / f"r{k}.json"
+        subprocess.run(SKETCHIMO + ["edit", str(clip_of(spec)), str(spec), "-o", str(bvh),
+                                    "--report", str(rep), "-q"], check=True, cwd=ROOT)
+        report = json.loads(rep.read_text())
+        report.pop("timings")
+        report.pop("output")
+        outputs.append((bvh.read_bytes(), json.dumps(report, sort_keys=True)))
+    assert outputs[0] == outputs[1]
+
+
+def test_batch_of_twelve_jobs_with_a_broken_one(tmp_path):
+    """>= 12 jobs (sample motions x example specs), --jobs 2, one deliberately broken job:
+    a correct summary, exit 1, the broken job writes nothing, the others are all written."""
+    jobs = []
+    for spec in EXAMPLES:
+        name = spec.stem
+        shutil.copy(spec, tmp_path / f"{name}.yaml")
+        jobs.append({"clip": str(clip_of(spec)), "spec": f"{name}.yaml",
+                     "output": f"out/{name}.bvh", "report": f"out/{name}.json"})
+    while len(jobs) < 12:  # the same specs again, into other outputs
+        again = dict(jobs[len(jobs) % len(EXAMPLES)])
+        again["output"] = again["output"].replace(".bvh", f"-{len(jobs)}.bvh")
+        again["report"] = again["report"].replace(".json", f"-{len(jobs)}.json")
+        jobs.append(again)
+    broken = tmp_path / "broken.yaml"
+    broken.write_text(EXAMPLES[0].read_text().replace("frame: ", "frame: 9999 #", 1))
+    jobs.append({"clip": jobs[0]["clip"], "spec": "broken.yaml", "output": "out/broken.bvh"})
+    (tmp_path / "out").mkdir()
+    manifest = tmp_path / "batch.yaml"
+    manifest.write_text(yaml.safe_dump({"sketchimo_batch": 1, "max_residual_px": 100,
+                                        "jobs": jobs}))
+    proc = subprocess.run(SKETCHIMO + ["batch", str(manifest), "--jobs", "2", "--keep-going"],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 1, proc.stderr
+    summary = json.loads(proc.stdout)
+    statuses = [job["status"] for job in summary["jobs"]]
+    assert len(statuses) == len(jobs) >= 13
+    assert statuses[-1] == "error" and statuses[:-1] == ["ok"] * (len(jobs) - 1)
+    assert not (tmp_path / "out" / "broken.bvh").exists()
+    for job in jobs[:-1]:
+        assert (tmp_path / job["output"]).is_file()
+    assert "error" in proc.stderr  # the summary table names the failed job
