@@ -44,7 +44,7 @@ from pathlib import Path
 import jsonschema
 
 from .errors import InputError, SpecError
-from .spec.schema import _explain, _join, _line_of, _number, _read_yaml, _where
+from .spec.schema import _explain, _join, _line_of, _number, _read_yaml, raise_first_error
 
 __all__ = ["BATCH_VERSION", "STATUSES", "FAILED_STATUSES", "Job", "Manifest", "ManifestError",
            "JobResult", "BatchResult", "batch_schema", "load_manifest", "parse_manifest",
@@ -158,7 +158,7 @@ def parse_manifest(data: bytes | str, source: str = "<manifest>",
     overwrite."""
     try:
         tree, lines, root_line = _read_manifest_yaml(data, source)
-        _validate(tree, lines, root_line, source)
+        raise_first_error(_validator(), tree, lines, root_line, source, _explain_batch)
         _check_finite(tree, lines, source)
     except SpecError as exc:
         raise ManifestError([exc]) from None
@@ -228,21 +228,6 @@ def _explain_batch(error: jsonschema.ValidationError) -> tuple[str, str]:
                                           "world-position distance to the golden clip, in the "
                                           "clip's file units)")
     return _explain(error)
-
-
-def _validate(data, lines: dict[str, int], root_line: int, source: str) -> None:
-    """The first schema problem in file order (as spec.schema does for stroke specs)."""
-    errors = list(_validator().iter_errors(data))
-    if not errors:
-        return
-    typo_at = {tuple(e.absolute_path) for e in errors if e.validator == "additionalProperties"}
-    kept = [e for e in errors
-            if not (e.validator == "required" and tuple(e.absolute_path) in typo_at)]
-    explained = [_explain_batch(e) for e in kept]
-    order = sorted(range(len(explained)),
-                   key=lambda i: _line_of(lines, explained[i][0], root_line))
-    path, message = explained[order[0]]
-    raise SpecError(source, f"{_where(path)}: {message}", _line_of(lines, path, root_line))
 
 
 def _check_finite(tree: dict, lines: dict[str, int], source: str) -> None:

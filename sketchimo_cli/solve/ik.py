@@ -10,8 +10,8 @@ root translation u. The per-frame objective is a sum of squares
 
 with H the skeleton height and s_v a target vertex as shown in the sketch space (local
 transform and warp, Eq. 16-18). The normalisations make the paper's default weights behave:
-100 px of stroke error weighs like 1 radian of rotation at w_S / w_P = 10^4, a 0.1% of H
-contact slip like 1 px, and a 1-degree limit excess like 10 px.
+1 px of stroke error costs as much as 1 radian of rotation offset, and a 0.1%-of-H contact
+slip or a 0.1-degree limit excess as much as 10 px.
 The symbolic kernel is built once per layout (region, target kind, space) and cached.
 """
 

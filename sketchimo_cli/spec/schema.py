@@ -14,6 +14,7 @@ import functools
 import json
 import math
 import os
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
@@ -448,14 +449,22 @@ def _explain(error: jsonschema.ValidationError) -> tuple[str, str]:
 
 
 def _validate(data, lines: dict[str, int], root_line: int, source: str) -> None:
-    errors = list(_validator().iter_errors(data))
+    raise_first_error(_validator(), data, lines, root_line, source, _explain)
+
+
+def raise_first_error(validator: jsonschema.Draft202012Validator, data,
+                      lines: dict[str, int], root_line: int, source: str,
+                      explain: Callable[[jsonschema.ValidationError], tuple[str, str]]) -> None:
+    """Raise a SpecError for the first schema problem in file order, in plain words (the
+    stroke-spec and batch-manifest loaders share this)."""
+    errors = list(validator.iter_errors(data))
     if not errors:
         return
     # An unknown key next to a missing one is usually a typo of it: report the typo.
     typo_at = {tuple(e.absolute_path) for e in errors if e.validator == "additionalProperties"}
     kept = [e for e in errors
             if not (e.validator == "required" and tuple(e.absolute_path) in typo_at)]
-    explained = [_explain(e) for e in kept]
+    explained = [explain(e) for e in kept]
     # The first problem in file order; ties keep jsonschema's (schema-keyword) order.
     order = sorted(range(len(explained)),
                    key=lambda i: _line_of(lines, explained[i][0], root_line))
