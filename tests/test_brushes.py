@@ -113,21 +113,24 @@ def test_retime_changes_speed_and_keeps_the_path(name, weight):
         assert out_lines[f] == in_lines[f].rstrip("\r")
 
 
-def test_linearize_evens_out_the_steps():
-    motion = api.load_motion(SAMPLES / "walk.bvh")
-    text = brush_spec(motion, ["LeftShoulder", "LeftHand"], "LeftHand", 150, [120, 180],
-                      (0.3, 0.7), {"linearize": {"radius_px": 6}})
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_linearize_evens_out_the_steps(name):
+    motion = api.load_motion(clip_path(name))
+    _, chain, joint, t_c, frame_range, _ = CASES[name]
+    text = brush_spec(motion, chain, joint, t_c, frame_range, (0.3, 0.7),
+                      {"linearize": {"radius_px": 6}})
     run = run_brush(motion, text)
     plan = run.plans[0]
-    after = world_path(run.motion, "LeftHand", *plan.frame_range)
+    after = world_path(run.motion, joint, *plan.frame_range)
     assert brushed_runs(plan.brushed) and not plan.brushed[[0, -1]].any()
-    before = world_path(motion, "LeftHand", *plan.frame_range)
+    before = world_path(motion, joint, *plan.frame_range)
     along = arc_position(after, before)
+    original = arc_position(before, before)
     for lo, hi in brushed_runs(plan.brushed):
         steps = np.diff(along[lo:hi + 1])
         assert steps.max() <= 1.1 * steps.min(), steps
-    steps0 = brushed_steps(before, plan.brushed)
-    assert steps0.max() > 1.2 * steps0.min()  # the original was uneven
+        steps0 = np.diff(original[lo:hi + 1])
+        assert steps0.max() > 1.2 * steps0.min()  # the original was uneven there
 
 
 def test_smoothing_removes_noise_and_leaves_the_rest():

@@ -157,3 +157,31 @@ def test_batch_of_twelve_jobs_with_a_broken_one(tmp_path):
     for job in jobs[:-1]:
         assert (tmp_path / job["output"]).is_file()
     assert "error" in proc.stderr  # the summary table names the failed job
+
+
+REGRESSION = sorted((ROOT / "tests" / "specs").glob("*.yaml"))
+
+
+def _regression_clip(spec: Path) -> Path:
+    return ROOT.parent / "shared" / "mocap" / re.search(r"shared/mocap/([\w.-]+\.bvh)",
+                                                        spec.read_text()).group(1)
+
+
+@pytest.mark.parametrize("spec", [pytest.param(p, id=p.stem) for p in EXAMPLES + REGRESSION])
+def test_space_runs_on_every_example_and_real_clip_spec(tmp_path, spec):
+    clip = clip_of(spec) if spec in EXAMPLES else _regression_clip(spec)
+    if not clip.is_file():
+        pytest.skip(f"real clip not available: {clip} is absent")
+    out, svg = tmp_path / "space.json", tmp_path / "space.svg"
+    result = run("space", clip, spec, "-o", out, "--svg", svg)
+    assert result.exit_code == 0, result.output
+    spaces = json.loads(out.read_text())
+    assert [s["edit"] for s in spaces] == list(range(len(spaces))) and spaces
+    for space in spaces:
+        chosen = space["candidates"][space["chosen"]]
+        assert len(space["correspondence"]) == len(chosen["points_px"])
+        first, last = space["range"]
+        assert first <= space["frame"] <= last
+        if space["brush"] != "line":
+            assert len(space["brushed"]) == len(chosen["points_px"]) and any(space["brushed"])
+    assert svg.read_text().startswith("<svg")
