@@ -184,11 +184,14 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
             bar.update(1)
 
         outcome = api.edit_clip(clip, spec, None, max_residual_px, lenient, progress)
+    outcome.report["output"] = output
     check = api.check_against_golden(outcome, golden, tol) if golden else None
     if check is not None:
         outcome.report["check"] = {k: check[k] for k in ("tol", "within_tolerance", "max",
                                                           "rms", "worst")}
-    failed = outcome.status != "ok"
+        if not check["within_tolerance"] and outcome.status == "ok":
+            outcome.report["status"] = "regression"
+    failed = outcome.status not in ("ok", "regression")
     if not (failed and strict):
         api.write_text_output(outcome.bvh_text, output)
     if report_path:

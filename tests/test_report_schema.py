@@ -138,7 +138,7 @@ def test_example_report_validates(name):
 
 def test_reports_cover_each_brush_and_target_kind():
     kinds = {report_of(n)["edits"][0]["target"]["kind"] for n in RUNS}
-    brushes = {(b if isinstance(b := report_of(n)["edits"][0]["brush"], str) else b["kind"])
+    brushes = {report_of(n)["edits"][0]["brush"]["kind"]
                for n in RUNS}
     assert kinds == {"joint_path", "body_line", "average_path"}
     assert brushes == {"line", "retime", "linearize", "smooth"}
@@ -185,7 +185,7 @@ def test_schema_rejects_what_it_does_not_document():
     del report["timings"]
     assert errors(report)
     report = report_of("wave_hand_path")
-    report["status"] = "regression"
+    report["status"] = "diverged"
     assert errors(report)
     report = report_of("wave_hand_smooth")
     del report["edits"][0]["brush"]["energy"]

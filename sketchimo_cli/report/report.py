@@ -31,11 +31,12 @@ def build_report(run, skeleton, clip: str, spec: str, output: str | None,
     """The whole report of a run (see stroke_specs/report_v1.schema.json)."""
     edits = []
     for plan, rep in zip(run.plans, run.reports):
+        rep = dict(rep)
         entry = {"edit": plan.edit.index, "frame": plan.edit.frame, "camera": plan.camera.name,
                  "space": {"frame_joint": (skeleton.names[plan.space.frame_joint]
                                            if plan.space.frame_joint is not None else None),
                            "dynamic": plan.space.alpha},
-                 "brush": plan.edit.brush.kind, **rep}
+                 **rep, "brush": brush_entry(plan.edit.brush, rep.get("brush"))}
         entry["status"] = edit_status(rep, max_residual_px)
         edits.append(entry)
     statuses = [e["status"] for e in edits]
@@ -44,7 +45,9 @@ def build_report(run, skeleton, clip: str, spec: str, output: str | None,
         "schema_version": REPORT_SCHEMA_VERSION,
         "tool": {"name": "sketchimo", "version": __version__},
         "inputs": {"clip": clip, "clip_sha256": file_sha256(clip),
-                   "spec": spec, "spec_sha256": file_sha256(spec)},
+                   "spec": spec, "spec_sha256": file_sha256(spec),
+                   "clip_frames": run.motion.num_frames, "clip_frame_time": run.motion.frame_time,
+                   "clip_height": skeleton.height()},
         "output": output,
         "profile": run.profile.name,
         "contacts": [{"joint": skeleton.names[c.joint], "first": int(c.first),
@@ -55,6 +58,17 @@ def build_report(run, skeleton, clip: str, spec: str, output: str | None,
         "warnings": list(run.warnings),
         "timings": {"total_s": total_s, "edits": run.timings},
     }
+
+
+def brush_entry(brush, figures: dict | None) -> dict:
+    """The brush of an edit as the report shows it: its kind and parameters, and for
+    re-timing, linearize and smoothing what it did (solve.brushes.brush_report)."""
+    if brush.kind == "line":
+        return {"kind": "line", "level": brush.level}
+    out = dict(figures or {"kind": brush.kind, "radius_px": brush.radius_px})
+    if brush.kind == "linearize":
+        out.pop("weight", None)
+    return out
 
 
 def report_json(report: dict) -> str:

@@ -429,8 +429,8 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
             "per_vertex_after": res_after.tolist(),
         },
         "depth_change": {"max": float(np.max(np.abs(placed.depths - target.depths))),
-                         "max_of_height": float(np.max(np.abs(placed.depths - target.depths))
-                                                / height)},
+                         "of_height": float(np.max(np.abs(placed.depths - target.depths))
+                                            / height)},
         "max_joint_displacement": {"max": float(moved.max()),
                                    "of_height": float(moved.max() / height)},
         "moving_joints": [sk.names[j] for j in problem.moving],
