@@ -38,6 +38,8 @@ def check_output_path(output: str | os.PathLike, inputs: list[str | os.PathLike]
                       overwrite: bool = False) -> None:
     """Refuse to write over an input (unless asked) or into a folder that does not exist."""
     out = Path(output)
+    if out.is_dir():
+        raise InputError(str(output), "is a directory, not a file to write")
     for src in inputs:
         if not overwrite and out.exists() and Path(src).exists() and out.samefile(src):
             raise InputError(str(output), "output would overwrite an input (use --overwrite "

@@ -141,6 +141,7 @@ def svg_numbered(path: str, index: int) -> str:
 @click.option("--tol", type=float, default=None,
               help="Tolerance of --check, a world-position distance in the clip's units.")
 @click.option("--max-residual-px", type=float, default=3.0, show_default=True,
+              callback=lambda ctx, param, value: _non_negative(param, value),
               help="Exit 3 when an edit's max stroke residual stays over this.")
 @click.option("--strict", is_flag=True, help="Write no BVH when the exit code would be 3.")
 @click.option("--dry-run", is_flag=True,
@@ -171,8 +172,8 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         raise InputError("-o", "an output BVH is required (or use --dry-run)")
     files = [p for p in (output, report_path, html_path) if p and p != "-"]
     inputs = [clip, spec] + ([golden] if golden else [])
-    for path in files:
-        api.check_output_path(path, inputs, overwrite=overwrite)
+    for path in files:  # --overwrite lets only the edited BVH replace an input
+        api.check_output_path(path, inputs, overwrite=overwrite and path == output)
     if len(set(files)) != len(files):
         raise InputError(output, "two outputs would be the same file")
     if svg_dir is not None and not os.path.isdir(svg_dir):
@@ -217,6 +218,13 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         sys.exit(3)
     if check is not None and not check["within_tolerance"]:
         sys.exit(1)
+
+
+def _non_negative(param, value: float) -> float:
+    """A finite, non-negative number (NaN would silently turn the check off)."""
+    if value is None or not (value >= 0.0) or value == float("inf"):
+        raise click.BadParameter(f"must be a finite number >= 0, got {value}")
+    return value
 
 
 def _warn_lines(lines: list[str], quiet: bool = False) -> None:

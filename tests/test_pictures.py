@@ -9,6 +9,7 @@ self-containedness and byte-identical output for the same input.
 from __future__ import annotations
 
 import copy
+import math
 import re
 import xml.etree.ElementTree as ET
 
@@ -67,6 +68,20 @@ def _edit(width: int = 1920, height: int = 1080) -> dict:
     return edit
 
 
+def _wide_space(width: int = 1920, height: int = 1080) -> dict:
+    """`_space` with the chosen path and the stroke spread over most of the image width, so
+    no zoom inset is needed."""
+    space = _space(width, height)
+    sx = width / 1920
+    path = space["candidates"][1]["points_px"]
+    for i, p in enumerate(path):
+        p[0] = (100 + 200 * i) * sx  # 100..1700 of 1920
+    space["stroke_px"] = [[x, y - 40 * height / 1080] for x, y in path]
+    for item in space["correspondence"]:
+        item["stroke_px"] = space["stroke_px"][item["vertex"]]
+    return space
+
+
 def _report(after_max: tuple[float, ...] = (2.6, 5.5), threshold: float | None = None) -> dict:
     edits = []
     for i, mx in enumerate(after_max):
@@ -95,8 +110,24 @@ def _drawn(root: ET.Element) -> list[ET.Element]:
     return [el for el in root if el.tag != NS + "title"]
 
 
+def _full(root: ET.Element) -> ET.Element:
+    """The full view: the one top-level group drawing the camera image."""
+    views = [el for el in _drawn(root) if el.get("class") == "full-view"]
+    assert len(views) == 1
+    return views[0]
+
+
+def _zooms(root: ET.Element) -> list[ET.Element]:
+    """The zoom insets (top-level groups after the full view)."""
+    return [el for el in _drawn(root) if el.get("class") == "zoom"]
+
+
 def _groups(root: ET.Element, cls: str) -> list[ET.Element]:
-    return [g for g in root.iter(NS + "g") if g.get("class") == cls]
+    """Groups of a class, outside any zoom inset (the inset repeats the full view's drawing;
+    the tests of the inset look into it explicitly)."""
+    inside = {id(el) for z in _zooms(root) for el in z.iter()} if root.tag == NS + "svg" \
+        else set()
+    return [g for g in root.iter(NS + "g") if g.get("class") == cls and id(g) not in inside]
 
 
 def _texts(el: ET.Element) -> list[str]:
@@ -105,12 +136,22 @@ def _texts(el: ET.Element) -> list[str]:
 
 @pytest.mark.parametrize("size", [(1920, 1080), (640, 360)])
 def test_space_svg_has_the_camera_image_size(size):
-    root = _root(space_svg(_space(*size)))
+    # content filling the image: the canvas is the image
+    root = _root(space_svg(_wide_space(*size)))
     assert root.tag == NS + "svg"
     assert root.get("width") == str(size[0]) and root.get("height") == str(size[1])
     assert root.get("viewBox") == f"0 0 {size[0]} {size[1]}"
     frame = [r for r in root.iter(NS + "rect") if r.get("class") == "image-frame"]
     assert len(frame) == 1
+    # small content: the canvas grows by the zoom inset below, the full view keeps 0..w x 0..h
+    root = _root(space_svg(_space(*size)))
+    assert root.get("width") == str(size[0]) and float(root.get("height")) > size[1]
+    assert root.get("viewBox") == f"0 0 {size[0]} {root.get('height')}"
+    background = next(r for r in _full(root) if r.get("class") == "background")
+    assert (background.get("x"), background.get("y")) == ("0", "0")
+    assert (background.get("width"), background.get("height")) == (str(size[0]), str(size[1]))
+    assert len([r for r in _full(root).iter(NS + "rect") if r.get("class") == "image-frame"]) \
+        == 1
 
 
 def test_one_group_per_candidate_and_the_chosen_one_stands_out():
@@ -140,7 +181,7 @@ def test_candidate_styles_follow_their_kind():
 
 def test_stroke_is_drawn_last_with_a_start_dot():
     root = _root(space_svg(_space()))
-    last = _drawn(root)[-1]
+    last = list(_full(root))[-1]
     assert last.tag == NS + "g" and last.get("class") == "stroke"
     start = [c for c in last.iter(NS + "circle") if c.get("class") == "start"]
     assert len(start) == 1
@@ -232,7 +273,7 @@ def test_missing_optional_fields_still_draw():
     root = _root(space_svg(space))
     assert len(_groups(root, "candidate")) == 4
     assert all(g.get("data-chosen") == "false" for g in _groups(root, "candidate"))
-    assert _drawn(root)[-1].get("class") == "stroke"
+    assert list(_full(root))[-1].get("class") == "stroke"
     bare = _root(space_svg({"edit": 3, "candidates": [], "stroke_px": [[10, 10], [50, 60]]}))
     assert bare.get("viewBox").startswith("0 0 ")
 
@@ -253,8 +294,10 @@ def test_edit_svg_layout():
     view = root.get("viewBox").split()
     assert view[:3] == ["0", "0", "1920"] and float(view[3]) > 1080
     assert root.get("height") == view[3]
-    classes = [el.get("class") for el in _drawn(root)]
-    assert classes.index("original") < classes.index("edited") < classes.index("plot")
+    classes = [el.get("class") for el in _full(root)]
+    assert classes.index("original") < classes.index("edited")
+    top = [el.get("class") for el in _drawn(root)]
+    assert top.index("full-view") < top.index("plot")
     edited = _groups(root, "edited")[0]
     original = _groups(root, "original")[0]
     assert edited.get("stroke") != original.get("stroke")
@@ -293,6 +336,193 @@ def test_edit_svg_without_per_frame_figures():
     root = _root(edit_svg(edit))
     assert "no per-frame figures" in " ".join(_texts(root))
     assert _groups(root, "edited")
+
+
+def _focus_box(data: dict, keys: tuple[str, ...]) -> tuple[float, float, float, float]:
+    """The expected zoomed region: the box of the chosen target and `keys` polylines, padded
+    by 15% of its longer side on every side (x0, y0, width, height)."""
+    pts = list(data["candidates"][data["chosen"]]["points_px"])
+    for key in keys:
+        pts += data[key]
+    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    pad = 0.15 * max(max(xs) - min(xs), max(ys) - min(ys))
+    return (min(xs) - pad, min(ys) - pad, max(xs) - min(xs) + 2 * pad,
+            max(ys) - min(ys) + 2 * pad)
+
+
+def _rect(el: ET.Element) -> tuple[float, ...]:
+    return tuple(float(el.get(k)) for k in ("x", "y", "width", "height"))
+
+
+def _transform(el: ET.Element) -> tuple[float, float, float]:
+    m = re.fullmatch(r"translate\((\S+) (\S+)\) scale\((\S+)\)", el.get("transform"))
+    assert m, el.get("transform")
+    return float(m.group(1)), float(m.group(2)), float(m.group(3))
+
+
+def _zoom_parts(zoom: ET.Element) -> tuple[ET.Element, ET.Element, ET.Element]:
+    """The inset's clip rectangle, its clipped view group and the transformed content."""
+    clip = next(zoom.iter(NS + "clipPath"))
+    view = next(g for g in zoom.iter(NS + "g") if g.get("class") == "zoom-view")
+    content = next(g for g in view.iter(NS + "g") if g.get("class") == "zoom-content")
+    assert view.get("clip-path") == f"url(#{clip.get('id')})"
+    return next(clip.iter(NS + "rect")), view, content
+
+
+@pytest.mark.parametrize("which", ["space", "edit"])
+def test_zoom_inset_when_the_content_is_small(which):
+    data = _space() if which == "space" else _edit()
+    root = _root(space_svg(data) if which == "space" else edit_svg(data))
+    zooms = _zooms(root)
+    assert len(zooms) == 1
+    zoom = zooms[0]
+    top = [el.get("class") for el in _drawn(root)]
+    assert top.index("full-view") < top.index("zoom")
+    if which == "edit":
+        assert top.index("zoom") < top.index("plot")
+    # box 520 x 260 px: the panel is at most 0.6 of the image width (1152) and height (648)
+    assert zoom.get("data-placement") == "below" and zoom.get("data-scale") == "2.2"
+    texts = _texts(zoom)
+    assert texts[0] == "zoom x2.2: frames 116-124"
+    assert texts[1] == "image x 240-760, y 200-460 px"
+    clip, _, content = _zoom_parts(zoom)
+    px, py, pw, ph = _rect(clip)
+    assert py >= 1080 and px >= 0 and px + pw <= 1920
+    assert (pw, ph) == (pytest.approx(520 * 2.2, abs=0.01), pytest.approx(260 * 2.2, abs=0.01))
+    frame = next(r for r in zoom.iter(NS + "rect") if r.get("class") == "zoom-frame")
+    assert _rect(frame) == _rect(clip)
+    # the same drawing: stroke, edited and original targets, t_c rings
+    inner = [g.get("class") for g in content]
+    if which == "space":
+        assert sorted(int(g.get("data-index")) for g in content.iter(NS + "g")
+                      if g.get("class") == "candidate") == [0, 1, 2, 3]
+        assert list(content)[-1].get("class") == "stroke"
+    else:
+        assert inner.index("original") < inner.index("edited") < inner.index("stroke")
+        assert float(root.get("height")) == pytest.approx(
+            1080 + float(next(r for r in zoom if r.get("class") == "zoom-block").get("height"))
+            + math.ceil(max(0.4 * 1080, 18 * 19.0)), abs=0.01)
+    rings = [g for g in content.iter(NS + "g") if g.get("class") == "tc"]
+    assert rings and rings[-1].get("data-vertex") == "4"
+    assert _texts(rings[-1]) == ["t_c = 120"]
+
+
+@pytest.mark.parametrize("which", ["space", "edit"])
+def test_zoom_mark_matches_the_box_and_the_panel_shows_it(which):
+    data = _space() if which == "space" else _edit()
+    root = _root(space_svg(data) if which == "space" else edit_svg(data))
+    box = _focus_box(data, ("stroke_px",) if which == "space" else ("stroke_px", "edited_px"))
+    assert box == pytest.approx((240.0, 200.0, 520.0, 260.0))
+    marks = [r for r in _full(root).iter(NS + "rect") if r.get("class") == "zoom-mark"]
+    assert len(marks) == 1
+    assert _rect(marks[0]) == pytest.approx(box, abs=0.006)
+    assert marks[0].get("fill") == "none"
+    zoom = _zooms(root)[0]
+    assert zoom.get("data-box") == " ".join(f"{v:.2f}" for v in box)
+    clip, _, content = _zoom_parts(zoom)
+    tx, ty, s = _transform(content)
+    px, py, pw, ph = _rect(clip)
+    # the box's corners land on the panel's corners
+    assert tx + s * box[0] == pytest.approx(px, abs=0.01)
+    assert ty + s * box[1] == pytest.approx(py, abs=0.01)
+    assert tx + s * (box[0] + box[2]) == pytest.approx(px + pw, abs=0.01)
+    assert ty + s * (box[1] + box[3]) == pytest.approx(py + ph, abs=0.01)
+    # the mark lies under the drawing of the full view, the image frame under it
+    classes = [el.get("class") for el in _full(root)]
+    assert classes.index("image-frame") < classes.index("zoom-mark") < min(
+        i for i, c in enumerate(classes) if c in ("candidate", "original"))
+
+
+def test_zoom_inset_keeps_widths_and_marks_at_their_full_view_size():
+    root = _root(space_svg(_space()))
+    _, _, content = _zoom_parts(_zooms(root)[0])
+    s = _transform(content)[2]
+
+    def chosen_parts(el):
+        path = next(g for g in el.iter(NS + "g")
+                    if g.get("class") == "candidate" and g.get("data-chosen") == "true")
+        stroke = next(g for g in el.iter(NS + "g") if g.get("class") == "stroke")
+        tc = [g for g in el.iter(NS + "g") if g.get("class") == "tc"][-1]
+        seg = [float(ln.get("stroke-width")) for ln in path.iter(NS + "line")]
+        line = float(next(stroke.iter(NS + "polyline")).get("stroke-width"))
+        dot = float(next(c for c in stroke.iter(NS + "circle")
+                         if c.get("class") == "start").get("r"))
+        ring = float(next(tc.iter(NS + "circle")).get("r"))
+        font = float(next(tc.iter(NS + "text")).get("font-size"))
+        return seg + [line, dot, ring, font]
+
+    full, inset = chosen_parts(_full(root)), chosen_parts(content)
+    assert len(full) == len(inset) == 12
+    for a, b in zip(full, inset):
+        assert b * s == pytest.approx(a, rel=0.05, abs=0.02)
+    # the drawn positions are the image's: the inset's t_c ring is where the full view's is
+    ring = next([g for g in content.iter(NS + "g") if g.get("class") == "tc"][-1]
+                .iter(NS + "circle"))
+    assert (float(ring.get("cx")), float(ring.get("cy"))) == (500.0, 300.0)
+
+
+@pytest.mark.parametrize("size", [(1920, 1080), (640, 360)])
+def test_no_zoom_when_the_content_fills_the_image(size):
+    space = _wide_space(*size)
+    root = _root(space_svg(space))
+    assert not _zooms(root) and not list(root.iter(NS + "clipPath"))
+    assert not [r for r in root.iter(NS + "rect") if r.get("class") == "zoom-mark"]
+    edit = _edit(*size)
+    edit.update({k: space[k] for k in ("candidates", "stroke_px")})
+    edit["edited_px"] = [[x, y - 39.0 * size[1] / 1080]
+                         for x, y in space["candidates"][1]["points_px"]]
+    root = _root(edit_svg(edit))
+    assert not _zooms(root)
+    plot = _groups(root, "plot")[0]
+    assert float(next(plot.iter(NS + "rect")).get("y")) == size[1]  # the plot right below
+
+
+def test_tall_content_gets_its_inset_beside_the_image():
+    space = _space()
+    space["chosen"] = 0
+    space["candidates"][0]["points_px"] = [[900, 300], [930, 420], [910, 560]]
+    space["stroke_px"] = [[905, 305], [940, 430], [918, 555]]
+    root = _root(space_svg(space))
+    zoom = _zooms(root)[0]
+    assert zoom.get("data-placement") == "beside"
+    assert float(root.get("width")) > 1920 and root.get("height") == "1080"
+    clip, _, content = _zoom_parts(zoom)
+    px, py, pw, ph = _rect(clip)
+    assert px > 1920 and py + ph <= 1080
+    box = _focus_box(space, ("stroke_px",))
+    mark = next(r for r in _full(root).iter(NS + "rect") if r.get("class") == "zoom-mark")
+    assert _rect(mark) == pytest.approx(box, abs=0.006)
+    tx, ty, s = _transform(content)
+    assert s > 2.0 and s * box[3] == pytest.approx(ph, abs=0.01)
+    background = next(r for r in _full(root) if r.get("class") == "background")
+    assert (background.get("width"), background.get("height")) == ("1920", "1080")
+
+
+def test_a_tiny_target_is_zoomed_on_at_least_forty_pixels():
+    space = _space()
+    space["candidates"][1]["points_px"] = [[1000 + i, 500 + (i % 2)] for i in range(9)]
+    space["stroke_px"] = [[1000 + i, 499] for i in range(9)]
+    root = _root(space_svg(space))
+    zoom = _zooms(root)[0]
+    mark = next(r for r in _full(root).iter(NS + "rect") if r.get("class") == "zoom-mark")
+    x, y, w, h = _rect(mark)
+    assert (w, h) == (40.0, 40.0)
+    assert x + w / 2 == pytest.approx(1004.0) and y + h / 2 == pytest.approx(500.0)  # y 499..501
+    assert float(zoom.get("data-scale")) == pytest.approx(16.2)  # 0.6 * 1080 / 40, rounded down
+
+
+def test_zoom_stays_deterministic_with_distinct_clip_ids():
+    a, b = _space(), _space()
+    b["stroke_px"][0] = [310.0, 355.0]
+    svg_a, svg_b = space_svg(a), space_svg(b)
+    assert svg_a == space_svg(copy.deepcopy(a))
+    ids = [next(_root(svg).iter(NS + "clipPath")).get("id") for svg in (svg_a, svg_b)]
+    assert ids[0] != ids[1] and all(re.fullmatch(r"zoom-clip-[0-9a-f]{12}", i) for i in ids)
+    page = html_report(_report(), [edit_svg(_edit()), svg_b])
+    found = re.findall(r'<clipPath id="([^"]+)"', page)
+    assert len(found) == 2 and len(set(found)) == 2
+    for clip_id in found:
+        assert page.count(f'url(#{clip_id})') == 1
 
 
 def test_html_report_is_self_contained_and_holds_every_svg():

@@ -65,24 +65,47 @@ class Motion:
         frames = np.asarray(frames, dtype=int)
         raw = rotations.as_euler(order, degrees=True)
         proper = order[0] == order[2]
+        # Vectorised first pass: nearest to each frame's previous frame as it stood before;
+        # then, in order, redo only frames that still jump from the new previous frame.
+        prev = np.where(frames[:, None] > 0, self.values[np.maximum(frames - 1, 0)][:, cols],
+                        self.values[frames][:, cols])
+        out = nearest_equivalent_euler(raw, prev, proper)
+        index = {int(f): k for k, f in enumerate(frames)}
         for k, f in enumerate(frames):
-            ref = self.values[f - 1, cols] if f > 0 else self.values[f, cols]
-            self.values[f, cols] = nearest_equivalent_euler(raw[k], ref, proper)
+            before = index.get(int(f) - 1)
+            ref = out[before] if before is not None else prev[k]
+            if np.max(np.abs(out[k] - ref)) > CONTINUITY_CHECK_DEG:
+                out[k] = nearest_equivalent_euler(raw[k][None], ref[None], proper)[0]
+        self.values[np.ix_(frames, cols)] = out
+
+
+CONTINUITY_CHECK_DEG = 90.0  # a frame-to-frame change this large is re-checked against the
+# frame just written (an edit that turns a joint this much between frames is unheard of)
 
 
 def nearest_equivalent_euler(angles: np.ndarray, reference: np.ndarray,
                              proper: bool = False) -> np.ndarray:
-    """The Euler triple (degrees) equal as a rotation to `angles` and nearest to `reference`.
+    """The Euler triples (degrees, n x 3 or 3) equal as rotations to `angles` and nearest to
+    `reference`.
 
     Tries both solution branches ((a, b, c) and (a+180, 180-b, c+180) for Tait-Bryan orders,
     (a+180, -b, c+180) for proper ones like ZXZ), each angle shifted by whole turns.
     """
-    a, b, c = angles
-    second = np.array([a + 180.0, (-b if proper else 180.0 - b), c + 180.0])
-    best, best_cost = angles, np.inf
-    for cand in (np.asarray(angles, dtype=float), second):
-        shifted = cand + 360.0 * np.round((reference - cand) / 360.0)
-        cost = float(np.sum((shifted - reference) ** 2))
-        if cost < best_cost:
+    angles = np.asarray(angles, dtype=float)
+    reference = np.asarray(reference, dtype=float)
+    single = angles.ndim == 1
+    a = np.atleast_2d(angles)
+    ref = np.atleast_2d(reference)
+    second = np.stack([a[:, 0] + 180.0, (-a[:, 1] if proper else 180.0 - a[:, 1]),
+                       a[:, 2] + 180.0], axis=1)
+    best, best_cost = None, None
+    for cand in (a, second):
+        shifted = cand + 360.0 * np.round((ref - cand) / 360.0)
+        cost = np.sum((shifted - ref) ** 2, axis=1)
+        if best is None:
             best, best_cost = shifted, cost
-    return best
+        else:
+            better = cost < best_cost
+            best = np.where(better[:, None], shifted, best)
+            best_cost = np.where(better, cost, best_cost)
+    return best[0] if single else best

@@ -9,15 +9,23 @@ are drawn thicker where the joint moves faster, so timing is visible in a still 
 plot of the per-frame residual and joint displacement. `html_report` puts the figures and a
 pass/fail summary of a whole run on one page.
 
+With a real camera the target and the stroke often fill a small part of the image (a hand
+path 150 px wide in 1920x1080), too small in a page-wide figure to see whether the edited
+line lies on the stroke. Both pictures then add a zoom inset below or beside the full view:
+the same drawing of that region magnified (line widths and marks kept at their full-view
+size), labelled with its scale and frames, the region marked on the full view.
+
 Inputs are plain JSON-like dicts (what `sketchimo space` and the edit report write), so this
 module does not depend on the solver. Output is SVG text written directly (no dependencies),
 deterministic: the same dict gives byte-identical text, numbers are printed with two decimals
-and never in exponent notation. Pixel coordinates are used exactly as given: origin top-left,
-y down, in the camera image of size `resolution`.
+(a zoom scale with one) and never in exponent notation. Pixel coordinates are used exactly as
+given: origin top-left, y down, in the camera image of size `resolution`; canvas pixels
+0..w x 0..h are that image (the full view), any inset lies outside it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import textwrap
 from collections.abc import Iterable, Sequence
@@ -145,44 +153,52 @@ def _clip(text: str, max_chars: int) -> str:
 @dataclass(frozen=True)
 class _Style:
     """Sizes scaled with the image height: everything is specified for a 1080-pixel image and
-    scaled, with a floor so a 640x360 image stays legible."""
+    scaled, with a floor so a 640x360 image stays legible. `zoom` is the magnification of the
+    coordinates a drawing is placed under (the zoom inset): every size is divided by it, so
+    lines, dots, rings and labels come out as large as in the full view, not `zoom` times
+    larger."""
 
     unit: float
+    zoom: float = 1.0
+
+    def px(self, value: float) -> float:
+        """A size in full-view pixels as a size in the drawing's coordinates."""
+        return value / self.zoom
 
     @property
     def font(self) -> float:
         """Body text size (px)."""
-        return max(10.0, 19.0 * self.unit)
+        return self.px(max(10.0, 19.0 * self.unit))
 
     @property
     def small(self) -> float:
         """Secondary text size (px)."""
-        return max(9.0, 15.0 * self.unit)
+        return self.px(max(9.0, 15.0 * self.unit))
 
     @property
     def line(self) -> float:
         """Width of plain polylines."""
-        return max(1.2, 3.0 * self.unit)
+        return self.px(max(1.2, 3.0 * self.unit))
 
     @property
     def speed_min(self) -> float:
         """Width of a path segment at the slowest speed."""
-        return max(1.0, 1.5 * self.unit)
+        return self.px(max(1.0, 1.5 * self.unit))
 
     @property
     def speed_max(self) -> float:
         """Width of a path segment at the fastest speed."""
-        return max(3.5, 8.0 * self.unit)
+        return self.px(max(3.5, 8.0 * self.unit))
 
     @property
     def dot(self) -> float:
         """Radius of joint dots on body lines."""
-        return max(2.0, 4.5 * self.unit)
+        return self.px(max(2.0, 4.5 * self.unit))
 
     @property
     def ring(self) -> float:
         """Radius of the t_c ring."""
-        return max(5.0, 13.0 * self.unit)
+        return self.px(max(5.0, 13.0 * self.unit))
 
 
 def _style(height: float) -> _Style:
@@ -266,10 +282,11 @@ def _frames_of(cand: dict, data: dict, n: int) -> list[int | None] | None:
 # drawing primitives (each returns SVG lines)
 
 
-def _svg_open(width: float, height: float, view_h: float, title: str) -> list[str]:
+def _svg_open(width: float, height: float, title: str) -> list[str]:
+    """The root element of a `width` x `height` canvas (the image, plus any panels)."""
     return [
-        f'<svg xmlns="{SVG_NS}" width="{_dim(width)}" height="{_dim(view_h)}" '
-        f'viewBox="0 0 {_dim(width)} {_dim(view_h)}" font-family="{SANS}">',
+        f'<svg xmlns="{SVG_NS}" width="{_dim(width)}" height="{_dim(height)}" '
+        f'viewBox="0 0 {_dim(width)} {_dim(height)}" font-family="{SANS}">',
         f"<title>{_text(title)}</title>",
     ]
 
@@ -316,7 +333,8 @@ def _polyline_body(kind: str, points: list[Point | None], speed: list[float | No
     overlapping segments do not show as darker beads)."""
     out: list[str] = []
     if strong:  # a white halo under the strong target separates it from what lies beneath
-        halo = (st.speed_max if kind in PATH_KINDS and speed else st.line) + 4.0 * st.unit + 2
+        halo = ((st.speed_max if kind in PATH_KINDS and speed else st.line)
+                + st.px(4.0 * st.unit + 2))
         for run in _runs(points):
             if len(run) >= 2:
                 out.append(f'<polyline class="halo" points="{_pts_attr(run)}" fill="none" '
@@ -351,7 +369,7 @@ def _polyline_body(kind: str, points: list[Point | None], speed: list[float | No
             if p is not None:
                 out.append(f'<circle class="joint" cx="{_num(p[0])}" cy="{_num(p[1])}" '
                            f'r="{_num(r)}" fill="{colour}" '
-                           f'stroke="#ffffff" stroke-width="{_num(max(0.8, st.unit))}"/>')
+                           f'stroke="#ffffff" stroke-width="{_num(st.px(max(0.8, st.unit)))}"/>')
     elif len([p for p in points if p is not None]) == 1:  # a one-vertex path: a dot
         p = next(p for p in points if p is not None)
         out.append(f'<circle class="joint" cx="{_num(p[0])}" cy="{_num(p[1])}" '
@@ -360,9 +378,11 @@ def _polyline_body(kind: str, points: list[Point | None], speed: list[float | No
 
 
 def _tc_marker(points: list[Point | None], frames: list[int | None] | None, t_c: int | None,
-               width: float, height: float, st: _Style, strong: bool) -> list[str]:
+               bounds: tuple[float, float, float, float], st: _Style,
+               strong: bool) -> list[str]:
     """A ring at the vertex whose frame is t_c and the label "t_c = N" beside it, placed
-    inside the image (flipped left/down near the right/top border)."""
+    inside `bounds` (x0, y0, x1, y1: the image, or the zoomed region), flipped left/down
+    near its right/top border."""
     if t_c is None or frames is None:
         return []
     idx = next((i for i, f in enumerate(frames) if f == t_c and points[i] is not None), None)
@@ -373,25 +393,25 @@ def _tc_marker(points: list[Point | None], frames: list[int | None] | None, t_c:
     colour = TEXT if strong else MUTED_RING
     font = st.font if strong else st.small
     label = f"t_c = {t_c}"
-    gap = r + 3.0 * st.unit
+    gap = r + st.px(3.0 * st.unit)
     text_w = len(label) * 0.6 * font
     anchor, tx = "start", x + gap
-    if tx + text_w > width - 4:
+    if tx + text_w > bounds[2] - st.px(4):
         anchor, tx = "end", x - gap
     ty = y - gap
-    if ty - font < 4:
+    if ty - font < bounds[1] + st.px(4):
         ty = y + gap + font
     weight = "bold" if strong else "normal"
-    lw = max(1.5, (3.0 if strong else 2.0) * st.unit)
+    lw = st.px(max(1.5, (3.0 if strong else 2.0) * st.unit))
     return [
         f'<g class="tc" data-frame="{t_c}" data-vertex="{idx}">',
         f'<circle cx="{_num(x)}" cy="{_num(y)}" r="{_num(r)}" fill="none" stroke="#ffffff" '
-        f'stroke-width="{_num(lw + 3 * st.unit)}"/>',
+        f'stroke-width="{_num(lw + st.px(3 * st.unit))}"/>',
         f'<circle cx="{_num(x)}" cy="{_num(y)}" r="{_num(r)}" fill="none" stroke="{colour}" '
         f'stroke-width="{_num(lw)}"/>',
         f'<text x="{_num(tx)}" y="{_num(ty)}" font-size="{_num(font)}" font-weight="{weight}" '
         f'text-anchor="{anchor}" fill="{colour}" stroke="#ffffff" '
-        f'stroke-width="{_num(3 * st.unit + 1)}" paint-order="stroke" '
+        f'stroke-width="{_num(st.px(3 * st.unit + 1))}" paint-order="stroke" '
         f'stroke-linejoin="round">{_text(label)}</text>',
         "</g>",
     ]
@@ -401,7 +421,7 @@ def _stroke(points: list[Point | None], st: _Style, width_scale: float = 1.0) ->
     """The user's stroke: a red polyline with a dot at its start and an arrowhead at its
     end, so its direction is visible."""
     valid = [p for p in points if p is not None]
-    lw = max(1.5, 3.5 * st.unit) * width_scale
+    lw = st.px(max(1.5, 3.5 * st.unit)) * width_scale
     out = [f'<g class="stroke" stroke="{STROKE}" fill="none">']
     for run in _runs(points):
         if len(run) >= 2:
@@ -410,8 +430,8 @@ def _stroke(points: list[Point | None], st: _Style, width_scale: float = 1.0) ->
     if valid:
         sx, sy = valid[0]
         out.append(f'<circle class="start" cx="{_num(sx)}" cy="{_num(sy)}" '
-                   f'r="{_num(max(3.0, 7.0 * st.unit))}" fill="{STROKE}" stroke="#ffffff" '
-                   f'stroke-width="{_num(max(1.0, 1.5 * st.unit))}"/>')
+                   f'r="{_num(st.px(max(3.0, 7.0 * st.unit)))}" fill="{STROKE}" stroke="#ffffff" '
+                   f'stroke-width="{_num(st.px(max(1.0, 1.5 * st.unit)))}"/>')
     if len(valid) >= 2:
         tip = valid[-1]
         base = next((p for p in reversed(valid[:-1])
@@ -420,7 +440,7 @@ def _stroke(points: list[Point | None], st: _Style, width_scale: float = 1.0) ->
             dx, dy = tip[0] - base[0], tip[1] - base[1]
             norm = math.hypot(dx, dy)
             ux, uy = dx / norm, dy / norm
-            size = max(6.0, 16.0 * st.unit)
+            size = st.px(max(6.0, 16.0 * st.unit))
             bx, by = tip[0] - ux * size, tip[1] - uy * size
             left = (bx - uy * size * 0.5, by + ux * size * 0.5)
             right = (bx + uy * size * 0.5, by - ux * size * 0.5)
@@ -542,35 +562,182 @@ def _speed_note(speed_lim: tuple[float, float] | None) -> str:
 
 
 # --------------------------------------------------------------------------------------------
+# the zoom inset
+
+# The inset is drawn when the box around the chosen target and the stroke (and the edited
+# target) is under ZOOM_COVER of the image width and of its height: then the full view shows
+# it too small to judge whether the edited line lies on the stroke.
+ZOOM_COVER = 0.4
+ZOOM_PAD = 0.15  # margin around that box, as a fraction of its longer side
+ZOOM_MIN_SIDE = 40.0  # the zoomed region is at least this many image pixels on each side
+ZOOM_PANEL = 0.6  # the panel is at most this fraction of the image width (and height, below)
+ZOOM_MARK = "#3a3a3a"
+OFF_IMAGE = "#e2e2de"  # inside the panel but outside the camera image
+
+Box = tuple[float, float, float, float]  # x0, y0, width, height
+
+
+@dataclass(frozen=True)
+class _Zoom:
+    """Where the inset goes: the zoomed `box` of the image (image pixels), its `scale`, the
+    `panel` it is drawn into and the `block` of the canvas holding label and panel (both in
+    canvas pixels; "below" adds rows under the image, "beside" columns right of it)."""
+
+    box: Box
+    scale: float
+    placement: str
+    panel: Box
+    block: Box
+    title: str
+    region: str
+
+    @property
+    def extra_w(self) -> float:
+        return self.block[2] if self.placement == "beside" else 0.0
+
+    @property
+    def extra_h(self) -> float:
+        return self.block[3] if self.placement == "below" else 0.0
+
+
+def _zoom_box(polylines: Iterable[Sequence[Point | None]], width: float,
+              height: float) -> Box | None:
+    """The region to magnify: the bounding box of the points (clamped to the image), padded
+    by ZOOM_PAD of its longer side, at least ZOOM_MIN_SIDE on each side and moved inside the
+    image where it fits; None when no point is in the image or the points' box covers
+    ZOOM_COVER or more of the image width or height (then the full view is enough)."""
+    pts = [p for line in polylines for p in line if p is not None]
+    if not any(0 <= x <= width and 0 <= y <= height for x, y in pts):
+        return None
+    xs = [min(max(x, 0.0), width) for x, _ in pts]
+    ys = [min(max(y, 0.0), height) for _, y in pts]
+    cw, ch = max(xs) - min(xs), max(ys) - min(ys)
+    if cw >= ZOOM_COVER * width or ch >= ZOOM_COVER * height:
+        return None
+    pad = ZOOM_PAD * max(cw, ch)
+    bw, bh = max(cw + 2 * pad, ZOOM_MIN_SIDE), max(ch + 2 * pad, ZOOM_MIN_SIDE)
+    x0 = (min(xs) + max(xs)) / 2 - bw / 2
+    y0 = (min(ys) + max(ys)) / 2 - bh / 2
+    if bw <= width:
+        x0 = min(max(x0, 0.0), width - bw)
+    if bh <= height:
+        y0 = min(max(y0, 0.0), height - bh)
+    return x0, y0, bw, bh
+
+
+def _frames_text(data: dict) -> str:
+    rng = data.get("range")
+    if (isinstance(rng, (list, tuple)) and len(rng) == 2
+            and all(isinstance(r, int) and not isinstance(r, bool) for r in rng)):
+        return f": frames {rng[0]}-{rng[1]}"
+    return ""
+
+
+def _zoom_layout(data: dict, box: Box | None, width: float, height: float,
+                 st: _Style) -> _Zoom | None:
+    """The inset's place and scale: below the image (panel at most ZOOM_PANEL of the image
+    width and height) or beside it (at most ZOOM_PANEL of the width, the image height),
+    whichever shows the zoomed region larger once the whole SVG is fitted to a page width;
+    ties go below. The scale is rounded down to one decimal (it is printed in the label);
+    None when there is no box or the scale would not exceed 1."""
+    if box is None:
+        return None
+    bx, by, bw, bh = box
+    gap = max(8.0, 20.0 * st.unit)
+    font, small = st.font, st.small
+    title = "zoom x00.0" + _frames_text(data)
+    region = f"image x {_num(bx, 0)}-{_num(bx + bw, 0)}, y {_num(by, 0)}-{_num(by + bh, 0)} px"
+    label_h = font + 1.6 * small
+    label_w = max(len(title) * font, len(region) * small) * MONO_ADVANCE
+    s_below = min(ZOOM_PANEL * width / bw, ZOOM_PANEL * height / bh)
+    s_beside = min(ZOOM_PANEL * width / bw, (height - 2 * gap - label_h) / bh)
+    col_w = max(bw * s_beside, label_w) + 2 * gap
+    beside = s_beside > 0 and s_beside / (width + col_w) > s_below / width
+    scale = math.floor((s_beside if beside else s_below) * 10 + 1e-9) / 10
+    if scale <= 1.0:
+        return None
+    pw, ph = bw * scale, bh * scale
+    if beside:
+        col_w = max(pw, label_w) + 2 * gap
+        block = (width, 0.0, col_w, height)
+    else:
+        block = (0.0, height, width, 2 * gap + label_h + ph)
+    panel = (block[0] + gap, block[1] + gap + label_h, pw, ph)
+    return _Zoom(box, scale, "beside" if beside else "below", panel, block,
+                 f"zoom x{_num(scale, 1)}{_frames_text(data)}", region)
+
+
+def _zoom_mark(zoom: _Zoom | None, st: _Style) -> list[str]:
+    """The thin dashed rectangle on the full view around the zoomed region."""
+    if zoom is None:
+        return []
+    x, y, w, h = zoom.box
+    lw = max(1.0, 1.5 * st.unit)
+    return [f'<rect class="zoom-mark" x="{_num(x)}" y="{_num(y)}" width="{_num(w)}" '
+            f'height="{_num(h)}" fill="none" stroke="{ZOOM_MARK}" stroke-width="{_num(lw)}" '
+            f'stroke-dasharray="{_num(4 * lw)},{_num(2.5 * lw)}"/>']
+
+
+def _zoom_panel(zoom: _Zoom, scene: list[str], width: float, height: float,
+                st: _Style) -> list[str]:
+    """The inset: its label, and `scene` (drawn in image pixels with sizes divided by the
+    scale) placed by translate/scale onto the panel and clipped to it. The clip path's id
+    is a digest of what it clips, so several pictures inlined in one HTML page do not share
+    an id unless they are identical."""
+    bx, by, bw, bh = zoom.box
+    px, py, pw, ph = zoom.panel
+    s = zoom.scale
+    font, small = st.font, st.small
+    gap = max(8.0, 20.0 * st.unit)
+    lw = max(1.0, 1.5 * st.unit)
+    geometry = f"{_num(px)},{_num(py)},{_num(pw)},{_num(ph)},{_num(s, 1)}"
+    digest = hashlib.sha256("\n".join([geometry, *scene]).encode("utf-8")).hexdigest()[:12]
+    clip_id = f"zoom-clip-{digest}"
+    lx, ly = zoom.block[0] + gap, zoom.block[1] + gap + font
+    return [
+        f'<g class="zoom" data-scale="{_num(s, 1)}" data-placement="{zoom.placement}" '
+        f'data-box="{_num(bx)} {_num(by)} {_num(bw)} {_num(bh)}">',
+        f'<rect class="zoom-block" x="{_num(zoom.block[0])}" y="{_num(zoom.block[1])}" '
+        f'width="{_num(zoom.block[2])}" height="{_num(zoom.block[3])}" fill="#ffffff"/>',
+        f'<text class="zoom-label" x="{_num(lx)}" y="{_num(ly)}" font-family="{MONO}" '
+        f'font-size="{_num(font)}" font-weight="bold" fill="{TEXT}">{_text(zoom.title)}</text>',
+        f'<text class="zoom-region" x="{_num(lx)}" y="{_num(ly + 1.4 * small)}" '
+        f'font-family="{MONO}" font-size="{_num(small)}" fill="{TEXT}">'
+        f"{_text(zoom.region)}</text>",
+        f'<clipPath id="{clip_id}" clipPathUnits="userSpaceOnUse"><rect x="{_num(px)}" '
+        f'y="{_num(py)}" width="{_num(pw)}" height="{_num(ph)}"/></clipPath>',
+        f'<g class="zoom-view" clip-path="url(#{clip_id})">',
+        f'<rect x="{_num(px)}" y="{_num(py)}" width="{_num(pw)}" height="{_num(ph)}" '
+        f'fill="{OFF_IMAGE}"/>',
+        f'<g class="zoom-content" transform="translate({_num(px - bx * s)} {_num(py - by * s)}) '
+        f'scale({_num(s, 1)})">',
+        f'<rect class="background" x="0" y="0" width="{_dim(width)}" height="{_dim(height)}" '
+        f'fill="{BACKGROUND}"/>',
+        *scene,
+        "</g>",
+        "</g>",
+        f'<rect class="zoom-frame" x="{_num(px)}" y="{_num(py)}" width="{_num(pw)}" '
+        f'height="{_num(ph)}" fill="none" stroke="{ZOOM_MARK}" stroke-width="{_num(lw)}"/>',
+        "</g>",
+    ]
+
+
+# --------------------------------------------------------------------------------------------
 # public pictures
 
 
-def space_svg(space: dict) -> str:
-    """One edit's sketch space as the camera saw it, as SVG text.
-
-    The picture is the camera image (`resolution`, viewBox 0 0 w h, pixel coordinates as
-    given). Every candidate is a group `<g class="candidate">` drawn in a muted grey-blue, the
-    chosen one in strong blue over a white halo and last of them; body lines carry joint
-    dots, relational lines are dashed, joint and average paths are per-segment lines whose
-    width grows with the joint's speed (1.5..8 px at 1080 px over that path's own
-    min..max speed), so the timing the paper shows by thickness is visible here too. Path
-    candidates get a ring at their t_c vertex labelled "t_c = N". A legend in the emptiest
-    corner names edit, camera, space, range and each candidate's kind, joints and cost. The
-    stroke (red, dot at its start, arrow at its end) is drawn last, on top of everything.
-    """
-    width, height = _resolution(space)
-    st = _style(height)
+def _space_scene(space: dict, bounds: tuple[float, float, float, float],
+                 st: _Style) -> tuple[list[str], list[str]]:
+    """What `space_svg` draws of a space, in image pixels: the candidates (the chosen one
+    last), the correspondence ties and the t_c rings; and, apart, the stroke (drawn over
+    the legend in the full view). `bounds` (x0, y0, x1, y1) keeps the t_c labels inside."""
     t_c = _t_c(space)
     cands = _candidates(space)
     chosen = _chosen(space)
-    out = _svg_open(width, height, height, f"sketch space of edit {space.get('edit', '?')}")
-    out += _image_frame(width, height, st)
-
-    legend = _header_lines(space, "edit")
     rings: list[str] = []
     order = [i for i in range(len(cands)) if i != chosen] + ([chosen] if chosen is not None
                                                                else [])
-    drawn: dict[int, list[str]] = {}
+    out: list[str] = []
     for i in order:
         cand = cands[i]
         kind = str(cand.get("kind", ""))
@@ -579,18 +746,23 @@ def space_svg(space: dict) -> str:
         lim = _speed_range(speed)
         strong = i == chosen
         colour = CHOSEN if strong else MUTED
-        body = [f'<g class="candidate" data-index="{i}" data-kind="{_attr(kind)}" '
-                f'data-joints="{_attr(_joints_label(cand.get("joints")))}" '
-                f'data-chosen="{"true" if strong else "false"}" stroke="{colour}">']
-        body += _polyline_body(kind, pts, speed, lim, colour, st, strong)
-        body.append("</g>")
-        drawn[i] = body
+        out.append(f'<g class="candidate" data-index="{i}" data-kind="{_attr(kind)}" '
+                   f'data-joints="{_attr(_joints_label(cand.get("joints")))}" '
+                   f'data-chosen="{"true" if strong else "false"}" stroke="{colour}">')
+        out += _polyline_body(kind, pts, speed, lim, colour, st, strong)
+        out.append("</g>")
         if kind in PATH_KINDS:
-            ring = _tc_marker(pts, _frames_of(cand, space, len(pts)), t_c, width, height, st,
-                              strong)
+            ring = _tc_marker(pts, _frames_of(cand, space, len(pts)), t_c, bounds, st, strong)
             rings = rings + ring if strong else ring + rings  # the chosen ring last
-    for i in order:
-        out += drawn[i]
+    out += _correspondence(space, cands, chosen, st)
+    out += rings
+    return out, _stroke(_points(space.get("stroke_px")), st)
+
+
+def _space_legend(space: dict) -> list[_LegendLine]:
+    cands = _candidates(space)
+    chosen = _chosen(space)
+    legend = _header_lines(space, "edit")
     for i, cand in enumerate(cands):
         kind = str(cand.get("kind", ""))
         lim = _speed_range(_floats(cand.get("speed"), len(_points(cand.get("points_px")))))
@@ -601,16 +773,58 @@ def space_svg(space: dict) -> str:
         legend.append(_LegendLine("no candidates"))
     legend.append(_LegendLine("stroke (dot = start, arrow = end); path width ~ joint speed",
                               swatch=STROKE))
+    return legend
 
-    out += _correspondence(space, cands, chosen, st)
-    out += rings
-    # the legend avoids the stroke and the chosen target four times as hard as the others
-    strong = [_points(space.get("stroke_px"))]
+
+def space_svg(space: dict) -> str:
+    """One edit's sketch space as the camera saw it, as SVG text.
+
+    The full view is the camera image (`resolution`, canvas pixels 0..w x 0..h are image
+    pixels as given), a group `<g class="full-view">`. Every candidate is a group
+    `<g class="candidate">` drawn in a muted grey-blue, the chosen one in strong blue over a
+    white halo and last of them; body lines carry joint dots, relational lines are dashed,
+    joint and average paths are per-segment lines whose width grows with the joint's speed
+    (1.5..8 px at 1080 px over that path's own min..max speed), so the timing the paper
+    shows by thickness is visible here too. Path candidates get a ring at their t_c vertex
+    labelled "t_c = N". A legend in the emptiest corner names edit, camera, space, range and
+    each candidate's kind, joints and cost. The stroke (red, dot at its start, arrow at its
+    end) is drawn last in the full view, on top of everything.
+
+    When the chosen target and the stroke lie in a small part of the image (under 40% of
+    its width and of its height), a zoom inset `<g class="zoom">` follows the full view,
+    below or right of it (the canvas grows; the full view keeps its coordinates): the same
+    drawing of that region, padded, magnified with aspect kept and clipped to the panel, with
+    line widths and marks at their full-view size, labelled "zoom xS: frames A-B"; a thin
+    dashed rectangle `zoom-mark` on the full view marks the region.
+    """
+    width, height = _resolution(space)
+    st = _style(height)
+    cands = _candidates(space)
+    chosen = _chosen(space)
+    focus = [_points(space.get("stroke_px"))]
     if chosen is not None:
-        strong.append(_points(cands[chosen].get("points_px")))
+        focus.append(_points(cands[chosen].get("points_px")))
+    zoom = _zoom_layout(space, _zoom_box(focus, width, height), width, height, st)
+    extra_w = zoom.extra_w if zoom else 0.0
+    extra_h = zoom.extra_h if zoom else 0.0
+    out = _svg_open(width + extra_w, height + extra_h,
+                    f"sketch space of edit {space.get('edit', '?')}")
+    out.append('<g class="full-view">')
+    out += _image_frame(width, height, st)
+    out += _zoom_mark(zoom, st)
+    under, stroke = _space_scene(space, (0.0, 0.0, width, height), st)
+    out += under
+    # the legend avoids the stroke and the chosen target four times as hard as the others
     muted = [_points(c.get("points_px")) for i, c in enumerate(cands) if i != chosen]
-    out += _legend(legend, width, height, st, _dense(muted, st) + _dense(strong, st) * 4)
-    out += _stroke(_points(space.get("stroke_px")), st)
+    out += _legend(_space_legend(space), width, height, st,
+                   _dense(muted, st) + _dense(focus, st) * 4)
+    out += stroke
+    out.append("</g>")
+    if zoom is not None:
+        bx, by, bw, bh = zoom.box
+        z_under, z_stroke = _space_scene(space, (bx, by, bx + bw, by + bh),
+                                         _Style(st.unit, zoom.scale))
+        out += _zoom_panel(zoom, z_under + z_stroke, width, height, st)
     out.append("</svg>")
     return "\n".join(out) + "\n"
 
@@ -623,8 +837,8 @@ def _correspondence(space: dict, cands: list[dict], chosen: int | None,
         return []
     pts = _points(cands[chosen].get("points_px"))
     out = [f'<g class="correspondence" stroke="{TEXT}" stroke-opacity="0.35" '
-           f'stroke-width="{_num(max(0.8, 1.2 * st.unit))}" '
-           f'stroke-dasharray="{_num(3 * st.unit + 1)},{_num(3 * st.unit + 1)}">']
+           f'stroke-width="{_num(st.px(max(0.8, 1.2 * st.unit)))}" '
+           f'stroke-dasharray="{_num(st.px(3 * st.unit + 1))},{_num(st.px(3 * st.unit + 1))}">']
     for item in corr:
         if not isinstance(item, dict):
             continue
@@ -639,19 +853,11 @@ def _correspondence(space: dict, cands: list[dict], chosen: int | None,
     return out if len(out) > 2 else []
 
 
-def edit_svg(edit: dict) -> str:
-    """One edit as SVG text: the camera view with the original chosen target (muted), the
-    stroke (translucent red) and the edited target (strong, on top; paths thicker where
-    faster, from `edited_speed`, on one speed scale shared with the original so re-timing
-    shows as a change of width), t_c marked on both; below the image a panel with a caption
-    of the residual before/after (mean/max, px) and a line plot over the range of the
-    per-frame stroke residual (px, left axis, red) and the maximum joint displacement (file
-    units, right axis, blue), with axis labels, t_c and min/max annotations.
-
-    The SVG is as wide as the camera image and taller by the panel; y in 0..h is the image.
-    """
-    width, height = _resolution(edit)
-    st = _style(height)
+def _edit_scene(edit: dict, bounds: tuple[float, float, float, float],
+                st: _Style) -> list[str]:
+    """What `edit_svg` draws of an edit over the image, in image pixels: the original target
+    (muted), the edited one (strong), the stroke over both and the t_c rings. `bounds`
+    (x0, y0, x1, y1) keeps the t_c labels inside."""
     t_c = _t_c(edit)
     cands = _candidates(edit)
     chosen = _chosen(edit)
@@ -663,13 +869,7 @@ def edit_svg(edit: dict) -> str:
     speed = _floats(cand.get("speed"), len(original))
     edited_speed = _floats(edit.get("edited_speed"), len(edited))
     lim = _speed_range(speed, edited_speed)
-    panel_h = math.ceil(max(0.4 * height, 18.0 * st.font))
-    out = _svg_open(width, height, height + panel_h, f"edit {edit.get('edit', '?')}")
-    out += _image_frame(width, height, st)
-
-    joints = f"{kind or '?'} {_joints_label(cand.get('joints'))}"
-    out.append(f'<g class="original" data-kind="{_attr(kind)}" stroke="{MUTED}" '
-               f'opacity="0.75">')
+    out = [f'<g class="original" data-kind="{_attr(kind)}" stroke="{MUTED}" opacity="0.75">']
     out += _polyline_body(kind, original, speed, lim, MUTED, st, strong=False)
     out.append("</g>")
     out.append(f'<g class="edited" data-kind="{_attr(kind)}" stroke="{CHOSEN}">')
@@ -679,10 +879,51 @@ def edit_svg(edit: dict) -> str:
     # the blue one; where it did not, the two visibly part
     out += _stroke(_points(edit.get("stroke_px")), st, width_scale=0.6)
     if kind in PATH_KINDS:
-        out += _tc_marker(original, frames, t_c, width, height, st, strong=False)
+        out += _tc_marker(original, frames, t_c, bounds, st, strong=False)
         edited_frames = frames if frames is not None and len(edited) == len(original) else None
-        out += _tc_marker(edited, edited_frames, t_c, width, height, st, strong=True)
+        out += _tc_marker(edited, edited_frames, t_c, bounds, st, strong=True)
+    return out
 
+
+def edit_svg(edit: dict) -> str:
+    """One edit as SVG text: the camera view with the original chosen target (muted), the
+    stroke (translucent red) and the edited target (strong, on top; paths thicker where
+    faster, from `edited_speed`, on one speed scale shared with the original so re-timing
+    shows as a change of width), t_c marked on both; below the image a panel with a caption
+    of the residual before/after (mean/max, px) and a line plot over the range of the
+    per-frame stroke residual (px, left axis, red) and the maximum joint displacement (file
+    units, right axis, blue), with axis labels, t_c and min/max annotations.
+
+    The canvas pixels 0..w x 0..h are the image, a group `<g class="full-view">`. When the
+    original and edited targets and the stroke lie in a small part of the image, a zoom
+    inset as in `space_svg` (the same drawing magnified, "zoom xS: frames A-B", the region
+    marked on the full view) lies between the image and the plot or right of the image;
+    otherwise the plot is right below the image.
+    """
+    width, height = _resolution(edit)
+    st = _style(height)
+    cands = _candidates(edit)
+    chosen = _chosen(edit)
+    cand = cands[chosen] if chosen is not None else {}
+    kind = str(cand.get("kind", ""))
+    original = _points(cand.get("points_px"))
+    edited = _points(edit.get("edited_px"))
+    stroke = _points(edit.get("stroke_px"))
+    speed = _floats(cand.get("speed"), len(original))
+    edited_speed = _floats(edit.get("edited_speed"), len(edited))
+    zoom = _zoom_layout(edit, _zoom_box([original, edited, stroke], width, height), width,
+                        height, st)
+    extra_w = zoom.extra_w if zoom else 0.0
+    extra_h = zoom.extra_h if zoom else 0.0
+    panel_h = math.ceil(max(0.4 * height, 18.0 * st.font))
+    out = _svg_open(width + extra_w, height + extra_h + panel_h,
+                    f"edit {edit.get('edit', '?')}")
+    out.append('<g class="full-view">')
+    out += _image_frame(width, height, st)
+    out += _zoom_mark(zoom, st)
+    out += _edit_scene(edit, (0.0, 0.0, width, height), st)
+
+    joints = f"{kind or '?'} {_joints_label(cand.get('joints'))}"
     legend = _header_lines(edit, "edit")
     legend += [_LegendLine(f"original {joints}{_speed_note(_speed_range(speed))}", swatch=MUTED,
                            dashed=kind == "relational_line"),
@@ -692,9 +933,13 @@ def edit_svg(edit: dict) -> str:
                            + ("; path width ~ joint speed, one scale" if kind in PATH_KINDS
                               else ""), swatch=STROKE)]
     out += _legend(legend, width, height, st,
-                   _dense([original], st)
-                   + _dense([edited, _points(edit.get("stroke_px"))], st) * 4)
-    out += _plot_panel(edit, width, height, panel_h, st)
+                   _dense([original], st) + _dense([edited, stroke], st) * 4)
+    out.append("</g>")
+    if zoom is not None:
+        bx, by, bw, bh = zoom.box
+        scene = _edit_scene(edit, (bx, by, bx + bw, by + bh), _Style(st.unit, zoom.scale))
+        out += _zoom_panel(zoom, scene, width, height, st)
+    out += _plot_panel(edit, width, height + extra_h, panel_h, st)
     out.append("</svg>")
     return "\n".join(out) + "\n"
 

@@ -29,7 +29,7 @@ def edit_status(edit_report: dict, max_residual_px: float) -> str:
 def build_report(run, skeleton, clip: str, spec: str, output: str | None,
                  max_residual_px: float, total_s: float) -> dict:
     """The whole report of a run (see stroke_specs/report_v1.schema.json)."""
-    edits = []
+    edits, warnings = [], list(run.warnings)
     for plan, rep in zip(run.plans, run.reports):
         rep = dict(rep)
         entry = {"edit": plan.edit.index, "frame": plan.edit.frame, "camera": plan.camera.name,
@@ -38,6 +38,12 @@ def build_report(run, skeleton, clip: str, spec: str, output: str | None,
                            "dynamic": plan.space.alpha},
                  **rep, "brush": brush_entry(plan.edit.brush, rep.get("brush"))}
         entry["status"] = edit_status(rep, max_residual_px)
+        if entry["status"] == "residual_over_limit":
+            warnings.append(f"{plan.edit.path}: stroke not reached: max residual "
+                            f"{rep['residual_px']['after']['max']:.1f} px > "
+                            f"{max_residual_px:g} px")
+        elif entry["status"] == "solver_failed":
+            warnings.append(f"{plan.edit.path}: IPOPT failed ({rep['solver']['status']})")
         edits.append(entry)
     statuses = [e["status"] for e in edits]
     overall = next((s for s in ("solver_failed", "residual_over_limit") if s in statuses), "ok")
@@ -55,7 +61,7 @@ def build_report(run, skeleton, clip: str, spec: str, output: str | None,
         "max_residual_px": max_residual_px,
         "status": overall,
         "edits": edits,
-        "warnings": list(run.warnings),
+        "warnings": warnings,
         "timings": {"total_s": total_s, "edits": run.timings},
     }
 

@@ -35,6 +35,8 @@ def brush_goals(plan: EditPlan) -> BrushGoals:
         if target.kind == "body_line":
             return BrushGoals(plan.stroke_targets, target.depths)
         first, last = plan.frame_range
+        if last - first < 2:  # edited directly (no displacement map): the stroke as drawn
+            return BrushGoals(plan.stroke_targets, target.depths)
         ease = ease_in_out(target.frames, first, last)[:, None]
         return BrushGoals(target.px + ease * (plan.stroke_targets - target.px), target.depths)
     points = target.points

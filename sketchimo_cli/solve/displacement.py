@@ -11,19 +11,25 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import BSpline
 
+LEVEL1_SPACING_S = 16 / 60  # knot spacing of level 1 on long ranges (level 3: 4 frames at 60 fps)
 RIDGE = 1e-8  # keeps under-determined fits (few constrained frames) well posed
 # Weight of the map's own second differences in the fit, at 60 fps: attenuates the jaggies of
 # a hand-drawn stroke (a 67 ms wiggle to 1/9) while 330 ms shapes pass at 98%. It scales with
 # (fps / 60)^4 so the cut-off stays the same in seconds at any frame rate.
 CURVATURE_PENALTY_60FPS = 2.0
+SHORT_RANGE_S = 0.25     # seconds: ranges shorter than this are fitted without damping
 EASE_SHARE = 0.1         # of the range: goals ease in over this share at each end ...
 EASE_MIN = 3.0           # ... and over at least this many frames
 
 
-def level_intervals(level: int, first: int, last: int) -> int:
-    """Knot intervals at a level: 8 at level 1, doubling per level, at most one per frame
-    (never under 4, the fewest that leave one interior basis function)."""
-    return max(4, min(2 ** (level + 2), last - first))
+def level_intervals(level: int, first: int, last: int, fps: float = 60.0) -> int:
+    """Knot intervals at a level: at least 2^(h+2) (8 at level 1, doubling per level) and at
+    least one per LEVEL1_SPACING_S / 2^(h-1) seconds (so a long range keeps the detail a short
+    one has), at most one per frame, never under 4 (the fewest that leave one interior basis
+    function)."""
+    span = last - first
+    spacing = max(LEVEL1_SPACING_S / 2 ** (level - 1) * fps, 1.0)
+    return max(4, min(max(2 ** (level + 2), int(np.ceil(span / spacing))), span))
 
 
 def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> np.ndarray:
@@ -42,24 +48,25 @@ def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> n
 
 
 def fit_displacement(frames: np.ndarray, values: np.ndarray, first: int, last: int,
-                     level: int, fps: float = 60.0, smooth: bool = True) -> np.ndarray:
-    """Penalised least-squares level-`level` map through per-frame displacements (n x d) at
+                     intervals: int, fps: float = 60.0, smooth: bool = True) -> np.ndarray:
+    """Penalised least-squares map (`intervals` knot intervals) through displacements (n x d) at
     `frames`, plus (when `smooth`) the curvature penalty on its second differences over the
     range; returns the map's coefficients (m x d)."""
-    intervals = level_intervals(level, first, last)
     basis = basis_matrix(frames, first, last, intervals)
     dense = basis_matrix(np.arange(first, last + 1), first, last, intervals)
     curvature = np.diff(dense, 2, axis=0)
-    penalty = CURVATURE_PENALTY_60FPS * (fps / 60.0) ** 4 if smooth else 0.0
+    # Ranges shorter than a few cut-off periods have no jaggies to damp: fit them freely.
+    short = (last - first) < SHORT_RANGE_S * fps
+    penalty = CURVATURE_PENALTY_60FPS * (fps / 60.0) ** 4 if smooth and not short else 0.0
     lhs = basis.T @ basis + penalty * curvature.T @ curvature \
         + RIDGE * np.eye(basis.shape[1])
     return np.linalg.solve(lhs, basis.T @ values)
 
 
 def evaluate_displacement(coefficients: np.ndarray, frames: np.ndarray, first: int, last: int,
-                          level: int) -> np.ndarray:
+                          intervals: int) -> np.ndarray:
     """The map at frames (n x d): exactly zero at and outside the range's end frames."""
-    basis = basis_matrix(frames, first, last, level_intervals(level, first, last))
+    basis = basis_matrix(frames, first, last, intervals)
     return basis @ coefficients
 
 
@@ -73,6 +80,7 @@ def ease_in_out(frames: np.ndarray, first: int, last: int,
     for an offset that grows linearly from them (the arc-length correspondence drifts), which
     would make a velocity pop at the range boundary. Easing the goal in keeps the edit C1.
     """
-    width = max(EASE_MIN, share * (last - first))
+    span = last - first
+    width = max(share * span, min(EASE_MIN, span / 4.0))  # short ranges: ease over a quarter
     dist = np.minimum(frames - first, last - frames) / width
     return np.sin(0.5 * np.pi * np.clip(dist, 0.0, 1.0)) ** 2

@@ -125,6 +125,9 @@ class EditProblem:
                        sk.height()]
         self.held = held
         self.solve_frames = self._solve_frames()
+        input_rot = local_rotations(sk, motion.values)
+        self.input_rotvecs = {j: Rotation.from_matrix(input_rot[:, j]).as_rotvec()
+                              for j in self.moving if profile.dof(j).limits_deg}
         self.goals = brush_goals(plan)
 
     def _depth_weight(self) -> float:
@@ -226,6 +229,22 @@ class EditProblem:
         self._limit_params(out, pl, lrot)
         return out
 
+    def within_limits(self, joint: int, frames: np.ndarray, rotations: Rotation) -> Rotation:
+        """Rotations clipped into the joint's limits (as a rotation vector in its local
+        frame, per axis), the limits widened to wherever the edit's input already was: the
+        solver's penalty keeps the solution inside, this makes sure of it, between solve
+        frames too."""
+        limits = self.profile.dof(joint).limits_deg
+        if not limits:
+            return rotations
+        phi = rotations.as_rotvec()
+        base = self.input_rotvecs[joint][frames]
+        for axis, (low, high) in limits.items():
+            lo = np.minimum(np.radians(low), base[:, axis])
+            hi = np.maximum(np.radians(high), base[:, axis])
+            phi[:, axis] = np.clip(phi[:, axis], lo, hi)
+        return Rotation.from_rotvec(phi)
+
     def _frame_axes(self, lrot: np.ndarray) -> list[np.ndarray]:
         """Per moving joint, its allowed local axes at each solve frame (n x k x 3): a hinge's
         axis follows the twist the capture carries about the bone."""
@@ -301,7 +320,7 @@ def apply_displacement(motion: Motion, problem: EditProblem, disp: np.ndarray,
         if not np.any(vec):
             continue
         new = Rotation.from_matrix(lrot[:, j]) * Rotation.from_rotvec(vec)
-        motion.set_rotations(j, frames, new)
+        motion.set_rotations(j, frames, problem.within_limits(j, frames, new))
     if problem.root_axes:
         root = problem.plan.target.joints[0]
         cols = sk.position_columns(root)
@@ -328,7 +347,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         interior = np.array([plan.edit.frame])
         warnings.append(f"{plan.edit.path}: range [{first}, {last}] is too short for a smooth "
                         "displacement map; the frame is edited directly")
-    statuses, iterations, success = [], 0, True
+    statuses, level_ok, iterations, success = [], [], 0, True
     # A line brush follows a hand-drawn stroke: its level sets the detail and the fit damps
     # the stroke's jaggies. Timing and smoothing brushes have clean goals that may need
     # frame-level displacement (cancelling noise, a speed change): finest level, no damping.
@@ -347,6 +366,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         result = ik.solve_frames(problem.layout, params)
         timings["ik_s"] += time.perf_counter() - start
         statuses.append(result.status)
+        level_ok.append(result.success)
         iterations += result.iterations
         success &= result.success
         start = time.perf_counter()
@@ -355,15 +375,18 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             apply_displacement(edited, problem, disp, interior)
             timings["fit_s"] += time.perf_counter() - start
             break
-        coef = fit_displacement(problem.solve_frames, disp, first, last, level, motion.fps,
+        intervals = level_intervals(level, first, last, motion.fps)
+        coef = fit_displacement(problem.solve_frames, disp, first, last, intervals, motion.fps,
                                 smooth=line)
-        dense = evaluate_displacement(coef, interior, first, last, level)
+        dense = evaluate_displacement(coef, interior, first, last, intervals)
         apply_displacement(edited, problem, dense, interior)
         timings["fit_s"] += time.perf_counter() - start
         if level >= levels and not _refine_for_contacts(problem, edited, positions, level):
             break
     report = edit_report(motion, edited, plan, problem, positions)
-    report["solver"] = {"status": statuses[-1] if statuses else "nothing to solve",
+    failed = [st for st, ok in zip(statuses, level_ok) if not ok]
+    report["solver"] = {"status": (failed[0] if failed else statuses[-1]) if statuses
+                        else "nothing to solve",
                         "success": bool(success), "iterations": iterations,
                         "levels": len(statuses)}
     report["timings"] = timings
@@ -375,7 +398,8 @@ def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarra
     """Whether a finer level is needed (Lee & Shin's refinement): a held contact still slips
     more than CONTACT_REFINE of the skeleton height, and the level can still get finer."""
     first, last = problem.first, problem.last
-    if not problem.contacts or level_intervals(level, first, last) >= last - first:
+    if not problem.contacts or \
+            level_intervals(level, first, last, edited.fps) >= last - first:
         return False
     pos = forward_kinematics(problem.skeleton, edited.values[first:last + 1])[0]
     limit = CONTACT_REFINE * problem.skeleton.height()

@@ -30,6 +30,7 @@ CONTACT_UNIT_OF_HEIGHT = 1e-3
 LIMIT_UNIT = np.radians(0.1)
 SMOOTH_MAX_EPS = np.radians(0.5)
 GAUSS_NEWTON_MAX_ITER = 30
+NEAR_OF_HEIGHT = 1e-3       # projections divide by at least this depth (of skeleton height)
 TAYLOR_BELOW = 1e-8         # theta^2 under which the exp map uses its Taylor series
 
 IPOPT_OPTIONS = {
@@ -199,8 +200,10 @@ def build_residuals(layout: Layout):
         shown = shown + p[vo + 3 * i: vo + 3 * i + 3]
         cam = cam_r.T @ (shown - cam_p)
         depth = -cam[2]
-        x = cx + fx * cam[0] / depth
-        y = cy - fy * cam[1] / depth
+        # A point at (or behind) the camera plane has no projection: divide by a floor.
+        seen = ca.fmax(depth, NEAR_OF_HEIGHT * height)
+        x = cx + fx * cam[0] / seen
+        y = cy - fy * cam[1] / seen
         weight = ca.sqrt(p[vw + i])
         res.append(weight * sqrt_s * (x - p[vpx + 2 * i]) / PIXEL_UNIT)
         res.append(weight * sqrt_s * (y - p[vpx + 2 * i + 1]) / PIXEL_UNIT)
@@ -277,7 +280,7 @@ def batch_solver(layout: Layout, frames: int, hessian: str = "gauss-newton") -> 
     grad_f = ca.Function("grad_f", [x, p], [cost, grad], ["x", "p"], ["f", "grad"])
     hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g], [hess],
                            ["x", "p", "lam_f", "lam_g"], ["hess"])
-    options = dict(IPOPT_OPTIONS, grad_f=grad_f, hess_lag=hess_lag)
+    options = dict(IPOPT_OPTIONS, grad_f=grad_f, hess_lag=hess_lag, show_eval_warnings=False)
     if hessian == "gauss-newton":
         options["ipopt.max_iter"] = GAUSS_NEWTON_MAX_ITER
     return ca.nlpsol("sketch_ik", "ipopt", {"x": x, "p": p, "f": cost}, options)

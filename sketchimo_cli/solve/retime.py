@@ -100,10 +100,8 @@ def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float) ->
     w_eff = min(w, 1.0 + (1.0 - MIN_REST_SCALE) * absorb / brushed_eased)
     mu = -(w_eff - 1.0) * brushed_eased / absorb
     d = sigma * (1.0 + np.where(seg, w_eff - 1.0, mu) * hat)
-    params = np.concatenate(([0.0], np.cumsum(d)))
-    params = np.clip(params, 0.0, 1.0)
-    params[-1] = 1.0
-    return np.maximum.accumulate(params)
+    cum = np.concatenate(([0.0], np.cumsum(d)))
+    return cum / cum[-1]  # exactly 0 and 1 at the ends; held frames at the end stay held
 
 
 def linearize_parameters(points: np.ndarray, brushed: np.ndarray) -> np.ndarray:
