@@ -576,10 +576,15 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
-    # Spawned, not forked: a fresh interpreter per worker, the same on every platform, and no
-    # fork of a process that already runs BLAS threads.
-    return ProcessPoolExecutor(max_workers=workers,
-                               mp_context=multiprocessing.get_context("spawn"))
+    """Workers forked from a fork server that has already imported the editor (so a worker
+    starts in milliseconds, not the ~0.65 s of a fresh interpreter's imports), never from
+    this process, which may already run BLAS threads. Spawned where there is no fork server."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["sketchimo_cli.api", "sketchimo_cli.batch"])
+    else:
+        context = multiprocessing.get_context("spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
 
 
 def _run_pool(jobs: list[Job], workers: int, dry_run: bool, stop_on_failure: bool,

@@ -565,3 +565,17 @@ def test_html_report_without_inputs_or_figures():
     assert "no figure" in page
     rows = _summary_rows(page)
     assert rows[0].get("class") == "fail"  # no after-residual cannot pass
+
+
+def test_brushed_part_of_the_chosen_path_is_banded():
+    """A timing or smoothing brush's part shows as a band under the chosen path: one segment
+    per pair of consecutive brushed vertices, none without a `brushed` list."""
+    space = _space()
+    space["brushed"] = [False, False, True, True, True, False, True, True, False]
+    bands = _groups(_root(space_svg(space)), "brushed")
+    assert len(bands) == 1
+    lines = bands[0].findall(NS + "line")
+    assert len(lines) == 3  # segments 2-3, 3-4 and 6-7
+    path = space["candidates"][1]["points_px"]
+    assert float(lines[0].get("x1")) == pytest.approx(path[2][0], abs=0.01)
+    assert not _groups(_root(space_svg(_space())), "brushed")

@@ -41,6 +41,7 @@ SVG_NS = "http://www.w3.org/2000/svg"
 # because they also differ in lightness and width.
 BACKGROUND = "#f6f6f3"
 FRAME = "#7d7d7d"
+BRUSHED = "#f0a020"   # the brushed part of a path (timing and smoothing brushes)
 CHOSEN = "#1450a8"
 MUTED = "#93a4b8"
 MUTED_RING = "#5f738a"
@@ -754,9 +755,31 @@ def _space_scene(space: dict, bounds: tuple[float, float, float, float],
         if kind in PATH_KINDS:
             ring = _tc_marker(pts, _frames_of(cand, space, len(pts)), t_c, bounds, st, strong)
             rings = rings + ring if strong else ring + rings  # the chosen ring last
+    out = _brushed(space, cands, chosen, st) + out
     out += _correspondence(space, cands, chosen, st)
     out += rings
     return out, _stroke(_points(space.get("stroke_px")), st)
+
+
+def _brushed(space: dict, cands: list[dict], chosen: int | None, st: _Style) -> list[str]:
+    """Under the candidates: a wide translucent band over the chosen path's brushed
+    segments (re-timing, linearize and smoothing brushes act only there)."""
+    mask = space.get("brushed")
+    if chosen is None or not isinstance(mask, list):
+        return []
+    pts = _points(cands[chosen].get("points_px"))
+    if len(mask) != len(pts):
+        return []
+    width = st.px(26.0 * st.unit)
+    out = [f'<g class="brushed" stroke="{BRUSHED}" stroke-opacity="0.55" '
+           f'stroke-width="{_num(width)}" stroke-linecap="round" fill="none">']
+    for i in range(len(pts) - 1):
+        if mask[i] and mask[i + 1] and pts[i] is not None and pts[i + 1] is not None:
+            (x0, y0), (x1, y1) = pts[i], pts[i + 1]
+            out.append(f'<line x1="{_num(x0)}" y1="{_num(y0)}" x2="{_num(x1)}" '
+                       f'y2="{_num(y1)}"/>')
+    out.append("</g>")
+    return out if len(out) > 2 else []
 
 
 def _space_legend(space: dict) -> list[_LegendLine]:
