@@ -52,14 +52,21 @@ def _contact_limbs(skeleton, effectors: list[int], moving: set[int]) -> list[int
     return list(limbs)
 
 
-def _inverse_right_jacobian(phi: np.ndarray) -> np.ndarray:
-    """J_r^{-1}(phi) of SO(3): Log(Exp(phi) Exp(v)) ~ phi + J_r^{-1}(phi) v."""
-    theta = float(np.linalg.norm(phi))
-    k = np.array([[0, -phi[2], phi[1]], [phi[2], 0, -phi[0]], [-phi[1], phi[0], 0]])
-    if theta < 1e-6:
-        return np.eye(3) + 0.5 * k + k @ k / 12.0
-    coef = 1.0 / theta ** 2 - (1 + np.cos(theta)) / (2 * theta * np.sin(theta))
-    return np.eye(3) + 0.5 * k + coef * (k @ k)
+def _inverse_right_jacobians(phi: np.ndarray) -> np.ndarray:
+    """J_r^{-1}(phi) of SO(3) for n rotation vectors (n x 3 x 3):
+    Log(Exp(phi) Exp(v)) ~ phi + J_r^{-1}(phi) v."""
+    theta = np.linalg.norm(phi, axis=1)
+    k = np.zeros((len(phi), 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -phi[:, 2], phi[:, 1], -phi[:, 0]
+    k[:, 1, 0], k[:, 2, 0], k[:, 2, 1] = phi[:, 2], -phi[:, 1], phi[:, 0]
+    small = theta < 1e-6
+    safe = np.where(small, 1.0, theta)
+    sin = np.sin(safe)
+    half_turn = np.abs(sin) < 1e-9  # at theta = pi the second term's limit is 0
+    second = np.where(half_turn, 0.0, (1 + np.cos(safe)) / (2 * safe * np.where(half_turn, 1.0,
+                                                                                  sin)))
+    coef = np.where(small, 1.0 / 12.0, 1.0 / safe ** 2 - second)
+    return np.eye(3) + 0.5 * k + coef[:, None, None] * (k @ k)
 
 
 class EditProblem:
@@ -283,7 +290,7 @@ class EditProblem:
             j = self.moving[mpos]
             phi = Rotation.from_matrix(lrot[:, j]).as_rotvec()
             base[:, i] = phi
-            jinv[:, i] = np.array([_inverse_right_jacobian(f).reshape(9) for f in phi])
+            jinv[:, i] = _inverse_right_jacobians(phi).reshape(-1, 9)
             for axis, (low, high) in self.profile.dof(j).limits_deg.items():
                 # Never demand more than the input already satisfies.
                 lo[:, i, axis] = np.minimum(np.radians(low), phi[:, axis])
@@ -473,8 +480,9 @@ def limit_report(problem: EditProblem, before: Motion, after: Motion) -> dict:
     """Frames where the edit pushed a limited joint past its limits (beyond the input's)."""
     sk = before.skeleton
     count, worst = 0, 0.0
-    rot_b = local_rotations(sk, before.values)
-    rot_a = local_rotations(sk, after.values)
+    span = slice(problem.first, problem.last + 1)  # nothing outside the range changes
+    rot_b = local_rotations(sk, before.values[span])
+    rot_a = local_rotations(sk, after.values[span])
     for mpos in problem.limited:
         j = problem.moving[mpos]
         phi_b = np.degrees(Rotation.from_matrix(rot_b[:, j]).as_rotvec())
