@@ -40,17 +40,17 @@ def choose_profile(spec: Spec, motion: Motion) -> Profile:
     return detect_profile(motion.skeleton)
 
 
-def run_spec(motion: Motion, spec: Spec, solve: bool = True, upto: int | None = None,
+def run_spec(motion: Motion, spec: Spec, solve: bool = True,
              progress: Callable[[int, int], None] | None = None) -> RunResult:
     """Apply the spec's edits in order (or only plan them when solve is False).
 
-    `upto` stops after that many edits; `progress(done, total)` is called after each edit.
+    `progress(done, total)` is called after each edit.
     """
     profile = choose_profile(spec, motion)
     contacts = detect_contacts(motion, spec.settings.contact_joints) if solve else []
     current = motion
     plans, reports, warnings, timings = [], [], [], []
-    edits = spec.edits if upto is None else spec.edits[:upto]
+    edits = spec.edits
     for i, edit in enumerate(edits):
         fk = forward_kinematics(current.skeleton, current.values)
         start = time.perf_counter()
@@ -59,7 +59,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True, upto: int | None = 
         plans.append(plan)
         warnings.extend(plan.warnings)
         if solve:
-            result: EditResult = run_edit(current, plan, profile, contacts, spec.settings)
+            result: EditResult = run_edit(current, plan, profile, contacts, spec.settings, fk)
             current = result.motion
             timings.append({"plan_s": plan_s, **result.report.pop("timings")})
             reports.append(result.report)

@@ -47,10 +47,6 @@ class Motion:
         return Motion(self.skeleton, self.values.copy(), self.frame_time, self.source,
                       list(self.warnings))
 
-    def euler_degrees(self, joint: int) -> np.ndarray:
-        """The joint's rotation channel values (F x k), in its own channel order."""
-        return self.values[:, self.skeleton.rotation_columns(joint)]
-
     def set_rotations(self, joint: int, frames: np.ndarray, rotations: Rotation) -> None:
         """Write rotations for some frames into the joint's own Euler channels.
 

@@ -31,10 +31,6 @@ class Joint:
         """Rotation axes in the order listed, e.g. 'ZXY' for Zrotation Xrotation Yrotation."""
         return "".join(c[0] for c in self.channels if c in ROTATION_CHANNELS)
 
-    @property
-    def position_axes(self) -> str:
-        return "".join(c[0] for c in self.channels if c in POSITION_CHANNELS)
-
 
 class Skeleton:
     """Joints in file order (every parent precedes its children) and the motion's column layout."""
@@ -93,9 +89,6 @@ class Skeleton:
             if p >= 0:
                 depth[i] = depth[p] + 1
         return [np.flatnonzero(depth == d) for d in range(int(depth.max(initial=0)) + 1)]
-
-    def is_leaf(self, joint: int) -> bool:
-        return not self.children[joint]
 
     def rest_positions(self) -> np.ndarray:
         """World positions of joints and End Sites in the rest pose (OFFSETs only)."""

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..sketch.matching import sample_at
 from ..sketch.plan import EditPlan
-from .displacement import ease_in_out
+from .displacement import EASE_MAX_S, ease_in_out
 from .retime import linearize_parameters, path_speed, retime_parameters
 from .smooth import second_difference_energy, smooth_path
 
@@ -27,8 +27,8 @@ class BrushGoals:
     points: np.ndarray | None = None   # the brushed path in the sketch space (non-line brushes)
 
 
-def brush_goals(plan: EditPlan) -> BrushGoals:
-    """The goals of the plan's brush for the chosen target's vertices."""
+def brush_goals(plan: EditPlan, fps: float) -> BrushGoals:
+    """The goals of the plan's brush for the chosen target's vertices (`fps` of the clip)."""
     target = plan.target
     brush = plan.edit.brush
     if brush.kind == "line":
@@ -37,7 +37,7 @@ def brush_goals(plan: EditPlan) -> BrushGoals:
         first, last = plan.frame_range
         if last - first < 2:  # edited directly (no displacement map): the stroke as drawn
             return BrushGoals(plan.stroke_targets, target.depths)
-        ease = ease_in_out(target.frames, first, last)[:, None]
+        ease = ease_in_out(target.frames, first, last, longest=EASE_MAX_S * fps)[:, None]
         return BrushGoals(target.px + ease * (plan.stroke_targets - target.px), target.depths)
     points = target.points
     if brush.kind == "smooth":

@@ -19,6 +19,7 @@ RIDGE = 1e-8  # keeps under-determined fits (few constrained frames) well posed
 CURVATURE_PENALTY_60FPS = 2.0
 SHORT_RANGE_S = 0.25     # seconds: ranges shorter than this are fitted without damping
 EASE_SHARE = 0.1         # of the range: goals ease in over this share at each end ...
+EASE_MAX_S = 0.5         # ... but over at most this many seconds (long ranges)
 EASE_MIN = 3.0           # ... and over at least this many frames
 
 
@@ -70,11 +71,11 @@ def evaluate_displacement(coefficients: np.ndarray, frames: np.ndarray, first: i
     return basis @ coefficients
 
 
-def ease_in_out(frames: np.ndarray, first: int, last: int,
-                share: float = EASE_SHARE) -> np.ndarray:
+def ease_in_out(frames: np.ndarray, first: int, last: int, share: float = EASE_SHARE,
+                longest: float | None = None) -> np.ndarray:
     """How much of an edit's change each frame (fractional frames allowed) is asked to take:
-    1 inside the range, easing (sin^2) to 0 over `share` of it (at least EASE_MIN frames) at
-    both ends.
+    1 inside the range, easing (sin^2) to 0 over `share` of it (at least EASE_MIN frames, at
+    most `longest` frames when given) at both ends.
 
     The range's end frames cannot move; a stroke whose length differs from the path's asks
     for an offset that grows linearly from them (the arc-length correspondence drifts), which
@@ -82,5 +83,7 @@ def ease_in_out(frames: np.ndarray, first: int, last: int,
     """
     span = last - first
     width = max(share * span, min(EASE_MIN, span / 4.0))  # short ranges: ease over a quarter
+    if longest is not None:
+        width = max(min(width, longest), min(EASE_MIN, span / 4.0))
     dist = np.minimum(frames - first, last - frames) / width
     return np.sin(0.5 * np.pi * np.clip(dist, 0.0, 1.0)) ** 2

@@ -17,7 +17,13 @@ from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
 from .brushes import brush_goals, brush_report
-from .displacement import ease_in_out, evaluate_displacement, fit_displacement, level_intervals
+from .displacement import (
+    EASE_MAX_S,
+    ease_in_out,
+    evaluate_displacement,
+    fit_displacement,
+    level_intervals,
+)
 
 if TYPE_CHECKING:
     from ..motion.contacts import Contact
@@ -135,7 +141,7 @@ class EditProblem:
         input_rot = local_rotations(sk, motion.values)
         self.input_rotvecs = {j: Rotation.from_matrix(input_rot[:, j]).as_rotvec()
                               for j in self.moving if profile.dof(j).limits_deg}
-        self.goals = brush_goals(plan)
+        self.goals = brush_goals(plan, motion.fps)
 
     def _depth_weight(self) -> float:
         """w_D for this edit. A line brush only keeps depth (the paper's w_D); the goals of
@@ -178,7 +184,9 @@ class EditProblem:
             return offsets, np.repeat(goals.px[k:k + 1], n, 0), \
                 np.repeat(goals.depth[k:k + 1], n)
         # Relational line: carry the stroke's (eased) screen offset at t_c over the range.
-        shift = ease_in_out(np.array([t]), self.first, self.last)[0] * (goals.px - target.px)
+        ease = ease_in_out(np.array([t]), self.first, self.last,
+                           longest=EASE_MAX_S * self.motion.fps)[0]
+        shift = ease * (goals.px - target.px)
         px = np.array([self.original_px[j][k] for j in self.vertex_joints]) + shift
         depth = np.array([self.original_depth[j][k] for j in self.vertex_joints])
         return offsets, px, depth
@@ -337,11 +345,13 @@ def apply_displacement(motion: Motion, problem: EditProblem, disp: np.ndarray,
 
 
 def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Contact],
-             settings: Settings) -> EditResult:
-    """Solve one edit on `motion` (left unchanged) and return the edited copy and its report."""
+             settings: Settings, fk: tuple[np.ndarray, np.ndarray] | None = None
+             ) -> EditResult:
+    """Solve one edit on `motion` (left unchanged; `fk` its world FK if already computed)
+    and return the edited copy and its report."""
     timings = {"compile_s": 0.0, "ik_s": 0.0, "fit_s": 0.0}
     sk = motion.skeleton
-    positions, rotations = forward_kinematics(sk, motion.values)
+    positions, rotations = fk if fk is not None else forward_kinematics(sk, motion.values)
     problem = EditProblem(motion, plan, profile, contacts, settings)
     problem.hold_positions = positions
     problem.prepare_original(positions, rotations)

@@ -250,12 +250,6 @@ def frame_kernels(layout: Layout) -> tuple[ca.Function, ...]:
         compile_function(k)[0] for k in kernels[1:])
 
 
-@lru_cache(maxsize=64)
-def frame_residuals(layout: Layout) -> ca.Function:
-    z, p, res = build_residuals(layout)
-    return ca.Function("frame_residuals", [z, p], [res])
-
-
 @lru_cache(maxsize=128)
 def batch_solver(layout: Layout, frames: int, hessian: str = "gauss-newton") -> ca.Function:
     """One IPOPT NLP over `frames` independent frames.
