@@ -40,7 +40,7 @@ IPOPT_OPTIONS = {
     "ipopt.mumps_pivot_order": 0,
     "ipopt.linear_solver": "mumps",
     "ipopt.max_iter": 200,
-    "ipopt.tol": 1e-8,
+    "ipopt.tol": 1e-6,
     "ipopt.acceptable_tol": 1e-6,
     "ipopt.hessian_approximation": "exact",
 }
