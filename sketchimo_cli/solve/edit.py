@@ -79,8 +79,12 @@ class EditProblem:
     """The region, variables and per-frame parameters of one edit."""
 
     def __init__(self, motion: Motion, plan: EditPlan, profile: Profile,
-                 contacts: list[Contact], settings: Settings):
+                 contacts: list[Contact], settings: Settings,
+                 fk: tuple[np.ndarray, np.ndarray]):
         sk = motion.skeleton
+        # Contacts are held where the edit's input has them; abstract targets keep offsets
+        # to the input's joint points.
+        self.hold_positions = fk[0]
         self.motion, self.plan, self.profile, self.settings = motion, plan, profile, settings
         self.skeleton = sk
         top = plan.top_joint
@@ -142,6 +146,7 @@ class EditProblem:
         self.input_rotvecs = {j: Rotation.from_matrix(input_rot[:, j]).as_rotvec()
                               for j in self.moving if profile.dof(j).limits_deg}
         self.goals = brush_goals(plan, motion.fps)
+        self._prepare_original(*fk)
 
     def _depth_weight(self) -> float:
         """w_D for this edit. A line brush only keeps depth (the paper's w_D); the goals of
@@ -191,7 +196,7 @@ class EditProblem:
         depth = np.array([self.original_depth[j][k] for j in self.vertex_joints])
         return offsets, px, depth
 
-    def prepare_original(self, positions: np.ndarray, rotations: np.ndarray) -> None:
+    def _prepare_original(self, positions: np.ndarray, rotations: np.ndarray) -> None:
         """Shown-space points of vertex joints on the edit's input (for abstract targets)."""
         frames = np.arange(self.first, self.last + 1)
         space = self.plan.space
@@ -352,9 +357,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     timings = {"compile_s": 0.0, "ik_s": 0.0, "fit_s": 0.0}
     sk = motion.skeleton
     positions, rotations = fk if fk is not None else forward_kinematics(sk, motion.values)
-    problem = EditProblem(motion, plan, profile, contacts, settings)
-    problem.hold_positions = positions
-    problem.prepare_original(positions, rotations)
+    problem = EditProblem(motion, plan, profile, contacts, settings, (positions, rotations))
     edited = motion.copy()
     first, last = problem.first, problem.last
     interior = np.arange(first + 1, last)
