@@ -44,7 +44,15 @@ from pathlib import Path
 import jsonschema
 
 from .errors import InputError, SpecError
-from .spec.schema import _explain, _join, _line_of, _number, _read_yaml, raise_first_error
+from .spec.schema import (
+    _explain,
+    _join,
+    _line_of,
+    _number,
+    _read_yaml,
+    decode_text,
+    raise_first_error,
+)
 
 __all__ = ["BATCH_VERSION", "STATUSES", "FAILED_STATUSES", "Job", "Manifest", "ManifestError",
            "JobResult", "BatchResult", "batch_schema", "load_manifest", "parse_manifest",
@@ -183,15 +191,7 @@ def parse_manifest(data: bytes | str, source: str = "<manifest>",
 
 
 def _read_manifest_yaml(data: bytes | str, source: str) -> tuple[dict, dict[str, int], int]:
-    if isinstance(data, bytes):
-        try:
-            text = data.decode("utf-8-sig")
-        except UnicodeDecodeError as exc:
-            line = data.count(b"\n", 0, exc.start) + 1
-            raise SpecError(source, f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
-                            f"{exc.start})", line) from None
-    else:
-        text = data[1:] if data.startswith("\ufeff") else data
+    text = decode_text(data, source)
     try:
         tree, lines, root_line = _read_yaml(text, source)
     except SpecError as exc:

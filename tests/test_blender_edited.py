@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 
 from .conftest import ROOT, SHARED_MOCAP
+from .test_blender_reference import assert_positions_match
 
 BLENDER_SCRIPT = ROOT / "tests" / "blender" / "blender_positions.py"
 EXAMPLES = ROOT / "stroke_specs" / "examples"
@@ -115,25 +116,13 @@ def test_edited_output_matches_blender(clip, spec, tmp_path):
 
     ref = blender_positions(edited, spec_text, tmp_path)
     ours = sketchimo_positions(edited, spec_text, tmp_path)
-    assert ours["joints"] == ref["joints"], "joint names or order differ from Blender's"
-    assert list(ours["frames"]) == frames == list(ref["frames"])
-
-    a = np.asarray(ours["positions"], dtype=float)
-    b = np.asarray(ref["positions"], dtype=float)
-    assert a.shape == b.shape, f"positions shape {a.shape} vs Blender {b.shape}"
-    per = np.abs(a - b).max(axis=2)
-    worst = np.unravel_index(int(np.argmax(per)), per.shape)
-    max_diff = float(per[worst])
-    assert max_diff <= REL_TOL * height, (
-        f"{edited.name}: max |diff| {max_diff:.6g} > {REL_TOL:g} x height {height:.6g} "
-        f"(ratio {max_diff / height:.3g}); worst at frame {frames[worst[0]]}, joint "
-        f"{ref['joints'][worst[1]]!r}: sketchimo {a[worst].tolist()} vs Blender {b[worst].tolist()}"
-    )
+    assert_positions_match(ours, ref, frames, height, edited.name)
 
     # The file Blender read really is the edited one: some joint moved inside the range, and
     # nothing moved outside it (the frames there keep their original tokens).
     before = np.asarray(sketchimo_positions(clip, spec_text, tmp_path)["positions"], dtype=float)
-    moved = np.linalg.norm(a - before, axis=2).max(axis=1)
+    after = np.asarray(ours["positions"], dtype=float)
+    moved = np.linalg.norm(after - before, axis=2).max(axis=1)
     in_rows = [k for k, f in enumerate(frames) if f in inside]
     out_rows = [k for k, f in enumerate(frames) if f in outside]
     assert moved[in_rows].max() > MOVED * height, "the edit moved no joint on the checked frames"

@@ -103,9 +103,15 @@ def test_positions_match_blender(clip, tmp_path):
     height = float(info["height"])
     assert height > 0, f"sketchimo info reports height {height}"
 
+    assert_positions_match(ours, ref, frames, height, clip.name)
+
+
+def assert_positions_match(ours: dict, ref: dict, frames: list[int], height: float,
+                           name: str) -> None:
+    """sketchimo positions JSON equals Blender's on the same joints and frames, to REL_TOL of
+    the skeleton height; the failure names the worst frame and joint."""
     assert ours["joints"] == ref["joints"], "joint names or order differ from Blender's"
     assert list(ours["frames"]) == frames == list(ref["frames"])
-
     a = np.asarray(ours["positions"], dtype=float)
     b = np.asarray(ref["positions"], dtype=float)
     assert a.shape == b.shape, f"positions shape {a.shape} vs Blender {b.shape}"
@@ -113,7 +119,7 @@ def test_positions_match_blender(clip, tmp_path):
     worst = np.unravel_index(int(np.argmax(per)), per.shape)
     max_diff = float(per[worst])
     assert max_diff <= REL_TOL * height, (
-        f"{clip.name}: max |diff| {max_diff:.6g} > {REL_TOL:g} x height {height:.6g} "
+        f"{name}: max |diff| {max_diff:.6g} > {REL_TOL:g} x height {height:.6g} "
         f"(ratio {max_diff / height:.3g}); worst at frame {frames[worst[0]]}, joint "
         f"{ref['joints'][worst[1]]!r}: sketchimo {a[worst].tolist()} vs Blender {b[worst].tolist()}"
     )

@@ -95,17 +95,21 @@ def load_spec(path: str | os.PathLike) -> Spec:
     return parse_spec(data, source)
 
 
+def decode_text(data: bytes | str, source: str) -> str:
+    """A YAML file's text: UTF-8 (a BOM dropped), else one SpecError naming the byte."""
+    if isinstance(data, str):
+        return data[1:] if data.startswith("\ufeff") else data
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise SpecError(source, f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+                        f"{exc.start})", line) from None
+
+
 def parse_spec(data: bytes | str, source: str = "<spec>") -> Spec:
     """Parse spec text (bytes or str) as `load_spec` does, naming `source` in errors."""
-    if isinstance(data, bytes):
-        try:
-            text = data.decode("utf-8-sig")
-        except UnicodeDecodeError as exc:
-            line = data.count(b"\n", 0, exc.start) + 1
-            raise SpecError(source, f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
-                            f"{exc.start})", line) from None
-    else:
-        text = data[1:] if data.startswith("\ufeff") else data
+    text = decode_text(data, source)
     tree, lines, root_line = _read_yaml(text, source)
     _validate(tree, lines, root_line, source)
     return _build(tree, lines, source)
