@@ -79,9 +79,8 @@ def test_everything_outside_the_edit_is_byte_identical(spec):
         for f in list(range(0, first + 1)) + list(range(last, len(before))):
             assert after[f] == before[f], f"frame {f} outside the edit's inner range changed"
         moving = {sk.index[n] for n in edit["moving_joints"]}
-        if edit["target"]["kind"] == "joint_path" and sk.parents[
-                sk.index[edit["target"]["joints"][0]]] < 0:
-            moving.add(sk.index[edit["target"]["joints"][0]])  # root path: root translation
+        if edit["translated_joint"]:
+            moving.add(sk.index[edit["translated_joint"]])  # root path: its translation
         still = [c for j in range(len(sk)) if j not in moving for c in sk.channel_columns(j)]
         for f in range(first, last + 1):
             b, a = before[f].split(), after[f].split()

@@ -15,7 +15,7 @@ from .bounds import speed_based_range, view_dependent_range
 from .brushing import brushed_mask
 from .matching import choose_target, correspond, match_cost
 from .spaces import SketchSpace, build_space
-from .targets import chain_top, drawn_joints, moving_joints, offered_targets
+from .targets import chain_top, drawn_joints, moving_joints, offered_targets, translation_joint
 
 TIE_PX = 1.0  # Eq. 11 costs this close (pixels) count as a tie, broken by depth
 TIMING_BRUSHES = ("retime", "linearize")
@@ -51,6 +51,7 @@ class EditPlan:
     moving: list[int]
     warnings: list[str] = field(default_factory=list)
     brushed: np.ndarray | None = None   # target vertices under a non-line brush
+    translation_joint: int | None = None  # a root-path edit moves this joint's translation
 
     @property
     def target(self) -> Candidate:
@@ -129,10 +130,12 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
             raise ValueError(f"the {edit.brush.kind} stroke touches no part of "
                              f"{sk.names[target.joints[0]]}'s path (no frame within "
                              f"{edit.brush.radius_px:g} px of it)")
+    moved = translation_joint(sk, motion.values, edit.select)
+    top = moved if moved is not None else chain_top(sk, edit.select)
+    rotating = [] if moved is not None else moving_joints(sk, edit.select)
     return EditPlan(edit, camera, space, (first, last), candidates, chosen,
-                    correspond(target.px, stroke, target.reverse),
-                    chain_top(sk, edit.select), moving_joints(sk, edit.select), warnings,
-                    brushed)
+                    correspond(target.px, stroke, target.reverse), top, rotating, warnings,
+                    brushed, moved)
 
 
 def _chosen_index(edit: EditSpec, candidates: list[Candidate], skeleton) -> int:

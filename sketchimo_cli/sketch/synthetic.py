@@ -41,7 +41,7 @@ def deformed_motion(motion: Motion, plan: EditPlan, turns: list[tuple[str, tuple
         unit = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
         turn = Rotation.from_rotvec(np.outer(weight * np.radians(degrees), unit))
         edited.set_rotations(j, frames, Rotation.from_matrix(rots[:, j]) * turn)
-    root = sk.roots()[0]
+    root = plan.translation_joint if plan.translation_joint is not None else sk.roots()[0]
     for axis, col in sk.position_columns(root).items():
         edited.values[frames, col] += weight * shift[axis]
     return edited

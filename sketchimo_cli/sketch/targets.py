@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..motion.skeleton import Skeleton
 from ..spec.model import Selection
 
@@ -90,3 +92,21 @@ def moving_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
             if j == top or top in skeleton.ancestors(j):
                 moving[j] = None
     return sorted(moving)
+
+
+def translation_joint(skeleton: Skeleton, values: np.ndarray, selection: Selection) -> int | None:
+    """The joint whose translation a one-joint selection edits (a root-path edit), or None.
+
+    That is the selected joint when it has position channels and nothing above it moves in
+    the clip: the root, or the first animated joint under a static dummy root (Bandai-Namco's
+    joint_Root -> Hips)."""
+    if selection.kind != "single":
+        return None
+    joint = skeleton.index[selection.joints[0]]
+    if not skeleton.position_columns(joint):
+        return None
+    for ancestor in skeleton.ancestors(joint):
+        cols = list(skeleton.channel_columns(ancestor))
+        if cols and np.ptp(values[:, cols], axis=0).max() > 0:
+            return None
+    return joint

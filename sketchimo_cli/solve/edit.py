@@ -91,11 +91,10 @@ class EditProblem:
         target = plan.target
         first, last = plan.frame_range
         self.first, self.last = first, last
-        root_path = (target.kind == "joint_path" and sk.parents[target.joints[0]] < 0)
-        root = target.joints[0] if root_path else None
+        root = plan.translation_joint  # a root-path edit moves this joint's translation
         self.root_axes = tuple(sorted(sk.position_columns(root))) if root is not None else ()
         moving = {j for j in plan.moving if len(sk.joints[j].rotation_order) == 3}
-        drawn = {j for j in target.joints if sk.parents[j] >= 0}  # a root path holds the feet
+        drawn = {j for j in target.joints if j != root}  # a root path holds the feet
         affected = [j for j in range(len(sk))
                     if any(_descends(sk, j, m) and j != m for m in moving)
                     or (root is not None and _descends(sk, j, root))]
@@ -342,7 +341,7 @@ def apply_displacement(motion: Motion, problem: EditProblem, disp: np.ndarray,
         new = Rotation.from_matrix(lrot[:, j]) * Rotation.from_rotvec(vec)
         motion.set_rotations(j, frames, problem.within_limits(j, frames, new))
     if problem.root_axes:
-        root = problem.plan.target.joints[0]
+        root = problem.plan.translation_joint
         cols = sk.position_columns(root)
         u = disp[:, len(problem.moving) * 3:]
         for axis in problem.root_axes:
@@ -478,6 +477,8 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
         "max_joint_displacement": {"max": float(moved.max()),
                                    "of_height": float(moved.max() / height)},
         "moving_joints": [sk.names[j] for j in problem.moving],
+        "translated_joint": (sk.names[plan.translation_joint]
+                             if plan.translation_joint is not None else None),
         "held_contacts": [{"joint": sk.names[c.joint], "first": c.first, "last": c.last}
                           for c in problem.contacts],
         "contact_drift": {"max": drift, "of_height": drift / height},
