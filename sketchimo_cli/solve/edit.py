@@ -31,6 +31,7 @@ if TYPE_CHECKING:
 
 BRUSH_LEVEL = 6          # B-spline level of timing and smoothing brushes (a knot per frame)
 CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while contacts slip more
+SWING_HOLD = 0.1         # weight factor holding a held effector between its contacts
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
 NO_LIMIT = 1e3           # radians: an axis without limits
 
@@ -277,8 +278,12 @@ class EditProblem:
         return out
 
     def _contact_params(self, out, pl, frames, pos) -> None:
+        """Held effectors stay where the input has them: fully during their contacts, and
+        with SWING_HOLD of that weight between them, so the limb's displacement changes
+        smoothly into and out of a contact (a step there would make the foot slip)."""
         targets = out[:, pl.slice("contact_target")].reshape(len(frames), -1, 3)
         active = out[:, pl.slice("contact_active")]
+        active[:] = SWING_HOLD
         for i, joint in enumerate(self.held):
             for c in self.contacts:
                 if c.joint != joint:
