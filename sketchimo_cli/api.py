@@ -156,18 +156,19 @@ def sketch_spaces(clip: str | os.PathLike, spec_path: str | os.PathLike,
     if edit is not None and not 0 <= edit < len(spec.edits):
         raise InputError("--edit", f"edit {edit} does not exist (the spec has "
                          f"{len(spec.edits)} edits)")
-    wanted = range(len(spec.edits)) if edit is None else [edit]
-    out = []
-    current = motion
-    done = 0
-    for i in wanted:
-        if i > done:  # solve the edits before this one, then plan it
-            current = run_spec(current, _slice_spec(spec, done, i)).motion
-            done = i
-        plan_run = run_spec(current, _slice_spec(spec, i, i + 1), solve=False)
-        out.append(plan_to_dict(plan_run.plans[0], motion.skeleton, motion.frame_time))
-        warnings += plan_run.warnings
-    return out, warnings
+    last = len(spec.edits) if edit is None else edit + 1
+    if last == 0:
+        return [], warnings
+    # The edits before the last one shown are solved in one run (contacts from the input
+    # clip, each edit planned on what the earlier ones leave, exactly as `edit` does); the
+    # last one shown is only planned.
+    solved = run_spec(motion, _slice_spec(spec, 0, last - 1)) if last > 1 else None
+    final = run_spec(solved.motion if solved else motion, _slice_spec(spec, last - 1, last),
+                     solve=False)
+    plans = (solved.plans if solved else []) + final.plans
+    shown = plans if edit is None else [plans[edit]]
+    warnings += (solved.warnings if solved else []) + final.warnings
+    return [plan_to_dict(p, motion.skeleton, motion.frame_time) for p in shown], warnings
 
 
 def _slice_spec(spec: Spec, first: int, last: int) -> Spec:

@@ -185,3 +185,24 @@ def test_space_runs_on_every_example_and_real_clip_spec(tmp_path, spec):
         if space["brush"] != "line":
             assert len(space["brushed"]) == len(chosen["points_px"]) and any(space["brushed"])
     assert svg.read_text().startswith("<svg")
+
+
+def test_space_of_a_later_edit_is_built_on_the_earlier_edits_result(tmp_path):
+    """`space` shows edit 1 as `edit` would plan it: on the motion edit 0 leaves."""
+    first = ROOT / "stroke_specs" / "examples" / "walk_hips_path.yaml"
+    doc = yaml.safe_load(first.read_text())
+    second = dict(doc["edits"][0], frame=160, range=[140, 175])
+    doc["edits"].append(second)
+    spec = tmp_path / "two.yaml"
+    spec.write_text(yaml.safe_dump(doc))
+    alone = tmp_path / "alone.yaml"
+    alone.write_text(yaml.safe_dump(dict(doc, edits=[second])))
+    clip = SAMPLES / "walk.bvh"
+    both = run("space", clip, spec, "--edit", "1", "-o", tmp_path / "b.json")
+    single = run("space", clip, alone, "-o", tmp_path / "s.json")
+    assert both.exit_code == 0 and single.exit_code == 0, both.output + single.output
+    after = json.loads((tmp_path / "b.json").read_text())[0]
+    before = json.loads((tmp_path / "s.json").read_text())[0]
+    moved = [abs(a[1] - b[1]) for a, b in zip(after["candidates"][0]["points_px"],
+                                             before["candidates"][0]["points_px"])]
+    assert max(moved) > 1.0  # edit 0 lowered the hips under edit 1's frames
