@@ -30,8 +30,7 @@ def main() -> None:
 
 
 def _warn(motion) -> None:
-    for line in motion.warnings:
-        click.echo(f"sketchimo: warning: {line}", err=True)
+    _warn_lines(motion.warnings)
 
 
 @main.command()
@@ -163,7 +162,7 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         raise InputError("--check", "needs --tol (a distance in the clip's units)")
     if dry_run:
         spaces, warnings = api.dry_run(clip, spec, lenient)
-        _warn_lines(warnings, quiet)
+        _warn_lines(warnings)
         if not quiet:
             click.echo(f"{spec}: valid against {clip}; {len(spaces)} sketch spaces built "
                        "(dry run: nothing written)", err=True)
@@ -206,7 +205,7 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
     if svg_dir:
         for i, picture in enumerate(api.edit_svgs(outcome)):
             api.write_text_output(picture, os.path.join(svg_dir, f"edit-{i}.svg"))
-    _warn_lines(outcome.warnings, quiet)
+    _warn_lines(outcome.warnings)
     if not quiet:
         _summarise(outcome, verbose)
         if check is not None:
@@ -227,7 +226,8 @@ def _non_negative(param, value: float) -> float:
     return value
 
 
-def _warn_lines(lines: list[str], quiet: bool = False) -> None:
+def _warn_lines(lines: list[str]) -> None:
+    """Warnings always reach stderr, even with -q."""
     for line in lines:
         click.echo(f"sketchimo: warning: {line}", err=True)
 

@@ -176,10 +176,8 @@ def _shared(name: str):
 
 
 def _sample(name: str):
-    path = SAMPLES / name
-    if not path.is_file():
-        pytest.skip(f"sample clip not generated yet: {path} is absent")
-    return _clip(str(path))
+    """A sample motion; they are committed, so a missing one fails the test."""
+    return _clip(str(SAMPLES / name))
 
 
 def _feet(motion, contacts) -> dict[str, np.ndarray]:
