@@ -22,6 +22,9 @@ from .skeleton import VALID_CHANNELS, Joint, Skeleton
 _LINE_BREAK = re.compile(r"\r\n|\r|\n")
 _RARE_BREAKS = re.compile("[\x0b\x0c\x1c-\x1e\x85\u2028\u2029]")
 _CONTROL_BYTES = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")
+_TOKEN = re.compile(r"\S+")
+_SEPARATOR = re.compile(r"\s+")
+_FRAMES_VALUE = re.compile(r"(Frames:\s*)(\d+)")
 
 
 def read_bvh(path: str | os.PathLike, lenient: bool = False) -> Motion:
@@ -54,9 +57,12 @@ def parse_bvh(data: bytes | str, source: str = "<string>", lenient: bool = False
         if not text.strip():
             raise BVHError(source, "empty file", 1)
     # str.splitlines also breaks on a few rare separators; use it only when none is present.
-    lines = _LINE_BREAK.split(text) if _RARE_BREAKS.search(text) else text.splitlines()
-    if text.endswith(("\n", "\r")):
-        lines.append("")
+    if _RARE_BREAKS.search(text):
+        lines = _LINE_BREAK.split(text)  # ends with "" after a final line break
+    else:
+        lines = text.splitlines()
+        if text.endswith(("\n", "\r")):
+            lines.append("")
     newline = _dominant_newline(text)
     joints, motion_line = _parse_hierarchy(lines, source)
     skeleton = Skeleton(joints)
@@ -273,7 +279,10 @@ def _parse_motion(lines: list[str], motion_line: int, skeleton: Skeleton, source
                 _number(token, source, lineno, "motion value")
     values = values.reshape(len(rows), width)
     text = SourceText(values=values.copy(), lines=data_lines, frame_time_text=time_text,
-                      newline=newline)
+                      newline=newline, header=lines[:data_start],
+                      frames_index=frames_line - 1, body=lines[data_start:],
+                      data_index=[n - 1 - data_start for n in numbers],
+                      skeleton_key=_skeleton_key(skeleton))
     return Motion(skeleton=skeleton, values=values, frame_time=frame_time, source=text,
                   warnings=warnings)
 
@@ -286,33 +295,77 @@ def format_value(value: float) -> str:
 
 
 def format_bvh(motion: Motion) -> str:
-    """The BVH text of a motion: hierarchy as read, untouched values as their source tokens."""
+    """The BVH text of a motion: hierarchy and header lines as read (whitespace included),
+    untouched rows as read, changed values in fixed notation between the row's own
+    separators. Byte-identical to the input when nothing changed."""
     src = motion.source
     nl = src.newline if src else "\n"
+    rows = _format_rows(motion)
+    if src is not None and src.header and src.skeleton_key == _skeleton_key(motion.skeleton):
+        header = list(src.header)
+        header[src.frames_index] = _FRAMES_VALUE.sub(
+            lambda m: m.group(1) + str(motion.num_frames), header[src.frames_index], count=1)
+        if motion.frame_time != float(src.frame_time_text):
+            time_index = len(header) - 1
+            header[time_index] = header[time_index].replace(
+                src.frame_time_text, _frame_time_text(motion.frame_time), 1)
+        if len(rows) == len(src.data_index):
+            body = list(src.body)
+            for k, row in zip(src.data_index, rows):
+                body[k] = row
+            return nl.join(header + body)
+        return nl.join(header + rows) + nl
     out: list[str] = ["HIERARCHY"]
     _format_hierarchy(motion.skeleton, out)
     out.append("MOTION")
     out.append(f"Frames: {motion.num_frames}")
-    time_text = src.frame_time_text if src else np.format_float_positional(
-        motion.frame_time, precision=7, unique=False, trim="-")
+    same_time = src is not None and motion.frame_time == float(src.frame_time_text)
+    time_text = src.frame_time_text if same_time else _frame_time_text(motion.frame_time)
     out.append(f"Frame Time: {time_text}")
-    comparable = (src is not None and src.values.shape == motion.values.shape)
-    if comparable:
-        changed = ~((motion.values == src.values)
-                    | (np.isnan(motion.values) & np.isnan(src.values)))
-        changed_rows = changed.any(axis=1)
-    for f in range(motion.num_frames):
-        row = motion.values[f]
-        if comparable and not changed_rows[f]:
-            out.append(src.lines[f])
-        elif comparable:
-            tokens = src.lines[f].split()
-            for c in np.flatnonzero(changed[f]):
-                tokens[c] = format_value(row[c])
-            out.append(" ".join(tokens))
-        else:
-            out.append(" ".join(format_value(v) for v in row))
-    return nl.join(out) + nl
+    return nl.join(out + rows) + nl
+
+
+def _frame_time_text(frame_time: float) -> str:
+    return np.format_float_positional(frame_time, precision=7, unique=False, trim="-")
+
+
+def _format_rows(motion: Motion) -> list[str]:
+    """Each frame's data line: the source line where no value changed, else the source line
+    with only its changed tokens replaced (separators kept), else values joined by the
+    input's separator."""
+    src = motion.source
+    if src is None or src.values.shape != motion.values.shape:
+        sep = _separator(src.lines[0]) if src is not None and src.lines else " "
+        return [sep.join(format_value(v) for v in row) for row in motion.values]
+    changed = ~((motion.values == src.values)
+                | (np.isnan(motion.values) & np.isnan(src.values)))
+    rows = list(src.lines)
+    for f in np.flatnonzero(changed.any(axis=1)):
+        line = src.lines[f]
+        spans = [m.span() for m in _TOKEN.finditer(line)]
+        parts, pos = [], 0
+        for c in np.flatnonzero(changed[f]):
+            start, stop = spans[c]
+            parts += [line[pos:start], format_value(motion.values[f, c])]
+            pos = stop
+        parts.append(line[pos:])
+        rows[f] = "".join(parts)
+    return rows
+
+
+def _separator(line: str) -> str:
+    """The whitespace between a data line's first two values (one space if it has none)."""
+    m = _SEPARATOR.search(line.strip())
+    return m.group(0) if m else " "
+
+
+def _skeleton_key(skeleton: Skeleton) -> tuple:
+    """Everything the hierarchy text says: when it still matches the text as read, the text
+    is written back verbatim."""
+    return tuple((j.name, j.parent, tuple(j.channels),
+                  tuple(j.offset_text) or tuple(j.offset.tolist()), tuple(j.offset.tolist()),
+                  tuple((tuple(o.tolist()), tuple(t)) for o, t in j.end_sites))
+                 for j in skeleton.joints)
 
 
 def _format_hierarchy(skeleton: Skeleton, out: list[str]) -> None:

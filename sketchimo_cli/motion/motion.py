@@ -15,13 +15,20 @@ from .skeleton import Skeleton
 class SourceText:
     """The text a clip was read from: values as parsed, data lines, and header tokens.
 
-    The writer emits a value's original token wherever the value still equals `values`.
+    The writer emits a value's original token wherever the value still equals `values`, and
+    the lines up to Frame Time (`header`) and between the data lines (`body`, data lines at
+    `data_index`) verbatim while the skeleton still matches `skeleton_key`.
     """
 
     values: np.ndarray
     lines: list[str]
     frame_time_text: str
     newline: str = "\n"
+    header: list[str] = field(default_factory=list)
+    frames_index: int = 0
+    body: list[str] = field(default_factory=list)
+    data_index: list[int] = field(default_factory=list)
+    skeleton_key: tuple = ()
 
 
 @dataclass
