@@ -12,8 +12,32 @@ from . import __version__, api
 from .errors import InputError
 
 
+def _print_version(ctx: click.Context, param: click.Parameter, value: bool) -> None:
+    if value and not ctx.resilient_parsing:
+        click.echo(f"sketchimo, version {__version__}")
+        ctx.exit()
+
+
+class SketchimoCommand(click.Command):
+    """A subcommand: -h/--help, --version, and every option also read from the environment
+    as SKETCHIMO_<COMMAND>_<OPTION> (shown in --help)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        for param in self.params:
+            if isinstance(param, click.Option):  # named after the option, not its variable
+                option = max(param.opts, key=len).lstrip("-").replace("-", "_").upper()
+                param.envvar = f"SKETCHIMO_{self.name.upper()}_{option}"
+                param.show_envvar = True
+        self.params.append(click.Option(
+            ["--version"], is_flag=True, expose_value=False, is_eager=True,
+            allow_from_autoenv=False, callback=_print_version, help="Show the version and exit."))
+
+
 class SketchimoGroup(click.Group):
     """Turns every InputError into one line on stderr and exit code 2, with no traceback."""
+
+    command_class = SketchimoCommand
 
     def invoke(self, ctx: click.Context):
         try:
@@ -23,10 +47,15 @@ class SketchimoGroup(click.Group):
             ctx.exit(2)
 
 
-@click.group(cls=SketchimoGroup)
-@click.version_option(__version__, prog_name="sketchimo")
+@click.group(cls=SketchimoGroup, context_settings={"help_option_names": ["-h", "--help"],
+                                                   "auto_envvar_prefix": "SKETCHIMO"})
+@click.version_option(__version__, prog_name="sketchimo", allow_from_autoenv=False)
 def main() -> None:
-    """Batch sketch-based motion editing of BVH clips (SketchiMo, SIGGRAPH 2016)."""
+    """Batch sketch-based motion editing of BVH clips (SketchiMo, SIGGRAPH 2016).
+
+    Every option can also be set in the environment as SKETCHIMO_<COMMAND>_<OPTION>
+    (e.g. SKETCHIMO_BATCH_JOBS=4); shell completion: see the README.
+    """
 
 
 def _warn(motion) -> None:
@@ -296,7 +325,7 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
             click.echo(f"sketchimo: error: {line}", err=True)
         sys.exit(2)
     with click.progressbar(length=len(manifest.jobs), label="batch", file=sys.stderr,
-                           hidden=quiet) as bar:
+                           hidden=quiet or not sys.stderr.isatty()) as bar:
         def progress(done: int, total: int, result) -> None:
             bar.update(1)
 

@@ -1,0 +1,114 @@
+"""CLI conventions: -h, --version on every command, every option from the environment
+(SKETCHIMO_<COMMAND>_<OPTION>, listed in --help), shell completion scripts, and no progress
+output off a terminal."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import click
+import pytest
+from click.testing import CliRunner
+
+from sketchimo_cli import __version__
+from sketchimo_cli.cli import main
+
+from .conftest import ROOT, SAMPLES
+
+COMMANDS = sorted(main.commands)
+SCRIPT = Path(sys.executable).with_name("sketchimo")
+
+
+def test_dash_h_is_help_everywhere():
+    runner = CliRunner()
+    assert runner.invoke(main, ["-h"]).output == runner.invoke(main, ["--help"]).output
+    for name in COMMANDS:
+        short = runner.invoke(main, [name, "-h"])
+        assert short.exit_code == 0, short.output
+        assert short.output == runner.invoke(main, [name, "--help"]).output
+        assert short.output.startswith("Usage: ") and f" {name} " in short.output.splitlines()[0]
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_version_on_every_subcommand(name):
+    result = CliRunner().invoke(main, [name, "--version"])
+    assert result.exit_code == 0
+    assert result.output.strip() == f"sketchimo, version {__version__}"
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_every_option_has_its_environment_variable_in_help(name):
+    command = main.commands[name]
+    result = CliRunner().invoke(main, [name, "--help"], terminal_width=200)
+    help_text = " ".join(result.output.split())
+    options = [p for p in command.params if isinstance(p, click.Option)
+               and "--version" not in p.opts]
+    assert options
+    for param in options:
+        long = max(param.opts, key=len).lstrip("-").replace("-", "_").upper()
+        expected = f"SKETCHIMO_{name.upper()}_{long}"
+        assert param.envvar == expected
+        assert f"env var: {expected}" in help_text
+
+
+def test_options_are_read_from_the_environment(tmp_path):
+    clip = str(SAMPLES / "wave.bvh")
+    result = CliRunner().invoke(main, ["info", clip], env={"SKETCHIMO_INFO_JSON": "1"})
+    assert result.exit_code == 0
+    assert json.loads(result.output)["frames"] == 240
+    out = tmp_path / "p.csv"
+    result = CliRunner().invoke(main, ["positions", clip, "--frames", "0"],
+                                env={"SKETCHIMO_POSITIONS_OUTPUT": str(out),
+                                     "SKETCHIMO_POSITIONS_JOINTS": "Hips"})
+    assert result.exit_code == 0, result.output
+    assert out.read_text().splitlines()[1].startswith("0,Hips,")
+    bad = CliRunner().invoke(main, ["edit", clip, "x.yaml", "-o", str(tmp_path / "o.bvh")],
+                             env={"SKETCHIMO_EDIT_MAX_RESIDUAL_PX": "nan"})
+    assert bad.exit_code == 2
+    assert "max-residual-px" in bad.output
+
+
+def test_a_command_line_option_wins_over_its_variable():
+    result = CliRunner().invoke(main, ["info", str(SAMPLES / "wave.bvh")],
+                                env={"SKETCHIMO_INFO_JSON": "0"})
+    assert result.exit_code == 0 and not result.output.startswith("{")
+
+
+@pytest.mark.skipif(not SCRIPT.exists(), reason=f"console script not installed at {SCRIPT}")
+@pytest.mark.parametrize("shell, marker", [("bash", "complete -o nosort -F"),
+                                           ("zsh", "compdef"), ("fish", "complete --no-files")])
+def test_completion_scripts_for_bash_zsh_fish(shell, marker):
+    env = {**os.environ, "_SKETCHIMO_COMPLETE": f"{shell}_source"}
+    proc = subprocess.run([str(SCRIPT)], env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert marker in proc.stdout and "sketchimo" in proc.stdout
+
+
+@pytest.mark.skipif(not SCRIPT.exists(), reason=f"console script not installed at {SCRIPT}")
+def test_bash_completion_completes_commands_and_options():
+    env = {**os.environ, "_SKETCHIMO_COMPLETE": "bash_complete", "COMP_WORDS": "sketchimo ed",
+           "COMP_CWORD": "1"}
+    proc = subprocess.run([str(SCRIPT)], env=env, capture_output=True, text=True, timeout=60)
+    assert "plain,edit" in proc.stdout.split()
+    env.update(COMP_WORDS="sketchimo batch --kee", COMP_CWORD="2")
+    proc = subprocess.run([str(SCRIPT)], env=env, capture_output=True, text=True, timeout=60)
+    assert "plain,--keep-going" in proc.stdout.split()
+
+
+def test_batch_prints_no_progress_line_off_a_terminal(tmp_path):
+    shutil.copy(SAMPLES / "wave.bvh", tmp_path / "wave.bvh")
+    shutil.copy(ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml", tmp_path / "s.yaml")
+    manifest = tmp_path / "m.yaml"
+    manifest.write_text("sketchimo_batch: 1\njobs:\n"
+                        "  - {clip: wave.bvh, spec: s.yaml, output: o.bvh}\n")
+    proc = subprocess.run([sys.executable, "-m", "sketchimo_cli.cli", "batch", str(manifest),
+                           "--dry-run"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert not any(line.strip().startswith("batch") for line in lines), proc.stderr
+    assert lines[-1].startswith("1 job: 1 ok")
