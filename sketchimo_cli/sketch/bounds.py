@@ -14,10 +14,11 @@ def view_dependent_range(centroids: np.ndarray, camera: Camera, t_c: int, height
     accumulated screen travel of the centroid stays under eta (each side), clipped to the clip
     and to max_frames per side.
 
-    f(d) = frames_per_height * d / height: a camera twice as far bounds twice as many frames.
+    f(d) = frames_per_height * d / height: a camera twice as far bounds twice as many frames
+    (an orthographic camera: one zoomed out twice as far, see Camera.range_depth).
     """
     px, depth = camera.project(centroids)
-    limit = frames_per_height * max(float(depth[t_c]), 0.0) / height
+    limit = frames_per_height * max(camera.range_depth(float(depth[t_c])), 0.0) / height
     step = np.linalg.norm(np.diff(px, axis=0), axis=1)  # step[t-1] = l(t)
     last = centroids.shape[0] - 1
 

@@ -157,7 +157,7 @@ class EditProblem:
         if self.plan.edit.brush.kind == "line":
             return w.w_depth
         depth = float(np.mean(np.abs(self.plan.target.depths))) or 1.0
-        px_per_height = self.plan.camera.fx * self.skeleton.height() / depth
+        px_per_height = self.plan.camera.pixels_per_unit(depth) * self.skeleton.height()
         return w.w_sketch * (px_per_height / ik.PIXEL_UNIT) ** 2
 
     def _vertex_joints(self) -> list[int]:
@@ -238,7 +238,7 @@ class EditProblem:
         out[:, pl.slice("warp")] = space.warp[frames]
         out[:, pl.slice("cam_R")] = cam.world_from_camera[:3, :3].reshape(9)
         out[:, pl.slice("cam_p")] = cam.position
-        out[:, pl.slice("intrinsics")] = [cam.fx, cam.fy, cam.cx, cam.cy]
+        out[:, pl.slice("intrinsics")] = [cam.fx, cam.fy, cam.cx, cam.cy, float(cam.orthographic)]
         for row, t in enumerate(frames):
             offsets, px, depth = self.vertex_targets(int(t))
             out[row, pl.slice("vertex_offset")] = offsets.reshape(-1)

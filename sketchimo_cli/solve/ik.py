@@ -107,7 +107,7 @@ class ParamLayout:
         add("warp", 3)
         add("cam_R", 9)
         add("cam_p", 3)
-        add("intrinsics", 4)
+        add("intrinsics", 5)   # fx, fy, cx, cy, 1 if orthographic else 0
         nv = len(layout.vertices)
         add("vertex_offset", 3 * nv)
         add("vertex_px", 2 * nv)
@@ -191,7 +191,7 @@ def build_residuals(layout: Layout):
     warp = p[pl.slice("warp")]
     cam_r = _mat(p, pl.slice("cam_R").start)
     cam_p = p[pl.slice("cam_p")]
-    fx, fy, cx, cy = (p[pl.slice("intrinsics").start + i] for i in range(4))
+    fx, fy, cx, cy, ortho = (p[pl.slice("intrinsics").start + i] for i in range(5))
     vo, vpx = pl.slice("vertex_offset").start, pl.slice("vertex_px").start
     vd, vw = pl.slice("vertex_depth").start, pl.slice("vertex_weight").start
     sqrt_s, sqrt_d = ca.sqrt(w_s), ca.sqrt(w_d)
@@ -201,7 +201,8 @@ def build_residuals(layout: Layout):
         cam = cam_r.T @ (shown - cam_p)
         depth = -cam[2]
         # A point at (or behind) the camera plane has no projection: divide by a floor.
-        seen = ca.fmax(depth, NEAR_OF_HEIGHT * height)
+        # An orthographic camera divides by 1 (fx, fy are then pixels per unit).
+        seen = ortho + (1 - ortho) * ca.fmax(depth, NEAR_OF_HEIGHT * height)
         x = cx + fx * cam[0] / seen
         y = cy - fy * cam[1] / seen
         weight = ca.sqrt(p[vw + i])

@@ -519,6 +519,10 @@ class _Builder:
         look_at = np.asarray(raw["look_at"], dtype=float)
         up = np.asarray(raw.get("up", (0.0, 1.0, 0.0)), dtype=float)
         fov_y = float(raw.get("fov_y", 40.0))
+        ortho = raw.get("orthographic")
+        if ortho is not None and "fov_y" in raw:
+            self.fail(_join(path, "orthographic"), "an orthographic camera has no fov_y: "
+                      "give orthographic: {scale: ...} or fov_y, not both")
         forward = look_at - position
         if np.linalg.norm(forward) < 1e-12:
             self.fail(_join(path, "look_at"), "equals position: the view direction is undefined")
@@ -531,16 +535,20 @@ class _Builder:
             self.fail(where, f"{what} is parallel to the view direction (position to "
                              "look_at); give an up vector across the view")
         try:
-            return Camera.look_at(name, position, look_at, up, fov_y, (w, h))
+            return Camera.look_at(name, position, look_at, up, fov_y, (w, h),
+                                  raw.get("principal_point"), float(raw.get("pixel_aspect", 1.0)),
+                                  None if ortho is None else float(ortho["scale"]))
         except ValueError as exc:
             self.fail(path, str(exc))
         raise AssertionError  # unreachable: fail() raises
 
     def matrix_camera(self, name: str, raw: dict, path: str, w: int, h: int) -> Camera:
         mpath = _join(path, "world_from_camera")
-        m = np.asarray(raw["world_from_camera"], dtype=float)
+        m = np.asarray(raw["world_from_camera"], dtype=float).reshape(4, 4)  # rows or flat 16
         if np.max(np.abs(m[3] - [0.0, 0.0, 0.0, 1.0])) > ROTATION_TOL:
-            self.fail(_join(mpath, 3), "the last row must be [0, 0, 0, 1]")
+            flat = np.ndim(raw["world_from_camera"]) == 1
+            self.fail(mpath if flat else _join(mpath, 3), "the last row must be [0, 0, 0, 1]"
+                      + (" (entries 12-15 of the flat list)" if flat else ""))
         rot = m[:3, :3]
         off = float(np.max(np.abs(rot.T @ rot - np.eye(3))))
         if off > ROTATION_TOL:
@@ -552,7 +560,7 @@ class _Builder:
                              "reflection, not a rotation (it must be +1)")
         k = raw["intrinsics"]
         return Camera(name, m, float(k["fx"]), float(k["fy"]), float(k["cx"]), float(k["cy"]),
-                      w, h)
+                      w, h, raw.get("projection") == "orthographic")
 
     def edit(self, i: int, raw: dict, cameras: dict[str, Camera]) -> EditSpec:
         path = f"edits[{i}]"
