@@ -9,14 +9,14 @@ from click.testing import CliRunner
 from scipy.spatial.transform import Rotation
 
 from sketchimo_cli import api
+from sketchimo_cli.brushes.base import _distance_to_polyline
+from sketchimo_cli.brushes.mask import brushed_runs
+from sketchimo_cli.brushes.smooth import second_difference_energy
 from sketchimo_cli.cli import main
 from sketchimo_cli.motion.kinematics import forward_kinematics, local_rotations
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.sketch.brushing import brushed_runs
 from sketchimo_cli.sketch.matching import sample_at
 from sketchimo_cli.sketch.synthetic import framing_camera
-from sketchimo_cli.solve.brushes import _distance_to_polyline
-from sketchimo_cli.solve.smooth import second_difference_energy
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import SAMPLES, shared_clip

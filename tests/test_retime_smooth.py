@@ -6,22 +6,21 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_banded
 
-from sketchimo_cli.sketch.brushing import brushed_mask, brushed_runs
-from sketchimo_cli.sketch.matching import arc_parameters, sample_at
-from sketchimo_cli.solve.displacement import ease_in_out
-from sketchimo_cli.solve.retime import (
+from sketchimo_cli.brushes.linearize import linearize_parameters
+from sketchimo_cli.brushes.mask import brushed_mask, brushed_runs, path_speed
+from sketchimo_cli.brushes.retime import (
     MIN_REST_SCALE,
     RETIME_EASE_SHARE,
     brushed_segments,
-    linearize_parameters,
-    path_speed,
     retime_parameters,
 )
-from sketchimo_cli.solve.smooth import (
+from sketchimo_cli.brushes.smooth import (
     DEFAULT_SMOOTH_WEIGHT,
     second_difference_energy,
     smooth_path,
 )
+from sketchimo_cli.sketch.matching import arc_parameters, sample_at
+from sketchimo_cli.solve.displacement import ease_in_out
 
 
 def line(xs) -> np.ndarray:

@@ -31,17 +31,17 @@ from sketchimo_cli.sketch.matching import (
     sample_at,
 )
 from sketchimo_cli.sketch.plan import plan_edit, plan_to_dict
-from sketchimo_cli.sketch.spaces import build_space
-from sketchimo_cli.sketch.targets import (
+from sketchimo_cli.sketch.selection import (
     chain_between,
     chain_top,
     drawn_joints,
     lowest_common_ancestor,
     moving_joints,
-    offered_targets,
 )
+from sketchimo_cli.sketch.spaces import build_space
 from sketchimo_cli.spec.camera import Camera
 from sketchimo_cli.spec.model import BrushSpec, EditSpec, Selection, Settings, SpaceSpec, TargetSpec
+from sketchimo_cli.targets import offered_targets
 
 EXACT = 1e-9
 SQRT2 = math.sqrt(2.0)

@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 
 from .. import __version__
+from ..brushes import brush
 
 REPORT_SCHEMA_VERSION = 1
 
@@ -66,15 +67,9 @@ def build_report(run, skeleton, clip: str, spec: str, output: str | None,
     }
 
 
-def brush_entry(brush, figures: dict | None) -> dict:
-    """The brush of an edit as the report shows it: its kind and parameters, and for
-    re-timing, linearize and smoothing what it did (solve.brushes.brush_report)."""
-    if brush.kind == "line":
-        return {"kind": "line", "level": brush.level}
-    out = dict(figures or {"kind": brush.kind, "radius_px": brush.radius_px})
-    if brush.kind == "linearize":
-        out.pop("weight", None)
-    return out
+def brush_entry(spec, figures: dict | None) -> dict:
+    """The brush of an edit as the report shows it (brushes.base.Brush.report_entry)."""
+    return brush(spec.kind).report_entry(spec, figures)
 
 
 def report_json(report: dict) -> str:

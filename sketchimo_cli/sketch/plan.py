@@ -7,18 +7,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..brushes import brush
 from ..motion.kinematics import forward_kinematics
 from ..motion.motion import Motion
 from ..spec.camera import Camera
 from ..spec.model import EditSpec, Settings
+from ..targets import TargetKind, offered_targets, target_kind
 from .bounds import speed_based_range, view_dependent_range
-from .brushing import brushed_mask
 from .matching import choose_target, correspond, match_cost
+from .selection import chain_top, drawn_joints, moving_joints, translation_joint
 from .spaces import SketchSpace, build_space
-from .targets import chain_top, drawn_joints, moving_joints, offered_targets, translation_joint
 
 TIE_PX = 1.0  # Eq. 11 costs this close (pixels) count as a tie, broken by depth
-TIMING_BRUSHES = ("retime", "linearize")
 
 
 @dataclass
@@ -57,25 +57,20 @@ class EditPlan:
     def target(self) -> Candidate:
         return self.candidates[self.chosen]
 
+    @property
+    def target_kind(self) -> TargetKind:
+        return target_kind(self.target.kind)
+
 
 def place_candidate(kind: str, joints: tuple[int, ...], space: SketchSpace,
                     positions: np.ndarray, rotations: np.ndarray,
                     frames: np.ndarray) -> Candidate:
     """A target's vertices as shown in the space, projected, from world FK of a motion."""
-    t_c = space.t_c
-    if kind in ("body_line", "relational_line"):
-        pts = np.array([space.shown_joint(positions, rotations, j, [t_c])[0] for j in joints])
-        vertex_frames = np.full(len(joints), t_c)
-    elif kind == "joint_path":
-        pts = space.shown_joint(positions, rotations, joints[0], frames)
-        vertex_frames = frames
-    else:  # average path (Eq. 20)
-        pts = np.mean([space.shown_joint(positions, rotations, j, frames) for j in joints],
-                      axis=0)
-        vertex_frames = frames
+    placer = target_kind(kind)
+    pts, vertex_frames = placer.place(space, positions, rotations, joints, frames)
     px, depth = space.camera.project(pts)
     speed = None
-    if kind in ("joint_path", "average_path"):
+    if placer.is_path:
         world = positions[:, list(joints)].mean(axis=1)
         speed = np.linalg.norm(np.gradient(world, axis=0), axis=1)[frames] if len(world) > 1 \
             else np.zeros(len(frames))
@@ -88,7 +83,7 @@ def edit_range(edit: EditSpec, motion: Motion, positions: np.ndarray, space: Ske
     if edit.frame_range is not None:
         return edit.frame_range
     height = motion.skeleton.height()
-    if edit.brush.kind in TIMING_BRUSHES:
+    if brush(edit.brush.kind).speed_range:
         name = edit.target.joint or motion.skeleton.names[
             drawn_joints(motion.skeleton, edit.select)[-1]]
         joint = motion.skeleton.index[name]
@@ -123,9 +118,8 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     warnings = []
     if np.any(target.depths <= 0):
         warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
-    brushed = None
-    if edit.brush.kind != "line":
-        brushed = brushed_mask(target.px, stroke, edit.brush.radius_px)
+    brushed = brush(edit.brush.kind).brushed(target.px, stroke, edit.brush)
+    if brushed is not None:
         if not brushed.any():
             raise ValueError(f"the {edit.brush.kind} stroke touches no part of "
                              f"{sk.names[target.joints[0]]}'s path (no frame within "
@@ -142,8 +136,9 @@ def _chosen_index(edit: EditSpec, candidates: list[Candidate], skeleton) -> int:
     kind = edit.target.kind
     if kind == "auto":
         # Re-timing and smoothing brush a path over time: only paths are candidates then.
+        paths_only = brush(edit.brush.kind).paths_only
         allowed = [i for i, c in enumerate(candidates)
-                   if edit.brush.kind == "line" or c.kind in ("joint_path", "average_path")]
+                   if not paths_only or target_kind(c.kind).is_path]
         if not allowed:
             raise ValueError(f"a {edit.brush.kind} brush needs a joint path; this selection "
                              "offers none")

@@ -33,7 +33,7 @@ def deformed_motion(motion: Motion, plan: EditPlan, turns: list[tuple[str, tuple
     sk = motion.skeleton
     first, last = plan.frame_range
     frames = np.arange(first, last + 1)
-    weight = bump_weights(first, last, plan.edit.frame, plan.target.kind == "body_line")
+    weight = bump_weights(first, last, plan.edit.frame, plan.target_kind.static)
     edited = motion.copy()
     rots = local_rotations(sk, motion.values[frames])
     for name, axis, degrees in turns:

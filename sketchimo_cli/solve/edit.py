@@ -10,16 +10,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..brushes import brush
 from ..motion.kinematics import forward_kinematics, local_rotations, local_translations
 from ..motion.motion import Motion
 from ..motion.profiles import bone_direction, displacement_axes
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
-from .brushes import brush_goals, brush_report
 from .displacement import (
-    EASE_MAX_S,
-    ease_in_out,
     evaluate_displacement,
     fit_displacement,
     level_intervals,
@@ -29,7 +27,6 @@ if TYPE_CHECKING:
     from ..motion.contacts import Contact
     from ..motion.profiles import Profile
 
-BRUSH_LEVEL = 6          # B-spline level of timing and smoothing brushes (a knot per frame)
 CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while contacts slip more
 SWING_HOLD = 0.1         # weight factor holding a held effector between its contacts
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
@@ -145,7 +142,8 @@ class EditProblem:
         input_rot = local_rotations(sk, motion.values)
         self.input_rotvecs = {j: Rotation.from_matrix(input_rot[:, j]).as_rotvec()
                               for j in self.moving if profile.dof(j).limits_deg}
-        self.goals = brush_goals(plan, motion.fps)
+        self.brush = brush(plan.edit.brush.kind)
+        self.goals = self.brush.goals(plan, motion.fps)
         self._prepare_original(*fk)
 
     def _depth_weight(self) -> float:
@@ -154,7 +152,7 @@ class EditProblem:
         their screen position: a depth error costs what the same distance across the view
         would cost in pixels (focal length x height / mean depth, per PIXEL_UNIT)."""
         w = self.settings
-        if self.plan.edit.brush.kind == "line":
+        if not brush(self.plan.edit.brush.kind).goals_in_3d:
             return w.w_depth
         depth = float(np.mean(np.abs(self.plan.target.depths))) or 1.0
         px_per_height = self.plan.camera.pixels_per_unit(depth) * self.skeleton.height()
@@ -164,37 +162,14 @@ class EditProblem:
         return list(self.plan.target.joints)
 
     def _solve_frames(self) -> np.ndarray:
-        kind = self.plan.target.kind
         t_c = self.plan.edit.frame
-        if kind == "body_line" or self.last - self.first < 2:
+        if self.plan.target_kind.static or self.last - self.first < 2:
             return np.array([t_c])
         return np.arange(self.first + 1, self.last)
 
     def vertex_targets(self, t: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per vertex at frame t: shown-space offset, stroke point c, depth d."""
-        plan = self.plan
-        target = plan.target
-        n = len(self.vertex_joints)
-        offsets = np.zeros((n, 3))
-        kind = target.kind
-        goals = self.goals
-        if kind == "body_line":
-            return offsets, goals.px, goals.depth
-        k = t - self.first
-        if kind == "joint_path":
-            return offsets, goals.px[k:k + 1], goals.depth[k:k + 1]
-        if kind == "average_path":
-            for i, j in enumerate(self.vertex_joints):
-                offsets[i] = target.points[k] - self.original_shown[j][k]
-            return offsets, np.repeat(goals.px[k:k + 1], n, 0), \
-                np.repeat(goals.depth[k:k + 1], n)
-        # Relational line: carry the stroke's (eased) screen offset at t_c over the range.
-        ease = ease_in_out(np.array([t]), self.first, self.last,
-                           longest=EASE_MAX_S * self.motion.fps)[0]
-        shift = ease * (goals.px - target.px)
-        px = np.array([self.original_px[j][k] for j in self.vertex_joints]) + shift
-        depth = np.array([self.original_depth[j][k] for j in self.vertex_joints])
-        return offsets, px, depth
+        return self.plan.target_kind.vertex_targets(self, t)
 
     def _prepare_original(self, positions: np.ndarray, rotations: np.ndarray) -> None:
         """Shown-space points of vertex joints on the edit's input (for abstract targets)."""
@@ -375,8 +350,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     # A line brush follows a hand-drawn stroke: its level sets the detail and the fit damps
     # the stroke's jaggies. Timing and smoothing brushes have clean goals that may need
     # frame-level displacement (cancelling noise, a speed change): finest level, no damping.
-    line = plan.edit.brush.kind == "line"
-    levels = plan.edit.brush.level if line else BRUSH_LEVEL
+    line = problem.brush.damped_fit
+    levels = problem.brush.level(plan.edit.brush)
     level = 0
     while True:
         level += 1
@@ -440,7 +415,7 @@ def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarra
 
 def _residuals(plan: EditPlan, candidate, goals) -> np.ndarray:
     """Pixel distance of each vertex to the stroke (line brush) or to the brush's goal."""
-    wanted = plan.stroke_targets if plan.edit.brush.kind == "line" else goals.px
+    wanted = brush(plan.edit.brush.kind).residual_goal(plan, goals)
     return np.linalg.norm(candidate.px - wanted, axis=1)
 
 
@@ -457,10 +432,11 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
     res_after = _residuals(plan, placed, problem.goals)
     height = sk.height()
     moved = np.linalg.norm(pos_after - positions_before, axis=2)
-    path_kind = target.kind in ("joint_path", "average_path")
+    path_kind = plan.target_kind.is_path
     per_frame = {"frames": [int(f) for f in frames],
                  "residual_px": res_after.tolist() if path_kind else [],
                  "displacement": moved[frames].max(axis=1).tolist()}
+    figures = problem.brush.figures(plan, problem.goals, placed.points, before.frame_time)
     drift = 0.0
     for c in problem.contacts:
         span = slice(c.first, c.last + 1)
@@ -490,8 +466,7 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
         "limit_violations": limit_report(problem, before, after),
         "edited_px": placed.px.tolist(),
         "per_frame": per_frame,
-        **({"brush": brush_report(plan, problem.goals, placed.points, before.frame_time)}
-           if plan.edit.brush.kind != "line" else {}),
+        **({"brush": figures} if figures is not None else {}),
     }
 
 

@@ -22,9 +22,11 @@ import jsonschema
 import numpy as np
 import yaml
 
+from .. import brushes
 from ..errors import SpecError
 from ..motion.contacts import resolve_effectors
 from ..motion.skeleton import Skeleton
+from ..targets import TARGET_KINDS
 from .camera import Camera
 from .model import (
     SPEC_VERSION,
@@ -68,7 +70,6 @@ _OTHER_FORMS = {
 _TYPE_NAMES = {"object": "a mapping", "array": "a list", "string": "a string",
                "integer": "an integer", "number": "a number", "boolean": "true or false",
                "null": "null"}
-_TIMING_OR_SMOOTHING = ("retime", "linearize", "smooth")
 
 
 # --------------------------------------------------------------------------- public API
@@ -576,7 +577,8 @@ class _Builder:
         target = self.target(path, raw.get("target", "auto"), select)
         brush = self.brush(raw.get("brush", "line"))
         line_kind = "relational_line" if select.kind == "relational" else target.kind
-        if brush.kind in _TIMING_OR_SMOOTHING and line_kind in ("body_line", "relational_line"):
+        if (brushes.brush(brush.kind).paths_only and line_kind in TARGET_KINDS
+                and not TARGET_KINDS[line_kind].is_path):
             self.fail(_join(path, "brush"), f"brush '{brush.kind}' works on a path over time, "
                       f"not on a {line_kind.replace('_', ' ')}")
         frame_range = None
@@ -620,11 +622,10 @@ class _Builder:
                 self.fail(_join(tpath, "joint_path"), f"'{joint}' is not one of the selected "
                           f"joints ({_quoted(select.joints)})")
             return TargetSpec("joint_path", joint)
-        needs = {"body_line": "chain", "average_path": "average",
-                 "relational_line": "relational"}
-        if raw in needs and select.kind != needs[raw]:
+        needs = TARGET_KINDS[raw].selections if raw in TARGET_KINDS else (select.kind,)
+        if select.kind not in needs:
             form = {"chain": "two end joints [A, B]", "average": "{average: [A, B, ...]}",
-                    "relational": "{relational: [A, B, ...]}"}[needs[raw]]
+                    "relational": "{relational: [A, B, ...]}"}[needs[0]]
             self.fail(tpath, f"target {raw} needs a selection of {form}, not a "
                              f"{select.kind} selection")
         return TargetSpec(raw)

@@ -13,7 +13,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from ..sketch.brushing import check_mask, check_points, check_positive
+from .base import PathBrush, path_figures
+from .mask import check_mask, check_points, check_positive
 
 DEFAULT_SMOOTH_WEIGHT = 3.0
 """Recommended brush weight w for `smooth_path`. The brushed points' Laplacians aim at
@@ -110,3 +111,23 @@ def second_difference_energy(points: np.ndarray, mask: np.ndarray) -> float:
         return 0.0
     d2 = pts[2:] - 2.0 * pts[1:-1] + pts[:-2]
     return float(np.sum(d2[m[1:-1]] ** 2))
+
+
+class SmoothBrush(PathBrush):
+    """`smooth`: the brushed stretch's detail damped by the weight (Eq. 25)."""
+
+    name = "smooth"
+
+    def moved_points(self, points, brushed, spec):
+        return smooth_path(points, brushed, spec.weight)
+
+    def figures(self, plan, goals, after_points, frame_time):
+        out = path_figures(plan, after_points, frame_time)
+        before, mask = plan.target.points, plan.brushed
+        out["energy"] = {
+            "brushed_before": second_difference_energy(before, mask),
+            "brushed_after": second_difference_energy(after_points, mask),
+            "outside_before": second_difference_energy(before, ~mask),
+            "outside_after": second_difference_energy(after_points, ~mask),
+        }
+        return out

@@ -1,25 +1,12 @@
-"""Sketch targets (paper Sec. 4): which polylines a selection offers for sketching."""
+"""What a selection picks in the skeleton (paper Sec. 4): its joints, the chain's top-most
+joint, the joints that may turn and the joint a root-path edit translates."""
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..motion.skeleton import Skeleton
 from ..spec.model import Selection
-
-
-@dataclass(frozen=True)
-class TargetDefinition:
-    """A candidate target before it is placed in a sketch space.
-
-    `joints` is, for a body line, the chain from the first selected joint to the second; for a
-    joint path, the one joint; for an average path or relational line, the set in given order.
-    """
-
-    kind: str
-    joints: tuple[int, ...]
 
 
 def lowest_common_ancestor(skeleton: Skeleton, a: int, b: int) -> int | None:
@@ -63,21 +50,6 @@ def drawn_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
         return joints
     top = chain_top(skeleton, selection)
     return [j for j in dict.fromkeys(joints) if j != top]
-
-
-def offered_targets(skeleton: Skeleton, selection: Selection) -> list[TargetDefinition]:
-    """The targets a selection offers, in a fixed order (ties in Eq. 11 are broken by depth)."""
-    joints = selection_joints(skeleton, selection)
-    if selection.kind == "chain":
-        chain = chain_between(skeleton, joints[0], joints[1])
-        out = [TargetDefinition("body_line", tuple(chain))]
-        out += [TargetDefinition("joint_path", (j,)) for j in drawn_joints(skeleton, selection)]
-        return out
-    if selection.kind == "single":
-        return [TargetDefinition("joint_path", (joints[0],))]
-    if selection.kind == "average":
-        return [TargetDefinition("average_path", tuple(joints))]
-    return [TargetDefinition("relational_line", tuple(joints))]
 
 
 def moving_joints(skeleton: Skeleton, selection: Selection) -> list[int]:

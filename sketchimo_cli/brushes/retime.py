@@ -4,7 +4,7 @@ A joint path is a polyline of per-frame positions (n x 3). Re-timing never chang
 shape: it changes *when* the joint is where, by moving each frame's arc-length parameter
 p_i in [0, 1] along the original polyline and reading the new position off that polyline.
 The brushed frames come from a stroke drawn over the projected path
-(sketch.brushing.brushed_mask).
+(brushes.mask.brushed_mask).
 
 Everything here is pure numpy / scipy on arrays; the solver turns the returned positions
 into soft constraints for the IK optimisation.
@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sketch.brushing import brushed_runs, check_mask, check_points, check_positive
-from ..sketch.matching import arc_parameters
-from .displacement import ease_in_out
+from ..sketch.matching import arc_parameters, sample_at
+from ..solve.displacement import ease_in_out
+from .base import PathBrush
+from .mask import check_mask, check_points, check_positive
 
 RETIME_EASE_SHARE = 0.2
 """Share of the range at each end over which a re-timing eases in (speed unchanged at the
@@ -104,37 +105,11 @@ def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float) ->
     return cum / cum[-1]  # exactly 0 and 1 at the ends; held frames at the end stay held
 
 
-def linearize_parameters(points: np.ndarray, brushed: np.ndarray) -> np.ndarray:
-    """Arc-length parameters with the frames of each brushed run evenly spread in arc length.
+class RetimeBrush(PathBrush):
+    """`retime`: the brushed frames move `weight` times faster along the path (Eq. 23)."""
 
-    The "linearize" brush (Sec. 7.2): within each maximal run of brushed vertices the run's
-    first and last parameters stay as they are and the interior vertices are spaced evenly
-    between them (constant speed over the run); every other parameter is unchanged, so the
-    rest of the range keeps its timing exactly and nothing outside the run moves.
-    """
-    pts = check_points(points)
-    mask = check_mask(brushed, len(pts))
-    params = arc_parameters(pts)
-    for first, last in brushed_runs(mask):
-        if last - first >= 2:
-            params[first:last + 1] = np.linspace(params[first], params[last], last - first + 1)
-    return params
+    name = "retime"
+    speed_range = True
 
-
-def path_speed(points: np.ndarray, frame_time: float) -> np.ndarray:
-    """Per-frame speed |s'(t)| of a path, in file units per second (n values).
-
-    Central differences |s(t+1) - s(t-1)| / (2 dt) inside, one-sided differences at the two
-    ends. Used for the speed report and for the speed-bounded range selection of Eq. 24
-    (the range grows from the current frame until the speed drops below nu).
-    """
-    pts = check_points(points)
-    dt = check_positive(frame_time, "frame_time")
-    n = len(pts)
-    if n < 2:
-        return np.zeros(n)
-    vel = np.empty_like(pts)
-    vel[1:-1] = (pts[2:] - pts[:-2]) / (2.0 * dt)
-    vel[0] = (pts[1] - pts[0]) / dt
-    vel[-1] = (pts[-1] - pts[-2]) / dt
-    return np.linalg.norm(vel, axis=1)
+    def moved_points(self, points, brushed, spec):
+        return sample_at(points, retime_parameters(points, brushed, spec.weight))

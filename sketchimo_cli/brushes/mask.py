@@ -1,4 +1,5 @@
-"""Which part of a target a brush stroke covers, and shared argument checks for the brushes."""
+"""Which part of a target a brush stroke covers, a path's speed, and shared argument checks
+for the brushes."""
 
 from __future__ import annotations
 
@@ -75,3 +76,22 @@ def brushed_runs(mask: np.ndarray) -> list[tuple[int, int]]:
     starts = np.flatnonzero(edges == 1)
     ends = np.flatnonzero(edges == -1) - 1
     return [(int(s), int(e)) for s, e in zip(starts, ends)]
+
+
+def path_speed(points: np.ndarray, frame_time: float) -> np.ndarray:
+    """Per-frame speed |s'(t)| of a path, in file units per second (n values).
+
+    Central differences |s(t+1) - s(t-1)| / (2 dt) inside, one-sided differences at the two
+    ends. Used for the speed report and for the speed-bounded range selection of Eq. 24
+    (the range grows from the current frame until the speed drops below nu).
+    """
+    pts = check_points(points)
+    dt = check_positive(frame_time, "frame_time")
+    n = len(pts)
+    if n < 2:
+        return np.zeros(n)
+    vel = np.empty_like(pts)
+    vel[1:-1] = (pts[2:] - pts[:-2]) / (2.0 * dt)
+    vel[0] = (pts[1] - pts[0]) / dt
+    vel[-1] = (pts[-1] - pts[-2]) / dt
+    return np.linalg.norm(vel, axis=1)

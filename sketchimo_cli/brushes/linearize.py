@@ -1,0 +1,41 @@
+"""Linearize brush (paper Sec. 7.2): the brushed frames of a joint path at constant speed."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..sketch.matching import arc_parameters, sample_at
+from .base import PathBrush
+from .mask import brushed_runs, check_mask, check_points
+
+
+def linearize_parameters(points: np.ndarray, brushed: np.ndarray) -> np.ndarray:
+    """Arc-length parameters with the frames of each brushed run evenly spread in arc length.
+
+    The "linearize" brush (Sec. 7.2): within each maximal run of brushed vertices the run's
+    first and last parameters stay as they are and the interior vertices are spaced evenly
+    between them (constant speed over the run); every other parameter is unchanged, so the
+    rest of the range keeps its timing exactly and nothing outside the run moves.
+    """
+    pts = check_points(points)
+    mask = check_mask(brushed, len(pts))
+    params = arc_parameters(pts)
+    for first, last in brushed_runs(mask):
+        if last - first >= 2:
+            params[first:last + 1] = np.linspace(params[first], params[last], last - first + 1)
+    return params
+
+
+class LinearizeBrush(PathBrush):
+    """`linearize`: each brushed run spread evenly in arc length; it has no weight."""
+
+    name = "linearize"
+    speed_range = True
+
+    def moved_points(self, points, brushed, spec):
+        return sample_at(points, linearize_parameters(points, brushed))
+
+    def report_entry(self, spec, figures):
+        out = super().report_entry(spec, figures)
+        out.pop("weight", None)
+        return out

@@ -1,0 +1,99 @@
+"""Brushes and target kinds are registered kinds: the schemas name exactly the registry's
+keys, and a brush defined only in a test (its class plus one registry entry) edits a clip
+end to end with no change anywhere else."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sketchimo_cli import api
+from sketchimo_cli.brushes import BRUSHES, brush
+from sketchimo_cli.brushes.base import PathBrush
+from sketchimo_cli.pipeline import run_spec
+from sketchimo_cli.report.report import build_report
+from sketchimo_cli.targets import TARGET_KINDS, target_kind
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC_SCHEMA = ROOT / "sketchimo_cli" / "spec" / "spec_v1.schema.json"
+REPORT_SCHEMA = ROOT / "sketchimo_cli" / "report" / "report_v1.schema.json"
+EXAMPLES = ROOT / "stroke_specs" / "examples"
+SAMPLES = ROOT / "sample_motions"
+
+
+def test_spec_schema_brushes_are_the_registry():
+    defs = json.loads(SPEC_SCHEMA.read_text())["$defs"]
+    assert set(defs["brush_mapping"]["properties"]) == set(BRUSHES)
+    assert set(defs["brush"]["then"]["enum"]) <= set(BRUSHES)
+
+
+def test_spec_schema_targets_are_the_registry():
+    defs = json.loads(SPEC_SCHEMA.read_text())["$defs"]
+    words = set(defs["target"]["then"]["enum"]) - {"auto"}
+    mapped = set(defs["joint_path_target"]["properties"])
+    assert words | mapped == set(TARGET_KINDS)
+
+
+def test_report_schema_kinds_are_the_registry():
+    defs = json.loads(REPORT_SCHEMA.read_text())["$defs"]
+    assert set(defs["target_kind"]["enum"]) == set(TARGET_KINDS)
+    reported = set(defs["brush_report"]["properties"]["kind"]["enum"])
+    assert reported | {defs["line_brush"]["properties"]["kind"]["const"]} == set(BRUSHES)
+
+
+def test_unknown_names_are_one_clear_error():
+    with pytest.raises(ValueError, match="unknown brush 'paint'"):
+        brush("paint")
+    with pytest.raises(ValueError, match="unknown target kind 'blob'"):
+        target_kind("blob")
+
+
+class LiftBrush(PathBrush):
+    """A test-only brush: lifts the brushed frames of a path by `weight` pixels upwards
+    on the screen (moved in the sketch space at the path's own depth)."""
+
+    name = "test_lift"
+
+    def moved_points(self, points, brushed, spec):
+        moved = points.copy()
+        moved[brushed] += spec.weight * self.up_per_px
+        return moved
+
+    def goals(self, plan, fps):
+        cam = plan.camera
+        depth = float(np.mean(plan.target.depths))
+        # one pixel up on screen is depth / fy along the camera's up axis (image y runs down)
+        self.up_per_px = cam.world_from_camera[:3, 1] * depth / cam.fy
+        return super().goals(plan, fps)
+
+
+def test_a_brush_registered_in_a_test_edits_end_to_end(monkeypatch):
+    monkeypatch.setitem(BRUSHES, LiftBrush.name, LiftBrush())
+    clip = SAMPLES / "walk.bvh"
+    spec_path = EXAMPLES / "walk_hand_retime.yaml"
+    if not clip.exists() or not spec_path.exists():
+        pytest.fail(f"missing committed sample {clip} or {spec_path}")
+    motion = api.load_motion(clip)
+    spec = api.load_spec(spec_path)
+    edit = spec.edits[0]
+    edit.brush = replace(edit.brush, kind="test_lift", weight=8.0)
+    run = run_spec(motion, spec)
+    report = build_report(run, motion.skeleton, str(clip), str(spec_path), None, 3.0, 0.0)
+    entry = report["edits"][0]
+    assert entry["brush"]["kind"] == "test_lift"
+    brushed = entry["brush"]["brushed_frames"]
+    assert brushed, "the lift stroke brushed no frame"
+    plan = run.plans[0]
+    first = plan.frame_range[0]
+    before = plan.target.px
+    after = np.asarray(entry["edited_px"])
+    rows = [f - first for f in brushed]
+    lift = before[rows, 1] - after[rows, 1]          # screen y grows downwards
+    assert np.median(lift) == pytest.approx(8.0, abs=1.5)
+    outside = [k for k in range(len(before)) if k + first not in brushed]
+    assert outside, "the whole range was brushed"
+    assert entry["residual_px"]["after"]["mean"] < 1.5
