@@ -127,8 +127,8 @@ def validate(spec: str, clip: str | None) -> None:
               help="Only this edit (0-based); earlier edits are solved first.")
 @click.option("-o", "--output", required=True, help="OUT.json ('-' prints it).")
 @click.option("--svg", default=None,
-              help="OUT.svg: the camera's view of the space (one file per edit: OUT-N.svg "
-                   "when several edits are shown).")
+              help="OUT.svg: the camera's view of the space, a drawing template for "
+                   "`capture svg` (one file per edit: OUT-N.svg when several are shown).")
 @click.option("--lenient", is_flag=True, help="Read the data lines when Frames: disagrees.")
 def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | None,
           lenient: bool) -> None:
@@ -139,11 +139,11 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
     for line in warnings:
         click.echo(f"sketchimo: warning: {line}", err=True)
     text = json.dumps(spaces, indent=2) + "\n"
-    if svg:
-        from .report.pictures import space_svg
-        for item in spaces:
+    if svg:  # a drawing template: the picture plus what `capture svg` needs
+        from .capture.template import space_templates
+        for item, picture in zip(spaces, space_templates(clip, spec, spaces)):
             path = svg if len(spaces) == 1 else svg_numbered(svg, item["edit"])
-            api.write_text_output(space_svg(item), path)
+            api.write_text_output(picture, path)
     if output == "-":
         sys.stdout.write(text)
     else:
@@ -337,6 +337,28 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
         click.echo(batch_mod.summary_table(result), err=True, nl=False)
     sys.stdout.write(batch_mod.summary_json_text(result))
     sys.exit(result.exit_code)
+
+
+@main.group()
+def capture() -> None:
+    """Turn strokes drawn elsewhere (an SVG, a Blender scene) into a stroke spec."""
+
+
+@capture.command("svg")
+@click.argument("drawing", type=click.Path(dir_okay=True))
+@click.option("-o", "--output", required=True, help="SPEC.yaml to write.")
+@click.option("--into", default=None, help="BASE.yaml: replace one of its edits' stroke.")
+@click.option("--edit", "edit_index", type=int, default=None, help="With --into: that edit.")
+@click.option("--camera", default=None, help="With --into: the base's camera the SVG shows.")
+def capture_svg(drawing: str, output: str, into: str | None, edit_index: int | None,
+                camera: str | None) -> None:
+    """Read the stroke of DRAWING.svg (a `space --svg` template, or a plain SVG over a
+    rendered frame with --into/--camera) and write the spec."""
+    from .capture.specdoc import write_spec
+    from .capture.svg import svg_spec
+
+    api.check_output_path(output, [drawing] + ([into] if into else []))
+    write_spec(svg_spec(drawing, into, edit_index, camera), output)
 
 
 if __name__ == "__main__":
