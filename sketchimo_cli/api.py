@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import os
 import time
 from dataclasses import dataclass
@@ -14,6 +13,7 @@ import numpy as np
 
 from .errors import InputError
 from .fileio import atomic_write_text
+from .jsonout import strict_json
 from .motion.bvh import format_bvh, read_bvh, write_bvh
 from .motion.frames import parse_frame_spec
 from .motion.kinematics import joint_positions
@@ -113,7 +113,7 @@ def positions(motion: Motion, frames: str | None = None,
 def format_positions(result: dict, fmt: str) -> str:
     """The positions as JSON or as long-form CSV (frame, joint, x, y, z)."""
     if fmt == "json":
-        return json.dumps(result) + "\n"
+        return strict_json(result) + "\n"
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["frame", "joint", "x", "y", "z"])

@@ -44,6 +44,7 @@ from pathlib import Path
 import jsonschema
 
 from .errors import InputError, SpecError
+from .jsonout import strict_json
 from .spec.schema import (
     _explain,
     _join,
@@ -691,4 +692,4 @@ def summary_json(result: BatchResult) -> dict:
 
 def summary_json_text(result: BatchResult) -> str:
     """`summary_json` as stable text: fixed indentation, a final newline."""
-    return json.dumps(summary_json(result), indent=2) + "\n"
+    return strict_json(summary_json(result), indent=2) + "\n"

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 
 import click
 
-from . import __version__, api
+from . import __version__, api, signals
 from .errors import InputError
+from .fileio import STDOUT, output_set, remove_live_temps
+from .jsonout import strict_json
+from .numerics import quiet_numerics
 
 
 def _print_version(ctx: click.Context, param: click.Parameter, value: bool) -> None:
@@ -35,7 +37,8 @@ class SketchimoCommand(click.Command):
 
 
 class SketchimoGroup(click.Group):
-    """Turns every InputError into one line on stderr and exit code 2, with no traceback."""
+    """Every InputError and click usage error is one line on stderr with exit code 2; a
+    SIGINT/SIGTERM removes the run's temporary files and exits 130/143 with one line."""
 
     command_class = SketchimoCommand
 
@@ -43,8 +46,55 @@ class SketchimoGroup(click.Group):
         try:
             return super().invoke(ctx)
         except InputError as exc:
-            click.echo(f"sketchimo: error: {exc.one_line()}", err=True)
+            _error_line(exc.one_line())
             ctx.exit(2)
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):
+        previous = signals.install()
+        try:
+            with quiet_numerics():
+                code = super().main(args, prog_name or "sketchimo", complete_var,
+                                    standalone_mode=False, **extra)
+        except click.ClickException as exc:  # usage errors, bad option values
+            ctx = getattr(exc, "ctx", None)
+            _error_line(f"{ctx.command_path}: {exc.format_message()}" if ctx
+                        else exc.format_message())
+            code = 2
+        except InputError as exc:  # raised while parsing, before a command runs
+            _error_line(exc.one_line())
+            code = 2
+        except OSError as exc:  # an input that cannot be read (outputs raise OutputError)
+            remove_live_temps()
+            where = f"{exc.filename}: " if exc.filename else ""
+            _error_line(f"{where}{exc.strerror or exc}")
+            code = 2
+        except MemoryError:
+            remove_live_temps()
+            _error_line("out of memory (an input is far too large)")
+            code = 2
+        except (signals.Interrupted, click.Abort, KeyboardInterrupt, EOFError) as exc:
+            remove_live_temps()
+            code = getattr(exc, "exit_code", 130)
+            name = exc.args[0] if isinstance(exc, signals.Interrupted) else "SIGINT"
+            _interrupted_line(name)
+        finally:
+            signals.restore(previous)
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+def _error_line(message: str) -> None:
+    """One `sketchimo: error:` line (a multi-line message is joined)."""
+    text = " ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    click.echo(f"sketchimo: error: {text}", err=True)
+
+
+def _interrupted_line(name: str) -> None:
+    try:
+        click.echo(f"sketchimo: interrupted ({name}): outputs not completed were not written",
+                   err=True)
+    except OSError:
+        pass
 
 
 @click.group(cls=SketchimoGroup, context_settings={"help_option_names": ["-h", "--help"],
@@ -72,7 +122,7 @@ def info(clip: str, as_json: bool, lenient: bool) -> None:
     _warn(motion)
     summary = api.clip_info(motion, clip)
     if as_json:
-        click.echo(json.dumps(summary, indent=2))
+        click.echo(strict_json(summary, indent=2))
         return
     click.echo(f"{clip}: {summary['num_joints']} joints, {summary['num_channels']} channels, "
                f"{summary['frames']} frames at {summary['fps']:.6g} fps "
@@ -100,11 +150,10 @@ def positions(clip: str, frames: str | None, joints: str | None, output: str,
     result = api.positions(motion, frames, names)
     fmt = "csv" if output.lower().endswith(".csv") else "json"
     text = api.format_positions(result, fmt)
-    if output == "-":
-        sys.stdout.write(text)
-        return
-    api.check_output_path(output, [clip])
-    api.write_text_output(text, output)
+    if output != STDOUT:
+        api.check_output_path(output, [clip])
+    with output_set() as out:
+        out.add(output, text)
 
 
 @main.command()
@@ -138,16 +187,14 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
     spaces, warnings = api.sketch_spaces(clip, spec, edit_index, lenient)
     for line in warnings:
         click.echo(f"sketchimo: warning: {line}", err=True)
-    text = json.dumps(spaces, indent=2) + "\n"
-    if svg:  # a drawing template: the picture plus what `capture svg` needs
-        from .capture.template import space_templates
-        for item, picture in zip(spaces, space_templates(clip, spec, spaces)):
-            path = svg if len(spaces) == 1 else svg_numbered(svg, item["edit"])
-            api.write_text_output(picture, path)
-    if output == "-":
-        sys.stdout.write(text)
-    else:
-        api.write_text_output(text, output)
+    text = strict_json(spaces, indent=2) + "\n"
+    with output_set() as out:
+        if svg:  # a drawing template: the picture plus what `capture svg` needs
+            from .capture.template import space_templates
+            for item, picture in zip(spaces, space_templates(clip, spec, spaces)):
+                path = svg if len(spaces) == 1 else svg_numbered(svg, item["edit"])
+                out.add(path, picture)
+        out.add(output, text)
 
 
 def svg_numbered(path: str, index: int) -> str:
@@ -198,7 +245,10 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         return
     if output is None:
         raise InputError("-o", "an output BVH is required (or use --dry-run)")
-    files = [p for p in (output, report_path, html_path) if p and p != "-"]
+    streams = [p for p in (output, report_path, html_path) if p == STDOUT]
+    if len(streams) > 1:
+        raise InputError("-", "only one output can be '-' (stdout)")
+    files = [p for p in (output, report_path, html_path) if p and p != STDOUT]
     inputs = [clip, spec] + ([golden] if golden else [])
     for path in files:  # --overwrite lets only the edited BVH replace an input
         api.check_output_path(path, inputs, overwrite=overwrite and path == output)
@@ -221,19 +271,16 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         if not check["within_tolerance"] and outcome.status == "ok":
             outcome.report["status"] = "regression"
     failed = outcome.status not in ("ok", "regression")
-    if not (failed and strict):
-        api.write_text_output(outcome.bvh_text, output)
-    if report_path:
-        text = api.report_text(outcome.report)
-        if report_path == "-":
-            sys.stdout.write(text)
-        else:
-            api.write_text_output(text, report_path)
-    if html_path:
-        api.write_text_output(api.html_page(outcome), html_path)
-    if svg_dir:
-        for i, picture in enumerate(api.edit_svgs(outcome)):
-            api.write_text_output(picture, os.path.join(svg_dir, f"edit-{i}.svg"))
+    with output_set() as out:  # all of them or none
+        if not (failed and strict):
+            out.add(output, outcome.bvh_text)
+        if report_path:
+            out.add(report_path, api.report_text(outcome.report))
+        if html_path:
+            out.add(html_path, api.html_page(outcome))
+        if svg_dir:
+            for i, picture in enumerate(api.edit_svgs(outcome)):
+                out.add(os.path.join(svg_dir, f"edit-{i}.svg"), picture)
     _warn_lines(outcome.warnings)
     if not quiet:
         _summarise(outcome, verbose)
@@ -298,9 +345,9 @@ def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> Non
         result = compare_motions(motion_a, motion_b, tol, a, b)
     except NotComparable as exc:
         if as_json:
-            click.echo(json.dumps(exc.as_dict(), indent=2))
+            click.echo(strict_json(exc.as_dict(), indent=2))
         raise
-    click.echo(json.dumps(result, indent=2) if as_json else format_diff(result).rstrip())
+    click.echo(strict_json(result, indent=2) if as_json else format_diff(result).rstrip())
     sys.exit(exit_code(result))
 
 

@@ -1,29 +1,147 @@
-"""Atomic output files: written to a temporary file beside the target, then renamed over it,
-so a failed run never leaves a half-written file."""
+"""Output sets: every file a command (or a batch job) writes is staged in a short-named
+temporary file beside its target and renamed only when all of them are complete, so a
+failure or a signal leaves the previous state or the whole set, never part of it.
+
+    with output_set() as out:
+        out.add("edited.bvh", bvh_text)
+        out.add("report.json", report_text)    # '-' is stdout
+    # both renamed here; on any exception neither exists and no temporary file is left
+
+An existing FIFO, character device or socket is written in place (never replaced); `-`
+means stdout. Write errors become `OutputError` (an InputError: one line, exit 2).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
-import tempfile
+import secrets
+import socket
+import stat
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
+
+from . import signals
+from .errors import InputError
 
 # BVH and spec text is decoded so every byte survives a read-write round trip unchanged.
 TEXT_ENCODING = "utf-8"
 TEXT_ERRORS = "surrogateescape"
+STDOUT = "-"
+TEMP_PREFIX = ".sketchimo-"
+TEMP_SUFFIX = ".tmp"
+
+# A clip or spec that is not a regular file (a pipe, a device, stdin) is read up to this.
+MAX_STREAM_INPUT = 256 << 20
+_CHUNK = 1 << 20
+
+# Temporary files of this process not yet renamed or removed (the CLI removes what is left
+# when a run stops on a signal, whatever was running).
+_LIVE: set[str] = set()
+
+
+class OutputError(InputError):
+    """An output that cannot be written (disk full, read-only, name too long, ...)."""
+
+
+@dataclass
+class _Staged:
+    target: str      # the path as the user gave it (used in messages)
+    temp: str | None  # the complete temporary file (None for a stream target)
+    data: bytes | None = None  # the bytes for a stream target (stdout, FIFO, device)
+
+
+class OutputSet:
+    """Files staged with `add`, renamed together by `commit`, or all removed by `abort`."""
+
+    def __init__(self) -> None:
+        self._staged: list[_Staged] = []
+        self._keys: set[str] = set()
+
+    def add(self, path: str | os.PathLike, data: bytes | str) -> None:
+        """Stage `data` (text is encoded byte-exact) for `path`; written out now, renamed at
+        commit. Raises OutputError when it cannot be written."""
+        raw = data.encode(TEXT_ENCODING, TEXT_ERRORS) if isinstance(data, str) else bytes(data)
+        name = os.fspath(path)
+        key = STDOUT if name == STDOUT else os.path.realpath(name)
+        if key in self._keys:
+            raise OutputError(name, "two outputs would be the same file"
+                              if name != STDOUT else "only one output can be '-' (stdout)")
+        self._keys.add(key)
+        if name == STDOUT or _is_stream(name):
+            self._staged.append(_Staged(name, None, raw))
+            return
+        _check_target(name)
+        self._staged.append(_Staged(name, _write_temp(name, raw)))
+
+    @property
+    def targets(self) -> list[str]:
+        return [s.target for s in self._staged]
+
+    def commit(self) -> None:
+        """Write the streams, then rename every staged file over its target (signals are
+        held until the renames are done; a failed rename puts back what was replaced)."""
+        try:
+            for item in self._staged:
+                if item.temp is None:
+                    _write_stream(item.target, item.data or b"")
+            with signals.deferred():
+                self._rename_all()
+        finally:
+            self.abort()
+
+    def abort(self) -> None:
+        """Remove every staged temporary file (the targets are left as they were)."""
+        for item in self._staged:
+            if item.temp is not None:
+                _discard(item.temp)
+        self._staged = []
+
+    def _rename_all(self) -> None:
+        done: list[tuple[_Staged, str | None]] = []
+        try:
+            for item in [s for s in self._staged if s.temp is not None]:
+                backup = _backup(item.target)
+                try:
+                    os.replace(item.temp, item.target)
+                except BaseException:
+                    if backup:
+                        _discard(backup)
+                    raise
+                _LIVE.discard(item.temp)
+                done.append((item, backup))
+        except OSError as exc:
+            for item, backup in reversed(done):  # put the previous state back
+                if backup:
+                    os.replace(backup, item.target)
+                    _LIVE.discard(backup)
+                else:
+                    Path(item.target).unlink(missing_ok=True)
+            raise _output_error(item.target, exc) from None
+        for _item, backup in done:
+            if backup:
+                _discard(backup)
+
+
+@contextlib.contextmanager
+def output_set() -> Iterator[OutputSet]:
+    """An OutputSet committed when the block ends normally, aborted on any exception."""
+    out = OutputSet()
+    try:
+        yield out
+    except BaseException:
+        out.abort()
+        raise
+    out.commit()
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write `data` to `path` via a temporary file in the same folder and an atomic rename."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, _final_mode(target))  # mkstemp makes 0600; give the file its usual mode
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write one file as a set of one (temp file beside it, then a rename)."""
+    with output_set() as out:
+        out.add(path, data)
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -31,11 +149,150 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode(TEXT_ENCODING, TEXT_ERRORS))
 
 
-def _final_mode(target: Path) -> int:
+def read_input(path: str | os.PathLike, what: str, error: type[InputError] = InputError,
+               limit: int = MAX_STREAM_INPUT) -> bytes:
+    """The bytes of an input file (`-`: stdin). A pipe, device or socket is read only up to
+    `limit` bytes, and one holding NUL bytes is refused at once (`/dev/zero`)."""
+    name = os.fspath(path)
+    if name == STDOUT:
+        return _read_stream(sys.stdin.buffer, "stdin", what, error, limit)
+    try:
+        mode = os.stat(name).st_mode
+        if stat.S_ISDIR(mode):
+            raise error(name, f"is a directory, not {what}")
+        if stat.S_ISREG(mode):
+            with open(name, "rb") as fh:
+                return fh.read()
+        with open(name, "rb") as fh:
+            return _read_stream(fh, name, what, error, limit)
+    except FileNotFoundError:
+        raise error(name, "no such file") from None
+    except OSError as exc:
+        raise error(name, f"cannot read: {exc.strerror or exc}") from None
+
+
+def _read_stream(fh, name: str, what: str, error: type[InputError], limit: int) -> bytes:
+    chunks: list[bytes] = []
+    size = 0
+    while chunk := fh.read(_CHUNK):
+        if b"\0" in chunk:
+            raise error(name, f"binary data (a NUL byte), not {what}")
+        chunks.append(chunk)
+        size += len(chunk)
+        if size > limit:
+            raise error(name, f"more than {limit >> 20} MiB from a stream, not {what}")
+    return b"".join(chunks)
+
+
+def remove_live_temps() -> None:
+    """Remove every temporary file this process still holds (after a signal)."""
+    for temp in list(_LIVE):
+        _discard(temp)
+
+
+def _is_stream(path: str) -> bool:
+    """An existing FIFO, character device or socket: written in place, never replaced."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISSOCK(mode)
+
+
+def _check_target(path: str) -> None:
+    """Refuse up front what a rename would fail on, so a set fails before any rename."""
+    parent = os.path.dirname(path) or "."
+    base = os.path.basename(path)
+    if not base or os.path.isdir(path):
+        raise OutputError(path, "is a directory, not a file to write")
+    if not os.path.isdir(parent):
+        raise OutputError(path, f"output folder '{parent}' does not exist")
+    try:
+        name_max = os.pathconf(parent, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        name_max = 255
+    if len(os.fsencode(base)) > name_max:
+        raise OutputError(path, f"file name too long ({len(os.fsencode(base))} bytes, the "
+                          f"file system allows {name_max})")
+
+
+def _temp_name(target: str) -> str:
+    """A short unique name beside the target (fits any NAME_MAX whatever the target's)."""
+    parent = os.path.dirname(target)
+    return os.path.join(parent, f"{TEMP_PREFIX}{secrets.token_hex(4)}{TEMP_SUFFIX}")
+
+
+def _write_temp(target: str, data: bytes) -> str:
+    temp = _temp_name(target)
+    _LIVE.add(temp)  # registered before it exists: a signal at any point finds it
+    try:
+        fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fchmod(fd, _final_mode(target))
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        _discard(temp)
+        raise _output_error(target, exc) from None
+    except BaseException:
+        _discard(temp)
+        raise
+    return temp
+
+
+def _backup(target: str) -> str | None:
+    """A hard link to the file about to be replaced (None when there is none or links do
+    not work here), so a failed commit can put it back."""
+    if not os.path.isfile(target):
+        return None
+    backup = _temp_name(target)
+    _LIVE.add(backup)
+    try:
+        os.link(target, backup)
+    except OSError:
+        _LIVE.discard(backup)
+        return None
+    return backup
+
+
+def _write_stream(target: str, data: bytes) -> None:
+    try:
+        if target == STDOUT:
+            sys.stdout.flush()
+            sys.stdout.buffer.write(data)
+            sys.stdout.buffer.flush()
+        elif stat.S_ISSOCK(os.stat(target).st_mode):
+            with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
+                sock.connect(target)
+                sock.sendall(data)
+        else:
+            with open(target, "wb") as fh:  # FIFO or device: in place, no truncation/rename
+                fh.write(data)
+    except OSError as exc:
+        raise _output_error("stdout" if target == STDOUT else target, exc) from None
+
+
+def _discard(temp: str) -> None:
+    with contextlib.suppress(OSError):
+        os.unlink(temp)
+    _LIVE.discard(temp)
+
+
+def _output_error(target: str, exc: OSError) -> OutputError:
+    reason = exc.strerror or str(exc)
+    if exc.errno == errno.ENOSPC:
+        reason = "no space left on the device"
+    return OutputError(target, f"cannot write: {reason}")
+
+
+def _final_mode(target: str) -> int:
     """The replaced file's mode, or 0666 less the umask for a new file."""
     try:
-        return target.stat().st_mode & 0o7777
-    except FileNotFoundError:
+        return os.stat(target).st_mode & 0o7777
+    except OSError:
         umask = os.umask(0)
         os.umask(umask)
         return 0o666 & ~umask

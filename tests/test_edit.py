@@ -3,6 +3,7 @@ is left exactly alone, no seams, contacts hold, limits hold, results are determi
 
 from __future__ import annotations
 
+import json
 import re
 from functools import lru_cache
 from pathlib import Path
@@ -145,8 +146,8 @@ def test_two_runs_give_byte_identical_bvh_and_report(tmp_path):
         result = CliRunner().invoke(main, ["edit", str(clip), str(spec), "-o", str(out),
                                            "--report", str(rep), "-q"])
         assert result.exit_code == 0, result.output
-        report = api.json.loads(rep.read_text())
+        report = json.loads(rep.read_text())
         report.pop("timings")
         report.pop("output")
-        texts.append((out.read_bytes(), api.json.dumps(report, sort_keys=True)))
+        texts.append((out.read_bytes(), json.dumps(report, sort_keys=True)))
     assert texts[0] == texts[1]

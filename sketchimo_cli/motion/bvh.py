@@ -10,12 +10,11 @@ from __future__ import annotations
 import os
 import re
 from itertools import chain
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import BVHError
-from ..fileio import TEXT_ENCODING, TEXT_ERRORS, atomic_write_text
+from ..fileio import TEXT_ENCODING, TEXT_ERRORS, atomic_write_text, read_input
 from .motion import Motion, SourceText
 from .skeleton import VALID_CHANNELS, Joint, Skeleton
 
@@ -25,19 +24,20 @@ _CONTROL_BYTES = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")
 _TOKEN = re.compile(r"\S+")
 _SEPARATOR = re.compile(r"\s+")
 _FRAMES_VALUE = re.compile(r"(Frames:\s*)(\d+)")
+_ASCII_DIGITS = re.compile(r"[0-9]+")
+_ASCII_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_NOT_NUMERIC = re.compile(r"[^0-9eE+\-.\s]")
+_NON_FINITE = ("nan", "inf", "infinity")
+MAX_COUNT_DIGITS = 9
+# Values past these make no sense in a clip and would overflow world positions and rates.
+MAX_ABS_VALUE = 1e9
+MIN_FRAME_TIME = 1e-6
+MAX_FRAME_TIME = 3600.0
 
 
 def read_bvh(path: str | os.PathLike, lenient: bool = False) -> Motion:
     """Read a BVH file; raise BVHError naming the file and line for anything malformed."""
-    p = Path(path)
-    if p.is_dir():
-        raise BVHError(str(path), "is a directory, not a BVH file")
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise BVHError(str(path), "no such file") from None
-    except OSError as exc:
-        raise BVHError(str(path), f"cannot read: {exc.strerror or exc}") from None
+    data = read_input(path, "a BVH file", BVHError)
     return parse_bvh(data, str(path), lenient=lenient)
 
 
@@ -86,13 +86,21 @@ def _dominant_newline(text: str) -> str:
 
 
 def _number(token: str, source: str, line: int, what: str) -> float:
-    try:
-        value = float(token)
-    except ValueError:
-        raise BVHError(source, f"{what}: '{token}' is not a number", line) from None
-    if not np.isfinite(value):
-        raise BVHError(source, f"{what}: '{token}' is not a finite number", line)
+    if not _ASCII_NUMBER.fullmatch(token):
+        kind = "finite number" if token.strip("+-").lower() in _NON_FINITE else "number"
+        raise BVHError(source, f"{what}: '{token[:40]}' is not a {kind}", line)
+    value = float(token)
+    if not abs(value) <= MAX_ABS_VALUE:
+        raise BVHError(source, f"{what}: '{token[:40]}' is beyond +-{MAX_ABS_VALUE:g} (not a "
+                       "usable finite number)", line)
     return value
+
+
+def _count(token: str) -> int | None:
+    """A count of ASCII digits (at most MAX_COUNT_DIGITS), or None."""
+    if len(token) > MAX_COUNT_DIGITS or not _ASCII_DIGITS.fullmatch(token):
+        return None
+    return int(token)
 
 
 def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[Joint], int]:
@@ -175,9 +183,9 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[Joint], int]:
             if not stack or stack[-1][0] != "joint":
                 raise BVHError(source, "CHANNELS outside a joint block", lineno)
             joint = joints[stack[-1][1]]
-            if len(words) < 2 or not words[1].isdigit():
-                raise BVHError(source, "CHANNELS needs a count", lineno)
-            count = int(words[1])
+            count = _count(words[1] if len(words) > 1 else "")
+            if count is None:
+                raise BVHError(source, "CHANNELS needs a count (ASCII digits)", lineno)
             names = words[2:]
             if count > 6:
                 raise BVHError(source, f"CHANNELS count {count} is over 6", lineno)
@@ -243,13 +251,15 @@ def _parse_motion(lines: list[str], motion_line: int, skeleton: Skeleton, source
                   newline: str, lenient: bool) -> Motion:
     count_text, i = _header_value(lines, motion_line + 1, "Frames:", source)
     frames_line = i + 1
-    if not count_text.isdigit():
-        raise BVHError(source, f"Frames: '{count_text}' is not a whole number", frames_line)
-    declared = int(count_text)
+    declared = _count(count_text)
+    if declared is None:
+        raise BVHError(source, f"Frames: '{count_text[:40]}' is not a whole number (ASCII "
+                       f"digits, at most {MAX_COUNT_DIGITS})", frames_line)
     time_text, i = _header_value(lines, i + 1, "Frame Time:", source)
     frame_time = _number(time_text, source, i + 1, "Frame Time")
-    if frame_time <= 0:
-        raise BVHError(source, f"Frame Time must be positive, found '{time_text}'", i + 1)
+    if not MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME:
+        raise BVHError(source, f"Frame Time must be between {MIN_FRAME_TIME:g} and "
+                       f"{MAX_FRAME_TIME:g} s, found '{time_text[:40]}'", i + 1)
     data_start = i + 1
     data_lines: list[str] = []
     numbers: list[int] = []
@@ -273,7 +283,9 @@ def _parse_motion(lines: list[str], motion_line: int, skeleton: Skeleton, source
         values = np.array(list(chain.from_iterable(rows)), dtype=np.float64)
     except ValueError:
         values = None
-    if values is None or not np.all(np.isfinite(values)):
+    # float() also takes '1_0', '١٢' and 'nan': only plain ASCII numbers pass
+    odd = _NOT_NUMERIC.search("".join(data_lines)) is not None
+    if values is None or odd or not np.all(np.abs(values) <= MAX_ABS_VALUE):
         for row, lineno in zip(rows, numbers):
             for token in row:
                 _number(token, source, lineno, "motion value")
@@ -369,26 +381,30 @@ def _skeleton_key(skeleton: Skeleton) -> tuple:
 
 
 def _format_hierarchy(skeleton: Skeleton, out: list[str]) -> None:
-    def emit(j: int, depth: int) -> None:
+    """The HIERARCHY lines, depth first with an explicit stack (chains of any depth)."""
+    # Stack items: ("open", joint, depth) emits a joint and schedules its children and its
+    # closing lines; ("close", joint, depth) emits its End Sites and its closing brace.
+    stack = [("open", root, 0) for root in reversed(skeleton.roots())]
+    while stack:
+        action, j, depth = stack.pop()
         joint = skeleton.joints[j]
         pad = "\t" * depth
+        if action == "close":
+            for off, text in joint.end_sites:
+                out.append(f"{pad}\tEnd Site")
+                out.append(pad + "\t{")
+                out.append(f"{pad}\t\tOFFSET {' '.join(text or [format_value(v) for v in off])}")
+                out.append(pad + "\t}")
+            out.append(pad + "}")
+            continue
         out.append(f"{pad}{'ROOT' if joint.parent < 0 else 'JOINT'} {joint.name}")
         out.append(pad + "{")
         offset = joint.offset_text or [format_value(v) for v in joint.offset]
         out.append(f"{pad}\tOFFSET {' '.join(offset)}")
         out.append(f"{pad}\tCHANNELS {len(joint.channels)}"
                    + "".join(" " + c for c in joint.channels))
-        for child in skeleton.children[j]:
-            emit(child, depth + 1)
-        for off, text in joint.end_sites:
-            out.append(f"{pad}\tEnd Site")
-            out.append(pad + "\t{")
-            out.append(f"{pad}\t\tOFFSET {' '.join(text or [format_value(v) for v in off])}")
-            out.append(pad + "\t}")
-        out.append(pad + "}")
-
-    for root in skeleton.roots():
-        emit(root, 0)
+        stack.append(("close", j, depth))
+        stack.extend(("open", child, depth + 1) for child in reversed(skeleton.children[j]))
 
 
 def write_bvh(motion: Motion, path: str | os.PathLike) -> None:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
+
+_FRAME = re.compile(r"\s*[0-9]{1,9}\s*")  # ASCII digits only (int() takes others too)
 
 
 def parse_frame_spec(spec: str | None, num_frames: int) -> np.ndarray:
@@ -13,11 +17,10 @@ def parse_frame_spec(spec: str | None, num_frames: int) -> np.ndarray:
     for part in spec.split(","):
         part = part.strip()
         first, sep, last = part.partition("-")
-        try:
-            lo = int(first)
-            hi = int(last) if sep else lo
-        except ValueError:
-            raise ValueError(f"'{part}' is not a frame or a range like 0-99") from None
+        if not _FRAME.fullmatch(first) or (sep and not _FRAME.fullmatch(last)):
+            raise ValueError(f"'{part[:40]}' is not a frame or a range like 0-99")
+        lo = int(first)
+        hi = int(last) if sep else lo
         if lo > hi:
             raise ValueError(f"range '{part}' runs backwards")
         if lo < 0 or hi >= num_frames:

@@ -4,12 +4,12 @@ CI job can drop that one key and compare reports byte for byte."""
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from pathlib import Path
 
 from .. import __version__
 from ..brushes import brush
+from ..jsonout import strict_json
 
 REPORT_SCHEMA_VERSION = 1
 
@@ -74,4 +74,4 @@ def brush_entry(spec, figures: dict | None) -> dict:
 
 def report_json(report: dict) -> str:
     """Stable JSON text: sorted keys, fixed indentation, a final newline."""
-    return json.dumps(report, indent=2, sort_keys=True) + "\n"
+    return strict_json(report, indent=2, sort_keys=True) + "\n"

@@ -23,6 +23,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from .. import signals
+from ..numerics import solver_output_dropped
 from .jit import compile_function
 
 PIXEL_UNIT = 100.0          # px
@@ -299,7 +301,9 @@ def solve_frames(layout: Layout, params: np.ndarray) -> SolveResult:
     iterations = 0
     for hessian in ("gauss-newton", "exact"):  # exact Hessian only when Gauss-Newton stalls
         solver = batch_solver(layout, frames, hessian)
-        out = solver(x0=x0, p=params.reshape(-1))
+        with solver_output_dropped():
+            out = solver(x0=x0, p=params.reshape(-1))
+        signals.raise_pending()  # casadi stops IPOPT on SIGINT/SIGTERM but swallows it
         stats = solver.stats()
         iterations += int(stats.get("iter_count", 0))
         x0 = np.array(out["x"]).ravel()

@@ -16,7 +16,6 @@ import math
 import os
 from collections.abc import Callable
 from importlib import resources
-from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -24,6 +23,7 @@ import yaml
 
 from .. import brushes
 from ..errors import SpecError
+from ..fileio import read_input
 from ..motion.contacts import resolve_effectors
 from ..motion.skeleton import Skeleton
 from ..targets import TARGET_KINDS
@@ -84,16 +84,7 @@ def spec_schema() -> dict:
 def load_spec(path: str | os.PathLike) -> Spec:
     """Read, validate and type a stroke spec file; raise one SpecError for the first problem."""
     source = str(path)
-    p = Path(path)
-    if p.is_dir():
-        raise SpecError(source, "is a directory, not a stroke spec")
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise SpecError(source, "no such file") from None
-    except OSError as exc:
-        raise SpecError(source, f"cannot read: {exc.strerror or exc}") from None
-    return parse_spec(data, source)
+    return parse_spec(read_input(path, "a stroke spec", SpecError), source)
 
 
 def decode_text(data: bytes | str, source: str) -> str:

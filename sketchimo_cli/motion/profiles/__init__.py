@@ -304,6 +304,8 @@ def _parse_yaml(path: Path, mtime_ns: int | None, size: int | None) -> _Doc:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(source, f"cannot read profile: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(source, f"not UTF-8 text (byte offset {exc.start})") from None
     try:
         root = yaml.compose(text, Loader=_LOADER)
         data = yaml.load(text, Loader=_LOADER)
@@ -378,7 +380,13 @@ def _validate_top(doc: _Doc) -> None:
 
 
 def _number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
+    """A finite number (a huge YAML integer that no float holds is not)."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        return False
+    try:
+        return bool(np.isfinite(float(value)))
+    except OverflowError:
+        return False
 
 
 def _vector(doc: _Doc, path: tuple, value) -> np.ndarray:

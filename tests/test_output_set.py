@@ -1,0 +1,235 @@
+"""Output sets (fileio.output_set): all files of a command appear together or not at all, no
+temporary file is ever left, write errors are one OutputError, special files are written in
+place."""
+
+from __future__ import annotations
+
+import errno
+import os
+import socket
+import stat
+import threading
+
+import pytest
+
+from sketchimo_cli import fileio, signals
+from sketchimo_cli.errors import InputError
+from sketchimo_cli.fileio import OutputError, output_set
+
+
+def _listing(folder) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+class FaultyOS:
+    """`os` as fileio sees it, with the nth call of one function raising an OSError."""
+
+    def __init__(self, name: str, nth: int, code: int):
+        self.name, self.nth, self.code, self.calls = name, nth, code, 0
+
+    def __getattr__(self, attr):
+        real = getattr(os, attr)
+        if attr != self.name:
+            return real
+
+        def faulty(*args, **kwargs):
+            self.calls += 1
+            if self.calls == self.nth:
+                raise OSError(self.code, os.strerror(self.code))
+            return real(*args, **kwargs)
+        return faulty
+
+
+def test_set_commits_all_files_together(tmp_path):
+    with output_set() as out:
+        out.add(tmp_path / "a.bvh", "HIERARCHY\n")
+        out.add(tmp_path / "b.json", b"{}\n")
+        assert not (tmp_path / "a.bvh").exists()  # nothing renamed before the end
+    assert _listing(tmp_path) == {"a.bvh": b"HIERARCHY\n", "b.json": b"{}\n"}
+    assert not fileio._LIVE
+
+
+def test_exception_in_block_leaves_nothing(tmp_path):
+    (tmp_path / "a.bvh").write_text("old")
+    with pytest.raises(RuntimeError), output_set() as out:
+        out.add(tmp_path / "a.bvh", "new")
+        out.add(tmp_path / "b.json", "{}")
+        raise RuntimeError("boom")
+    assert _listing(tmp_path) == {"a.bvh": b"old"}
+
+
+def test_long_legal_name_uses_a_short_temp_name(tmp_path):
+    name = "x" * 250 + ".bvh"  # 254 bytes: legal, but '.NAME.XXXXXXXX.tmp' would not be
+    with output_set() as out:
+        out.add(tmp_path / name, "data")
+    assert _listing(tmp_path) == {name: b"data"}
+
+
+@pytest.mark.parametrize("name, what", [
+    ("y" * 256, "file name too long"),
+    ("missing/out.bvh", "does not exist"),
+    ("", "is a directory"),
+])
+def test_unwritable_targets_are_one_output_error(tmp_path, name, what):
+    with pytest.raises(OutputError, match=what), output_set() as out:
+        out.add(tmp_path / "first.json", "{}")
+        out.add(tmp_path / name if name else tmp_path, "data")
+    assert _listing(tmp_path) == {}
+    assert isinstance(OutputError("x", "y"), InputError)
+
+
+@pytest.mark.parametrize("code", [errno.ENOSPC, errno.EACCES, errno.EROFS, errno.EIO,
+                                  errno.EDQUOT])
+@pytest.mark.parametrize("func, nth", [("open", 1), ("open", 2), ("write", 1), ("write", 2),
+                                       ("replace", 1), ("replace", 2), ("fchmod", 2)])
+def test_a_write_error_at_any_step_leaves_the_previous_state(tmp_path, monkeypatch, func, nth,
+                                                             code):
+    (tmp_path / "a.bvh").write_text("old a")
+    monkeypatch.setattr(fileio, "os", FaultyOS(func, nth, code))
+    with pytest.raises(OutputError) as info, output_set() as out:
+        out.add(tmp_path / "a.bvh", "new a")
+        out.add(tmp_path / "b.json", "new b")
+    assert "cannot write" in info.value.one_line()
+    assert "\n" not in info.value.one_line()
+    assert _listing(tmp_path) == {"a.bvh": b"old a"}
+    assert not fileio._LIVE
+
+
+@pytest.mark.parametrize("phase", ["open", "write", "fchmod", "link", "replace"])
+@pytest.mark.parametrize("nth", [1, 2])
+def test_a_signal_at_any_step_leaves_the_previous_state_or_the_whole_set(tmp_path, monkeypatch,
+                                                                        phase, nth):
+    (tmp_path / "a.bvh").write_text("old a")
+    calls = {"n": 0}
+    real = getattr(os, phase)
+
+    class SignalOS:
+        def __getattr__(self, attr):
+            if attr != phase:
+                return getattr(os, attr)
+
+            def hit(*args, **kwargs):
+                result = real(*args, **kwargs)
+                calls["n"] += 1
+                if calls["n"] == nth:
+                    signals._handler(15, None)  # as if SIGTERM arrived right after the call
+                return result
+            return hit
+
+    monkeypatch.setattr(fileio, "os", SignalOS())
+    try:
+        with output_set() as out:
+            out.add(tmp_path / "a.bvh", "new a")
+            out.add(tmp_path / "b.json", "new b")
+    except signals.Interrupted as exc:
+        assert exc.exit_code == 143
+    finally:
+        signals._pending.clear()
+    fileio.remove_live_temps()  # what the CLI does on a signal
+    assert _listing(tmp_path) in ({"a.bvh": b"old a"},
+                                  {"a.bvh": b"new a", "b.json": b"new b"})
+
+
+def test_failed_rename_puts_back_what_it_replaced(tmp_path, monkeypatch):
+    (tmp_path / "a.bvh").write_text("old a")
+    (tmp_path / "b.json").write_text("old b")
+    monkeypatch.setattr(fileio, "os", FaultyOS("replace", 2, errno.EIO))
+    with pytest.raises(OutputError), output_set() as out:
+        out.add(tmp_path / "a.bvh", "new a")
+        out.add(tmp_path / "b.json", "new b")
+    assert _listing(tmp_path) == {"a.bvh": b"old a", "b.json": b"old b"}
+
+
+def test_mode_of_a_replaced_file_is_kept(tmp_path):
+    target = tmp_path / "a.bvh"
+    target.write_text("old")
+    target.chmod(0o640)
+    fileio.atomic_write_text(target, "new")
+    assert stat.S_IMODE(target.stat().st_mode) == 0o640
+
+
+def test_same_target_twice_is_refused(tmp_path):
+    with pytest.raises(OutputError, match="same file"), output_set() as out:
+        out.add(tmp_path / "a.bvh", "1")
+        out.add(tmp_path / "." / "a.bvh", "2")
+    with pytest.raises(OutputError, match="only one output"), output_set() as out:
+        out.add("-", "1")
+        out.add("-", "2")
+    assert _listing(tmp_path) == {}
+
+
+def test_fifo_is_written_in_place(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(open(fifo, "rb").read()))
+    reader.start()
+    with output_set() as out:
+        out.add(fifo, "streamed\n")
+        out.add(tmp_path / "r.json", "{}")
+    reader.join(5)
+    assert got == [b"streamed\n"]
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe", "r.json"]
+
+
+def test_char_device_is_written_in_place_never_replaced():
+    before = os.stat("/dev/null")
+    fileio.atomic_write_text("/dev/null", "gone")
+    after = os.stat("/dev/null")
+    assert stat.S_ISCHR(after.st_mode) and after.st_ino == before.st_ino
+
+
+def test_full_device_is_one_error_and_no_file_is_renamed(tmp_path):
+    if not os.path.exists("/dev/full"):
+        pytest.skip("/dev/full is absent on this system")
+    with pytest.raises(OutputError, match="no space left"), output_set() as out:
+        out.add(tmp_path / "a.bvh", "new a")
+        out.add("/dev/full", "x" * 10000)
+    assert _listing(tmp_path) == {}
+
+
+def test_socket_is_written_in_place(tmp_path):
+    path = str(tmp_path / "s.sock")
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    server.bind(path)
+    server.listen(1)
+    got = []
+
+    def serve():
+        conn, _ = server.accept()
+        with conn:
+            chunks = []
+            while chunk := conn.recv(65536):
+                chunks.append(chunk)
+            got.append(b"".join(chunks))
+
+    thread = threading.Thread(target=serve)
+    thread.start()
+    fileio.atomic_write_text(path, "to the socket")
+    thread.join(5)
+    server.close()
+    assert got == [b"to the socket"]
+    assert stat.S_ISSOCK(os.stat(path).st_mode)
+
+
+def test_stdout_dash(capfdbinary):
+    with output_set() as out:
+        out.add("-", "to stdout\n")
+    assert capfdbinary.readouterr().out == b"to stdout\n"
+
+
+def test_tiny_tmpfs_disk_full(tmp_path):
+    """A real full disk: a 64 KiB tmpfs (needs root; skipped otherwise)."""
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    if os.system(f"mount -t tmpfs -o size=64k tmpfs {mnt} 2>/dev/null") != 0:
+        pytest.skip("cannot mount a small tmpfs here (needs root)")
+    try:
+        (mnt / "keep.txt").write_text("kept")
+        with pytest.raises(OutputError, match="no space left"), output_set() as out:
+            out.add(mnt / "small.json", "{}")
+            out.add(mnt / "big.bvh", "0" * 200_000)
+        assert _listing(mnt) == {"keep.txt": b"kept"}
+    finally:
+        os.system(f"umount {mnt}")
