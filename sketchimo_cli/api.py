@@ -140,9 +140,17 @@ def validate(spec_path: str | os.PathLike, clip: str | os.PathLike | None = None
     return spec, warnings
 
 
-def _checked(clip, spec_path, lenient: bool) -> tuple[Motion, Spec, list[str]]:
-    motion = load_motion(clip, lenient=lenient)
-    spec = load_spec(spec_path)
+def _checked(clip, spec_path, lenient: bool, data: dict[str, bytes] | None = None
+             ) -> tuple[Motion, Spec, list[str]]:
+    if data is not None:  # read by the caller (a batch client); the paths only name them
+        from .motion.bvh import parse_bvh
+        from .spec.schema import parse_spec
+
+        motion = parse_bvh(data["clip"], str(clip), lenient=lenient)
+        spec = parse_spec(data["spec"], str(spec_path))
+    else:
+        motion = load_motion(clip, lenient=lenient)
+        spec = load_spec(spec_path)
     warnings = list(motion.warnings)
     warnings += check_spec_against_motion(spec, motion.skeleton, motion.num_frames)
     return motion, spec, warnings
@@ -192,15 +200,20 @@ class EditOutcome:
 
 def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
               output: str | os.PathLike | None = None, max_residual_px: float = 3.0,
-              lenient: bool = False, progress=None) -> EditOutcome:
-    """Apply a spec's edits to a clip; write the result to `output` (atomically) if given."""
+              lenient: bool = False, progress=None,
+              data: dict[str, bytes] | None = None) -> EditOutcome:
+    """Apply a spec's edits to a clip; write the result to `output` (atomically) if given.
+
+    `data`, when given, holds the clip's and the spec's bytes (keys "clip", "spec") already
+    read, e.g. on a batch client: nothing is then read from disk and the paths only name them.
+    """
     start = time.perf_counter()
-    motion, spec, warnings = _checked(clip, spec_path, lenient)
+    motion, spec, warnings = _checked(clip, spec_path, lenient, data)
     run = run_spec(motion, spec, progress=progress)
     text = format_bvh(run.motion)
     report = build_report(run, motion.skeleton, str(clip), str(spec_path),
                           str(output) if output is not None else None, max_residual_px,
-                          time.perf_counter() - start)
+                          time.perf_counter() - start, data)
     report["warnings"] = warnings + report["warnings"]
     if output is not None:
         atomic_write_text(output, text)
@@ -248,10 +261,11 @@ def check_against_golden(outcome: EditOutcome, golden: str | os.PathLike, tol: f
 
 
 def dry_run(clip: str | os.PathLike, spec_path: str | os.PathLike,
-            lenient: bool = False) -> tuple[list[dict], list[str]]:
+            lenient: bool = False, data: dict[str, bytes] | None = None
+            ) -> tuple[list[dict], list[str]]:
     """Validate a clip and spec and build every edit's sketch space on the input clip;
-    write nothing. Returns the spaces and the warnings."""
-    motion, spec, warnings = _checked(clip, spec_path, lenient)
+    write nothing. Returns the spaces and the warnings (`data` as for `edit_clip`)."""
+    motion, spec, warnings = _checked(clip, spec_path, lenient, data)
     run = run_spec(motion, spec, solve=False)
     return [plan_to_dict(p, motion.skeleton, motion.frame_time) for p in run.plans], \
         warnings + run.warnings

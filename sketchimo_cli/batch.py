@@ -43,7 +43,7 @@ from pathlib import Path
 
 import jsonschema
 
-from .errors import InputError, SpecError
+from .errors import BVHError, InputError, SpecError
 from .jsonout import strict_json
 from .spec.schema import (
     _explain,
@@ -63,7 +63,8 @@ BATCH_VERSION = 1
 SUMMARY_VERSION = 1
 SCHEMA_FILE = "batch_v1.schema.json"
 DEFAULT_MAX_RESIDUAL_PX = 3.0
-STATUSES = ("ok", "residual_over_limit", "solver_failed", "regression", "error", "skipped")
+STATUSES = ("ok", "residual_over_limit", "solver_failed", "regression", "warned", "error",
+            "skipped")
 FAILED_STATUSES = frozenset(STATUSES) - {"ok"}
 _EDITED = ("ok", "residual_over_limit", "solver_failed", "regression")  # a BVH was produced
 _PATH_KEYS = ("clip", "spec", "output", "report", "golden")
@@ -367,6 +368,7 @@ class BatchResult:
     dry_run: bool
     workers: int
     seconds: float
+    backend: str = "local"      # "local" (this process or a process pool) or "dask"
 
     @property
     def counts(self) -> dict[str, int]:
@@ -392,11 +394,40 @@ class _Outcome:
     report_text: str | None = None
 
 
-def _execute(job: Job, dry_run: bool) -> _Outcome:
-    """Run one job (in a worker process or in this one). Never raises for a job's failure."""
+def read_job_inputs(job: Job) -> dict[str, bytes]:
+    """The bytes of a job's clip, spec and golden clip, read here (on the batch client), so a
+    worker, local or remote, needs no shared file system. Raises InputError as the readers do."""
+    data = {}
+    for key, error, what in (("clip", BVHError, "a BVH file"), ("spec", SpecError,
+                             "a stroke spec"), ("golden", BVHError, "a BVH file")):
+        path = getattr(job, key)
+        if path is None:
+            continue
+        if os.path.isdir(path):
+            raise error(path, f"is a directory, not {what}")
+        try:
+            data[key] = Path(path).read_bytes()
+        except FileNotFoundError:
+            raise error(path, "no such file") from None
+        except OSError as exc:
+            raise error(path, f"cannot read: {exc.strerror or exc}") from None
+    return data
+
+
+def prepare_job(job: Job) -> dict[str, bytes] | _Outcome:
+    """A job's input bytes, or the error outcome of a job whose inputs cannot be read."""
+    try:
+        return read_job_inputs(job)
+    except InputError as exc:
+        return _Outcome(JobResult(job.index, "error", message=exc.one_line(), seconds=0.0))
+
+
+def execute_job(job: Job, dry_run: bool, data: dict[str, bytes]) -> _Outcome:
+    """Run one job from its input bytes (in a worker process, a Dask worker or this process):
+    the one job runner of every backend. Never raises for a job's failure."""
     start = time.perf_counter()
     try:
-        outcome = _validate_job(job) if dry_run else _edit_job(job)
+        outcome = _validate_job(job, data) if dry_run else _edit_job(job, data)
     except InputError as exc:
         outcome = _Outcome(JobResult(job.index, "error", message=exc.one_line()))
     except Exception as exc:  # a crash in one job must not take the batch down
@@ -406,11 +437,11 @@ def _execute(job: Job, dry_run: bool) -> _Outcome:
     return outcome
 
 
-def _edit_job(job: Job) -> _Outcome:
+def _edit_job(job: Job, data: dict[str, bytes]) -> _Outcome:
     from . import api
     from .motion.bvh import parse_bvh
 
-    edited = api.edit_clip(job.clip, job.spec, None, job.max_residual_px)
+    edited = api.edit_clip(job.clip, job.spec, None, job.max_residual_px, data=data)
     report = edited.report
     # Name the files as the manifest does: the report is then the same wherever the batch
     # runs from, whatever the folder it is checked out in.
@@ -426,7 +457,7 @@ def _edit_job(job: Job) -> _Outcome:
     if job.golden is not None:
         from .report.diff import compare_motions
 
-        golden = api.load_motion(job.golden)
+        golden = parse_bvh(data["golden"], job.golden)
         diff = compare_motions(parse_bvh(edited.bvh_text, job.given["output"]), golden,
                                job.tol, job.given["output"], job.given["golden"])
         result.golden = _compact_diff(diff)
@@ -459,14 +490,15 @@ def _compact_diff(diff: dict) -> dict:
     return {"golden": diff["b"], **{k: diff[k] for k in keep}}
 
 
-def _validate_job(job: Job) -> _Outcome:
+def _validate_job(job: Job, data: dict[str, bytes]) -> _Outcome:
     """Dry run: read the clip and the spec, check them together, build every edit's sketch
     space on the input clip, and check the golden clip is comparable with the clip."""
     from . import api
-    from .spec.schema import check_spec_against_motion
+    from .motion.bvh import parse_bvh
+    from .spec.schema import check_spec_against_motion, parse_spec
 
-    motion = api.load_motion(job.clip)
-    spec = api.load_spec(job.spec)
+    motion = parse_bvh(data["clip"], job.clip)
+    spec = parse_spec(data["spec"], job.spec)
     warnings = list(motion.warnings)
     warnings += check_spec_against_motion(spec, motion.skeleton, motion.num_frames)
     run = api.run_spec(motion, spec, solve=False)
@@ -474,13 +506,14 @@ def _validate_job(job: Job) -> _Outcome:
     if job.golden is not None:
         from .report.diff import check_comparable
 
-        check_comparable(motion, api.load_motion(job.golden), job.given["clip"],
+        check_comparable(motion, parse_bvh(data["golden"], job.golden), job.given["clip"],
                          job.given["golden"])
     return _Outcome(JobResult(job.index, "ok", edits=len(spec.edits), warnings=warnings))
 
 
-def _crashed(job: Job, exc: BaseException) -> _Outcome:
-    if isinstance(exc, BrokenProcessPool):
+def crashed(job: Job, exc: BaseException) -> _Outcome:
+    """The error outcome of a job whose worker died or whose result did not come back."""
+    if isinstance(exc, BrokenProcessPool) or type(exc).__name__ == "KilledWorker":
         message = "the worker process running this job ended unexpectedly (killed, or out of " \
                   "memory?)"
     else:
@@ -528,14 +561,17 @@ def _unlink_all(paths: list[str]) -> None:
 def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
               dry_run: bool = False,
               progress: Callable[[int, int, JobResult], None] | None = None,
-              strict: bool = False) -> BatchResult:
+              strict: bool = False, scheduler: str | None = None) -> BatchResult:
     """Run a manifest's jobs and write their outputs; return every job's result.
 
     `jobs` is the number of worker processes (1: run in this process, one after another).
     Without `keep_going`, no job is started after one fails; with jobs > 1 the jobs already
     running then are finished, written and reported. `dry_run` checks every job (always all
     of them) and writes nothing. `progress(done, total, result)` is called in this process as
-    each job finishes (in completion order). `strict` writes no BVH for a job that is not ok.
+    each job finishes (in completion order). `strict` makes a job with any warning fail
+    (status `warned`) and writes no BVH for a job that is not ok. `scheduler` runs the jobs on
+    Dask instead of a local pool (`local[:N]`, `tcp://HOST:PORT` or a scheduler file; see
+    dask_backend); the outputs are the same either way.
 
     With jobs > 1 the workers are spawned (not forked) processes, so a script calling this
     needs the usual `if __name__ == "__main__":` guard.
@@ -549,15 +585,28 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     results: dict[int, JobResult] = {}
 
     def finish(job: Job, outcome: _Outcome) -> bool:
+        if strict and outcome.result.status == "ok" and outcome.result.warnings:
+            outcome.result.status = "warned"
+            outcome.result.message = (f"--strict: {len(outcome.result.warnings)} warning(s), "
+                                      f"first: {outcome.result.warnings[0]}")
         result = _commit(job, outcome, dry_run, strict)
         results[job.index] = result
         if progress is not None:
             progress(len(results), total, result)
         return result.failed
 
-    if workers <= 1:
+    backend = "local"
+    if scheduler is not None:
+        from . import dask_backend
+
+        backend = "dask"
+        workers = dask_backend.run_jobs(manifest.jobs, scheduler, dry_run, stop_on_failure,
+                                        finish)
+    elif workers <= 1:
         for job in manifest.jobs:
-            if finish(job, _execute(job, dry_run)) and stop_on_failure:
+            data = prepare_job(job)
+            outcome = data if isinstance(data, _Outcome) else execute_job(job, dry_run, data)
+            if finish(job, outcome) and stop_on_failure:
                 break
     else:
         _run_pool(manifest.jobs, workers, dry_run, stop_on_failure, finish)
@@ -573,7 +622,8 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
         ordered.append(JobResult(job.index, "skipped",
                                  message=f"not run: {because} (use --keep-going to run every "
                                          "job)"))
-    return BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start)
+    return BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start,
+                       backend)
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
@@ -600,8 +650,12 @@ def _run_pool(jobs: list[Job], workers: int, dry_run: bool, stop_on_failure: boo
         while True:
             while not stopped and queue and len(running) < workers:
                 job = queue.pop(0)
+                data = prepare_job(job)
+                if isinstance(data, _Outcome):  # unreadable input: failed before it ran
+                    stopped = finish(job, data) and stop_on_failure
+                    continue
                 try:
-                    running[pool.submit(_execute, job, dry_run)] = job
+                    running[pool.submit(execute_job, job, dry_run, data)] = job
                 except BrokenProcessPool:
                     queue.insert(0, job)
                     break
@@ -617,7 +671,7 @@ def _run_pool(jobs: list[Job], workers: int, dry_run: bool, stop_on_failure: boo
                 try:
                     outcome = fut.result()
                 except Exception as exc:  # BrokenProcessPool, or an unpicklable result
-                    outcome = _crashed(job, exc)
+                    outcome = crashed(job, exc)
                 if finish(job, outcome) and stop_on_failure:
                     stopped = True
     except BaseException:

@@ -358,8 +358,17 @@ def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> Non
 @click.option("--keep-going", is_flag=True, help="Run every job even after one fails.")
 @click.option("--dry-run", is_flag=True,
               help="Check every job and build its sketch spaces; write nothing.")
+@click.option("--scheduler", default=None, metavar="local[:N]|tcp://HOST:PORT|FILE",
+              help="Run the jobs on Dask: a local cluster of N worker processes, a running "
+                   "scheduler, or its scheduler file (needs sketchimo-cli[dask]; --jobs is "
+                   "then unused).")
+@click.option("--junit", "junit_path", default=None,
+              help="JUNIT.xml: one testcase per job, for CI test reports.")
+@click.option("--strict", is_flag=True,
+              help="A job with any warning fails (status warned); a failed job writes no BVH.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar or table on stderr.")
 def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool,
+                  scheduler: str | None, junit_path: str | None, strict: bool,
                   quiet: bool) -> None:
     """Run the edit jobs of a YAML manifest (stroke_specs/BATCH.md); print a JSON summary
     (exit 1: a job failed; 2: a bad manifest, nothing run)."""
@@ -371,17 +380,24 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
         for line in exc.lines():
             click.echo(f"sketchimo: error: {line}", err=True)
         sys.exit(2)
+    if junit_path is not None:
+        api.check_output_path(junit_path, [manifest_path])
     with click.progressbar(length=len(manifest.jobs), label="batch", file=sys.stderr,
                            hidden=quiet or not sys.stderr.isatty()) as bar:
         def progress(done: int, total: int, result) -> None:
             bar.update(1)
 
-        result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress)
+        result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress, strict,
+                                     scheduler)
     for job in result.jobs:
         for line in job.warnings:
             click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)
     if not quiet:
         click.echo(batch_mod.summary_table(result), err=True, nl=False)
+    if junit_path is not None:
+        from .report.junit import junit_xml
+
+        api.write_text_output(junit_xml(result), junit_path)
     sys.stdout.write(batch_mod.summary_json_text(result))
     sys.exit(result.exit_code)
 

@@ -28,8 +28,13 @@ def edit_status(edit_report: dict, max_residual_px: float) -> str:
 
 
 def build_report(run, skeleton, clip: str, spec: str, output: str | None,
-                 max_residual_px: float, total_s: float) -> dict:
-    """The whole report of a run (see stroke_specs/report_v1.schema.json)."""
+                 max_residual_px: float, total_s: float,
+                 data: dict[str, bytes] | None = None) -> dict:
+    """The whole report of a run (see stroke_specs/report_v1.schema.json); the digests are
+    of `data` (the bytes the run read) when given, else of the files."""
+    def digest(key: str, path: str) -> str:
+        return hashlib.sha256(data[key]).hexdigest() if data else file_sha256(path)
+
     edits, warnings = [], list(run.warnings)
     for plan, rep in zip(run.plans, run.reports):
         rep = dict(rep)
@@ -51,8 +56,8 @@ def build_report(run, skeleton, clip: str, spec: str, output: str | None,
     return {
         "schema_version": REPORT_SCHEMA_VERSION,
         "tool": {"name": "sketchimo", "version": __version__},
-        "inputs": {"clip": clip, "clip_sha256": file_sha256(clip),
-                   "spec": spec, "spec_sha256": file_sha256(spec),
+        "inputs": {"clip": clip, "clip_sha256": digest("clip", clip),
+                   "spec": spec, "spec_sha256": digest("spec", spec),
                    "clip_frames": run.motion.num_frames, "clip_frame_time": run.motion.frame_time,
                    "clip_height": skeleton.height()},
         "output": output,

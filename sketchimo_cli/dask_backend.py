@@ -1,0 +1,136 @@
+"""Batch backend on Dask's distributed scheduler (`sketchimo batch --scheduler ...`).
+
+`--scheduler local[:N]` starts a cluster of N single-threaded worker processes on this
+machine (listening on 127.0.0.1 only); `tcp://HOST:PORT` or the path of a scheduler file
+(`dask scheduler --scheduler-file F`) uses a running cluster. Each job is one task running
+`batch.execute_job`, the job runner of the local pool: its inputs are read here and sent as
+bytes, its outputs come back as text and are written here, one all-or-nothing set per job,
+so the workers need no shared file system, and the files are byte-identical to the local
+pool's. A worker lost mid-job is the scheduler's business: the task runs again elsewhere
+(up to `distributed.scheduler.allowed-failures` times, then the job is an error). Solver
+kernels are cached per worker process (and on its disk, see `sketchimo warm`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import secrets
+from collections.abc import Callable
+
+from .errors import InputError
+
+LOOPBACK = "127.0.0.1"
+CONNECT_TIMEOUT_S = 20
+
+
+def parse_scheduler(text: str) -> tuple[str, object]:
+    """("local", workers), ("address", "tcp://...") or ("file", path); InputError if none."""
+    value = text.strip()
+    if value == "local" or value.startswith("local:"):
+        count = value.partition(":")[2] or str(os.cpu_count() or 1)
+        if not count.isdigit() or int(count) < 1:
+            raise InputError("--scheduler", f"local:N needs a whole number of workers >= 1, "
+                             f"got '{count}'")
+        return "local", int(count)
+    if "://" in value:
+        return "address", value
+    if os.path.isfile(value):
+        return "file", value
+    raise InputError("--scheduler", f"'{text}' is not local[:N], a scheduler address "
+                     "(tcp://HOST:PORT) or an existing scheduler file")
+
+
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise InputError("--scheduler", "needs Dask: pip install 'sketchimo-cli[dask]'") \
+            from None
+    return distributed
+
+
+@contextlib.contextmanager
+def connect(scheduler: str):
+    """A distributed.Client for the scheduler text (a local cluster is closed, its worker
+    processes ended, when the block ends, however it ends)."""
+    kind, value = parse_scheduler(scheduler)
+    distributed = _import_distributed()
+    quiet = logging.ERROR
+    with contextlib.ExitStack() as stack:
+        for name in ("distributed", "tornado", "asyncio"):
+            logger = logging.getLogger(name)
+            stack.callback(logger.setLevel, logger.level)
+            logger.setLevel(quiet)
+        try:
+            if kind == "local":
+                cluster = stack.enter_context(distributed.LocalCluster(
+                    n_workers=value, threads_per_worker=1, processes=True, host=LOOPBACK,
+                    dashboard_address=None, silence_logs=quiet,
+                    preload=["sketchimo_cli.dask_worker"]))
+                client = stack.enter_context(distributed.Client(cluster))
+            elif kind == "address":
+                client = stack.enter_context(distributed.Client(
+                    value, timeout=CONNECT_TIMEOUT_S))
+            else:
+                client = stack.enter_context(distributed.Client(
+                    scheduler_file=value, timeout=CONNECT_TIMEOUT_S))
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError("--scheduler", f"cannot reach the Dask scheduler '{scheduler}': "
+                             f"{exc}") from None
+        yield client
+
+
+def worker_count(client) -> int:
+    return max(1, len(client.scheduler_info().get("workers", {})))
+
+
+def run_jobs(jobs: list, scheduler: str, dry_run: bool, stop_on_failure: bool,
+             finish: Callable) -> int:
+    """Run the jobs on the cluster; `finish(job, outcome)` is called here as each one ends
+    (returns True when the job failed). Jobs are submitted in manifest order, a few per
+    worker thread ahead, none after a failure when stop_on_failure (those running then are
+    finished). Returns the number of workers."""
+    from .batch import _Outcome, crashed, execute_job, prepare_job
+
+    with connect(scheduler) as client:
+        distributed = _import_distributed()
+        workers = worker_count(client)
+        threads = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
+        ahead = max(2, 2 * threads)
+        token = secrets.token_hex(4)
+        queue = list(jobs)
+        running: dict = {}
+        pending = distributed.as_completed()
+        stopped = False
+
+        def submit_more() -> None:
+            nonlocal stopped
+            while not stopped and queue and len(running) < ahead:
+                job = queue.pop(0)
+                data = prepare_job(job)
+                if isinstance(data, _Outcome):  # unreadable input: failed before it ran
+                    stopped = finish(job, data) and stop_on_failure
+                    continue
+                future = client.submit(execute_job, job, dry_run, data, pure=False,
+                                       key=f"sketchimo-job-{token}-{job.index}")
+                running[future] = job
+                pending.add(future)
+
+        try:
+            submit_more()
+            for future in pending:
+                job = running.pop(future)
+                try:
+                    outcome = future.result()
+                except Exception as exc:  # KilledWorker after too many lost workers
+                    outcome = crashed(job, exc)
+                if finish(job, outcome) and stop_on_failure:
+                    stopped = True
+                submit_more()
+        except BaseException:  # Ctrl-C, a signal: cancel what runs; nothing more is written
+            with contextlib.suppress(Exception):
+                client.cancel(list(running), force=True)
+            raise
+    return workers
