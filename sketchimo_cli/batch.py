@@ -397,20 +397,14 @@ class _Outcome:
 def read_job_inputs(job: Job) -> dict[str, bytes]:
     """The bytes of a job's clip, spec and golden clip, read here (on the batch client), so a
     worker, local or remote, needs no shared file system. Raises InputError as the readers do."""
+    from .fileio import read_input
+
     data = {}
     for key, error, what in (("clip", BVHError, "a BVH file"), ("spec", SpecError,
                              "a stroke spec"), ("golden", BVHError, "a BVH file")):
         path = getattr(job, key)
-        if path is None:
-            continue
-        if os.path.isdir(path):
-            raise error(path, f"is a directory, not {what}")
-        try:
-            data[key] = Path(path).read_bytes()
-        except FileNotFoundError:
-            raise error(path, "no such file") from None
-        except OSError as exc:
-            raise error(path, f"cannot read: {exc.strerror or exc}") from None
+        if path is not None:
+            data[key] = read_input(path, what, error)
     return data
 
 
@@ -522,9 +516,9 @@ def crashed(job: Job, exc: BaseException) -> _Outcome:
 
 
 def _commit(job: Job, outcome: _Outcome, dry_run: bool, strict: bool) -> JobResult:
-    """Write a finished job's files (in the parent, atomically); a job that cannot write all
-    of them leaves none of its new files."""
-    from . import api
+    """Write a finished job's files here (the batch client) as one output set: all of them
+    or, when one cannot be written or a signal arrives, none of its new files."""
+    from .fileio import OutputError, output_set
 
     result = outcome.result
     if dry_run or result.status not in _EDITED or outcome.bvh_text is None:
@@ -534,28 +528,16 @@ def _commit(job: Job, outcome: _Outcome, dry_run: bool, strict: bool) -> JobResu
         files.append((job.output, job.given["output"], outcome.bvh_text))
     if job.report is not None and outcome.report_text is not None:
         files.append((job.report, job.given["report"], outcome.report_text))
-    done: list[str] = []
     try:
-        for abs_path, text, content in files:
-            try:
-                api.write_text_output(content, abs_path)
-            except OSError as exc:
-                _unlink_all(done)
-                result.status = "error"
-                result.message = f"{abs_path}: cannot write: {exc.strerror or exc}"
-                result.written = []
-                return result
-            done.append(abs_path)
-            result.written.append(text)
-    except BaseException:  # interrupted between the BVH and the report: keep neither
-        _unlink_all(done)
-        raise
+        with output_set() as out:
+            for abs_path, _, content in files:
+                out.add(abs_path, content)
+    except OutputError as exc:
+        result.status = "error"
+        result.message = exc.one_line()
+        return result
+    result.written = [text for _, text, _ in files]
     return result
-
-
-def _unlink_all(paths: list[str]) -> None:
-    for path in paths:
-        Path(path).unlink(missing_ok=True)
 
 
 def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,

@@ -20,27 +20,34 @@ def _print_version(ctx: click.Context, param: click.Parameter, value: bool) -> N
         ctx.exit()
 
 
-class SketchimoCommand(click.Command):
-    """A subcommand: -h/--help, --version, and every option also read from the environment
-    as SKETCHIMO_<COMMAND>_<OPTION> (shown in --help)."""
-
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        for param in self.params:
-            if isinstance(param, click.Option):  # named after the option, not its variable
-                option = max(param.opts, key=len).lstrip("-").replace("-", "_").upper()
-                param.envvar = f"SKETCHIMO_{self.name.upper()}_{option}"
-                param.show_envvar = True
-        self.params.append(click.Option(
+def _conventions(command: click.Command, prefix: str) -> None:
+    """--version, and every option also read from the environment as PREFIX_<OPTION> (the
+    option's long name, not its Python variable), shown in --help."""
+    for param in command.params:
+        if isinstance(param, click.Option) and "--version" not in param.opts:
+            option = max(param.opts, key=len).lstrip("-").replace("-", "_").upper()
+            param.envvar = f"{prefix}_{option}"
+            param.show_envvar = True
+    if not any("--version" in getattr(p, "opts", ()) for p in command.params):
+        command.params.append(click.Option(
             ["--version"], is_flag=True, expose_value=False, is_eager=True,
             allow_from_autoenv=False, callback=_print_version, help="Show the version and exit."))
 
 
 class SketchimoGroup(click.Group):
     """Every InputError and click usage error is one line on stderr with exit code 2; a
-    SIGINT/SIGTERM removes the run's temporary files and exits 130/143 with one line."""
+    SIGINT/SIGTERM removes the run's temporary files and exits 130/143 with one line.
+    Every (sub)command gets -h, --version and SKETCHIMO_<COMMAND>_<OPTION> variables."""
 
-    command_class = SketchimoCommand
+    group_class = type  # subgroups are SketchimoGroups too
+    envvar_prefix = "SKETCHIMO"
+
+    def add_command(self, cmd: click.Command, name: str | None = None) -> None:
+        super().add_command(cmd, name)
+        prefix = f"{self.envvar_prefix}_{(name or cmd.name).upper().replace('-', '_')}"
+        if isinstance(cmd, SketchimoGroup):
+            cmd.envvar_prefix = prefix
+        _conventions(cmd, prefix)
 
     def invoke(self, ctx: click.Context):
         try:
@@ -397,7 +404,8 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
     if junit_path is not None:
         from .report.junit import junit_xml
 
-        api.write_text_output(junit_xml(result), junit_path)
+        with output_set() as out:
+            out.add(junit_path, junit_xml(result))
     sys.stdout.write(batch_mod.summary_json_text(result))
     sys.exit(result.exit_code)
 

@@ -425,17 +425,19 @@ def test_residual_over_limit_writes_unless_strict(work: Path):
 
 
 def test_a_job_that_cannot_write_its_report_leaves_nothing(work: Path, monkeypatch):
-    real = api.write_text_output
+    from sketchimo_cli import fileio
 
-    def failing(text, output):
-        if str(output).endswith(".json"):
-            raise OSError(28, "No space left on device")
-        real(text, output)
+    real = fileio._write_temp
 
-    monkeypatch.setattr(api, "write_text_output", failing)
+    def failing(target, data):
+        if str(target).endswith(".json"):
+            raise fileio._output_error(target, OSError(28, "No space left on device"))
+        return real(target, data)
+
+    monkeypatch.setattr(fileio, "_write_temp", failing)
     result = run_batch(load_manifest(_manifest(work, [_job("wave_hand_path.yaml", "a")])))
     (job,) = result.jobs
-    assert job.status == "error" and "cannot write: No space left on device" in job.message
+    assert job.status == "error" and "cannot write: no space left on the device" in job.message
     assert job.written == [] and list((work / "out").iterdir()) == []
 
 

@@ -20,38 +20,46 @@ from sketchimo_cli.cli import main
 
 from .conftest import ROOT, SAMPLES
 
-COMMANDS = sorted(main.commands)
+
+def _all_commands(group, path=()):
+    for name, command in sorted(group.commands.items()):
+        yield (*path, name), command
+        if isinstance(command, click.Group):
+            yield from _all_commands(command, (*path, name))
+
+
+COMMANDS = [path for path, _ in _all_commands(main)]
+LEAVES = [(path, c) for path, c in _all_commands(main) if not isinstance(c, click.Group)]
 SCRIPT = Path(sys.executable).with_name("sketchimo")
 
 
 def test_dash_h_is_help_everywhere():
     runner = CliRunner()
     assert runner.invoke(main, ["-h"]).output == runner.invoke(main, ["--help"]).output
-    for name in COMMANDS:
-        short = runner.invoke(main, [name, "-h"])
+    for path in COMMANDS:
+        short = runner.invoke(main, [*path, "-h"])
         assert short.exit_code == 0, short.output
-        assert short.output == runner.invoke(main, [name, "--help"]).output
-        assert short.output.startswith("Usage: ") and f" {name} " in short.output.splitlines()[0]
+        assert short.output == runner.invoke(main, [*path, "--help"]).output
+        assert short.output.startswith("Usage: ") and f" {path[-1]} " in short.output
 
 
-@pytest.mark.parametrize("name", COMMANDS)
-def test_version_on_every_subcommand(name):
-    result = CliRunner().invoke(main, [name, "--version"])
+@pytest.mark.parametrize("path", COMMANDS, ids=" ".join)
+def test_version_on_every_subcommand(path):
+    result = CliRunner().invoke(main, [*path, "--version"])
     assert result.exit_code == 0
     assert result.output.strip() == f"sketchimo, version {__version__}"
 
 
-@pytest.mark.parametrize("name", COMMANDS)
-def test_every_option_has_its_environment_variable_in_help(name):
-    command = main.commands[name]
-    result = CliRunner().invoke(main, [name, "--help"], terminal_width=200)
+@pytest.mark.parametrize("path, command", LEAVES, ids=[" ".join(p) for p, _ in LEAVES])
+def test_every_option_has_its_environment_variable_in_help(path, command):
+    result = CliRunner().invoke(main, [*path, "--help"], terminal_width=200)
     help_text = " ".join(result.output.split())
     options = [p for p in command.params if isinstance(p, click.Option)
                and "--version" not in p.opts]
     assert options
     for param in options:
         long = max(param.opts, key=len).lstrip("-").replace("-", "_").upper()
-        expected = f"SKETCHIMO_{name.upper()}_{long}"
+        expected = "_".join(["SKETCHIMO", *(p.upper() for p in path), long])
         assert param.envvar == expected
         assert f"env var: {expected}" in help_text
 
