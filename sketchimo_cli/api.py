@@ -181,7 +181,7 @@ def sketch_spaces(clip: str | os.PathLike, spec_path: str | os.PathLike,
 
 def _slice_spec(spec: Spec, first: int, last: int) -> Spec:
     return Spec(spec.version, spec.cameras, spec.edits[first:last], spec.settings, spec.source,
-                spec.lines)
+                spec.lines, spec.pins)
 
 
 @dataclass

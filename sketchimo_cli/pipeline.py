@@ -17,6 +17,7 @@ from .motion.motion import Motion
 from .motion.profiles import Profile, detect_profile, load_profile
 from .sketch.plan import EditPlan, plan_edit
 from .solve.edit import EditResult, run_edit
+from .solve.pins import resolve_pins
 from .spec.model import EditSpec, Spec
 
 
@@ -59,7 +60,10 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
         plans.append(plan)
         warnings.extend(plan.warnings)
         if solve:
-            result: EditResult = run_edit(current, plan, profile, contacts, spec.settings, fk)
+            pins = resolve_pins(spec.pins, current.skeleton, (0, current.num_frames - 1)) + \
+                resolve_pins(edit.pins, current.skeleton, plan.frame_range)
+            result: EditResult = run_edit(current, plan, profile, contacts, spec.settings, fk,
+                                          pins)
             current = result.motion
             timings.append({"plan_s": plan_s, **result.report.pop("timings")})
             reports.append(result.report)

@@ -24,6 +24,8 @@ def edit_status(edit_report: dict, max_residual_px: float) -> str:
         return "solver_failed"
     if edit_report["residual_px"]["after"]["max"] > max_residual_px:
         return "residual_over_limit"
+    if not all(p["met"] for p in edit_report.get("pins", [])):
+        return "pin_missed"
     return "ok"
 
 
@@ -50,9 +52,16 @@ def build_report(run, skeleton, clip: str, spec: str, output: str | None,
                             f"{max_residual_px:g} px")
         elif entry["status"] == "solver_failed":
             warnings.append(f"{plan.edit.path}: IPOPT failed ({rep['solver']['status']})")
+        elif entry["status"] == "pin_missed":
+            for pin in rep["pins"]:
+                if not pin["met"]:
+                    warnings.append(f"{plan.edit.path}: pin on {pin['joint']} missed by "
+                                    f"{100 * pin['error']['of_height']:.3f}% of height (frame "
+                                    f"{pin['error']['worst_frame']})")
         edits.append(entry)
     statuses = [e["status"] for e in edits]
-    overall = next((s for s in ("solver_failed", "residual_over_limit") if s in statuses), "ok")
+    overall = next((s for s in ("solver_failed", "residual_over_limit", "pin_missed")
+                    if s in statuses), "ok")
     return {
         "schema_version": REPORT_SCHEMA_VERSION,
         "tool": {"name": "sketchimo", "version": __version__},

@@ -22,6 +22,7 @@ from .displacement import (
     fit_displacement,
     level_intervals,
 )
+from .pins import Pin, hold_pins, pin_report
 
 if TYPE_CHECKING:
     from ..motion.contacts import Contact
@@ -78,8 +79,9 @@ class EditProblem:
 
     def __init__(self, motion: Motion, plan: EditPlan, profile: Profile,
                  contacts: list[Contact], settings: Settings,
-                 fk: tuple[np.ndarray, np.ndarray]):
+                 fk: tuple[np.ndarray, np.ndarray], pins: list[Pin] | None = None):
         sk = motion.skeleton
+        self.hold_rotations = fk[1]
         # Contacts are held where the edit's input has them; abstract targets keep offsets
         # to the input's joint points.
         self.hold_positions = fk[0]
@@ -102,8 +104,11 @@ class EditProblem:
                  if len(sk.joints[j].rotation_order) == 3]
         self.moving = sorted(moving | set(limbs))
         self.contacts = [c for c in contacts if c.joint in held]
+        # Pins on joints the edit moves are weighed against the stroke in this solve too.
+        self.pins = [p for p in pins or [] if p.joint in affected and p.joint != top
+                     and _descends(sk, p.joint, top)]
         frame_parent = plan.space.parent_joint
-        needed = set(target.joints) | set(held) | set(self.moving)
+        needed = set(target.joints) | set(held) | set(self.moving) | {p.joint for p in self.pins}
         if frame_parent is not None and _descends(sk, frame_parent, top):
             needed.add(frame_parent)
         region: set[int] = set()
@@ -132,8 +137,9 @@ class EditProblem:
             root_axes=self.root_axes,
             frame_parent=ridx.get(frame_parent, -1) if frame_parent is not None else -1,
             vertices=tuple(ridx[j] for j in self.vertex_joints),
-            contacts=tuple(ridx[c] for c in held),
+            contacts=tuple(ridx[c] for c in held) + tuple(ridx[p.joint] for p in self.pins),
             limited=tuple(limited),
+            oriented=tuple(ridx[p.joint] for p in self.pins if p.orientation),
         )
         self.scales = [w.w_pose, w.w_sketch, self._depth_weight(), w.w_constraint, w.w_root,
                        sk.height()]
@@ -266,8 +272,21 @@ class EditProblem:
                 on = (frames >= c.first) & (frames <= c.last)
                 active[on, i] = 1.0
             targets[:, i] = self.hold_positions[frames, joint]
+        oriented = [p for p in self.pins if p.orientation]
+        for k, pin in enumerate(self.pins):
+            i = len(self.held) + k
+            on = (frames >= pin.first) & (frames <= pin.last)
+            targets[:, i] = pin.targets(frames, self.hold_positions)
+            active[:, i] = np.where(on, np.sqrt(pin.weight), 0.0)
         out[:, pl.slice("contact_target")] = targets.reshape(len(frames), -1)
         out[:, pl.slice("contact_active")] = active
+        if oriented:
+            orient = np.stack([self.hold_rotations[frames, p.joint].reshape(-1, 9)
+                               for p in oriented], axis=1)
+            out[:, pl.slice("orient_target")] = orient.reshape(len(frames), -1)
+            out[:, pl.slice("orient_active")] = np.stack(
+                [np.where((frames >= p.first) & (frames <= p.last), np.sqrt(p.weight), 0.0)
+                 for p in oriented], axis=1)
 
     def _limit_params(self, out, pl, lrot) -> None:
         n = len(self.limited)
@@ -329,14 +348,15 @@ def apply_displacement(motion: Motion, problem: EditProblem, disp: np.ndarray,
 
 
 def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Contact],
-             settings: Settings, fk: tuple[np.ndarray, np.ndarray] | None = None
-             ) -> EditResult:
+             settings: Settings, fk: tuple[np.ndarray, np.ndarray] | None = None,
+             pins: list[Pin] | None = None) -> EditResult:
     """Solve one edit on `motion` (left unchanged; `fk` its world FK if already computed)
-    and return the edited copy and its report."""
+    and return the edited copy and its report; `pins` are held afterwards (solve.pins)."""
     timings = {"compile_s": 0.0, "ik_s": 0.0, "fit_s": 0.0}
     sk = motion.skeleton
     positions, rotations = fk if fk is not None else forward_kinematics(sk, motion.values)
-    problem = EditProblem(motion, plan, profile, contacts, settings, (positions, rotations))
+    problem = EditProblem(motion, plan, profile, contacts, settings, (positions, rotations),
+                          pins)
     edited = motion.copy()
     first, last = problem.first, problem.last
     interior = np.arange(first + 1, last)
@@ -382,7 +402,17 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         timings["fit_s"] += time.perf_counter() - start
         if level >= levels and not _refine_for_contacts(problem, edited, positions, level):
             break
+    if pins:
+        start = time.perf_counter()
+        span = (first + 1, last - 1) if not direct else (plan.edit.frame, plan.edit.frame)
+        # An unreachable pin may stop IPOPT short: that shows as the pin's error and the
+        # edit's pin_missed status, not as a failure of the edit's own solve.
+        iterations += hold_pins(edited, pins, span, (positions, rotations), plan, profile,
+                                contacts, settings)[0]
+        timings["ik_s"] += time.perf_counter() - start
     report = edit_report(motion, edited, plan, problem, positions)
+    if pins:
+        report["pins"] = pin_report(pins, edited, (positions, rotations))
     failed = [st for st, ok in zip(statuses, level_ok) if not ok]
     report["solver"] = {"status": (failed[0] if failed else statuses[-1]) if statuses
                         else "nothing to solve",

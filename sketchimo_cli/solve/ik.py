@@ -64,6 +64,7 @@ class Layout:
     vertices: tuple[int, ...]               # region index of each target vertex's joint
     contacts: tuple[int, ...]               # region indices of contact effectors
     limited: tuple[int, ...]                # positions in `moving` that have limits
+    oriented: tuple[int, ...] = ()          # region indices whose world rotation is pinned
 
     @property
     def num_vars(self) -> int:
@@ -123,6 +124,9 @@ class ParamLayout:
         add("limit_jinv", 9 * nl)
         add("limit_lo", 3 * nl)
         add("limit_hi", 3 * nl)
+        no = len(layout.oriented)
+        add("orient_target", 9 * no)
+        add("orient_active", no)
         self.size = size
 
     def slice(self, name: str) -> slice:
@@ -218,6 +222,11 @@ def build_residuals(layout: Layout):
     for i, r in enumerate(layout.contacts):
         diff = (world_p[r] - p[ct + 3 * i: ct + 3 * i + 3]) / contact_unit
         res.append(sqrt_c * p[ca_ + i] * diff)
+
+    ot, oa = pl.slice("orient_target").start, pl.slice("orient_active").start
+    for i, r in enumerate(layout.oriented):  # pinned world rotations (Frobenius, ~sqrt 2 rad)
+        diff = ca.reshape(world_r[r] - _mat(p, ot + 9 * i), 9, 1) / LIMIT_UNIT
+        res.append(sqrt_c * p[oa + i] * diff)
 
     lb, lj = pl.slice("limit_base").start, pl.slice("limit_jinv").start
     llo, lhi = pl.slice("limit_lo").start, pl.slice("limit_hi").start

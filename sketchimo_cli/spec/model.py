@@ -47,6 +47,30 @@ class BrushSpec:
     radius_px: float = 25.0
 
 
+@dataclass(frozen=True)
+class PinSpec:
+    """A joint held during the solve: at its input world position (and, with `orientation`,
+    its input world rotation) over `frames` (None = the edit's range, or the whole clip for a
+    spec-wide pin), or at the world point `at`. `weight` scales the pin against w_C."""
+
+    joint: str
+    frames: tuple[int, int] | None = None
+    at: tuple[float, float, float] | None = None
+    orientation: bool = False
+    weight: float = 10.0
+    path: str = ""
+
+
+@dataclass(frozen=True)
+class TwistSpec:
+    """Turn `joint` about its bone axis: by `degrees`, or (None) by the angle the edit's
+    stroke sweeps around the limb; `radius` is the limb's radius as a share of its bone."""
+
+    joint: str
+    degrees: float | None = None
+    radius: float = 0.15
+
+
 @dataclass
 class Settings:
     """Solver weights and editing-range parameters (see stroke_specs/README.md)."""
@@ -76,9 +100,11 @@ class EditSpec:
     target: TargetSpec
     frame_range: tuple[int, int] | None
     brush: BrushSpec
-    stroke: np.ndarray
+    stroke: np.ndarray | None
     path: str = ""
     line: int | None = None
+    pins: tuple[PinSpec, ...] = ()
+    twist: TwistSpec | None = None
 
 
 @dataclass
@@ -91,6 +117,7 @@ class Spec:
     settings: Settings
     source: str = "<spec>"
     lines: dict[str, int] = field(default_factory=dict)
+    pins: tuple[PinSpec, ...] = ()
 
     def line_of(self, path: str) -> int | None:
         """The line of a YAML path, or of its nearest enclosing path that has one."""

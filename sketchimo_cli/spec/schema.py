@@ -32,11 +32,13 @@ from .model import (
     SPEC_VERSION,
     BrushSpec,
     EditSpec,
+    PinSpec,
     Selection,
     Settings,
     SpaceSpec,
     Spec,
     TargetSpec,
+    TwistSpec,
 )
 
 SCHEMA_FILE = "spec_v1.schema.json"
@@ -121,6 +123,11 @@ def check_spec_against_motion(spec: Spec, skeleton: Skeleton, num_frames: int) -
     for edit in spec.edits:
         try:
             warnings += _check_edit(spec, edit, skeleton, num_frames)
+        except SpecError as exc:
+            problems.append(exc)
+    for pin in spec.pins:
+        try:
+            _check_pin(spec, pin, skeleton, num_frames)
         except SpecError as exc:
             problems.append(exc)
     try:
@@ -563,7 +570,9 @@ class _Builder:
             self.fail(_join(path, "camera"), f"unknown camera '{cam}' ({known}"
                       + (f"; did you mean '{guess}'?)" if guess else ")"))
         frame = int(raw["frame"])
-        select = self.selection(raw["select"])
+        twist = self.twist(raw["twist"]) if "twist" in raw else None
+        select = self.selection(raw["select"]) if "select" in raw \
+            else Selection("single", (twist.joint,))
         space = self.space(raw.get("space", "global"))
         target = self.target(path, raw.get("target", "auto"), select)
         brush = self.brush(raw.get("brush", "line"))
@@ -581,12 +590,34 @@ class _Builder:
                 self.fail(_join(path, "range"), f"[{first}, {last}] does not contain the "
                           f"edit's frame {frame}")
             frame_range = (first, last)
-        stroke = np.asarray(raw["stroke"], dtype=float).reshape(-1, 2)
-        if np.all(stroke == stroke[0]):
+        stroke = np.asarray(raw.get("stroke", []), dtype=float).reshape(-1, 2)
+        if len(stroke) and np.all(stroke == stroke[0]):
             self.fail(_join(path, "stroke"), "all points are the same: the stroke has no length")
         return EditSpec(index=i, camera=cam, frame=frame, select=select, space=space,
                         target=target, frame_range=frame_range, brush=brush, stroke=stroke,
-                        path=path, line=_line_of(self.lines, path))
+                        path=path, line=_line_of(self.lines, path),
+                        pins=self.pins(raw.get("pins", []), _join(path, "pins")), twist=twist)
+
+    def pins(self, raw: list, path: str) -> tuple[PinSpec, ...]:
+        out = []
+        for k, pin in enumerate(raw):
+            ppath = _join(path, k)
+            frames = None
+            if "frames" in pin:
+                first, last = (int(v) for v in pin["frames"])
+                if first > last:
+                    self.fail(_join(ppath, "frames"), f"first frame {first} is after last "
+                              f"frame {last}")
+                frames = (first, last)
+            at = tuple(float(v) for v in pin["at"]) if "at" in pin else None
+            out.append(PinSpec(pin["joint"], frames, at, bool(pin.get("orientation", False)),
+                               float(pin.get("weight", PinSpec.weight)), ppath))
+        return tuple(out)
+
+    @staticmethod
+    def twist(raw: dict) -> TwistSpec:
+        degrees = float(raw["degrees"]) if "degrees" in raw else None
+        return TwistSpec(raw["joint"], degrees, float(raw.get("radius", TwistSpec.radius)))
 
     @staticmethod
     def selection(raw) -> Selection:
@@ -654,7 +685,8 @@ def _build(data: dict, lines: dict[str, int], source: str) -> Spec:
     edits = [b.edit(i, raw, cameras) for i, raw in enumerate(data["edits"])]
     settings = b.settings(data.get("settings", {}))
     return Spec(version=int(data["sketchimo"]), cameras=cameras, edits=edits,
-                settings=settings, source=source, lines=lines)
+                settings=settings, source=source, lines=lines,
+                pins=b.pins(data.get("pins", []), "pins"))
 
 
 # --------------------------------------------------------------------------- against a clip
@@ -740,12 +772,37 @@ def _check_edit(spec: Spec, edit: EditSpec, skeleton: Skeleton, num_frames: int)
                 _spec_fail(spec, f"{p}.space.local",
                            f"'{names[local]}' is not an ancestor of '{names[j]}'{hint}")
 
+    for pin in edit.pins:
+        _check_pin(spec, pin, skeleton, num_frames)
+    if edit.twist is not None:
+        _check_twist(spec, edit, skeleton)
     warnings = []
     camera = spec.cameras.get(edit.camera)
-    if camera is not None and _misses_image(edit.stroke, camera.width, camera.height):
+    if camera is not None and len(edit.stroke) and \
+            _misses_image(edit.stroke, camera.width, camera.height):
         warnings.append(f"{p}.stroke: entirely outside the image of camera '{edit.camera}' "
                         f"([0, {camera.width}] x [0, {camera.height}] px)")
     return warnings
+
+
+def _check_pin(spec: Spec, pin: PinSpec, skeleton: Skeleton, num_frames: int) -> None:
+    _need_joint(spec, skeleton, pin.joint, f"{pin.path}.joint")
+    if pin.frames is not None and (pin.frames[0] < 0 or pin.frames[1] > num_frames - 1):
+        _spec_fail(spec, f"{pin.path}.frames", f"[{pin.frames[0]}, {pin.frames[1]}] reaches "
+                   f"outside the clip (frames 0..{num_frames - 1})")
+
+
+def _check_twist(spec: Spec, edit: EditSpec, skeleton: Skeleton) -> None:
+    from ..motion.profiles import bone_direction
+
+    path = f"{edit.path}.twist.joint"
+    j = _need_joint(spec, skeleton, edit.twist.joint, path)
+    if len(skeleton.joints[j].rotation_order) != 3:
+        _spec_fail(spec, path, f"'{edit.twist.joint}' has {len(skeleton.joints[j].rotation_order)}"
+                   " rotation channels; a twist needs three")
+    if bone_direction(skeleton, j) is None:
+        _spec_fail(spec, path, f"'{edit.twist.joint}' has no bone (no child offset or End "
+                   "Site) to turn about")
 
 
 def _misses_image(stroke: np.ndarray, width: float, height: float) -> bool:

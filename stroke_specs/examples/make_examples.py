@@ -96,7 +96,30 @@ EXAMPLES = {
         "brush_part": (0.3, 0.7),
         "about": "Smooth out the middle of the waving hand's arcs (smoothing brush)",
     },
+    "wave_pinned_hand": {
+        "clip": "wave.bvh", "view": "front",
+        "edit": {"frame": 120, "select": ["RightShoulder", "RightHand"], "target": "body_line",
+                 "range": [100, 140], "pins": [{"joint": "RightHand"}]},
+        "deform": [("RightArm", "swivel:RightHand", -25.0)],
+        "about": ("Swing the elbow out while the hand stays pinned where it is (a body-line "
+                  "stroke with a pin)"),
+    },
 }
+
+
+def resolve_axes(motion, frame: int, deform: list) -> list:
+    """Deform turns with "swivel:J" axes made concrete: the joint's local direction to J at
+    `frame` (turning about it leaves J where it is)."""
+    from sketchimo_cli.motion.kinematics import forward_kinematics
+
+    pos, rot = forward_kinematics(motion.skeleton, motion.values[frame:frame + 1])
+    out = []
+    for name, axis, degrees in deform:
+        if isinstance(axis, str):
+            a, b = (motion.skeleton.index[n] for n in (name, axis.split(":", 1)[1]))
+            axis = tuple(float(v) for v in rot[0, a].T @ (pos[0, b] - pos[0, a]))
+        out.append((name, axis, degrees))
+    return out
 
 
 def brush_stroke(path_px, start: float, end: float) -> np.ndarray:
@@ -119,7 +142,8 @@ def make(name: str, ex: dict) -> str:
     if "brush_part" in ex:  # a brush stroke drawn over part of the path
         stroke = brush_stroke(plan.target.px, *ex["brush_part"])
     else:
-        stroke = synthetic_stroke(motion, plan, ex.get("deform", []),
+        stroke = synthetic_stroke(motion, plan,
+                                  resolve_axes(motion, ex["edit"]["frame"], ex.get("deform", [])),
                                   ex.get("shift", (0.0, 0.0, 0.0)))
     doc = spec_document(ex, camera, [[float(x), float(y)] for x, y in stroke])
     if "brush_part" in ex:
@@ -134,7 +158,10 @@ def make(name: str, ex: dict) -> str:
 
 
 def main() -> None:
+    """Write every example, or only those named on the command line."""
     for name, ex in EXAMPLES.items():
+        if sys.argv[1:] and name not in sys.argv[1:]:
+            continue
         (HERE / f"{name}.yaml").write_text(make(name, ex))
         print(f"wrote stroke_specs/examples/{name}.yaml")
 
