@@ -189,7 +189,7 @@ class PinProblem:
         cam = self.camera
         out[:, pl.slice("cam_R")] = cam.world_from_camera[:3, :3].reshape(9)
         out[:, pl.slice("cam_p")] = cam.position
-        out[:, pl.slice("intrinsics")] = [cam.fx, cam.fy, cam.cx, cam.cy]
+        out[:, pl.slice("intrinsics")] = [cam.fx, cam.fy, cam.cx, cam.cy, float(cam.orthographic)]
         if self.vertex_joints:  # the edit's target joints stay where the edit put them
             px, depth = cam.project(pos[:, self.vertex_joints].reshape(-1, 3))
             out[:, pl.slice("vertex_px")] = px.reshape(n, -1)
