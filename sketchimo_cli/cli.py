@@ -238,7 +238,7 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
          quiet: bool, verbose: bool) -> None:
     """Apply a spec's sketch edits to a clip and write the edited BVH.
 
-    Exit 0: every edit landed; 3: an edit missed its stroke or the solver failed; 1: the
+    Exit 0: every edit landed; 3: an edit missed its stroke or a pin, or the solver failed; 1: the
     result differs from --check GOLDEN by more than --tol; 2: bad input.
     """
     if golden is not None and tol is None:

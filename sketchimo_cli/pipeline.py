@@ -18,6 +18,7 @@ from .motion.profiles import Profile, detect_profile, load_profile
 from .sketch.plan import EditPlan, plan_edit
 from .solve.edit import EditResult, run_edit
 from .solve.pins import resolve_pins
+from .solve.twist import run_twist
 from .spec.model import EditSpec, Spec
 
 
@@ -55,15 +56,23 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
     for i, edit in enumerate(edits):
         fk = forward_kinematics(current.skeleton, current.values)
         start = time.perf_counter()
-        plan = plan_edit_checked(current, spec, edit, fk)
+        if edit.twist is not None:  # a twist is planned and solved in one go (solve.twist)
+            plan, twisted = run_twist(current, edit, spec.cameras[edit.camera], spec.settings,
+                                      profile, contacts, fk)
+        else:
+            plan = plan_edit_checked(current, spec, edit, fk)
         plan_s = time.perf_counter() - start
         plans.append(plan)
         warnings.extend(plan.warnings)
         if solve:
             pins = resolve_pins(spec.pins, current.skeleton, (0, current.num_frames - 1)) + \
                 resolve_pins(edit.pins, current.skeleton, plan.frame_range)
-            result: EditResult = run_edit(current, plan, profile, contacts, spec.settings, fk,
-                                          pins)
+            if edit.twist is not None:
+                result: EditResult = twisted if not pins else run_twist(
+                    current, edit, spec.cameras[edit.camera], spec.settings, profile,
+                    contacts, fk, pins)[1]
+            else:
+                result = run_edit(current, plan, profile, contacts, spec.settings, fk, pins)
             current = result.motion
             timings.append({"plan_s": plan_s, **result.report.pop("timings")})
             reports.append(result.report)

@@ -79,3 +79,29 @@ def framing_camera(motion: Motion, frame: int, view: str = "side", distance: flo
     return {"position": [round(float(v), 3) for v in eye],
             "look_at": [round(float(v), 3) for v in centroid], "up": up_vec, "fov_y": fov_y,
             "resolution": list(resolution)}
+
+
+def twist_arc(motion: Motion, camera: dict, frame: int, joint: str, degrees: float,
+              radius: float = 0.15, points: int = 16) -> np.ndarray:
+    """A twist stroke: an arc across the limb's middle on its surface (a cylinder of `radius`
+    x bone length), centred on the side facing the camera, sweeping `degrees` about the bone
+    (right-hand rule), projected and rounded to 0.1 px."""
+    from ..motion.profiles import bone_direction
+    from ..spec.camera import Camera
+
+    sk = motion.skeleton
+    cam = Camera.look_at("arc", camera["position"], camera["look_at"], camera["up"],
+                         camera["fov_y"], tuple(camera["resolution"]))
+    pos, rot = forward_kinematics(sk, motion.values[frame:frame + 1])
+    j = sk.index[joint]
+    length = float(np.linalg.norm(sk.offsets[sk.children[j][0]]))
+    axis = rot[0, j] @ bone_direction(sk, j)
+    mid = pos[0, j] + 0.5 * length * axis
+    e1 = np.cross(axis, np.eye(3)[int(np.argmin(np.abs(axis)))])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    facing = cam.position - mid
+    start = np.arctan2(facing @ e2, facing @ e1) - np.radians(degrees) / 2
+    angles = start + np.linspace(0.0, np.radians(degrees), points)
+    rim = mid + radius * length * (np.outer(np.cos(angles), e1) + np.outer(np.sin(angles), e2))
+    return np.round(cam.project(rim)[0], 1)

@@ -716,6 +716,8 @@ def _lowest_common_ancestor(skeleton: Skeleton, a: int, b: int) -> int | None:
 
 def _check_edit(spec: Spec, edit: EditSpec, skeleton: Skeleton, num_frames: int) -> list[str]:
     p = edit.path or f"edits[{edit.index}]"
+    if edit.twist is not None:  # before the selection, which a twist may leave implicit
+        _check_twist(spec, edit, skeleton)
     sel = edit.select
     names = skeleton.names
     joints = []
@@ -774,8 +776,6 @@ def _check_edit(spec: Spec, edit: EditSpec, skeleton: Skeleton, num_frames: int)
 
     for pin in edit.pins:
         _check_pin(spec, pin, skeleton, num_frames)
-    if edit.twist is not None:
-        _check_twist(spec, edit, skeleton)
     warnings = []
     camera = spec.cameras.get(edit.camera)
     if camera is not None and len(edit.stroke) and \
