@@ -60,6 +60,8 @@ def test_reachable_stroke_is_met(spec):
     out = outcome(spec)
     for edit in out.report["edits"]:
         assert edit["solver"]["success"], edit["solver"]
+        if "twist" in edit:  # turns a joint about its bone, no stroke to meet: test_twist.py
+            continue
         after = edit["residual_px"]["after"]
         assert after["mean"] <= 1.0 and after["max"] <= 3.0, after
         assert edit["residual_px"]["before"]["max"] > 3 * after["max"]

@@ -26,10 +26,10 @@ def swivel_spec(motion, frame: int, rng: tuple[int, int], degrees: float, pins: 
     """A body-line stroke over RightShoulder..RightHand that swings the elbow out about the
     shoulder-hand axis (the hand could stay where it is), with the given pins."""
     sk = motion.skeleton
-    cam = framing_camera(motion, frame, "front", distance=2.2)
-    edit = {"camera": "front", "frame": frame, "select": ["RightShoulder", "RightHand"],
+    cam = framing_camera(motion, frame, "side", distance=2.2)
+    edit = {"camera": "side", "frame": frame, "select": ["RightShoulder", "RightHand"],
             "target": "body_line", "range": list(rng)}
-    doc = {"sketchimo": 1, "cameras": {"front": cam},
+    doc = {"sketchimo": 1, "cameras": {"side": cam},
            "edits": [dict(edit, stroke=[[0.0, 0.0], [1.0, 1.0]])]}
     plan = run_spec(motion, parse_spec(yaml.safe_dump(doc)), solve=False).plans[0]
     pos, rot = forward_kinematics(sk, motion.values[frame:frame + 1])
@@ -79,7 +79,7 @@ def test_pinned_hand_example_on_sample_motion():
 
 def test_without_the_pin_the_same_stroke_moves_the_hand():
     motion = read_bvh(SAMPLES / "wave.bvh")
-    doc = swivel_spec(motion, 120, (100, 140), -25.0, [])
+    doc = swivel_spec(motion, 120, (100, 140), 30.0, [])
     run = solved(motion, doc)
     sk = motion.skeleton
     hand = sk.index["RightHand"]
@@ -93,7 +93,7 @@ def test_without_the_pin_the_same_stroke_moves_the_hand():
                                         ("lafan1_push1_subject2.bvh", 300)])
 def test_pinned_hand_on_real_clips(name, frame):
     motion = read_bvh(shared_clip(name))
-    doc = swivel_spec(motion, frame, (frame - 20, frame + 20), -25.0, [{"joint": "RightHand"}])
+    doc = swivel_spec(motion, frame, (frame - 20, frame + 20), 30.0, [{"joint": "RightHand"}])
     check_pinned_hand(motion, doc)
 
 
@@ -103,7 +103,7 @@ def test_rotation_pin_and_point_pin():
     hand = sk.index["RightHand"]
     pos, rot = forward_kinematics(sk, motion.values)
     point = (pos[120, hand] + [2.0, 1.0, 0.0]).round(3).tolist()
-    doc = swivel_spec(motion, 120, (100, 140), -25.0,
+    doc = swivel_spec(motion, 120, (100, 140), 30.0,
                       [{"joint": "RightHand", "orientation": True, "frames": [100, 114]},
                        {"joint": "RightHand", "at": point, "frames": [118, 124]}])
     run = solved(motion, doc)
@@ -123,7 +123,7 @@ def test_unreachable_pin_is_reported_as_missed():
     sk = motion.skeleton
     far = (forward_kinematics(sk, motion.values)[0][120, sk.index["RightHand"]]
            + [0.0, 3 * sk.height(), 0.0]).tolist()
-    doc = swivel_spec(motion, 120, (100, 140), -25.0,
+    doc = swivel_spec(motion, 120, (100, 140), 30.0,
                       [{"joint": "RightHand", "at": far, "frames": [118, 122]}])
     report = solved(motion, doc).reports[0]
     (pin,) = report["pins"]
@@ -133,7 +133,7 @@ def test_unreachable_pin_is_reported_as_missed():
 
 def test_pin_joint_and_frames_are_checked_against_the_clip():
     motion = read_bvh(SAMPLES / "wave.bvh")
-    doc = swivel_spec(motion, 120, (100, 140), -25.0, [{"joint": "RightHnd"}])
+    doc = swivel_spec(motion, 120, (100, 140), 30.0, [{"joint": "RightHnd"}])
     text = yaml.safe_dump(doc, sort_keys=False)
     spec = parse_spec(text, "p.yaml")
     with pytest.raises(SpecError, match=r"edits\[0\]\.pins\[0\]\.joint: no joint 'RightHnd'"):

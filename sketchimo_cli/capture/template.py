@@ -19,7 +19,7 @@ TEMPLATE_VERSION = 1
 INKSCAPE_NS = "http://www.inkscape.org/namespaces/inkscape"
 STROKE_LAYER = "strokes"
 STROKE_CLASS = "sketchimo-stroke"
-EDIT_KEYS = ("camera", "frame", "select", "space", "target", "range", "brush")
+EDIT_KEYS = ("camera", "frame", "select", "space", "target", "range", "brush", "twist", "pins")
 
 
 def file_sha256(path: str | os.PathLike) -> str:
@@ -41,7 +41,8 @@ def template_metadata(clip_sha256: str, edit_index: int, raw_edit: dict, camera)
     """The JSON a template carries for one edit."""
     edit = {k: raw_edit[k] for k in EDIT_KEYS if k in raw_edit}
     return {"sketchimo_template": TEMPLATE_VERSION, "clip_sha256": clip_sha256,
-            "edit": edit_index, "t_c": raw_edit["frame"], "selection": raw_edit["select"],
+            "edit": edit_index, "t_c": raw_edit["frame"], "selection": raw_edit.get(
+                "select", [raw_edit.get("twist", {}).get("joint")]),
             "spec_edit": edit, "camera": camera_spec(camera),
             "resolution": [camera.width, camera.height],
             "pixel_frame": [0, 0, camera.width, camera.height]}

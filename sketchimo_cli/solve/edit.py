@@ -104,9 +104,11 @@ class EditProblem:
                  if len(sk.joints[j].rotation_order) == 3]
         self.moving = sorted(moving | set(limbs))
         self.contacts = [c for c in contacts if c.joint in held]
-        # Pins on joints the edit moves are weighed against the stroke in this solve too.
-        self.pins = [p for p in pins or [] if p.joint in affected and p.joint != top
-                     and _descends(sk, p.joint, top)]
+        # Pins at their input position on joints the edit moves are weighed against the
+        # stroke in this solve too (a pin at a point, maybe out of reach, only in the pins'
+        # own pass: solve.pins).
+        self.pins = [p for p in pins or [] if p.at is None and p.joint in affected
+                     and p.joint != top and _descends(sk, p.joint, top)]
         frame_parent = plan.space.parent_joint
         needed = set(target.joints) | set(held) | set(self.moving) | {p.joint for p in self.pins}
         if frame_parent is not None and _descends(sk, frame_parent, top):
@@ -407,12 +409,15 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         span = (first + 1, last - 1) if not direct else (plan.edit.frame, plan.edit.frame)
         # An unreachable pin may stop IPOPT short: that shows as the pin's error and the
         # edit's pin_missed status, not as a failure of the edit's own solve.
-        iterations += hold_pins(edited, pins, span, (positions, rotations), plan, profile,
-                                contacts, settings)[0]
+        pin_iterations, _, _, turned = hold_pins(edited, pins, span, (positions, rotations),
+                                                 plan, profile, contacts, settings)
+        iterations += pin_iterations
         timings["ik_s"] += time.perf_counter() - start
     report = edit_report(motion, edited, plan, problem, positions)
     if pins:
         report["pins"] = pin_report(pins, edited, (positions, rotations))
+        moved = {sk.index[n] for n in report["moving_joints"]} | set(turned)
+        report["moving_joints"] = [sk.names[j] for j in sorted(moved)]
     failed = [st for st, ok in zip(statuses, level_ok) if not ok]
     report["solver"] = {"status": (failed[0] if failed else statuses[-1]) if statuses
                         else "nothing to solve",

@@ -2,13 +2,14 @@
 its input world position (optionally its world rotation), or at a given world point, over a
 frame range.
 
-A pin is weighed against the stroke in the edit's own solve (on the frames it solves), then
-met by a per-frame pass: on the pinned frames the limb above the pinned joint turns (the same
-IK kernel, no displacement map, so every frame is met) while the edit's target joints are held
-where the edit put them (weight w_S, in 3D) and the held contacts and joint limits keep
-holding (w_C). Where a pin and a stroke pull on the same joint the weights decide: a pin of
-weight w costs w * w_C per 0.1% of height of slip. The pass's correction fades out over
-PIN_EASE_S beyond the pinned frames, so the limb does not step there.
+A pin at its input position is weighed against the stroke in the edit's own solve (on the
+frames it solves); every pin is then met by a per-frame pass: on the pinned frames the limb
+above the pinned joint turns (the same IK kernel, no displacement map, so every frame is met)
+while the edit's target joints are held where the edit put them (weight w_S, in 3D) and the
+held contacts and joint limits keep holding (w_C). Where a pin and a stroke pull on the same
+joint the weights decide: a pin of weight w costs w * w_C per 0.1% of height of slip. The
+pass's correction fades out over PIN_EASE_S beyond the pinned frames, so the limb does not
+step there.
 """
 
 from __future__ import annotations
@@ -266,15 +267,17 @@ def fade_out(disp: np.ndarray, solved: np.ndarray, allowed: tuple[int, int], mar
 
 def hold_pins(edited: Motion, pins: list[Pin], span: tuple[int, int],
               input_fk: tuple[np.ndarray, np.ndarray], plan: EditPlan, profile: Profile,
-              contacts: list[Contact], settings: Settings) -> tuple[int, bool, str]:
+              contacts: list[Contact], settings: Settings
+              ) -> tuple[int, bool, str, list[int]]:
     """Hold the pins on `edited` in place, one pass per skeleton tree (pins on the same tree
     are solved together, so one never undoes another); returns (IPOPT iterations, success,
-    status)."""
+    status, the joints the passes turned)."""
     from .edit import apply_displacement
 
     sk = edited.skeleton
     margin = max(1, int(round(PIN_EASE_S * edited.fps)))
     iterations, success, status = 0, True, "nothing to solve"
+    turned: set[int] = set()
     trees: dict[int, list[Pin]] = {}
     for pin in pins:
         trees.setdefault(([pin.joint] + sk.ancestors(pin.joint))[-1], []).append(pin)
@@ -298,7 +301,8 @@ def hold_pins(edited: Motion, pins: list[Pin], span: tuple[int, int],
         ext_frames, ext_disp = fade_out(problem.displacement_vectors(result.z), frames,
                                         allowed, margin)
         apply_displacement(edited, problem, ext_disp, ext_frames)
-    return iterations, success, status
+        turned.update(problem.moving)
+    return iterations, success, status, sorted(turned)
 
 
 def pin_report(pins: list[Pin], after: Motion, input_fk: tuple[np.ndarray, np.ndarray]

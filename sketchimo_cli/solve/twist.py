@@ -227,11 +227,13 @@ def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts,
         else frames == edit.frame
     edited = motion.copy()
     _, limited = apply_twist(edited, joint, frames[inner], requested * shape[inner], profile)
-    iterations = 0
+    iterations, turned = 0, []
     if pins:
         span = (first + 1, last - 1) if last - first >= 2 else (edit.frame, edit.frame)
-        iterations = hold_pins(edited, pins, span, fk, plan, profile, contacts, settings)[0]
+        iterations, _, _, turned = hold_pins(edited, pins, span, fk, plan, profile, contacts,
+                                             settings)
     report = twist_report(motion, edited, plan, joint, contacts, profile, fk[0])
+    report["moving_joints"] = [sk.names[j] for j in sorted({joint, *turned})]
     report["twist"] = twist_figures(motion, edited, joint, plan, requested, from_stroke,
                                     limited)
     if pins:

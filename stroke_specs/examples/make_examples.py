@@ -101,10 +101,10 @@ EXAMPLES = {
         "about": "Smooth out the middle of the waving hand's arcs (smoothing brush)",
     },
     "wave_pinned_hand": {
-        "clip": "wave.bvh", "view": "front",
+        "clip": "wave.bvh", "view": "side",
         "edit": {"frame": 120, "select": ["RightShoulder", "RightHand"], "target": "body_line",
                  "range": [100, 140], "pins": [{"joint": "RightHand"}]},
-        "deform": [("RightArm", "swivel:RightHand", -25.0)],
+        "deform": [("RightArm", "swivel:RightHand", 30.0)],
         "about": ("Swing the elbow out while the hand stays pinned where it is (a body-line "
                   "stroke with a pin)"),
     },
