@@ -432,5 +432,32 @@ def capture_svg(drawing: str, output: str, into: str | None, edit_index: int | N
     write_spec(svg_spec(drawing, into, edit_index, camera), output)
 
 
+@capture.command("blender")
+@click.argument("blend", type=click.Path(dir_okay=True))
+@click.option("-o", "--output", required=True, help="SPEC.yaml to write.")
+@click.option("--blender", "blender_path", default=None, help="Blender executable.")
+@click.option("--armature", default=None, help="Only the edits recorded on this armature.")
+def capture_blender(blend: str, output: str, blender_path: str | None,
+                    armature: str | None) -> None:
+    """Export the edits recorded in SCENE.blend by the add-on (headless Blender)."""
+    from .capture.blender import blender_spec
+    from .capture.specdoc import write_spec
+
+    api.check_output_path(output, [blend])
+    write_spec(blender_spec(blend, blender_path, armature), output)
+
+
+@main.command("blender-addon")
+@click.option("-o", "--output", default="sketchimo_blender.zip", show_default=True,
+              help="The add-on zip to write (install it in Blender > Preferences > Add-ons).")
+def blender_addon(output: str) -> None:
+    """Write the Blender add-on that records sketch edits (a zip Blender installs)."""
+    from .capture.blender import addon_zip
+    from .fileio import atomic_write_bytes
+
+    api.check_output_path(output, [])
+    atomic_write_bytes(output, addon_zip())
+
+
 if __name__ == "__main__":
     main()

@@ -1,0 +1,78 @@
+"""The Blender side of capture: the add-on zip and the headless export of a .blend.
+
+The add-on (blender_addon/sketchimo_blender, pure bpy) is shipped inside this package;
+`addon_zip` packs it as Blender installs it. `blender_spec` runs Blender in the background on
+a .blend with the add-on's exporter and returns the spec document of the recorded edits.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+from ..errors import InputError
+
+ADDON_DIR = Path(__file__).resolve().parent / "blender_addon" / "sketchimo_blender"
+ADDON_NAME = "sketchimo_blender"
+EXPORT_SCRIPT = ADDON_DIR / "headless_export.py"
+ZIP_TIME = (2020, 1, 1, 0, 0, 0)   # fixed member times: the same add-on gives the same bytes
+TIMEOUT_S = 600
+_ERROR_TAG = "sketchimo-capture-error:"
+
+
+def addon_zip() -> bytes:
+    """The installable add-on (Blender > Preferences > Add-ons > Install...) as zip bytes."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in sorted(ADDON_DIR.glob("*.py")):
+            info = zipfile.ZipInfo(f"{ADDON_NAME}/{path.name}", ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, path.read_bytes())
+    return buf.getvalue()
+
+
+def find_blender(blender: str | None) -> str:
+    """The Blender executable: --blender PATH, else `blender` on PATH."""
+    found = shutil.which(blender) if blender else shutil.which("blender")
+    if found is None:
+        where = f"'{blender}' is not an executable" if blender else "blender is not on PATH"
+        raise InputError("--blender", f"{where} (install it: apt-get install blender, or "
+                         "pass --blender PATH)")
+    return found
+
+
+def blender_spec(blend: str | os.PathLike, blender: str | None = None,
+                 armature: str | None = None) -> dict:
+    """The spec document of the edits recorded in a .blend, exported by headless Blender."""
+    source = os.fspath(blend)
+    if not os.path.isfile(source):
+        raise InputError(source, "no such .blend file" if not os.path.exists(source)
+                         else "is not a file")
+    exe = find_blender(blender)
+    with tempfile.TemporaryDirectory(prefix="sketchimo-capture-") as tmp:
+        out = os.path.join(tmp, "spec.json")
+        cmd = [exe, "-b", "--factory-startup", os.path.abspath(source), "--python-exit-code",
+               "1", "-P", str(EXPORT_SCRIPT), "--", out, armature or ""]
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S,
+                                  stdin=subprocess.DEVNULL)
+        except subprocess.TimeoutExpired:
+            raise InputError(source, f"Blender did not finish within {TIMEOUT_S} s") from None
+        tagged = [ln for ln in proc.stderr.splitlines() if ln.startswith(_ERROR_TAG)]
+        if tagged:
+            raise InputError(source, tagged[-1][len(_ERROR_TAG):].strip())
+        if proc.returncode != 0 or not os.path.isfile(out):
+            lines = [ln for ln in (proc.stderr + proc.stdout).splitlines() if ln.strip()]
+            last = lines[-1] if lines else f"exit code {proc.returncode}"
+            raise InputError(source, f"Blender could not export the edits: {last}")
+        with open(out, encoding="utf-8") as fh:
+            doc = json.load(fh)
+    doc["capture"]["source"] = source
+    return doc

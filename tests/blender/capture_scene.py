@@ -1,0 +1,167 @@
+"""Headless Blender, test side of the add-on (tests/test_capture_blender.py).
+
+    blender -b --factory-startup --python-exit-code 1 -P capture_scene.py -- \
+        record ADDON.zip CLIP.bvh OUT.blend OUT.json
+    blender -b --factory-startup SCENE.blend --python-exit-code 1 -P capture_scene.py -- \
+        apply ADDON.zip EDITED.bvh OUT.json FRAMES
+
+record: installs and enables the add-on zip (into BLENDER_USER_SCRIPTS), imports the clip with
+its Import BVH operator (forward -Z, up Y, scale 0.01: Blender's default axes, cm to m), makes
+a perspective camera (lens shift, 1.3 pixel aspect, 80% resolution) and an orthographic one,
+draws one Grease Pencil stroke per camera over a wrist's path displaced upwards by
+DISPLACE_OF_HEIGHT x height (sin^2 over the range), records both edits with the add-on's
+operator and saves the .blend. OUT.json: the displaced points in clip space and the strokes.
+apply: runs the add-on's Apply edited clip and writes the armature's joint world positions
+in clip space on FRAMES, in blender_positions.py's JSON form.
+
+Debian's Blender 3.4 BVH importer opens files with mode 'rU', which Python 3.11 rejects; here
+(tests only) its module's `open` drops the 'U'.
+"""
+
+import json
+import math
+import os
+import sys
+
+import bpy
+import io_anim_bvh.import_bvh as import_bvh
+from mathutils import Euler, Vector
+
+# (camera, selected chain, t_c, range): scene frames (BVH frame f is scene frame f + 1)
+EDITS = (("Persp", ("LeftShoulder", "LeftWrist"), 346, (331, 361)),
+         ("Ortho", ("RightShoulder", "RightWrist"), 376, (361, 391)))
+DISPLACE_OF_HEIGHT = 0.04
+SCALE = 0.01
+
+
+def _open_without_u(file, mode="r", *args, **kwargs):
+    return open(file, mode.replace("U", ""), *args, **kwargs)
+
+
+import_bvh.open = _open_without_u
+
+
+def enable_addon(zip_path):
+    bpy.ops.preferences.addon_install(filepath=zip_path, overwrite=True)
+    bpy.ops.preferences.addon_enable(module="sketchimo_blender")
+    import sketchimo_blender.core as core
+    return core
+
+
+def clear_scene():
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj, do_unlink=True)
+
+
+def look_at(obj, target):
+    direction = Vector(target) - obj.location
+    obj.rotation_euler = direction.to_track_quat("-Z", "Y").to_euler()
+
+
+def joint_world(arm, name, frame):
+    bpy.context.scene.frame_set(frame)
+    return arm.matrix_world @ arm.pose.bones[name].head
+
+
+def record(zip_path, clip, out_blend, out_json):
+    core = enable_addon(zip_path)
+    clear_scene()
+    scene = bpy.context.scene
+    result = bpy.ops.sketchimo.import_bvh(filepath=clip, axis_forward="-Z", axis_up="Y",
+                                          global_scale=SCALE, frame_start=1)
+    assert result == {"FINISHED"}, result
+    arm = scene.sketchimo.armature
+    scene.render.resolution_x, scene.render.resolution_y = 1600, 900
+    scene.render.resolution_percentage = 80
+    scene.render.pixel_aspect_x, scene.render.pixel_aspect_y = 1.3, 1.0
+    hips = joint_world(arm, "Hips", EDITS[0][2])
+    height = 167.26 * SCALE
+
+    persp = bpy.data.objects.new("Persp", bpy.data.cameras.new("Persp"))
+    persp.data.lens, persp.data.shift_x, persp.data.shift_y = 35.0, 0.08, -0.04
+    persp.location = hips + Vector((2.2, -3.0, 0.4))
+    look_at(persp, hips)
+    ortho = bpy.data.objects.new("Ortho", bpy.data.cameras.new("Ortho"))
+    ortho.data.type, ortho.data.ortho_scale = "ORTHO", 2.6
+    ortho.data.shift_x = -0.05
+    ortho.location = hips + Vector((-4.0, 0.3, 0.2))
+    look_at(ortho, hips)
+    for cam in (persp, ortho):
+        scene.collection.objects.link(cam)
+
+    gp_data = bpy.data.grease_pencils.new("Sketch")
+    gp = bpy.data.objects.new("Sketch", gp_data)
+    gp.location, gp.rotation_euler = Vector((0.3, -0.2, 0.1)), Euler((0.1, 0.2, -0.3))
+    scene.collection.objects.link(gp)
+    layer = gp_data.layers.new("strokes", set_active=True)
+    bpy.context.view_layer.objects.active = gp
+    bpy.context.view_layer.update()
+
+    st = scene.sketchimo
+    st.selection, st.target, st.target_joint = "CHAIN", "JOINT_PATH", ""
+    st.range_mode, st.brush, st.stroke_source = "FRAMES", "LINE", "GPENCIL"
+    clip_from = core.clip_from_world(arm, core.import_options(arm))
+    out = {"edits": []}
+    for cam_name, chain, t_c, (first, last) in EDITS:
+        cam = bpy.data.objects[cam_name]
+        gp_frame = layer.frames.new(t_c)
+        st.range_first, st.range_last = first, last
+        frames = range(first, last + 1)
+        bump = [math.sin(math.pi * (f - first) / (last - first)) ** 2 for f in frames]
+        world = [joint_world(arm, chain[1], f) + Vector((0, 0, DISPLACE_OF_HEIGHT * height * b))
+                 for f, b in zip(frames, bump)]
+        scene.frame_set(t_c)
+        stroke = gp_frame.strokes.new()
+        stroke.points.add(len(world))
+        local = gp.matrix_world.inverted()
+        for point, p in zip(stroke.points, world):
+            point.co = local @ p
+        scene.camera = cam
+        for bone in arm.data.bones:
+            bone.select = bone.name in chain
+        result = bpy.ops.sketchimo.record_edit()
+        assert result == {"FINISHED"}, result
+        rec = core.read_records()[-1]
+        out["edits"].append({"camera": cam.name, "target": chain[1],
+                             "displaced_clip": [list(clip_from @ p) for p in world],
+                             "stroke": rec["edit"]["stroke"]})
+    bpy.ops.wm.save_as_mainfile(filepath=out_blend)
+    with open(out_json, "w", encoding="utf-8") as fh:
+        json.dump(out, fh)
+
+
+def apply(zip_path, edited, out_json, frames):
+    core = enable_addon(zip_path)
+    scene = bpy.context.scene
+    arm = scene.sketchimo.armature
+    objects = sorted(o.name for o in bpy.data.objects)
+    result = bpy.ops.sketchimo.apply_edited_clip(filepath=edited)
+    assert result == {"FINISHED"}, result
+    assert sorted(o.name for o in bpy.data.objects) == objects, "the import left objects"
+    clip_from = core.clip_from_world(arm, core.import_options(arm))
+    names = core.bvh_joint_names(edited)
+    frame_list = [int(f) for f in frames.split(",")]
+    positions = []
+    for f in frame_list:
+        scene.frame_set(f + core.import_options(arm)["frame_start"])
+        positions.append([list(clip_from @ (arm.matrix_world @ arm.pose.bones[n].head))
+                          for n in names])
+    with open(out_json, "w", encoding="utf-8") as fh:
+        json.dump({"joints": names, "frames": frame_list, "positions": positions,
+                   "action": arm.animation_data.action.name,
+                   "original": arm.get("sketchimo_original_action")}, fh)
+
+
+def main():
+    args = sys.argv[sys.argv.index("--") + 1:]
+    if args[0] == "record":
+        record(*args[1:5])
+    elif args[0] == "apply":
+        apply(*args[1:5])
+    else:
+        raise SystemExit(f"unknown mode {args[0]}")
+    sys.stdout.flush()
+    os._exit(0)
+
+
+main()

@@ -1,0 +1,183 @@
+"""The Blender add-on end to end (issue 12), in headless Blender with a shared clip.
+
+tests/blender/capture_scene.py installs the add-on zip that `sketchimo blender-addon` writes,
+imports the clip through it (Blender's default axes, scale 0.01), makes a perspective camera
+(lens shift, pixel aspect 1.3, 80% resolution) and an orthographic one, draws a Grease Pencil
+stroke per camera over a wrist path displaced upwards by 4% of the height and records both
+edits with the add-on's operator. Then: `sketchimo capture blender` exports the spec headless,
+`sketchimo edit` lands on both strokes (the edited path within 1 px of the stroke's shape),
+and the add-on's Apply edited clip gives the armature world positions equal to `sketchimo
+positions` of the edited clip to 1e-4 of the height.
+Skipped when Blender is not on PATH or ../shared/mocap is absent.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from sketchimo_cli.cli import main
+from sketchimo_cli.motion.bvh import read_bvh
+from sketchimo_cli.motion.kinematics import forward_kinematics
+from sketchimo_cli.spec.schema import load_spec
+
+from .conftest import ROOT, SHARED_MOCAP
+from .test_blender_reference import assert_positions_match, sketchimo_cmd
+from .test_capture_svg import distance_to_polyline
+
+BLENDER = shutil.which("blender")
+SCENE_SCRIPT = ROOT / "tests" / "blender" / "capture_scene.py"
+CLIP_NAME = "mocapbank_test_mocapbank.bvh"
+SHAPE_PX = 1.0
+REL_TOL = 1e-4
+CHECK_FRAMES = "0,200,330,345,360,375,390,454"
+TIMEOUT = 600
+
+
+def test_addon_zip_is_installable_and_reproducible(tmp_path):
+    a, b = tmp_path / "a.zip", tmp_path / "b.zip"
+    for out in (a, b):
+        result = CliRunner().invoke(main, ["blender-addon", "-o", str(out)])
+        assert result.exit_code == 0, result.output
+    assert a.read_bytes() == b.read_bytes()
+    with zipfile.ZipFile(a) as zf:
+        names = zf.namelist()
+        init = zf.read("sketchimo_blender/__init__.py").decode()
+    assert "sketchimo_blender/core.py" in names and all(n.startswith("sketchimo_blender/")
+                                                        for n in names)
+    assert "bl_info" in init and "def register" in init
+    compile(init, "__init__.py", "exec")
+
+
+def test_capture_blender_without_blender_is_one_line(tmp_path):
+    blend = tmp_path / "scene.blend"
+    blend.write_bytes(b"BLENDER")
+    result = CliRunner().invoke(main, ["capture", "blender", str(blend), "-o",
+                                       str(tmp_path / "s.yaml"), "--blender",
+                                       str(tmp_path / "no-blender")])
+    assert result.exit_code == 2
+    assert result.output.startswith("sketchimo: error: --blender: ") and "apt-get install " \
+        "blender" in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def run(cmd, cwd, env=None, code=0):
+    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True,
+                          timeout=TIMEOUT, env=env)
+    assert proc.returncode == code, (f"{' '.join(map(str, cmd))} -> {proc.returncode}\n"
+                                     f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory):
+    if BLENDER is None:
+        pytest.skip("blender is not on PATH (apt-get install blender)")
+    mocap = Path(os.environ.get("SKETCHIMO_SHARED_MOCAP", SHARED_MOCAP))
+    clip = mocap / CLIP_NAME
+    if not clip.is_file():
+        pytest.skip(f"real clip not available: {clip} is absent")
+    tmp = tmp_path_factory.mktemp("blender_capture")
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=str(tmp / "scripts"))
+    cli = sketchimo_cmd()
+    addon = tmp / "sketchimo_blender.zip"
+    run(cli + ["blender-addon", "-o", addon], tmp)
+    blend, truth = tmp / "scene.blend", tmp / "truth.json"
+    run([BLENDER, "-b", "--factory-startup", "--python-exit-code", "1", "-P", SCENE_SCRIPT,
+         "--", "record", addon, clip, blend, truth], tmp, env)
+    spec = tmp / "spec.yaml"
+    run(cli + ["capture", "blender", blend, "-o", spec], tmp)
+    edited, report = tmp / "edited.bvh", tmp / "report.json"
+    run(cli + ["edit", clip, spec, "-o", edited, "--report", report], tmp)
+    applied = tmp / "applied.json"
+    run([BLENDER, "-b", "--factory-startup", blend, "--python-exit-code", "1", "-P",
+         SCENE_SCRIPT, "--", "apply", addon, edited, applied, CHECK_FRAMES], tmp, env)
+    ours = tmp / "ours.json"
+    run(cli + ["positions", edited, "--frames", CHECK_FRAMES, "-o", ours], tmp)
+    return {"tmp": tmp, "clip": clip, "blend": blend, "spec": spec, "edited": edited,
+            "truth": json.loads(truth.read_text()), "report": json.loads(report.read_text()),
+            "applied": json.loads(applied.read_text()), "ours": json.loads(ours.read_text())}
+
+
+def test_spec_records_where_it_came_from(session):
+    doc = yaml.safe_load(session["spec"].read_text())
+    cap = doc["capture"]
+    assert cap["tool"] == "blender" and cap["version"].startswith(("3.", "4."))
+    assert cap["source"] == str(session["blend"]) and cap["armature"] == "mocapbank_test_mocapbank"
+    assert cap["import"] == {"axis_forward": "-Z", "axis_up": "Y", "global_scale": 0.01}
+    assert cap["frame_offset"] == 1 and cap["clip"] == str(session["clip"])
+    import hashlib
+    assert cap["clip_sha256"] == hashlib.sha256(session["clip"].read_bytes()).hexdigest()
+    edits = doc["edits"]
+    assert [e["frame"] for e in edits] == [345, 375]          # scene frames 346 and 376
+    assert [e["range"] for e in edits] == [[330, 360], [360, 390]]
+    assert edits[0]["select"] == ["LeftShoulder", "LeftWrist"]
+    assert edits[0]["target"] == {"joint_path": "LeftWrist"}
+
+
+def test_cameras_are_in_the_clips_axes_and_units(session):
+    """Blender's own projection of the displaced points (the recorded stroke) equals the spec
+    camera's projection of the same points in clip space: shift, pixel aspect, resolution
+    percentage, axis conversion and scale all undone."""
+    spec = load_spec(session["spec"])
+    persp, ortho = spec.cameras["Persp"], spec.cameras["Ortho"]
+    assert not persp.orthographic and ortho.orthographic
+    assert (persp.width, persp.height) == (1280, 720)           # 1600 x 900 at 80%
+    assert persp.fy / persp.fx == pytest.approx(1.3, rel=1e-6)  # anamorphic pixels
+    assert abs(persp.cx - 640) > 50 and abs(persp.cy - 360) > 10  # lens shift
+    for edit, cam in zip(session["truth"]["edits"], (persp, ortho)):
+        px, depth = cam.project(np.array(edit["displaced_clip"]))
+        assert np.all(depth > 0)
+        assert np.abs(px - np.array(edit["stroke"])).max() <= 1e-3
+
+
+def test_edit_lands_on_the_strokes(session):
+    report = session["report"]
+    assert report["status"] == "ok"
+    spec = load_spec(session["spec"])
+    motion, edited = read_bvh(session["clip"]), read_bvh(session["edited"])
+    sk = motion.skeleton
+    pos0, _ = forward_kinematics(sk, motion.values)
+    pos1, _ = forward_kinematics(sk, edited.values)
+    for edit in spec.edits:
+        assert report["edits"][edit.index]["solver"]["success"]
+        cam = spec.cameras[edit.camera]
+        j = sk.index[edit.target.joint]
+        frames = slice(edit.frame_range[0], edit.frame_range[1] + 1)
+        stroke = np.asarray(edit.stroke)
+        before, _ = cam.project(pos0[frames, j])
+        after, _ = cam.project(pos1[frames, j])
+        shape = max(distance_to_polyline(after, stroke).max(),
+                    distance_to_polyline(stroke, after).max())
+        assert shape <= SHAPE_PX, (edit.index, shape)
+        assert distance_to_polyline(stroke, before).max() > 10 * SHAPE_PX
+
+
+def test_apply_edited_clip_matches_sketchimo_positions(session):
+    applied, ours = session["applied"], session["ours"]
+    assert applied["action"] == "mocapbank_test_mocapbank_edited"
+    assert applied["original"] == "mocapbank_test_mocapbank"
+    height = read_bvh(session["clip"]).skeleton.height()
+    frames = [int(f) for f in CHECK_FRAMES.split(",")]
+    assert_positions_match(ours, applied, frames, height, "applied edited clip")
+    original = read_bvh(session["clip"])
+    pos0, _ = forward_kinematics(original.skeleton, original.values[frames])
+    moved = np.abs(np.asarray(ours["positions"]) - pos0).max()
+    assert moved > 0.02 * height  # the edit is there to be seen
+
+
+def test_headless_export_refusals(session, tmp_path):
+    cli = sketchimo_cmd()
+    proc = run(cli + ["capture", "blender", session["blend"], "-o", tmp_path / "x.yaml",
+                      "--armature", "Nope"], tmp_path, code=2)
+    assert proc.stderr.strip() == (f"sketchimo: error: {session['blend']}: no edits recorded "
+                                   "on armature 'Nope'")
+    assert not (tmp_path / "x.yaml").exists()
