@@ -59,7 +59,7 @@ def test_every_option_has_its_environment_variable_in_help(path, command):
     assert options
     for param in options:
         long = max(param.opts, key=len).lstrip("-").replace("-", "_").upper()
-        expected = "_".join(["SKETCHIMO", *(p.upper() for p in path), long])
+        expected = "_".join(["SKETCHIMO", *(p.upper().replace("-", "_") for p in path), long])
         assert param.envvar == expected
         assert f"env var: {expected}" in help_text
 

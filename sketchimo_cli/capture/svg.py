@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..fileio import read_input
 from .template import INKSCAPE_NS, STROKE_CLASS, STROKE_LAYER, TEMPLATE_NS
 
 FLATTEN_TOL_PX = 0.25
@@ -174,14 +175,7 @@ def read_drawing(path: str | os.PathLike, resolution: tuple[int, int] | None = N
     Raises InputError (one line) for an unreadable file or one without a usable stroke.
     """
     source = os.fspath(path)
-    try:
-        data = open(source, "rb").read()
-    except FileNotFoundError:
-        raise InputError(source, "no such file") from None
-    except IsADirectoryError:
-        raise InputError(source, "is a directory, not an SVG drawing") from None
-    except OSError as exc:
-        raise InputError(source, f"cannot read: {exc.strerror or exc}") from None
+    data = read_input(source, "an SVG drawing")
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:
