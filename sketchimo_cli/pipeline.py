@@ -10,6 +10,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .errors import SpecError
 from .motion.contacts import Contact, detect_contacts
 from .motion.kinematics import forward_kinematics
@@ -18,6 +20,7 @@ from .motion.profiles import Profile, detect_profile, load_profile
 from .sketch.plan import EditPlan, plan_edit
 from .solve.edit import EditResult, run_edit
 from .solve.pins import resolve_pins
+from .solve.stretch import frame_map, remap_contacts, run_stretch
 from .solve.twist import run_twist
 from .spec.model import EditSpec, Spec
 
@@ -33,6 +36,7 @@ class RunResult:
     contacts: list[Contact]
     warnings: list[str] = field(default_factory=list)
     timings: list[dict] = field(default_factory=list)
+    input_frames: int | None = None   # the input clip's frames (a time stretch changes them)
 
 
 def choose_profile(spec: Spec, motion: Motion) -> Profile:
@@ -51,6 +55,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
     profile = choose_profile(spec, motion)
     contacts = detect_contacts(motion, spec.settings.contact_joints) if solve else []
     current = motion
+    edit_contacts = contacts  # carried into a time-stretched clip's frames for later edits
     plans, reports, warnings, timings = [], [], [], []
     edits = spec.edits
     for i, edit in enumerate(edits):
@@ -58,7 +63,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
         start = time.perf_counter()
         if edit.twist is not None:  # a twist is planned and solved in one go (solve.twist)
             plan, twisted = run_twist(current, edit, spec.cameras[edit.camera], spec.settings,
-                                      profile, contacts, fk)
+                                      profile, edit_contacts, fk)
         else:
             plan = plan_edit_checked(current, spec, edit, fk)
         plan_s = time.perf_counter() - start
@@ -70,16 +75,28 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
             if edit.twist is not None:
                 result: EditResult = twisted if not pins else run_twist(
                     current, edit, spec.cameras[edit.camera], spec.settings, profile,
-                    contacts, fk, pins)[1]
+                    edit_contacts, fk, pins)[1]
+            elif edit.brush.kind == "retime" and not edit.brush.keep_length:
+                result = run_stretch(current, plan, edit_contacts, fk)
+                if pins:
+                    result.warnings.append(f"{edit.path}: pins do not act on a time stretch "
+                                           "(it resamples the whole pose)")
+                stretch = result.report["brush"]["stretch"]
+                first, last = stretch["range_before"]
+                edit_contacts = remap_contacts(edit_contacts, frame_map(
+                    first, last, np.asarray(stretch["new_to_old"]) - first,
+                    current.num_frames))
             else:
-                result = run_edit(current, plan, profile, contacts, spec.settings, fk, pins)
+                result = run_edit(current, plan, profile, edit_contacts, spec.settings, fk,
+                                  pins)
             current = result.motion
             timings.append({"plan_s": plan_s, **result.report.pop("timings")})
             reports.append(result.report)
             warnings.extend(result.warnings)
         if progress:
             progress(i + 1, len(edits))
-    return RunResult(current, plans, reports, profile, contacts, warnings, timings)
+    return RunResult(current, plans, reports, profile, contacts, warnings, timings,
+                     motion.num_frames)
 
 
 def plan_edit_checked(motion: Motion, spec: Spec, edit: EditSpec, fk=None) -> EditPlan:

@@ -113,3 +113,37 @@ class RetimeBrush(PathBrush):
 
     def moved_points(self, points, brushed, spec):
         return sample_at(points, retime_parameters(points, brushed, spec.weight))
+
+
+MIN_STRETCH_STEP = 0.1
+"""A time stretch never plays an old frame interval in less than this share of a new one."""
+
+
+def stretch_times(brushed: np.ndarray, weight: float) -> np.ndarray:
+    """The old (fractional) frame offset, 0..n-1, of each new frame of a range of n frames
+    whose brushed frames play `weight` times as fast (a time stretch, keep_length: false).
+
+    Each brushed frame lasts 1 / weight new frames, the others 1, so the range becomes
+    round(sum) frames (40 frames at weight 0.5 -> 80). Its end frames stay its end frames;
+    inside, the old intervals (brushed when both ends are) last 1 + k (1 / weight - 1) h_i,
+    h_i easing in over RETIME_EASE_SHARE of the range at each end (the speed at the range's
+    ends stays what it was: no seam) and k scaling the change so the total comes out right.
+    """
+    mask = check_mask(brushed, len(brushed))
+    w = check_positive(weight, "weight")
+    n = len(mask)
+    if n < 2:
+        return np.arange(n, dtype=float)
+    n_new = max(2, int(round(float(np.where(mask, 1.0 / w, 1.0).sum()))))
+    extra = (np.where(brushed_segments(mask), 1.0 / w, 1.0) - 1.0) * \
+        ease_in_out(np.arange(n - 1) + 0.5, 0, n - 1, RETIME_EASE_SHARE)
+    steps = np.ones(n - 1)
+    if abs(extra.sum()) > 1e-12:
+        steps = steps + (n_new - n) / extra.sum() * extra
+    steps = np.maximum(steps, MIN_STRETCH_STEP)
+    steps *= (n_new - 1) / steps.sum()
+    new_time = np.concatenate(([0.0], np.cumsum(steps)))
+    new_time[-1] = n_new - 1
+    times = np.interp(np.arange(n_new, dtype=float), new_time, np.arange(n, dtype=float))
+    times[-1] = n - 1
+    return times

@@ -39,12 +39,14 @@ class TargetSpec:
 
 @dataclass(frozen=True)
 class BrushSpec:
-    """`line` (level = finest B-spline level h), `retime` (weight), `linearize`, `smooth`."""
+    """`line` (level = finest B-spline level h), `retime` (weight; keep_length False lets
+    the range's length change: a time stretch), `linearize`, `smooth`."""
 
     kind: str = "line"
     level: int = 3
     weight: float = 1.0
     radius_px: float = 25.0
+    keep_length: bool = True
 
 
 @dataclass(frozen=True)

@@ -660,7 +660,8 @@ class _Builder:
         defaults = BrushSpec()
         return BrushSpec(kind, level=int(opts.get("level", defaults.level)),
                          weight=float(opts.get("weight", defaults.weight)),
-                         radius_px=float(opts.get("radius_px", defaults.radius_px)))
+                         radius_px=float(opts.get("radius_px", defaults.radius_px)),
+                         keep_length=bool(opts.get("keep_length", defaults.keep_length)))
 
     @staticmethod
     def settings(raw: dict) -> Settings:

@@ -108,6 +108,15 @@ EXAMPLES = {
         "about": ("Swing the elbow out while the hand stays pinned where it is (a body-line "
                   "stroke with a pin)"),
     },
+    "walk_time_stretch": {
+        "clip": "walk.bvh", "view": "side",
+        "edit": {"frame": 140, "select": ["LeftShoulder", "LeftHand"],
+                 "target": {"joint_path": "LeftHand"}, "range": [120, 159],
+                 "brush": {"retime": {"weight": 0.5, "radius_px": 6, "keep_length": False}}},
+        "brush_part": (0.0, 1.0),
+        "about": ("Play 40 frames of the walk at half speed: the range becomes 80 frames and "
+                  "the rest of the clip moves 40 frames later (time stretch)"),
+    },
     "wave_forearm_twist": {
         "clip": "wave.bvh", "view": "front",
         "edit": {"frame": 120, "range": [100, 140],

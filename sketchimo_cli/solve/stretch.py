@@ -1,0 +1,118 @@
+"""Time stretch (beyond the paper, whose re-timing keeps the range's length): a re-timing brush
+with `keep_length: false` plays the brushed frames `weight` times as fast and lets the range
+grow or shrink by the total change. The whole pose is resampled over the range
+(motion.resample: slerp for rotations, cubic splines for position channels); the frames after
+it shift, the clip's frame count changes, its Frame Time stays."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..brushes.base import _distance_to_polyline, path_figures
+from ..brushes.retime import stretch_times
+from ..motion.kinematics import forward_kinematics
+from ..motion.motion import Motion
+from ..motion.resample import resample_range
+from ..sketch.plan import EditPlan, place_candidate
+from .edit import EditResult
+
+
+def frame_map(first: int, last: int, times: np.ndarray, num_frames: int) -> np.ndarray:
+    """Each old frame's (fractional) frame in the stretched clip: unchanged before the range,
+    interpolated inside it, shifted by the change in length after it."""
+    old = np.arange(num_frames, dtype=float)
+    inside = np.interp(old[first:last + 1] - first, times, np.arange(len(times))) + first
+    delta = len(times) - (last - first + 1)
+    return np.concatenate([old[:first], inside, old[last + 1:] + delta])
+
+
+def run_stretch(motion: Motion, plan: EditPlan, contacts, fk) -> EditResult:
+    """Stretch the plan's range (left `motion` unchanged) and report it."""
+    start = time.perf_counter()
+    first, last = plan.frame_range
+    brush = plan.edit.brush
+    times = stretch_times(plan.brushed, brush.weight) + first
+    edited = resample_range(motion, first, last, times)
+    n_new = len(times)
+    sk = motion.skeleton
+    mapping = frame_map(first, last, times - first, motion.num_frames)
+    new_last = first + n_new - 1
+    new_frames = np.arange(first, new_last + 1)
+    pos, rot = forward_kinematics(sk, edited.values)
+    target = plan.target
+    placed = place_candidate(target.kind, target.joints, plan.space, pos, rot, new_frames)
+    # The stretched path's points are on the original path: their distance to it is the
+    # residual (the stroke only says which frames are brushed).
+    res = _distance_to_polyline(placed.px, target.px)
+    height = sk.height()
+    before = forward_kinematics(sk, motion.values[first:last + 1])[0]
+    moved = np.linalg.norm(pos[new_frames] - before[np.clip(np.rint(times).astype(int) - first,
+                                                             0, last - first)], axis=2)
+    figures = path_figures(plan, target.points, motion.frame_time)
+    figures.update(_after_figures(plan, placed.points, motion.frame_time))
+    figures["keep_length"] = False
+    figures["stretch"] = {
+        "frames_before": motion.num_frames, "frames_after": edited.num_frames,
+        "range_before": [int(first), int(last)], "range_after": [int(first), int(new_last)],
+        "shift": int(n_new - (last - first + 1)),
+        "old_to_new": [float(v) for v in mapping[first:last + 1]],
+        "new_to_old": [float(v) for v in times],
+    }
+    report = {
+        "target": {"kind": target.kind, "joints": [sk.names[j] for j in target.joints]},
+        "candidates": [{"kind": c.kind, "joints": [sk.names[j] for j in c.joints],
+                        "cost": c.cost} for c in plan.candidates],
+        "chosen": plan.chosen,
+        "range": [int(first), int(last)],
+        "residual_px": {"before": {"mean": 0.0, "max": 0.0},
+                        "after": {"mean": float(res.mean()), "max": float(res.max())},
+                        "per_vertex_after": res.tolist()},
+        "depth_change": {"max": 0.0, "of_height": 0.0},
+        "max_joint_displacement": {"max": float(moved.max()),
+                                   "of_height": float(moved.max() / height)},
+        "moving_joints": [sk.names[j] for j in range(len(sk))
+                          if sk.joints[j].rotation_order or sk.position_columns(j)],
+        "translated_joint": None,
+        "held_contacts": [],
+        "contact_drift": {"max": 0.0, "of_height": 0.0},
+        "limit_violations": {"count": 0, "max_excess_deg": 0.0},
+        "edited_px": placed.px.tolist(),
+        "per_frame": {"frames": [int(f) for f in new_frames], "residual_px": res.tolist(),
+                      "displacement": moved.max(axis=1).tolist()},
+        "brush": figures,
+        "solver": {"status": "resampled", "success": True, "iterations": 0, "levels": 0},
+        "timings": {"compile_s": 0.0, "ik_s": 0.0, "fit_s": time.perf_counter() - start},
+    }
+    return EditResult(edited, report, [])
+
+
+def _after_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float) -> dict:
+    """Speeds and brushed steps of the stretched path (its own frames)."""
+    from ..brushes.mask import path_speed
+
+    new_mask = _stretched_mask(plan, len(after_points))
+    seg = new_mask[:-1] & new_mask[1:]
+    steps = np.linalg.norm(np.diff(after_points, axis=0), axis=1)
+    return {"speed_after": path_speed(after_points, frame_time).tolist(),
+            "mean_brushed_step_after": float(steps[seg].mean()) if seg.any() else 0.0,
+            "max_distance_from_path": float(_distance_to_polyline(after_points,
+                                                                  plan.target.points).max())}
+
+
+def _stretched_mask(plan: EditPlan, n_new: int) -> np.ndarray:
+    """Which new frames fall inside the old brushed runs."""
+    times = stretch_times(plan.brushed, plan.edit.brush.weight)
+    lo = np.floor(times).astype(int)
+    hi = np.minimum(lo + 1, len(plan.brushed) - 1)
+    return plan.brushed[lo] & plan.brushed[hi]
+
+
+def remap_contacts(contacts, mapping: np.ndarray):
+    """Contacts with their frames carried into the stretched clip."""
+    from dataclasses import replace
+
+    last = len(mapping) - 1
+    return [replace(c, first=int(np.ceil(mapping[min(c.first, last)] - 1e-9)),
+                    last=int(np.floor(mapping[min(c.last, last)] + 1e-9))) for c in contacts]

@@ -1,0 +1,146 @@
+"""Time stretch (issue 15): a re-timing brush with keep_length: false resamples the range to a
+new length (slerp rotations, spline positions); 40 frames at speed 0.5 become 80; frames before
+the range are byte-identical, those after it identical in value (and text), shifted; Frame Time
+is kept; the report gives the new frame count and the frame map."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation, Slerp
+
+from sketchimo_cli import api
+from sketchimo_cli.brushes.retime import stretch_times
+from sketchimo_cli.motion.bvh import parse_bvh, read_bvh
+from sketchimo_cli.motion.kinematics import local_rotations
+from sketchimo_cli.motion.resample import resample_range
+from sketchimo_cli.pipeline import run_spec
+from sketchimo_cli.sketch.synthetic import framing_camera
+from sketchimo_cli.spec.schema import parse_spec
+
+from .conftest import ROOT, SAMPLES, shared_clip
+
+_BREAK = re.compile(r"\r\n|\r|\n")
+
+
+def data_lines(text: str) -> list[str]:
+    body = text.split("MOTION", 1)[1]
+    return [line for line in _BREAK.split(body) if line.strip()][2:]
+
+
+def header_value(text: str, label: str) -> str:
+    return re.search(rf"{label}:[ \t]*(\S+)", text).group(1)
+
+
+def stretch_doc(motion, joint_chain: list[str], frame: int, rng: tuple[int, int],
+                weight: float) -> dict:
+    """A retime stroke along the whole of a joint's projected path over the range."""
+    cam = framing_camera(motion, frame, "side", distance=2.2)
+    edit = {"camera": "side", "frame": frame, "select": joint_chain,
+            "target": {"joint_path": joint_chain[-1]}, "range": list(rng),
+            "brush": {"retime": {"weight": weight, "radius_px": 6, "keep_length": False}}}
+    doc = {"sketchimo": 1, "cameras": {"side": cam},
+           "edits": [dict(edit, stroke=[[0.0, 0.0], [1.0, 1.0]])]}
+    draft = yaml.safe_load(yaml.safe_dump(doc))
+    del draft["edits"][0]["brush"]
+    plan = run_spec(motion, parse_spec(yaml.safe_dump(draft)), solve=False).plans[0]
+    doc["edits"][0]["stroke"] = np.round(plan.target.px, 1).tolist()
+    return doc
+
+
+def check_stretch(clip, doc, tmp_path, expected_frames: int):
+    spec = tmp_path / "stretch.yaml"
+    spec.write_text(yaml.safe_dump(doc))
+    out = api.edit_clip(clip, spec)
+    text_in = clip.read_bytes().decode("utf-8", "surrogateescape")
+    before, after = data_lines(text_in), data_lines(out.bvh_text)
+    first, last = doc["edits"][0]["range"]
+    n = last - first + 1
+    new_n = len(after) - len(before) + n
+    assert new_n == expected_frames
+    assert header_value(out.bvh_text, "Frames") == str(len(after))
+    assert header_value(out.bvh_text, "Frame Time") == header_value(text_in, "Frame Time")
+    assert after[:first] == before[:first]                      # byte-identical before
+    assert after[first + new_n:] == before[last + 1:]           # same text (so value) after
+    source = read_bvh(clip)
+    edited = parse_bvh(out.bvh_text.encode("utf-8", "surrogateescape"), "edited")
+    assert np.array_equal(edited.values[first + new_n:], source.values[last + 1:])
+    assert np.array_equal(edited.values[first], source.values[first])   # ends kept
+    assert np.array_equal(edited.values[first + new_n - 1], source.values[last])
+    # no Euler step over 180 degrees inside the stretched range that the input did not have
+    rot_cols = [c for j in range(len(source.skeleton))
+                for c in source.skeleton.rotation_columns(j)]
+    steps = np.abs(np.diff(edited.values[first - 1:first + new_n + 1, rot_cols], axis=0))
+    had = np.abs(np.diff(source.values[first - 1:last + 2, rot_cols], axis=0)).max(axis=0)
+    assert np.all((steps.max(axis=0) < 180.0) | (had > 180.0))
+    (edit,) = out.report["edits"]
+    stretch = edit["brush"]["stretch"]
+    assert stretch["frames_before"] == len(before) and stretch["frames_after"] == len(after)
+    assert stretch["range_after"] == [first, first + new_n - 1]
+    assert stretch["shift"] == new_n - n
+    assert stretch["old_to_new"][0] == first and stretch["old_to_new"][-1] == first + new_n - 1
+    assert np.all(np.diff(stretch["old_to_new"]) > 0)
+    assert out.report["inputs"]["clip_frames"] == len(before)
+    assert edit["status"] == "ok"
+    return out, edit
+
+
+def test_stretch_example_gives_80_frames(tmp_path):
+    spec = ROOT / "stroke_specs" / "examples" / "walk_time_stretch.yaml"
+    out, edit = check_stretch(SAMPLES / "walk.bvh", yaml.safe_load(spec.read_text()),
+                              tmp_path, 80)
+    brush = edit["brush"]
+    ratio = brush["mean_brushed_step_after"] / brush["mean_brushed_step_before"]
+    assert ratio == pytest.approx(0.5, abs=0.05)
+
+
+def test_speed_up_shrinks_the_range(tmp_path):
+    motion = read_bvh(SAMPLES / "walk.bvh")
+    doc = stretch_doc(motion, ["LeftShoulder", "LeftHand"], 140, (120, 159), 2.0)
+    check_stretch(SAMPLES / "walk.bvh", doc, tmp_path, 20)
+
+
+@pytest.mark.parametrize("name,frame", [("cmu_01_01.bvh", 600),
+                                        ("lafan1_push1_subject2.bvh", 300)])
+def test_stretch_on_real_clips(tmp_path, name, frame):
+    clip = shared_clip(name)
+    motion = read_bvh(clip)
+    doc = stretch_doc(motion, ["RightShoulder", "RightHand"], frame, (frame - 20, frame + 19),
+                      0.5)
+    check_stretch(clip, doc, tmp_path, 80)
+
+
+def test_stretch_times():
+    mask = np.ones(40, dtype=bool)
+    times = stretch_times(mask, 0.5)
+    assert len(times) == 80 and times[0] == 0 and times[-1] == 39
+    assert np.all(np.diff(times) > 0)
+    middle = np.diff(times)[30:50].mean()
+    assert middle < 0.5  # slower than half speed in the middle, easing in at the ends
+    assert np.diff(times)[0] > np.diff(times)[40]
+    assert np.array_equal(stretch_times(mask, 1.0), np.arange(40.0))
+    part = np.zeros(40, dtype=bool)
+    part[10:20] = True
+    assert len(stretch_times(part, 0.5)) == 50
+
+
+def test_resample_slerps_rotations_and_keeps_whole_frames():
+    motion = read_bvh(SAMPLES / "wave.bvh")
+    sk = motion.skeleton
+    first, last = 50, 59
+    times = np.linspace(first, last, 19)            # every half frame
+    out = resample_range(motion, first, last, times)
+    assert out.num_frames == motion.num_frames + 9
+    assert np.array_equal(out.values[first:first + 19:2], motion.values[first:last + 1])
+    j = sk.index["RightForeArm"]
+    rots = Rotation.from_matrix(local_rotations(sk, motion.values[first:last + 1])[:, j])
+    want = Slerp(np.arange(first, last + 1), rots)(times[1::2])
+    got = Rotation.from_matrix(local_rotations(sk, out.values[first + 1:first + 19:2])[:, j])
+    assert np.degrees((want.inv() * got).magnitude()).max() < 1e-6
+    identity = resample_range(motion, first, last, np.arange(first, last + 1.0))
+    assert np.array_equal(identity.values, motion.values)
+    with pytest.raises(ValueError):
+        resample_range(motion, first, last, np.array([first, last + 1.0]))
