@@ -50,6 +50,11 @@ def outcome(spec: Path):
     return api.edit_clip(clip_of(spec), spec)
 
 
+def stretches(edit: dict) -> bool:
+    """A time stretch changes the clip's length: tests/test_stretch.py checks it."""
+    return edit["brush"].get("keep_length") is False
+
+
 def motion_lines(text: str) -> list[str]:
     body = text.split("MOTION", 1)[1]
     return [line for line in _BREAK.split(body) if line.strip()][2:]
@@ -60,7 +65,7 @@ def test_reachable_stroke_is_met(spec):
     out = outcome(spec)
     for edit in out.report["edits"]:
         assert edit["solver"]["success"], edit["solver"]
-        if "twist" in edit:  # turns a joint about its bone, no stroke to meet: test_twist.py
+        if "twist" in edit or stretches(edit):  # no stroke to meet: test_twist/test_stretch
             continue
         after = edit["residual_px"]["after"]
         assert after["mean"] <= 1.0 and after["max"] <= 3.0, after
@@ -75,6 +80,8 @@ def test_everything_outside_the_edit_is_byte_identical(spec):
     original = read_bvh(clip)
     before = motion_lines(clip.read_bytes().decode("utf-8", "surrogateescape"))
     after = motion_lines(out.bvh_text)
+    if any(stretches(e) for e in out.report["edits"]):
+        pytest.skip("a time stretch shifts the frames after it: tests/test_stretch.py")
     assert len(before) == len(after)
     sk = original.skeleton
     for edit in out.report["edits"]:
@@ -93,6 +100,8 @@ def test_everything_outside_the_edit_is_byte_identical(spec):
 @pytest.mark.parametrize("spec", spec_params())
 def test_no_seam_contacts_hold_limits_hold(spec):
     out = outcome(spec)
+    if any(stretches(e) for e in out.report["edits"]):
+        pytest.skip("a time stretch shifts the frames after it: tests/test_stretch.py")
     clip = clip_of(spec)
     original = read_bvh(clip)
     edited = parse_bvh(out.bvh_text.encode("utf-8", "surrogateescape"))

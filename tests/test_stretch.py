@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from sketchimo_cli import api
 from sketchimo_cli.brushes.retime import stretch_times
 from sketchimo_cli.motion.bvh import parse_bvh, read_bvh
-from sketchimo_cli.motion.kinematics import local_rotations
+from sketchimo_cli.motion.kinematics import forward_kinematics, local_rotations
 from sketchimo_cli.motion.resample import resample_range
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.sketch.synthetic import framing_camera
@@ -76,7 +76,25 @@ def check_stretch(clip, doc, tmp_path, expected_frames: int):
     steps = np.abs(np.diff(edited.values[first - 1:first + new_n + 1, rot_cols], axis=0))
     had = np.abs(np.diff(source.values[first - 1:last + 2, rot_cols], axis=0)).max(axis=0)
     assert np.all((steps.max(axis=0) < 180.0) | (had > 180.0))
+    # no seam where the stretched range meets the untouched frames, contacts still planted
+    sk = source.skeleton
+    pos0 = forward_kinematics(sk, source.values)[0]
+    pos1 = forward_kinematics(sk, edited.values)[0]
+    for old_end, new_end in ((first, first), (last, first + new_n - 1)):
+        acc0 = np.linalg.norm(np.diff(pos0[old_end - 3:old_end + 4], 2, axis=0), axis=2).max()
+        acc1 = np.linalg.norm(np.diff(pos1[new_end - 3:new_end + 4], 2, axis=0), axis=2).max()
+        assert acc1 <= 1.5 * acc0 + 1e-9 * sk.height()
     (edit,) = out.report["edits"]
+    mapping = np.asarray(edit["brush"]["stretch"]["old_to_new"])
+    for c in out.report["contacts"]:
+        lo, hi = max(c["first"], first), min(c["last"], last)
+        if hi - lo < 2:
+            continue
+        j = sk.index[c["joint"]]
+        slide0 = np.ptp(pos0[lo:hi + 1, j], axis=0).max()
+        a, b = int(np.ceil(mapping[lo - first])), int(np.floor(mapping[hi - first]))
+        slide1 = np.ptp(pos1[a:b + 1, j], axis=0).max()
+        assert slide1 <= slide0 + 1e-3 * sk.height()
     stretch = edit["brush"]["stretch"]
     assert stretch["frames_before"] == len(before) and stretch["frames_after"] == len(after)
     assert stretch["range_after"] == [first, first + new_n - 1]
