@@ -14,6 +14,8 @@ Sections (issue numbers in brackets):
                  compile time with an empty kernel cache, the CLI wall time
   brushes   [5]  a re-timing and a smoothing edit
   batch     [6]  a manifest of the example specs on their clips with jobs=1 and jobs=2
+  dask     [14]  32 jobs: local pool --jobs 2 vs --scheduler local:2 (ratio), jobs/s on 1 and
+                 2 Dask workers, and on a running 2-worker cluster (no start-up)
   profile        cProfile of one warm 600-frame solve (top 10 cumulative and own time)
 
 Real clips come from ../shared/mocap (next to the repository); without them the rows that need
@@ -238,10 +240,13 @@ def child_solve(frames: int) -> None:
     print(json.dumps(solve_once(clip.motion, spec)))
 
 
-def child_batch(manifest_path: str, jobs: int) -> None:
-    """In a fresh process: run the manifest once, print its time and counts."""
+def child_batch(manifest_path: str, jobs: str) -> None:
+    """In a fresh process: run the manifest once (JOBS workers, or a Dask scheduler such as
+    local:2), print its time and counts."""
     manifest = load_manifest(manifest_path)
-    result = run_batch(manifest, jobs=jobs, keep_going=True)
+    scheduler = None if jobs.isdigit() else jobs
+    result = run_batch(manifest, jobs=int(jobs) if scheduler is None else 1, keep_going=True,
+                       scheduler=scheduler)
     print(json.dumps({"seconds": result.seconds, "counts": result.counts, "ok": result.ok,
                       "workers": result.workers,
                       "job_seconds_sum": sum(r.seconds or 0.0 for r in result.jobs)}))
@@ -496,6 +501,47 @@ def bench_batch(runs: int, tmp: Path) -> tuple[list[Row], dict]:
     return rows, summary
 
 
+def bench_dask(runs: int, tmp: Path, count: int = 32) -> tuple[list[Row], dict]:
+    """Issue 14: `count` jobs on the local pool (--jobs 2) and on Dask (local:1, local:2, a
+    cluster start included; and a running 2-worker cluster), fresh processes, interleaved."""
+    try:
+        import distributed
+    except ImportError:
+        return [skipped_row("dask", f"{count} jobs", "dask is not installed")], {}
+    folder = tmp / "dask"
+    folder.mkdir()
+    path, examples = write_manifest(folder)
+    data = yaml.safe_load(path.read_text())
+    data["jobs"] = [dict(data["jobs"][i % examples], output=str(folder / f"j{i}.bvh"),
+                         report=str(folder / f"j{i}.json")) for i in range(count)]
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    runs = min(runs, 3)  # 4 modes x 32 jobs: about a minute a round on a shared machine
+    log(f"dask: {count} jobs, local pool vs Dask, {runs} runs each in fresh processes")
+    seconds: dict[str, list[float]] = {}
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+                                  dashboard_address=None, silence_logs=40,
+                                  preload=["sketchimo_cli.dask_worker"]) as cluster:
+        modes = {"--jobs 2": "2", "--scheduler local:2": "local:2",
+                 "--scheduler local:1": "local:1",
+                 "running 2-worker cluster": cluster.scheduler_address}
+        for k in range(runs + 1):
+            for label, arg in modes.items():
+                _, out = run_child(["--child-batch", str(path), arg])
+                if k:  # the first round is the warm-up
+                    seconds.setdefault(label, []).append(out["seconds"])
+    med = {label: statistics.median(v) for label, v in seconds.items()}
+    ratio = med["--scheduler local:2"] / med["--jobs 2"]
+    steady = med["running 2-worker cluster"] / med["--jobs 2"]
+    rows = [Row("dask", f"{count} jobs, {label}", v,
+                note=f"{count / med[label]:.2f} jobs/s"
+                     + (f"; {med[label] / med['--jobs 2']:.2f}x the local pool's time"
+                        if label != "--jobs 2" else ""),
+                extra={"jobs_per_s": count / med[label]}) for label, v in seconds.items()]
+    summary = {"jobs": count, "jobs_per_s": {k: count / v for k, v in med.items()},
+               "dask_local2_over_pool_jobs2": ratio, "running_cluster_over_pool_jobs2": steady}
+    return rows, summary
+
+
 # --------------------------------------------------------------------------- profile
 
 def _where(func: tuple[str, int, str]) -> str:
@@ -671,7 +717,7 @@ def main(argv: list[str] | None = None) -> int:
         child_solve(args.child_solve)
         return 0
     if args.child_batch is not None:
-        child_batch(args.child_batch[0], int(args.child_batch[1]))
+        child_batch(args.child_batch[0], args.child_batch[1])
         return 0
 
     start = time.perf_counter()
@@ -701,6 +747,8 @@ def main(argv: list[str] | None = None) -> int:
         rows += bench_cli("wave_hand_smooth.yaml", "wave.bvh", "brushes", args.sub_runs, 0, tmp)
         batch_rows, batch = bench_batch(args.sub_runs, tmp)
         rows += batch_rows
+        dask_rows, batch["dask"] = bench_dask(args.sub_runs, tmp)
+        rows += dask_rows
     total = time.perf_counter() - start
     machine["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     over = [r for r in rows if r.ratio is not None and r.ratio > 1]
@@ -715,6 +763,12 @@ def main(argv: list[str] | None = None) -> int:
           f"jobs=2 {batch['jobs_per_s']['2']:.2f} (speed-up x"
           f"{batch['speedup_jobs2_over_jobs1']:.2f}); warm in-process jobs=1 "
           f"{batch['jobs_per_s']['1_warm_in_process']:.2f}")
+    if batch.get("dask"):
+        d = batch["dask"]
+        print(f"dask: {d['jobs']} jobs; --scheduler local:2 takes "
+              f"{d['dask_local2_over_pool_jobs2']:.2f}x the time of --jobs 2 (a running cluster "
+              f"{d['running_cluster_over_pool_jobs2']:.2f}x); jobs/s "
+              + ", ".join(f"{k} {v:.2f}" for k, v in d["jobs_per_s"].items()))
     for note in notes:
         print(f"note: {note}")
     if over:
