@@ -410,6 +410,45 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
     sys.exit(result.exit_code)
 
 
+@main.command()
+@click.argument("clips", nargs=-1, metavar="CLIP...")
+@click.option("--spec", "specs", multiple=True,
+              help="A spec the clips will be edited with (repeatable): each clip with each.")
+@click.option("--manifest", "manifest_path", default=None,
+              help="MANIFEST.yaml: every job's clip and spec (besides any CLIP --spec).")
+@click.option("-q", "--quiet", is_flag=True, help="No line per clip on stderr.")
+def warm(clips: tuple[str, ...], specs: tuple[str, ...], manifest_path: str | None,
+         quiet: bool) -> None:
+    """Compile ahead of time the solver kernels that editing CLIPs with the specs needs
+    (each edit is run once and discarded; the kernels stay in the cache, see the README)."""
+    from . import batch as batch_mod
+    from .warm import warm as warm_pairs
+
+    if clips and not specs:
+        raise InputError("--spec", "warm needs the spec(s) the clips will be edited with "
+                         "(--spec SPEC, or --manifest MANIFEST)")
+    if specs and not clips:
+        raise InputError("CLIP", "--spec needs at least one CLIP")
+    if not clips and manifest_path is None:
+        raise InputError("warm", "nothing to warm: give CLIP... --spec SPEC or --manifest")
+    pairs = [(c, s) for c in clips for s in specs]
+    if manifest_path is not None:
+        try:
+            manifest = batch_mod.load_manifest(manifest_path)
+        except batch_mod.ManifestError as exc:
+            for line in exc.lines():
+                click.echo(f"sketchimo: error: {line}", err=True)
+            sys.exit(2)
+        pairs += list(dict.fromkeys((j.clip, j.spec) for j in manifest.jobs))
+
+    def report(item: dict) -> None:
+        if not quiet:
+            click.echo(f"warm: {item['clip']} + {item['spec']}: {item['new_kernels']} new "
+                       f"kernel file(s) in {item['cache']} ({item['seconds']:.2f} s)", err=True)
+
+    warm_pairs(pairs, report)
+
+
 @main.group()
 def capture() -> None:
     """Turn strokes drawn elsewhere (an SVG, a Blender scene) into a stroke spec."""

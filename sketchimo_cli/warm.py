@@ -1,0 +1,42 @@
+"""`sketchimo warm`: compile the solver kernels a batch will need before it runs, so a fresh
+machine or worker image does not pay the C compiler mid-batch.
+
+Each clip is edited with each spec once, exactly as `sketchimo edit` would (nothing is
+written), which builds and caches every kernel its edits use: in the process, and as shared
+objects in the kernel cache on disk (`SKETCHIMO_CACHE`, default ~/.cache/sketchimo), where
+every later process of the same user on that machine finds them.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterable
+
+from .solve.jit import cache_dir
+
+
+def _cached() -> set[str]:
+    try:
+        return set(os.listdir(cache_dir()))
+    except OSError:
+        return set()
+
+
+def warm(pairs: Iterable[tuple[str, str]],
+         progress: Callable[[dict], None] | None = None) -> list[dict]:
+    """Run each (clip, spec) edit once and discard it; per pair: the clip, the spec, how many
+    kernel files it added to the cache and its seconds. Raises InputError for bad input."""
+    from .api import edit_clip
+
+    out = []
+    for clip, spec in pairs:
+        before = _cached()
+        start = time.perf_counter()
+        edit_clip(clip, spec)
+        item = {"clip": str(clip), "spec": str(spec), "new_kernels": len(_cached() - before),
+                "seconds": time.perf_counter() - start, "cache": str(cache_dir())}
+        out.append(item)
+        if progress is not None:
+            progress(item)
+    return out
