@@ -108,7 +108,8 @@ class SKETCHIMO_OT_import_bvh(bpy.types.Operator, ImportHelper):
             result = bpy.ops.import_anim.bvh(
                 filepath=self.filepath, target="ARMATURE", global_scale=self.global_scale,
                 frame_start=self.frame_start, axis_forward=self.axis_forward,
-                axis_up=self.axis_up, rotate_mode="NATIVE", use_fps_scale=False)
+                axis_up=self.axis_up, rotate_mode="NATIVE", use_fps_scale=False,
+                update_scene_duration=True)
         except (RuntimeError, ValueError) as exc:
             return _report(self, f"BVH import failed: {exc}")
         arm = next((o for o in bpy.data.objects if o not in before and o.type == "ARMATURE"),
@@ -231,19 +232,19 @@ class SKETCHIMO_PT_panel(bpy.types.Panel):
         layout = self.layout
         st = context.scene.sketchimo
         layout.operator(SKETCHIMO_OT_import_bvh.bl_idname, icon="IMPORT")
-        layout.prop(st, "armature")
+        layout.prop(st, "armature", text="")
         arm = st.armature
         if arm is not None:
             box = layout.box()
-            box.label(text="Imported with")
+            box.label(text="Imported with", icon="ARMATURE_DATA")
             imp = arm.sketchimo_import
-            box.prop(imp, "filepath")
-            row = box.row()
-            row.prop(imp, "axis_forward")
-            row.prop(imp, "axis_up")
-            row = box.row()
-            row.prop(imp, "global_scale")
-            row.prop(imp, "frame_start")
+            box.prop(imp, "filepath", text="")
+            row = box.row(align=True)
+            row.prop(imp, "axis_forward", text="Fwd")
+            row.prop(imp, "axis_up", text="Up")
+            row = box.row(align=True)
+            row.prop(imp, "global_scale", text="Scale")
+            row.prop(imp, "frame_start", text="Start")
         cam = context.scene.camera
         col = layout.column(align=True)
         col.label(text=f"Camera: {cam.name if cam else 'none'}", icon="CAMERA_DATA")
@@ -251,6 +252,8 @@ class SKETCHIMO_PT_panel(bpy.types.Panel):
         if arm is not None:
             chosen = [b.name for b in arm.data.bones if b.select]
             col.label(text=f"Selected: {', '.join(chosen) or 'none'}", icon="BONE_DATA")
+        layout.use_property_split = True
+        layout.use_property_decorate = False
         layout.prop(st, "selection")
         layout.prop(st, "space")
         if st.space == "LOCAL" and arm is not None:
@@ -272,6 +275,7 @@ class SKETCHIMO_PT_panel(bpy.types.Panel):
                 layout.prop(st, "weight")
             layout.prop(st, "radius_px")
         layout.prop(st, "stroke_source")
+        layout.use_property_split = False
         try:
             count = len(core.read_records())
         except core.CaptureError:
