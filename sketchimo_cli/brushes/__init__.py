@@ -7,12 +7,14 @@ spec_v1.schema.json's brush forms and a section in stroke_specs/README.md.
 from __future__ import annotations
 
 from .base import Brush, BrushGoals
+from .exaggerate import ExaggerateBrush
 from .line import LineBrush
 from .linearize import LinearizeBrush
 from .retime import RetimeBrush
 from .smooth import SmoothBrush
 
-_BUILT_IN: tuple[Brush, ...] = (LineBrush(), RetimeBrush(), LinearizeBrush(), SmoothBrush())
+_BUILT_IN: tuple[Brush, ...] = (LineBrush(), RetimeBrush(), LinearizeBrush(), SmoothBrush(),
+                                ExaggerateBrush())
 
 BRUSHES: dict[str, Brush] = {b.name: b for b in _BUILT_IN}
 

@@ -40,13 +40,15 @@ class TargetSpec:
 @dataclass(frozen=True)
 class BrushSpec:
     """`line` (level = finest B-spline level h), `retime` (weight; keep_length False lets
-    the range's length change: a time stretch), `linearize`, `smooth`."""
+    the range's length change: a time stretch), `linearize`, `smooth`, `exaggerate` (weight,
+    sigma_s)."""
 
     kind: str = "line"
     level: int = 3
     weight: float = 1.0
     radius_px: float = 25.0
     keep_length: bool = True
+    sigma_s: float = 0.25     # exaggerate: width of the low-pass Gaussian, seconds
 
 
 @dataclass(frozen=True)

@@ -59,6 +59,7 @@ _NEEDS_MAPPING = {
     "dynamic": "{dynamic: alpha}",
     "retime": "{retime: {weight: w}}",
     "smooth": "{smooth: {weight: w}}",
+    "exaggerate": "{exaggerate: {weight: w}}",
     "average": "{average: [A, B]}",
     "relational": "{relational: [A, B]}",
 }
@@ -67,7 +68,8 @@ _OTHER_FORMS = {
     "space": "{local: JointName}, {dynamic: alpha}",
     "target": "{joint_path: JointName}",
     "range": "[first, last]",
-    "brush": "{line: {level: h}}, {retime: {...}}, {linearize: {...}}, {smooth: {...}}",
+    "brush": "{line: {level: h}}, {retime: {...}}, {linearize: {...}}, {smooth: {...}}, "
+             "{exaggerate: {...}}",
 }
 _TYPE_NAMES = {"object": "a mapping", "array": "a list", "string": "a string",
                "integer": "an integer", "number": "a number", "boolean": "true or false",
@@ -661,7 +663,8 @@ class _Builder:
         return BrushSpec(kind, level=int(opts.get("level", defaults.level)),
                          weight=float(opts.get("weight", defaults.weight)),
                          radius_px=float(opts.get("radius_px", defaults.radius_px)),
-                         keep_length=bool(opts.get("keep_length", defaults.keep_length)))
+                         keep_length=bool(opts.get("keep_length", defaults.keep_length)),
+                         sigma_s=float(opts.get("sigma_s", defaults.sigma_s)))
 
     @staticmethod
     def settings(raw: dict) -> Settings:

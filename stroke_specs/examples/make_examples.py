@@ -108,6 +108,15 @@ EXAMPLES = {
         "about": ("Swing the elbow out while the hand stays pinned where it is (a body-line "
                   "stroke with a pin)"),
     },
+    "wave_hand_exaggerate": {
+        "clip": "wave.bvh", "view": "front",
+        "edit": {"frame": 120, "select": ["RightShoulder", "RightHand"],
+                 "space": {"dynamic": 1.5}, "target": {"joint_path": "RightHand"},
+                 "range": [80, 160], "brush": {"exaggerate": {"weight": 2.0, "radius_px": 8}}},
+        "brush_part": (0.35, 0.65),
+        "about": ("Exaggerate the middle of the wave: its deviation from the low-passed path "
+                  "doubles (cartoon animation filter brush)"),
+    },
     "walk_time_stretch": {
         "clip": "walk.bvh", "view": "side",
         "edit": {"frame": 140, "select": ["LeftShoulder", "LeftHand"],
