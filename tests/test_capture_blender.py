@@ -137,6 +137,8 @@ def test_cameras_are_in_the_clips_axes_and_units(session):
         px, depth = cam.project(np.array(edit["displaced_clip"]))
         assert np.all(depth > 0)
         assert np.abs(px - np.array(edit["stroke"])).max() <= 1e-3
+    annotation = np.array(session["truth"]["annotation_stroke"])  # the same points, annotated
+    np.testing.assert_allclose(annotation, session["truth"]["edits"][1]["stroke"], atol=1e-3)
 
 
 def test_edit_lands_on_the_strokes(session):

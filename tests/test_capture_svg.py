@@ -24,9 +24,9 @@ SPEC = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
 TOL = 0.25
 
 
-def run(*args: str, code: int = 0):
+def run(*args: str, code: int | None = 0):
     result = CliRunner().invoke(main, [str(a) for a in args])
-    assert result.exit_code == code, result.output
+    assert code is None or result.exit_code == code, result.output
     return result
 
 
@@ -172,6 +172,42 @@ def test_bad_drawings_are_one_line_and_write_nothing(tmp_path, body, extra, word
     assert len(lines) == 1 and lines[0].startswith("sketchimo: error: ") and words in lines[0], \
         result.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.svg"]
+
+
+@pytest.mark.parametrize("change", [
+    ("sketchimo:template", "sketchimo:other"),                # metadata gone: a plain SVG
+    ('"spec_edit": {', '"spec_edit": 3, "x": {'),                # damaged metadata
+    ('"resolution": [1920, 1080]', '"resolution": "big"'),
+    ('"camera": "front"', '"camera": 7'),
+    ('{"sketchimo_template"', '{"sketchimo_template'),          # not JSON
+])
+def test_damaged_templates_are_one_line(template, tmp_path, change):
+    text = template.read_text().replace('inkscape:label="strokes"/>', 'inkscape:label='
+                                        '"strokes"><path d="M 600 150 L 700 200"/></g>')
+    assert change[0] in text
+    drawn = tmp_path / "drawn.svg"
+    drawn.write_text(text.replace(change[0], change[1]))
+    result = run("capture", "svg", drawn, "-o", tmp_path / "o.yaml", code=2)
+    assert result.output.startswith("sketchimo: error: ") and len(
+        result.output.strip().splitlines()) == 1, result.output
+    assert not (tmp_path / "o.yaml").exists()
+
+
+@pytest.mark.parametrize("d", ["M 0 0 L 1e400 5", "M 0 0 C 1e308 0 -1e308 0 5 5",
+                               "M 0 0 A 0 0 0 0 1 5 5", "M 0 0 A 1e-300 1e300 45 1 1 5 5",
+                               "M nan 0 L 4 4", "M 0 0 Q 5"])
+def test_hostile_path_data(tmp_path, d):
+    drawn = tmp_path / "bad.svg"
+    drawn.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10">'
+                     f'<path d="{d}"/></svg>')
+    result = run("capture", "svg", drawn, "--into", SPEC, "--edit", 0, "-o",
+                 tmp_path / "o.yaml", code=None)
+    assert result.exit_code in (0, 2), result.output
+    if result.exit_code == 2:
+        assert result.output.startswith("sketchimo: error: ") and len(
+            result.output.strip().splitlines()) == 1, result.output
+    else:
+        assert len(load_spec(tmp_path / "o.yaml").edits[0].stroke) >= 2
 
 
 def test_template_of_another_camera_is_refused(template, tmp_path):

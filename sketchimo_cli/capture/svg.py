@@ -113,7 +113,10 @@ def _flatten_segment(seg, to_px, tol: float) -> list[np.ndarray]:
 
     def at(t: float) -> np.ndarray:
         p = seg.point(t)
-        return to_px(p.x, p.y)
+        q = to_px(p.x, p.y)
+        if not np.all(np.isfinite(q)):
+            raise ValueError("a curve point is not a finite number")
+        return q
 
     def split(t0: float, t1: float, p0: np.ndarray, p1: np.ndarray, depth: int) -> None:
         chord = p1 - p0
@@ -200,9 +203,12 @@ def read_drawing(path: str | os.PathLike, resolution: tuple[int, int] | None = N
         try:
             w, h = (int(v) for v in template["resolution"])
             fx, fy, fw, fh = (float(v) for v in template["pixel_frame"])
+            if not (isinstance(template["spec_edit"], dict)
+                    and isinstance(template["camera"], dict)):
+                raise TypeError
         except (KeyError, TypeError, ValueError):
-            raise InputError(source, "sketchimo template metadata lacks resolution or "
-                             "pixel_frame") from None
+            raise InputError(source, "the sketchimo template metadata is damaged (it needs "
+                             "resolution, pixel_frame, spec_edit and camera)") from None
         corners, frame_from = _frame_points(fx, fy, fw, fh, viewport), "template"
     else:
         if resolution is None:
@@ -234,7 +240,11 @@ def read_drawing(path: str | os.PathLike, resolution: tuple[int, int] | None = N
                     if isinstance(e, se.Shape) and _MARK in e.values)
     strokes, names = [], []
     for _, shape in marked:
-        for k, pts in enumerate(_subpaths(shape, to_px)):
+        try:
+            runs = _subpaths(shape, to_px)
+        except (ValueError, ArithmeticError, TypeError, AttributeError) as exc:
+            raise InputError(source, f"cannot read stroke {shape.id or '?'}: {exc}") from None
+        for k, pts in enumerate(runs):
             if not np.all(np.isfinite(pts)):
                 raise InputError(source, f"stroke {shape.id or '?'} has a non-finite point")
             strokes.append(pts)
@@ -254,6 +264,13 @@ def _one_stroke(drawing: Drawing, source: str) -> np.ndarray:
 
 
 def _same_camera(a: dict, b: dict) -> bool:
+    try:
+        return _cameras_match(a, b)
+    except (KeyError, TypeError, ValueError):
+        return False
+
+
+def _cameras_match(a: dict, b: dict) -> bool:
     if a.get("resolution") != b.get("resolution") or a.get("projection") != b.get("projection"):
         return False
     ma, mb = np.asarray(a["world_from_camera"]), np.asarray(b["world_from_camera"])
@@ -282,6 +299,9 @@ def svg_spec(drawing_path: str | os.PathLike, into: str | os.PathLike | None = N
                              "--edit N (and --camera NAME)")
         stroke = _one_stroke(drawing, source)
         raw_edit = dict(meta["spec_edit"])
+        if not isinstance(raw_edit.get("camera"), str):
+            raise InputError(source, "the sketchimo template metadata is damaged (its edit "
+                             "names no camera)")
         raw_edit["stroke"] = stroke_list(stroke)
         return {"sketchimo": 1,
                 "capture": capture_block("svg", source, source_sha256=file_sha256(source),

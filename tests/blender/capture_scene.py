@@ -125,6 +125,22 @@ def record(zip_path, clip, out_blend, out_json):
         out["edits"].append({"camera": cam.name, "target": chain[1],
                              "displaced_clip": [list(clip_from @ p) for p in world],
                              "stroke": rec["edit"]["stroke"]})
+    # The same last stroke as an annotation (world space) records the same pixels; Remove
+    # last forgets it again.
+    scene.frame_set(EDITS[1][2])
+    notes = bpy.data.grease_pencils.new("Annotations")
+    scene.grease_pencil = notes
+    note = notes.layers.new("Note", set_active=True).frames.new(EDITS[1][2]).strokes.new()
+    note.display_mode = "3DSPACE"
+    note.points.add(len(world))
+    for point, p in zip(note.points, world):
+        point.co = p
+    st.stroke_source = "ANNOTATION"
+    assert bpy.ops.sketchimo.record_edit() == {"FINISHED"}
+    out["annotation_stroke"] = core.read_records()[-1]["edit"]["stroke"]
+    assert bpy.ops.sketchimo.remove_last_edit() == {"FINISHED"}
+    assert len(core.read_records()) == len(EDITS)
+    st.stroke_source = "GPENCIL"
     bpy.ops.wm.save_as_mainfile(filepath=out_blend)
     with open(out_json, "w", encoding="utf-8") as fh:
         json.dump(out, fh)
