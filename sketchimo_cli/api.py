@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, SpecError
 from .fileio import atomic_write_text
 from .jsonout import strict_json
 from .motion.bvh import format_bvh, read_bvh, write_bvh
@@ -138,6 +138,46 @@ def validate(spec_path: str | os.PathLike, clip: str | os.PathLike | None = None
         motion = load_motion(clip, lenient=lenient)
         warnings = check_spec_against_motion(spec, motion.skeleton, motion.num_frames)
     return spec, warnings
+
+
+def validation_report(spec_path: str | os.PathLike, clip: str | os.PathLike | None = None,
+                      lenient: bool = False) -> dict:
+    """Every problem of a spec, not only the first (schema, then each camera and edit, then
+    against the clip when given), and its warnings, as a JSON-ready dict: `valid`, `errors`
+    (each file, line, message and the one-line text), `warnings`, counts."""
+    from .fileio import read_input
+    from .spec.schema import spec_motion_problems, spec_problems
+
+    errors: list[InputError] = []
+    spec = None
+    try:
+        spec, errors = spec_problems(read_input(spec_path, "a stroke spec", SpecError),
+                                     str(spec_path))
+    except InputError as exc:
+        errors = [exc]
+    warnings: list[str] = []
+    motion: Motion | None = None
+    if clip is not None:
+        try:
+            motion = load_motion(clip, lenient=lenient)
+            warnings += motion.warnings
+        except InputError as exc:
+            errors.append(exc)
+    if spec is not None and motion is not None:
+        problems, found = spec_motion_problems(spec, motion.skeleton, motion.num_frames)
+        errors += problems
+        warnings += found
+    errors.sort(key=lambda e: (e.source != str(spec_path), e.line or 0))
+    valid = not errors
+    spec = spec if valid else None
+    return {"spec": str(spec_path), "motion": None if clip is None else str(clip),
+            "valid": valid,
+            "errors": [{"file": e.source, "line": e.line, "message": e.message,
+                        "text": e.one_line()} for e in errors],
+            "warnings": warnings,
+            "version": spec.version if spec else None,
+            "cameras": len(spec.cameras) if spec else None,
+            "edits": len(spec.edits) if spec else None}
 
 
 def _checked(clip, spec_path, lenient: bool, data: dict[str, bytes] | None = None

@@ -167,13 +167,26 @@ def positions(clip: str, frames: str | None, joints: str | None, output: str,
 @click.argument("spec", type=click.Path(dir_okay=True))
 @click.option("--motion", "clip", default=None, type=click.Path(dir_okay=True),
               help="Also check joints, frames and strokes against this clip.")
-def validate(spec: str, clip: str | None) -> None:
-    """Check a stroke spec against its schema (and against a clip)."""
-    parsed, warnings = api.validate(spec, clip)
-    for line in warnings:
-        click.echo(f"sketchimo: warning: {line}", err=True)
-    click.echo(f"{spec}: valid (sketchimo spec {parsed.version}, {len(parsed.cameras)} "
-               f"cameras, {len(parsed.edits)} edits)")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print every error and warning as JSON on stdout.")
+@click.option("--strict", is_flag=True, help="Any warning is a failure (exit 4).")
+def validate(spec: str, clip: str | None, as_json: bool, strict: bool) -> None:
+    """Check a stroke spec against its schema (and against a clip), reporting every problem,
+    one line each. Exit 0: valid; 2: a problem; 4: a warning under --strict."""
+    result = api.validation_report(spec, clip)
+    if as_json:
+        click.echo(strict_json(result, indent=2))
+    for error in result["errors"]:
+        _error_line(error["text"])
+    _warn_lines(result["warnings"])
+    if result["errors"]:
+        sys.exit(2)
+    if strict and result["warnings"]:
+        _error_line(f"{spec}: {len(result['warnings'])} warning(s), a failure under --strict")
+        sys.exit(4)
+    if not as_json:
+        click.echo(f"{spec}: valid (sketchimo spec {result['version']}, {result['cameras']} "
+                   f"cameras, {result['edits']} edits)")
 
 
 @main.command()

@@ -111,6 +111,26 @@ def parse_spec(data: bytes | str, source: str = "<spec>") -> Spec:
     return _build(tree, lines, source)
 
 
+def spec_problems(data: bytes | str, source: str = "<spec>"
+                  ) -> tuple[Spec | None, list[SpecError]]:
+    """Every problem of spec text, in file order (not only the first, as parse_spec raises):
+    all schema problems, or when there are none, every camera's and every edit's first
+    problem. Returns the spec (without the cameras and edits that have a problem; None when the
+    schema is not met) and the problems."""
+    try:
+        text = decode_text(data, source)
+        tree, lines, root_line = _read_yaml(text, source)
+    except SpecError as exc:  # not YAML: nothing further can be read
+        return None, [exc]
+    problems = schema_errors(_validator(), tree, lines, root_line, source, _explain)
+    if problems:
+        return None, problems
+    collected: list[SpecError] = []
+    spec = _build(tree, lines, source, collected)
+    collected.sort(key=lambda e: e.line if e.line is not None else math.inf)
+    return spec, collected
+
+
 def check_spec_against_motion(spec: Spec, skeleton: Skeleton, num_frames: int) -> list[str]:
     """Check a loaded spec against the clip it edits.
 
@@ -120,6 +140,16 @@ def check_spec_against_motion(spec: Spec, skeleton: Skeleton, num_frames: int) -
     chain's top-most joint, a local frame joint that is not a proper ancestor of every joint
     whose path the edit can draw. Returns warnings ("edits[1].stroke: ...") for soft ones.
     """
+    problems, warnings = spec_motion_problems(spec, skeleton, num_frames)
+    if problems:
+        raise problems[0]
+    return warnings
+
+
+def spec_motion_problems(spec: Spec, skeleton: Skeleton, num_frames: int
+                         ) -> tuple[list[SpecError], list[str]]:
+    """Every edit's, pin's and setting's first problem against the clip, in file order, and
+    the warnings (check_spec_against_motion raises the first problem)."""
     problems: list[SpecError] = []
     warnings: list[str] = []
     for edit in spec.edits:
@@ -140,9 +170,8 @@ def check_spec_against_motion(spec: Spec, skeleton: Skeleton, num_frames: int) -
                 _need_joint(spec, skeleton, name, f"settings.contact_joints[{k}]")
     except SpecError as exc:
         problems.append(exc)
-    if problems:
-        raise min(problems, key=lambda e: e.line if e.line is not None else math.inf)
-    return warnings
+    problems.sort(key=lambda e: e.line if e.line is not None else math.inf)
+    return problems, warnings
 
 
 # --------------------------------------------------------------------------- YAML
@@ -462,19 +491,29 @@ def raise_first_error(validator: jsonschema.Draft202012Validator, data,
                       explain: Callable[[jsonschema.ValidationError], tuple[str, str]]) -> None:
     """Raise a SpecError for the first schema problem in file order, in plain words (the
     stroke-spec and batch-manifest loaders share this)."""
+    errors = schema_errors(validator, data, lines, root_line, source, explain)
+    if errors:
+        raise errors[0]
+
+
+def schema_errors(validator: jsonschema.Draft202012Validator, data,
+                  lines: dict[str, int], root_line: int, source: str,
+                  explain: Callable[[jsonschema.ValidationError], tuple[str, str]]
+                  ) -> list[SpecError]:
+    """Every schema problem as a SpecError, in file order, one per YAML path and message."""
     errors = list(validator.iter_errors(data))
     if not errors:
-        return
+        return []
     # An unknown key next to a missing one is usually a typo of it: report the typo.
     typo_at = {tuple(e.absolute_path) for e in errors if e.validator == "additionalProperties"}
     kept = [e for e in errors
             if not (e.validator == "required" and tuple(e.absolute_path) in typo_at)]
-    explained = [explain(e) for e in kept]
-    # The first problem in file order; ties keep jsonschema's (schema-keyword) order.
+    explained = list(dict.fromkeys(explain(e) for e in kept))
+    # File order; ties keep jsonschema's (schema-keyword) order.
     order = sorted(range(len(explained)),
                    key=lambda i: _line_of(lines, explained[i][0], root_line))
-    path, message = explained[order[0]]
-    raise SpecError(source, f"{_where(path)}: {message}", _line_of(lines, path, root_line))
+    return [SpecError(source, f"{_where(path)}: {message}", _line_of(lines, path, root_line))
+            for path, message in (explained[i] for i in order)]
 
 
 # --------------------------------------------------------------------------- typed spec
@@ -682,15 +721,45 @@ class _Builder:
         return Settings(**out)
 
 
-def _build(data: dict, lines: dict[str, int], source: str) -> Spec:
+def _build(data: dict, lines: dict[str, int], source: str,
+           problems: list[SpecError] | None = None) -> Spec:
+    """The typed spec; raises the first problem, or with `problems` given collects every
+    camera's and every edit's first problem there and goes on."""
     b = _Builder(lines, source)
-    b.check_finite(data, "")
-    cameras = {name: b.camera(name, raw) for name, raw in data["cameras"].items()}
-    edits = [b.edit(i, raw, cameras) for i, raw in enumerate(data["edits"])]
+    failed: set[str] = set()  # blocks with a problem already (not built again)
+
+    def each(block: str, make, *args):
+        if problems is None:
+            return make(*args)
+        if block in failed:
+            return None
+        try:
+            return make(*args)
+        except SpecError as exc:
+            problems.append(exc)
+            failed.add(block)
+            return None
+
+    if problems is None:
+        b.check_finite(data, "")
+    else:  # per block, so a bad number in one edit does not hide another edit's problem
+        for key, value in data.items():
+            items = enumerate(value) if isinstance(value, list) else \
+                value.items() if key == "cameras" and isinstance(value, dict) else [(None, value)]
+            for k, v in items:
+                block = key if k is None else _join(key, k)
+                each(block, b.check_finite, v, block)
+    cameras = {name: each(_join("cameras", name), b.camera, name, raw)
+               for name, raw in data["cameras"].items()}
+    edits = [each(_join("edits", i), b.edit, i, raw, cameras)
+             for i, raw in enumerate(data["edits"])]
     settings = b.settings(data.get("settings", {}))
+    pins = each("pins", b.pins, data.get("pins", []), "pins")
+    if problems is not None:  # what could be built, for the checks against a clip
+        cameras = {name: cam for name, cam in cameras.items() if cam is not None}
+        edits = [e for e in edits if e is not None]
     return Spec(version=int(data["sketchimo"]), cameras=cameras, edits=edits,
-                settings=settings, source=source, lines=lines,
-                pins=b.pins(data.get("pins", []), "pins"))
+                settings=settings, source=source, lines=lines, pins=pins or ())
 
 
 # --------------------------------------------------------------------------- against a clip
