@@ -16,12 +16,12 @@ DEMO := out/demo
 
 demo: $(STAMP)
 	mkdir -p $(DEMO)
-	$(BIN)/sketchimo edit sample_motions/wave.bvh stroke_specs/examples/wave_hand_path.yaml \
+	$(BIN)/sketchimo edit sample_motions/wave.bvh stroke_specs/examples/wave_hand_raise.yaml \
 		-o $(DEMO)/wave_edited.bvh --report $(DEMO)/wave_report.json \
-		--html $(DEMO)/wave_report.html
+		--html $(DEMO)/wave_report.html --overwrite
 	@echo "edited clip: $(DEMO)/wave_edited.bvh"
 	@echo "report:      $(DEMO)/wave_report.json"
-	@echo "pictures:    $(DEMO)/wave_report.html"
+	@echo "open in a browser: $(abspath $(DEMO)/wave_report.html)"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -197,9 +197,11 @@ def _checked(clip, spec_path, lenient: bool, data: dict[str, bytes] | None = Non
 
 
 def sketch_spaces(clip: str | os.PathLike, spec_path: str | os.PathLike,
-                  edit: int | None = None, lenient: bool = False) -> tuple[list[dict], list[str]]:
+                  edit: int | None = None, lenient: bool = False,
+                  figures: bool = False) -> tuple[list[dict], list[str]]:
     """The sketch space of each edit (or only edit `edit`), each built on the motion the
-    earlier edits leave; returns the JSON dicts and the warnings."""
+    earlier edits leave; returns the JSON dicts and the warnings. With `figures`, each dict
+    also holds the character the space picture draws (`figure`, not JSON output)."""
     motion, spec, warnings = _checked(clip, spec_path, lenient)
     if edit is not None and not 0 <= edit < len(spec.edits):
         raise InputError("--edit", f"edit {edit} does not exist (the spec has "
@@ -216,7 +218,28 @@ def sketch_spaces(clip: str | os.PathLike, spec_path: str | os.PathLike,
     plans = (solved.plans if solved else []) + final.plans
     shown = plans if edit is None else [plans[edit]]
     warnings += (solved.warnings if solved else []) + final.warnings
-    return [plan_to_dict(p, motion.skeleton, motion.frame_time) for p in shown], warnings
+    out = [plan_to_dict(p, motion.skeleton, motion.frame_time) for p in shown]
+    if figures:
+        received = (solved.received if solved else []) + [solved.motion if solved else motion]
+        first = 0 if edit is None else edit
+        for item, plan, k in zip(out, plans[first:], range(first, last)):
+            item["figure"] = _space_figure(received[k], plan, spec)
+    return out, warnings
+
+
+def _space_figure(motion: Motion, plan, spec: Spec) -> dict:
+    """The character of a space picture: the motion the edit receives (not yet edited)."""
+    from .motion.contacts import detect_contacts
+    from .report.scene import edit_figure
+
+    sk = motion.skeleton
+    pos = joint_positions(sk, motion.values)
+    contacts = [{"joint": sk.names[c.joint], "first": int(c.first), "last": int(c.last),
+                 "held": False, "state": "detected"}
+                for c in detect_contacts(motion, spec.settings.contact_joints)]
+    return edit_figure(sk, pos, pos, plan.camera, plan.edit.frame, plan.frame_range,
+                       list(plan.target.joints), contacts, list(plan.edit.select.joints), [],
+                       None, 1.0 / motion.frame_time)
 
 
 def _slice_spec(spec: Spec, first: int, last: int) -> Spec:
@@ -266,22 +289,92 @@ def report_text(report: dict) -> str:
 
 def edit_pictures(outcome: EditOutcome) -> list[dict]:
     """Per edit, the dict `report.pictures.edit_svg` draws: its sketch space as planned, the
-    stroke, the edited polyline and the per-frame residual and displacement."""
-    skeleton = outcome.run.motion.skeleton
-    frame_time = outcome.run.motion.frame_time
+    stroke, the edited polyline, the per-frame residual and displacement, what it was solved
+    on and its `figure` (the character before and after it, report/scene.py)."""
+    from .report.scene import edit_figure
+
+    run = outcome.run
+    skeleton = run.motion.skeleton
+    frame_time = run.motion.frame_time
+    stages = list(run.received[:len(run.plans)]) + [run.motion]
+    fk = [joint_positions(skeleton, m.values) for m in _distinct(stages)]
+    positions = {id(m): p for m, p in zip(_distinct(stages), fk)}
     out = []
-    for plan, edit in zip(outcome.run.plans, outcome.report["edits"]):
+    for k, (plan, edit) in enumerate(zip(run.plans, outcome.report["edits"])):
         picture = plan_to_dict(plan, skeleton, frame_time)
-        picture.update({k: edit[k] for k in ("edited_px", "per_frame", "residual_px")})
+        picture.update({key: edit[key] for key in ("edited_px", "per_frame", "residual_px")})
+        picture["brush"] = edit.get("brush", picture.get("brush"))
+        picture["solved_on"] = "the input clip" if k == 0 else f"the result of edit {k - 1}"
+        if k + 1 < len(stages):
+            picture["figure"] = edit_figure(
+                skeleton, positions[id(stages[k])], positions[id(stages[k + 1])], plan.camera,
+                plan.edit.frame, plan.frame_range, list(plan.target.joints),
+                _contact_dicts(outcome, edit), list(plan.edit.select.joints),
+                list(edit.get("moving_joints", [])), edit.get("translated_joint"),
+                1.0 / frame_time)
         out.append(picture)
     return out
 
 
-def html_page(outcome: EditOutcome) -> str:
-    """The self-contained HTML report of an edit run (one SVG per edit)."""
-    from .report.pictures import edit_svg, html_report
+def _distinct(motions: list[Motion]) -> list[Motion]:
+    seen: dict[int, Motion] = {}
+    for m in motions:
+        seen.setdefault(id(m), m)
+    return list(seen.values())
 
-    return html_report(outcome.report, [edit_svg(p) for p in edit_pictures(outcome)])
+
+def _contact_dicts(outcome: EditOutcome, edit: dict | None) -> list[dict]:
+    """The clip's contact runs, each marked `held` when the edit (any edit, without one)
+    held it, and `state`: held, free (its limb moves with the edit) or untouched."""
+    sk = outcome.run.motion.skeleton
+    edits = [edit] if edit is not None else outcome.report["edits"]
+    held = {(c["joint"], c["first"], c["last"]) for e in edits
+            for c in e.get("held_contacts", [])}
+    moved = {sk.index[n] for e in edits for n in [*e.get("moving_joints", []),
+                                                   e.get("translated_joint")] if n in sk.index}
+    out = []
+    for c in outcome.run.contacts:
+        key = (sk.names[c.joint], int(c.first), int(c.last))
+        state = ("held" if key in held else
+                 "free" if moved & {c.joint, *sk.ancestors(c.joint)} else "untouched")
+        out.append({"joint": key[0], "first": key[1], "last": key[2], "held": key in held,
+                    "state": state})
+    return out
+
+
+def result_picture(outcome: EditOutcome) -> dict | None:
+    """The figure of the whole run, input clip against the final result (several edits)."""
+    from .report.scene import result_figure
+
+    run = outcome.run
+    if len(run.plans) < 2 or not run.received:
+        return None
+    skeleton = run.motion.skeleton
+    first = min(p.frame_range[0] for p in run.plans)
+    last = max(p.frame_range[1] for p in run.plans)
+    plan = run.plans[0]
+    return result_figure(skeleton, joint_positions(skeleton, run.received[0].values),
+                         joint_positions(skeleton, run.motion.values), plan.camera,
+                         (first, last), plan.edit.frame, _contact_dicts(outcome, None),
+                         1.0 / run.motion.frame_time)
+
+
+def html_page(outcome: EditOutcome) -> str:
+    """The self-contained HTML report of an edit run (pictures and players of each edit)."""
+    from .report.pictures import html_report
+
+    return html_report(outcome.report, edit_pictures(outcome), result_picture(outcome))
+
+
+def html_page_and_thumbnail(outcome: EditOutcome,
+                            uid: str = "thumb") -> tuple[str, str | None]:
+    """The HTML report and a thumbnail SVG of its first edit (for a batch index; `uid` makes
+    its ids unique on that page)."""
+    from .report.pictures import html_report, thumbnail_svg
+
+    pictures = edit_pictures(outcome)
+    page = html_report(outcome.report, pictures, result_picture(outcome))
+    return page, thumbnail_svg(pictures[0], uid=uid) if pictures else None
 
 
 def edit_svgs(outcome: EditOutcome) -> list[str]:

@@ -37,7 +37,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -104,6 +104,7 @@ class Job:
     tol: float | None
     max_residual_px: float
     given: dict[str, str] = field(default_factory=dict)
+    page: str | None = None   # the job's HTML report, when the batch writes an index
 
     def name(self, key: str) -> str | None:
         """The file name (no folders) of a path field, as the manifest gave it."""
@@ -121,6 +122,7 @@ class Manifest:
     max_residual_px: float
     jobs: list[Job]
     lines: dict[str, int] = field(default_factory=dict)
+    html: str | None = None   # absolute: the folder of the HTML index and job reports
 
     def line_of(self, path: str) -> int | None:
         return _line_of(self.lines, path)
@@ -186,7 +188,12 @@ def parse_manifest(data: bytes | str, source: str = "<manifest>",
             tol=float(raw["tol"]) if "tol" in raw else None,
             max_residual_px=float(raw.get("max_residual_px", default_limit)), given=given))
     manifest = Manifest(source, base, int(tree["sketchimo_batch"]), default_limit, jobs, lines)
+    if "html" in tree:
+        manifest = with_html(manifest, os.path.join(base, tree["html"]))
     problems = _check_files(manifest, manifest_file)
+    if manifest.html is not None and not os.path.isdir(manifest.html):
+        problems.append(SpecError(source, f"html: folder '{tree['html']}' does not exist",
+                                  manifest.line_of("html")))
     if problems:
         raise ManifestError(problems)
     return manifest
@@ -286,6 +293,18 @@ def _output_problem(abs_path: str, text: str) -> str | None:
     return None
 
 
+def with_html(manifest: Manifest, folder: str | os.PathLike) -> Manifest:
+    """The manifest with an HTML folder: each job writes its report page there
+    (`job-003-name.html`) and the batch an `index.html` linking them."""
+    html = os.path.abspath(folder)
+    jobs = [replace(job, page=os.path.join(html, page_name(job))) for job in manifest.jobs]
+    return replace(manifest, jobs=jobs, html=html)
+
+
+def page_name(job: Job) -> str:
+    return f"job-{job.index:03d}-{Path(job.output).stem}.html"
+
+
 def _check_files(manifest: Manifest, manifest_file: str | os.PathLike | None) \
         -> list[SpecError]:
     """Every file-system problem of every job, in file order."""
@@ -353,6 +372,7 @@ class JobResult:
     written: list[str] = field(default_factory=list)
     seconds: float | None = None
     report: dict | None = None          # the full edit report (not part of the summary)
+    thumbnail: str | None = None        # a small SVG of the first edit, for the HTML index
 
     @property
     def failed(self) -> bool:
@@ -392,6 +412,7 @@ class _Outcome:
     result: JobResult
     bvh_text: str | None = None
     report_text: str | None = None
+    html_text: str | None = None
 
 
 def read_job_inputs(job: Job) -> dict[str, bytes]:
@@ -448,6 +469,9 @@ def _edit_job(job: Job, data: dict[str, bytes]) -> _Outcome:
                        residual_px=max(residuals) if residuals else None,
                        warnings=list(edited.warnings), report=report)
     result.message = _edit_message(report)
+    html_text = None
+    if job.page is not None:
+        html_text, result.thumbnail = api.html_page_and_thumbnail(edited)
     if job.golden is not None:
         from .report.diff import compare_motions
 
@@ -462,7 +486,7 @@ def _edit_job(job: Job, data: dict[str, bytes]) -> _Outcome:
                               f"{diff['max']:.6g} (at {worst['joint']} frame {worst['frame']})"
                               f", over tol {job.tol:g}, on {diff['frames_over_count']} of "
                               f"{diff['frames']} frames")
-    return _Outcome(result, edited.bvh_text, api.report_text(report))
+    return _Outcome(result, edited.bvh_text, api.report_text(report), html_text)
 
 
 def _edit_message(report: dict) -> str | None:
@@ -528,6 +552,8 @@ def _commit(job: Job, outcome: _Outcome, dry_run: bool, strict: bool) -> JobResu
         files.append((job.output, job.given["output"], outcome.bvh_text))
     if job.report is not None and outcome.report_text is not None:
         files.append((job.report, job.given["report"], outcome.report_text))
+    if job.page is not None and outcome.html_text is not None:
+        files.append((job.page, page_name(job), outcome.html_text))
     try:
         with output_set() as out:
             for abs_path, _, content in files:
@@ -543,7 +569,8 @@ def _commit(job: Job, outcome: _Outcome, dry_run: bool, strict: bool) -> JobResu
 def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
               dry_run: bool = False,
               progress: Callable[[int, int, JobResult], None] | None = None,
-              strict: bool = False, scheduler: str | None = None) -> BatchResult:
+              strict: bool = False, scheduler: str | None = None,
+              html: str | os.PathLike | None = None) -> BatchResult:
     """Run a manifest's jobs and write their outputs; return every job's result.
 
     `jobs` is the number of worker processes (1: run in this process, one after another).
@@ -556,8 +583,11 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     dask_backend); the outputs are the same either way.
 
     With jobs > 1 the workers are spawned (not forked) processes, so a script calling this
-    needs the usual `if __name__ == "__main__":` guard.
+    needs the usual `if __name__ == "__main__":` guard. `html` (or the manifest's `html`)
+    is a folder for each job's HTML report and an `index.html` linking them all.
     """
+    if html is not None:
+        manifest = with_html(manifest, html)
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError("--jobs", f"must be a whole number >= 1 (got {jobs})")
     start = time.perf_counter()
@@ -604,8 +634,31 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
         ordered.append(JobResult(job.index, "skipped",
                                  message=f"not run: {because} (use --keep-going to run every "
                                          "job)"))
-    return BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start,
-                       backend)
+    result = BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start,
+                         backend)
+    if manifest.html is not None and not dry_run:
+        from . import api
+
+        api.write_text_output(index_html(result), os.path.join(manifest.html, "index.html"))
+    return result
+
+
+def index_html(result: BatchResult) -> str:
+    """The batch's HTML index: a row per job (thumbnail, status, residuals, time, link)."""
+    from .report.pictures import index_page
+
+    rows = []
+    for job, r in zip(result.manifest.jobs, result.jobs):
+        edits = (r.report or {}).get("edits", [])
+        before = [e["residual_px"]["before"]["max"] for e in edits]
+        written = page_name(job) in r.written
+        rows.append({"name": f"{job.index}: {job.given.get('output')}", "status": r.status,
+                     "error": r.message if r.failed else None,
+                     "residual_before": max(before) if before else None,
+                     "residual_after": r.residual_px, "seconds": r.seconds,
+                     "thumbnail": r.thumbnail if written else None,
+                     "report": page_name(job) if written else None})
+    return index_page(rows, f"SketchiMo batch: {result.manifest.path}")
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:

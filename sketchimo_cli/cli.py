@@ -204,10 +204,11 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
     """Rebuild each edit's sketch space: range, candidates, choice, stroke constraints."""
     for path in [p for p in (output, svg) if p and p != "-"]:
         api.check_output_path(path, [clip, spec])
-    spaces, warnings = api.sketch_spaces(clip, spec, edit_index, lenient)
+    spaces, warnings = api.sketch_spaces(clip, spec, edit_index, lenient, figures=bool(svg))
     for line in warnings:
         click.echo(f"sketchimo: warning: {line}", err=True)
-    text = strict_json(spaces, indent=2) + "\n"
+    text = strict_json([{k: v for k, v in item.items() if k != "figure"} for item in spaces],
+                       indent=2) + "\n"
     with output_set() as out:
         if svg:  # a drawing template: the picture plus what `capture svg` needs
             from .capture.template import space_templates
@@ -386,10 +387,12 @@ def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> Non
               help="JUNIT.xml: one testcase per job, for CI test reports.")
 @click.option("--strict", is_flag=True,
               help="A job with any warning fails (status warned); a failed job writes no BVH.")
+@click.option("--html", "html_dir", default=None, type=click.Path(file_okay=False),
+              help="DIR: each job's HTML report and an index.html linking them all.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar or table on stderr.")
 def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool,
                   scheduler: str | None, junit_path: str | None, strict: bool,
-                  quiet: bool) -> None:
+                  html_dir: str | None, quiet: bool) -> None:
     """Run the edit jobs of a YAML manifest (stroke_specs/BATCH.md); print a JSON summary
     (exit 1: a job failed; 2: a bad manifest, nothing run)."""
     from . import batch as batch_mod
@@ -402,13 +405,15 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
         sys.exit(2)
     if junit_path is not None:
         api.check_output_path(junit_path, [manifest_path])
+    if html_dir is not None and not os.path.isdir(html_dir):
+        raise InputError(html_dir, "--html folder does not exist")
     with click.progressbar(length=len(manifest.jobs), label="batch", file=sys.stderr,
                            hidden=quiet or not sys.stderr.isatty()) as bar:
         def progress(done: int, total: int, result) -> None:
             bar.update(1)
 
         result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress, strict,
-                                     scheduler)
+                                     scheduler, html=html_dir)
     for job in result.jobs:
         for line in job.warnings:
             click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)

@@ -37,6 +37,7 @@ class RunResult:
     warnings: list[str] = field(default_factory=list)
     timings: list[dict] = field(default_factory=list)
     input_frames: int | None = None   # the input clip's frames (a time stretch changes them)
+    received: list[Motion] = field(default_factory=list)  # the motion each edit was solved on
 
 
 def choose_profile(spec: Spec, motion: Motion) -> Profile:
@@ -56,9 +57,10 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
     contacts = detect_contacts(motion, spec.settings.contact_joints) if solve else []
     current = motion
     edit_contacts = contacts  # carried into a time-stretched clip's frames for later edits
-    plans, reports, warnings, timings = [], [], [], []
+    plans, reports, warnings, timings, received = [], [], [], [], []
     edits = spec.edits
     for i, edit in enumerate(edits):
+        received.append(current)
         fk = forward_kinematics(current.skeleton, current.values)
         start = time.perf_counter()
         if edit.twist is not None:  # a twist is planned and solved in one go (solve.twist)
@@ -96,7 +98,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
         if progress:
             progress(i + 1, len(edits))
     return RunResult(current, plans, reports, profile, contacts, warnings, timings,
-                     motion.num_frames)
+                     motion.num_frames, received)
 
 
 def plan_edit_checked(motion: Motion, spec: Spec, edit: EditSpec, fk=None) -> EditPlan:

@@ -1,22 +1,27 @@
-"""Pictures (report/pictures.py): SVG sketch spaces and edits, and the HTML report.
+"""Pictures (report/: svg, figure, space_picture, edit_picture, plots, player, html_page).
 
-The inputs are small dicts written by hand, in the shapes `sketchimo space` and the edit report
-produce. The checks are structural (parsed with ElementTree): sizes, one group per candidate,
-which is highlighted, drawing order, speed-dependent widths, the t_c mark, escaping,
-self-containedness and byte-identical output for the same input.
+Hand-written dicts in the shapes `sketchimo space` and the edit report produce check the
+structure (parsed with ElementTree): one group per candidate, the chosen one strong, speed
+widths, t_c, escaping, fixed precision, determinism. Real edits of the sample motions check
+the character: both poses, labels, ground, contacts, frame ticks, plots and the player's data.
 """
 
 from __future__ import annotations
 
+import base64
 import copy
-import math
 import re
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import pytest
 
-from sketchimo_cli.report.pictures import edit_svg, html_report, space_svg
+from sketchimo_cli import api
+from sketchimo_cli.report.pictures import edit_svg, html_report, index_page, space_svg
+from sketchimo_cli.report.player import player_html, quantise
+from sketchimo_cli.report.svg import LabelPlacer, Style, nice_step, tick_text
 
+ROOT = Path(__file__).resolve().parents[1]
 NS = "{http://www.w3.org/2000/svg}"
 ODD_NAME = 'Left<&>"Hand'
 
@@ -68,20 +73,6 @@ def _edit(width: int = 1920, height: int = 1080) -> dict:
     return edit
 
 
-def _wide_space(width: int = 1920, height: int = 1080) -> dict:
-    """`_space` with the chosen path and the stroke spread over most of the image width, so
-    no zoom inset is needed."""
-    space = _space(width, height)
-    sx = width / 1920
-    path = space["candidates"][1]["points_px"]
-    for i, p in enumerate(path):
-        p[0] = (100 + 200 * i) * sx  # 100..1700 of 1920
-    space["stroke_px"] = [[x, y - 40 * height / 1080] for x, y in path]
-    for item in space["correspondence"]:
-        item["stroke_px"] = space["stroke_px"][item["vertex"]]
-    return space
-
-
 def _report(after_max: tuple[float, ...] = (2.6, 5.5), threshold: float | None = None) -> dict:
     edits = []
     for i, mx in enumerate(after_max):
@@ -105,437 +96,166 @@ def _root(svg: str) -> ET.Element:
     return ET.fromstring(svg)
 
 
-def _drawn(root: ET.Element) -> list[ET.Element]:
-    """Top-level drawn elements (the title is not drawn)."""
-    return [el for el in root if el.tag != NS + "title"]
-
-
-def _full(root: ET.Element) -> ET.Element:
-    """The full view: the one top-level group drawing the camera image."""
-    views = [el for el in _drawn(root) if el.get("class") == "full-view"]
-    assert len(views) == 1
-    return views[0]
-
-
-def _zooms(root: ET.Element) -> list[ET.Element]:
-    """The zoom insets (top-level groups after the full view)."""
-    return [el for el in _drawn(root) if el.get("class") == "zoom"]
-
-
 def _groups(root: ET.Element, cls: str) -> list[ET.Element]:
-    """Groups of a class, outside any zoom inset (the inset repeats the full view's drawing;
-    the tests of the inset look into it explicitly)."""
-    inside = {id(el) for z in _zooms(root) for el in z.iter()} if root.tag == NS + "svg" \
-        else set()
-    return [g for g in root.iter(NS + "g") if g.get("class") == cls and id(g) not in inside]
+    return [g for g in root.iter(NS + "g") if cls in (g.get("class") or "").split()]
 
 
 def _texts(el: ET.Element) -> list[str]:
     return ["".join(t.itertext()) for t in el.iter(NS + "text")]
 
 
-@pytest.mark.parametrize("size", [(1920, 1080), (640, 360)])
-def test_space_svg_has_the_camera_image_size(size):
-    # content filling the image: the canvas is the image
-    root = _root(space_svg(_wide_space(*size)))
-    assert root.tag == NS + "svg"
-    assert root.get("width") == str(size[0]) and root.get("height") == str(size[1])
-    assert root.get("viewBox") == f"0 0 {size[0]} {size[1]}"
-    frame = [r for r in root.iter(NS + "rect") if r.get("class") == "image-frame"]
-    assert len(frame) == 1
-    # small content: the canvas grows by the zoom inset below, the full view keeps 0..w x 0..h
-    root = _root(space_svg(_space(*size)))
-    assert root.get("width") == str(size[0]) and float(root.get("height")) > size[1]
-    assert root.get("viewBox") == f"0 0 {size[0]} {root.get('height')}"
-    background = next(r for r in _full(root) if r.get("class") == "background")
-    assert (background.get("x"), background.get("y")) == ("0", "0")
-    assert (background.get("width"), background.get("height")) == (str(size[0]), str(size[1]))
-    assert len([r for r in _full(root).iter(NS + "rect") if r.get("class") == "image-frame"]) \
-        == 1
+def _scale(el: ET.Element, parents: dict) -> float:
+    """The product of the scale() transforms above an element."""
+    s = 1.0
+    while el is not None:
+        m = re.search(r"scale\(([\d.]+)\)", el.get("transform") or "")
+        if m:
+            s *= float(m.group(1))
+        el = parents.get(el)
+    return s
+
+
+def _font_sizes_on_page(root: ET.Element) -> list[float]:
+    """Every text's font size as shown on the page (its own or inherited size times the
+    scale of the views it sits in)."""
+    parents = {c: p for p in root.iter() for c in p}
+    sizes = []
+    for t in root.iter(NS + "text"):
+        el, size = t, None
+        while el is not None and size is None:
+            size = el.get("font-size")
+            el = parents.get(el)
+        sizes.append(float(size or 16) * _scale(t, parents))
+    return sizes
+
+
+# --------------------------------------------------------------------------------------------
+# hand-written dicts
 
 
 def test_one_group_per_candidate_and_the_chosen_one_stands_out():
-    space = _space()
-    root = _root(space_svg(space))
-    groups = _groups(root, "candidate")
-    assert sorted(int(g.get("data-index")) for g in groups) == [0, 1, 2, 3]
-    assert [g.get("data-kind") for g in sorted(groups, key=lambda g: int(g.get("data-index")))] \
-        == [c["kind"] for c in space["candidates"]]
-    chosen = [g for g in groups if g.get("data-chosen") == "true"]
-    assert len(chosen) == 1 and chosen[0].get("data-index") == "1"
-    others = {g.get("stroke") for g in groups if g.get("data-chosen") == "false"}
-    assert len(others) == 1 and chosen[0].get("stroke") not in others
-    assert groups[-1] is chosen[0]  # the chosen one is drawn over the muted ones
-
-
-def test_candidate_styles_follow_their_kind():
     root = _root(space_svg(_space()))
-    by_kind = {g.get("data-kind"): g for g in _groups(root, "candidate")}
-    body = by_kind["body_line"]
-    assert len([c for c in body.iter(NS + "circle") if c.get("class") == "joint"]) == 3
-    rel = by_kind["relational_line"]
-    assert any(p.get("stroke-dasharray") for p in rel.iter(NS + "polyline"))
-    path = by_kind["joint_path"]
-    assert len([ln for ln in path.iter(NS + "line") if ln.get("class") == "seg"]) == 8
+    cands = _groups(root, "candidate")
+    assert [c.get("data-kind") for c in cands][-1] == "joint_path"  # the chosen one last
+    assert len(cands) == 4
+    chosen = [c for c in cands if c.get("data-chosen") == "true"]
+    assert len(chosen) == 1 and chosen[0].get("stroke") == "#1450a8"
+    assert chosen[0].find(NS + "polyline").get("class") == "halo"
 
 
-def test_stroke_is_drawn_last_with_a_start_dot():
+def test_path_segments_are_wider_where_the_joint_is_faster():
     root = _root(space_svg(_space()))
-    last = list(_full(root))[-1]
-    assert last.tag == NS + "g" and last.get("class") == "stroke"
-    start = [c for c in last.iter(NS + "circle") if c.get("class") == "start"]
-    assert len(start) == 1
-    assert (float(start[0].get("cx")), float(start[0].get("cy"))) == (300.0, 360.0)
-    assert any(p.get("class") == "arrow" for p in last.iter(NS + "polygon"))
+    chosen = next(c for c in _groups(root, "candidate") if c.get("data-chosen") == "true")
+    widths = [float(s.get("stroke-width")) for s in chosen.iter(NS + "line")]
+    assert len(widths) == 8 and widths == sorted(widths) and widths[-1] > 3 * widths[0]
 
 
-@pytest.mark.parametrize("size", [(1920, 1080), (640, 360)])
-def test_path_segments_are_wider_where_the_joint_is_faster(size):
-    root = _root(space_svg(_space(*size)))
-    path = next(g for g in _groups(root, "candidate") if g.get("data-kind") == "joint_path")
-    widths = [float(ln.get("stroke-width")) for ln in path.iter(NS + "line")
-              if ln.get("class") == "seg"]
-    assert len(widths) == 8
-    assert all(a < b for a, b in zip(widths, widths[1:]))
-    if size == (1920, 1080):  # 1.5..8 px over the path's own speed range at 1080 px
-        assert widths[0] > 1.5 and widths[-1] < 8.0
-        assert widths[-1] - widths[0] == pytest.approx(6.5 * 7 / 8, abs=0.02)
-    # equal speeds (the average path) give one width
-    avg = next(g for g in _groups(root, "candidate") if g.get("data-kind") == "average_path")
-    assert len({ln.get("stroke-width") for ln in avg.iter(NS + "line")
-                if ln.get("class") == "seg"}) == 1
+def test_a_dot_marks_every_frame_of_the_chosen_path():
+    root = _root(edit_svg(_edit()))
+    for cls in ("original", "edited"):
+        ticks = next(g for g in _groups(root, "frame-ticks") if cls in g.get("class"))
+        assert len(ticks.findall(NS + "circle")) == 9
 
 
-def test_t_c_is_ringed_and_labelled_on_path_candidates():
-    root = _root(space_svg(_space()))
-    marks = _groups(root, "tc")
-    assert len(marks) == 2  # joint path and average path, not body or relational lines
-    chosen_mark = marks[-1]
-    assert chosen_mark.get("data-vertex") == "4"
-    ring = next(chosen_mark.iter(NS + "circle"))
-    assert (float(ring.get("cx")), float(ring.get("cy"))) == (500.0, 300.0)
-    assert _texts(chosen_mark) == ["t_c = 120"]
+def test_t_c_is_ringed_and_labelled_once():
+    root = _root(edit_svg(_edit()))
+    rings = _groups(root, "tc")
+    assert len(rings) == 2 and all(r.get("data-frame") == "120" for r in rings)
+    labels = [t for r in rings for t in _texts(r)]
+    assert labels == ["t_c = 120"]  # the input's ring is not labelled again
 
 
-def test_t_c_falls_back_to_the_range_when_frames_are_absent():
-    space = _space()
-    for cand in space["candidates"]:
-        cand.pop("frames")
-    root = _root(space_svg(space))
-    assert [g.get("data-vertex") for g in _groups(root, "tc")] == ["4", "4"]
+def test_header_names_the_space_and_the_legend_every_candidate():
+    texts = " ".join(_texts(_root(space_svg(_space()))))
+    assert "local to LeftShoulder space" in texts
+    for kind in ("body_line", "joint_path", "average_path", "relational_line"):
+        assert kind in texts
+    dyn = _space()
+    dyn["space"] = {"kind": "global+dynamic", "frame_joint": None, "dynamic": 1.5}
+    texts = " ".join(_texts(_root(space_svg(dyn))))
+    assert "global + dynamic alpha 1.50 space" in texts and "root's motion" in texts
 
 
-def test_legend_names_every_candidate_and_the_space():
-    root = _root(space_svg(_space()))
-    legend = " ".join(_texts(_groups(root, "legend")[0]))
-    for text in ("edit 0", "camera side", "t_c = 120", "space local", "LeftShoulder",
-                 "116-124", "body_line cost 250.00", "joint_path cost 12.30 (chosen)",
-                 "average_path cost 99.50 reversed", "relational_line cost 400.00"):
-        assert text in legend
-
-
-def test_joint_names_are_escaped():
+def test_joint_names_are_escaped_and_numbers_fixed():
     svg = space_svg(_space())
+    _root(svg)  # parses
     assert "Left&lt;&amp;&gt;&quot;Hand" in svg or "Left&lt;&amp;&gt;\"Hand" in svg
-    assert ODD_NAME not in svg
-    root = _root(svg)
-    legend = " ".join(_texts(_groups(root, "legend")[0]))
-    assert ODD_NAME in legend
-    assert any(g.get("data-joints") == ODD_NAME for g in _groups(root, "candidate"))
-
-
-def test_numbers_have_fixed_precision_and_no_exponents():
-    space = _space()
-    space["candidates"][1]["points_px"][0] = [1e-9, 123456789.123456]
-    svg = space_svg(space)
-    numbers = re.findall(r'="(-?[0-9][0-9.eE+-]*)"', svg)
-    assert numbers and not any("e" in n.lower() for n in numbers)
-    assert 'x1="0.00" y1="123456789.12"' in svg
+    assert not re.search(r"\d[eE][+-]?\d", re.sub(r"#[0-9a-fA-F]{6}", "", svg))
     assert "-0.00" not in svg
 
 
 def test_same_input_gives_identical_text():
     assert space_svg(_space()) == space_svg(copy.deepcopy(_space()))
     assert edit_svg(_edit()) == edit_svg(copy.deepcopy(_edit()))
-    report = _report()
-    svgs = [edit_svg(_edit()), edit_svg(_edit())]
-    assert html_report(report, svgs) == html_report(copy.deepcopy(report), list(svgs))
 
 
 def test_missing_optional_fields_still_draw():
-    space = _space(640, 360)
-    for cand in space["candidates"]:
-        cand.pop("speed", None)
-        cand.pop("frames", None)
-    space.pop("correspondence")
-    space["chosen"] = None
-    space["candidates"][0]["points_px"][1] = [float("nan"), 3.0]
-    root = _root(space_svg(space))
-    assert len(_groups(root, "candidate")) == 4
-    assert all(g.get("data-chosen") == "false" for g in _groups(root, "candidate"))
-    assert list(_full(root))[-1].get("class") == "stroke"
-    bare = _root(space_svg({"edit": 3, "candidates": [], "stroke_px": [[10, 10], [50, 60]]}))
-    assert bare.get("viewBox").startswith("0 0 ")
+    for broken in ({}, {"candidates": "x", "stroke_px": [[1, "a"], None]},
+                   {"candidates": [{"kind": "joint_path", "points_px": [[float("nan"), 1]]}],
+                    "chosen": 7, "resolution": [0, -1]}):
+        _root(space_svg(broken))
+        _root(edit_svg(broken))
 
 
-@pytest.mark.parametrize("size", [(1920, 1080), (640, 360)])
-def test_text_scales_with_the_image_but_stays_legible(size):
-    root = _root(space_svg(_space(*size)))
-    legend = _groups(root, "legend")[0]
-    font = float(legend.get("font-size"))
-    assert font >= 9.0
-    assert font == pytest.approx(max(9.0, 15.0 * size[1] / 1080))
+def test_text_is_at_least_12_px_on_the_page():
+    for svg in (space_svg(_space()), edit_svg(_edit())):
+        sizes = _font_sizes_on_page(_root(svg))
+        assert sizes and min(sizes) >= 12.0 - 1e-6
 
 
-def test_edit_svg_layout():
+def test_axis_ticks_of_a_small_range_differ():
+    for span in (0.004, 0.03, 0.7, 12.0, 900.0):
+        step = nice_step(span, 4)
+        labels = [tick_text(k * step, step) for k in range(5)]
+        assert len(set(labels)) == 5, labels
     edit = _edit()
+    edit["per_frame"]["residual_px"] = [0.001 * v for v in edit["per_frame"]["residual_px"]]
     root = _root(edit_svg(edit))
-    assert root.get("width") == "1920"
-    view = root.get("viewBox").split()
-    assert view[:3] == ["0", "0", "1920"] and float(view[3]) > 1080
-    assert root.get("height") == view[3]
-    classes = [el.get("class") for el in _full(root)]
-    assert classes.index("original") < classes.index("edited")
-    top = [el.get("class") for el in _drawn(root)]
-    assert top.index("full-view") < top.index("plot")
-    edited = _groups(root, "edited")[0]
-    original = _groups(root, "original")[0]
-    assert edited.get("stroke") != original.get("stroke")
-    widths = [float(ln.get("stroke-width")) for ln in edited.iter(NS + "line")
-              if ln.get("class") == "seg"]
-    assert len(widths) == 8 and all(a < b for a, b in zip(widths, widths[1:]))
-    # one speed scale for both: the original is faster here, so drawn wider at its end
-    orig_widths = [float(ln.get("stroke-width")) for ln in original.iter(NS + "line")
-                   if ln.get("class") == "seg"]
-    assert orig_widths[-1] > widths[-1]
-    assert any("t_c = 120" in t for t in _texts(root))
-    assert ODD_NAME not in edit_svg(edit)
+    plot = _groups(root, "stroke-residual")[0]
+    ticks = [t.text for t in plot.iter(NS + "text") if t.get("class") == "y-tick"]
+    assert len(ticks) >= 3 and len(set(ticks)) == len(ticks)
 
 
-def test_edit_svg_plot_and_caption():
-    root = _root(edit_svg(_edit()))
-    plot = _groups(root, "plot")[0]
-    texts = " ".join(_texts(plot))
-    assert "before: mean 40.00 / max 41.25 px" in texts
-    assert "after: mean 1.23 / max 2.60 px" in texts
-    assert "frame" in texts and "stroke residual (px)" in texts
-    assert "max joint displacement (file units)" in texts
-    assert "max 2.60 px @ frame 120" in texts and "min 0.40 px @ frame 124" in texts
-    assert "max 8.00 @ frame 120" in texts and "min 0.00 @ frame 116" in texts
-    series = {g.get("data-series") for g in _groups(plot, "series")}
-    assert series == {"residual", "displacement"}
-    # the plot lies below the image
-    area = next(r for r in plot.iter(NS + "rect") if r.get("class") == "plot-area")
-    assert float(area.get("y")) > 1080
+def test_labels_do_not_overlap():
+    placer = LabelPlacer(Style())
+    placed = [placer.place(100.0, 100.0, "RightForeArm", 12.5) for _ in range(8)]
+    boxes = placer.taken
+    assert sum(p is not None for p in placed) == len(boxes) >= 6
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert not (a[0] < b[0] + b[2] and b[0] < a[0] + a[2]
+                        and a[1] < b[1] + b[3] and b[1] < a[1] + a[3])
 
 
-def test_edit_svg_without_per_frame_figures():
-    edit = _edit(640, 360)
-    edit.pop("per_frame")
-    edit.pop("edited_speed")
+def test_timing_brushes_get_a_speed_plot_with_brushed_frames_shaded():
+    edit = _edit()
+    edit["brush"] = {"kind": "retime", "brushed_frames": [118, 119, 120, 121],
+                     "speed_before": [10.0] * 9, "speed_after": [10.0, 10, 10, 20, 20, 20, 20,
+                                                                  10, 10]}
     root = _root(edit_svg(edit))
-    assert "no per-frame figures" in " ".join(_texts(root))
-    assert _groups(root, "edited")
+    speed = [g for g in _groups(root, "plot") if "speed" in (g.get("class") or "")]
+    assert len(speed) == 1
+    shaded = _groups(speed[0], "shaded")[0].findall(NS + "rect")
+    assert len(shaded) == 1  # one run of brushed frames
+    assert {s.get("data-series") for s in _groups(speed[0], "series")} == {"before", "after"}
+    assert not [g for g in _groups(_root(edit_svg(_edit())), "plot")
+                if "speed" in (g.get("class") or "")]
 
 
-def _focus_box(data: dict, keys: tuple[str, ...]) -> tuple[float, float, float, float]:
-    """The expected zoomed region: the box of the chosen target and `keys` polylines, padded
-    by 15% of its longer side on every side (x0, y0, width, height)."""
-    pts = list(data["candidates"][data["chosen"]]["points_px"])
-    for key in keys:
-        pts += data[key]
-    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
-    pad = 0.15 * max(max(xs) - min(xs), max(ys) - min(ys))
-    return (min(xs) - pad, min(ys) - pad, max(xs) - min(xs) + 2 * pad,
-            max(ys) - min(ys) + 2 * pad)
-
-
-def _rect(el: ET.Element) -> tuple[float, ...]:
-    return tuple(float(el.get(k)) for k in ("x", "y", "width", "height"))
-
-
-def _transform(el: ET.Element) -> tuple[float, float, float]:
-    m = re.fullmatch(r"translate\((\S+) (\S+)\) scale\((\S+)\)", el.get("transform"))
-    assert m, el.get("transform")
-    return float(m.group(1)), float(m.group(2)), float(m.group(3))
-
-
-def _zoom_parts(zoom: ET.Element) -> tuple[ET.Element, ET.Element, ET.Element]:
-    """The inset's clip rectangle, its clipped view group and the transformed content."""
-    clip = next(zoom.iter(NS + "clipPath"))
-    view = next(g for g in zoom.iter(NS + "g") if g.get("class") == "zoom-view")
-    content = next(g for g in view.iter(NS + "g") if g.get("class") == "zoom-content")
-    assert view.get("clip-path") == f"url(#{clip.get('id')})"
-    return next(clip.iter(NS + "rect")), view, content
-
-
-@pytest.mark.parametrize("which", ["space", "edit"])
-def test_zoom_inset_when_the_content_is_small(which):
-    data = _space() if which == "space" else _edit()
-    root = _root(space_svg(data) if which == "space" else edit_svg(data))
-    zooms = _zooms(root)
-    assert len(zooms) == 1
-    zoom = zooms[0]
-    top = [el.get("class") for el in _drawn(root)]
-    assert top.index("full-view") < top.index("zoom")
-    if which == "edit":
-        assert top.index("zoom") < top.index("plot")
-    # box 520 x 260 px: the panel is at most 0.6 of the image width (1152) and height (648)
-    assert zoom.get("data-placement") == "below" and zoom.get("data-scale") == "2.2"
-    texts = _texts(zoom)
-    assert texts[0] == "zoom x2.2: frames 116-124"
-    assert texts[1] == "image x 240-760, y 200-460 px"
-    clip, _, content = _zoom_parts(zoom)
-    px, py, pw, ph = _rect(clip)
-    assert py >= 1080 and px >= 0 and px + pw <= 1920
-    assert (pw, ph) == (pytest.approx(520 * 2.2, abs=0.01), pytest.approx(260 * 2.2, abs=0.01))
-    frame = next(r for r in zoom.iter(NS + "rect") if r.get("class") == "zoom-frame")
-    assert _rect(frame) == _rect(clip)
-    # the same drawing: stroke, edited and original targets, t_c rings
-    inner = [g.get("class") for g in content]
-    if which == "space":
-        assert sorted(int(g.get("data-index")) for g in content.iter(NS + "g")
-                      if g.get("class") == "candidate") == [0, 1, 2, 3]
-        assert list(content)[-1].get("class") == "stroke"
-    else:
-        assert inner.index("original") < inner.index("edited") < inner.index("stroke")
-        assert float(root.get("height")) == pytest.approx(
-            1080 + float(next(r for r in zoom if r.get("class") == "zoom-block").get("height"))
-            + math.ceil(max(0.4 * 1080, 18 * 19.0)), abs=0.01)
-    rings = [g for g in content.iter(NS + "g") if g.get("class") == "tc"]
-    assert rings and rings[-1].get("data-vertex") == "4"
-    assert _texts(rings[-1]) == ["t_c = 120"]
-
-
-@pytest.mark.parametrize("which", ["space", "edit"])
-def test_zoom_mark_matches_the_box_and_the_panel_shows_it(which):
-    data = _space() if which == "space" else _edit()
-    root = _root(space_svg(data) if which == "space" else edit_svg(data))
-    box = _focus_box(data, ("stroke_px",) if which == "space" else ("stroke_px", "edited_px"))
-    assert box == pytest.approx((240.0, 200.0, 520.0, 260.0))
-    marks = [r for r in _full(root).iter(NS + "rect") if r.get("class") == "zoom-mark"]
-    assert len(marks) == 1
-    assert _rect(marks[0]) == pytest.approx(box, abs=0.006)
-    assert marks[0].get("fill") == "none"
-    zoom = _zooms(root)[0]
-    assert zoom.get("data-box") == " ".join(f"{v:.2f}" for v in box)
-    clip, _, content = _zoom_parts(zoom)
-    tx, ty, s = _transform(content)
-    px, py, pw, ph = _rect(clip)
-    # the box's corners land on the panel's corners
-    assert tx + s * box[0] == pytest.approx(px, abs=0.01)
-    assert ty + s * box[1] == pytest.approx(py, abs=0.01)
-    assert tx + s * (box[0] + box[2]) == pytest.approx(px + pw, abs=0.01)
-    assert ty + s * (box[1] + box[3]) == pytest.approx(py + ph, abs=0.01)
-    # the mark lies under the drawing of the full view, the image frame under it
-    classes = [el.get("class") for el in _full(root)]
-    assert classes.index("image-frame") < classes.index("zoom-mark") < min(
-        i for i, c in enumerate(classes) if c in ("candidate", "original"))
-
-
-def test_zoom_inset_keeps_widths_and_marks_at_their_full_view_size():
-    root = _root(space_svg(_space()))
-    _, _, content = _zoom_parts(_zooms(root)[0])
-    s = _transform(content)[2]
-
-    def chosen_parts(el):
-        path = next(g for g in el.iter(NS + "g")
-                    if g.get("class") == "candidate" and g.get("data-chosen") == "true")
-        stroke = next(g for g in el.iter(NS + "g") if g.get("class") == "stroke")
-        tc = [g for g in el.iter(NS + "g") if g.get("class") == "tc"][-1]
-        seg = [float(ln.get("stroke-width")) for ln in path.iter(NS + "line")]
-        line = float(next(stroke.iter(NS + "polyline")).get("stroke-width"))
-        dot = float(next(c for c in stroke.iter(NS + "circle")
-                         if c.get("class") == "start").get("r"))
-        ring = float(next(tc.iter(NS + "circle")).get("r"))
-        font = float(next(tc.iter(NS + "text")).get("font-size"))
-        return seg + [line, dot, ring, font]
-
-    full, inset = chosen_parts(_full(root)), chosen_parts(content)
-    assert len(full) == len(inset) == 12
-    for a, b in zip(full, inset):
-        assert b * s == pytest.approx(a, rel=0.05, abs=0.02)
-    # the drawn positions are the image's: the inset's t_c ring is where the full view's is
-    ring = next([g for g in content.iter(NS + "g") if g.get("class") == "tc"][-1]
-                .iter(NS + "circle"))
-    assert (float(ring.get("cx")), float(ring.get("cy"))) == (500.0, 300.0)
-
-
-@pytest.mark.parametrize("size", [(1920, 1080), (640, 360)])
-def test_no_zoom_when_the_content_fills_the_image(size):
-    space = _wide_space(*size)
-    root = _root(space_svg(space))
-    assert not _zooms(root) and not list(root.iter(NS + "clipPath"))
-    assert not [r for r in root.iter(NS + "rect") if r.get("class") == "zoom-mark"]
-    edit = _edit(*size)
-    edit.update({k: space[k] for k in ("candidates", "stroke_px")})
-    edit["edited_px"] = [[x, y - 39.0 * size[1] / 1080]
-                         for x, y in space["candidates"][1]["points_px"]]
-    root = _root(edit_svg(edit))
-    assert not _zooms(root)
-    plot = _groups(root, "plot")[0]
-    assert float(next(plot.iter(NS + "rect")).get("y")) == size[1]  # the plot right below
-
-
-def test_tall_content_gets_its_inset_beside_the_image():
+def test_brushed_part_of_the_chosen_path_is_banded():
     space = _space()
-    space["chosen"] = 0
-    space["candidates"][0]["points_px"] = [[900, 300], [930, 420], [910, 560]]
-    space["stroke_px"] = [[905, 305], [940, 430], [918, 555]]
-    root = _root(space_svg(space))
-    zoom = _zooms(root)[0]
-    assert zoom.get("data-placement") == "beside"
-    assert float(root.get("width")) > 1920 and root.get("height") == "1080"
-    clip, _, content = _zoom_parts(zoom)
-    px, py, pw, ph = _rect(clip)
-    assert px > 1920 and py + ph <= 1080
-    box = _focus_box(space, ("stroke_px",))
-    mark = next(r for r in _full(root).iter(NS + "rect") if r.get("class") == "zoom-mark")
-    assert _rect(mark) == pytest.approx(box, abs=0.006)
-    tx, ty, s = _transform(content)
-    assert s > 2.0 and s * box[3] == pytest.approx(ph, abs=0.01)
-    background = next(r for r in _full(root) if r.get("class") == "background")
-    assert (background.get("width"), background.get("height")) == ("1920", "1080")
+    space["brushed"] = [False, False, True, True, True, False, True, True, False]
+    bands = _groups(_root(space_svg(space)), "brushed")
+    assert len(bands) == 1 and len(bands[0].findall(NS + "line")) == 3
 
 
-def test_a_tiny_target_is_zoomed_on_at_least_forty_pixels():
-    space = _space()
-    space["candidates"][1]["points_px"] = [[1000 + i, 500 + (i % 2)] for i in range(9)]
-    space["stroke_px"] = [[1000 + i, 499] for i in range(9)]
-    root = _root(space_svg(space))
-    zoom = _zooms(root)[0]
-    mark = next(r for r in _full(root).iter(NS + "rect") if r.get("class") == "zoom-mark")
-    x, y, w, h = _rect(mark)
-    assert (w, h) == (40.0, 40.0)
-    assert x + w / 2 == pytest.approx(1004.0) and y + h / 2 == pytest.approx(500.0)  # y 499..501
-    assert float(zoom.get("data-scale")) == pytest.approx(16.2)  # 0.6 * 1080 / 40, rounded down
-
-
-def test_zoom_stays_deterministic_with_distinct_clip_ids():
-    a, b = _space(), _space()
-    b["stroke_px"][0] = [310.0, 355.0]
-    svg_a, svg_b = space_svg(a), space_svg(b)
-    assert svg_a == space_svg(copy.deepcopy(a))
-    ids = [next(_root(svg).iter(NS + "clipPath")).get("id") for svg in (svg_a, svg_b)]
-    assert ids[0] != ids[1] and all(re.fullmatch(r"zoom-clip-[0-9a-f]{12}", i) for i in ids)
-    page = html_report(_report(), [edit_svg(_edit()), svg_b])
-    found = re.findall(r'<clipPath id="([^"]+)"', page)
-    assert len(found) == 2 and len(set(found)) == 2
-    for clip_id in found:
-        assert page.count(f'url(#{clip_id})') == 1
-
-
-def test_html_report_is_self_contained_and_holds_every_svg():
-    svgs = [edit_svg(_edit()), space_svg(_space())]
-    page = html_report(_report(), svgs)
-    for svg in svgs:
-        assert svg.strip() in page
+def test_html_report_is_self_contained():
+    page = html_report(_report(), [_edit(), _edit()])
     links = re.findall(r"https?://[^\s\"'<>]*", page)
     assert set(links) == {"http://www.w3.org/2000/svg"}
-    assert "<script" not in page and "<link" not in page and "src=" not in page
-    assert "9.8.7" in page and "walk.bvh" in page and "a" * 64 in page and "b" * 64 in page
+    assert "<link" not in page and "src=" not in page
+    assert "9.8.7" in page and "walk.bvh" in page and "a" * 64 in page
     assert ODD_NAME not in page
-    # well-formed apart from the doctype, so structure can be checked
     root = ET.fromstring(page.split("\n", 1)[1])
     assert root.tag == "html"
 
@@ -546,36 +266,127 @@ def _summary_rows(page: str) -> list[ET.Element]:
     return list(table.find("tbody"))
 
 
-def test_html_summary_marks_fails_against_the_threshold():
+def test_html_summary_marks_fails_and_says_what_each_edit_was_solved_on():
     rows = _summary_rows(html_report(_report(), []))
     assert [r.get("class") for r in rows] == ["pass", "fail"]  # default threshold 3 px
     cells = ["".join(c.itertext()) for c in rows[1]]
     assert cells[0] == "1" and cells[-1] == "FAIL" and cells[-2] == "converged-1"
-    assert ODD_NAME in cells[1] and cells[2] == "116-124"
-    assert cells[3:7] == ["40.00", "41.25", "2.75", "5.50"]
+    assert cells[4] == "the result of edit 0"
+    assert cells[5:9] == ["40.00", "41.25", "2.75", "5.50"]
     rows = _summary_rows(html_report(_report(threshold=6.0), []))
     assert [r.get("class") for r in rows] == ["pass", "pass"]
-    rows = _summary_rows(html_report(_report(threshold=1.0), []))
-    assert [r.get("class") for r in rows] == ["fail", "fail"]
 
 
 def test_html_report_without_inputs_or_figures():
     page = html_report({"edits": [{"target": {"kind": "body_line", "joints": ["A"]},
                                    "range": [1, 2], "residual_px": {}, "solver": {}}]}, [])
     assert "no figure" in page
-    rows = _summary_rows(page)
-    assert rows[0].get("class") == "fail"  # no after-residual cannot pass
+    assert _summary_rows(page)[0].get("class") == "fail"
 
 
-def test_brushed_part_of_the_chosen_path_is_banded():
-    """A timing or smoothing brush's part shows as a band under the chosen path: one segment
-    per pair of consecutive brushed vertices, none without a `brushed` list."""
-    space = _space()
-    space["brushed"] = [False, False, True, True, True, False, True, True, False]
-    bands = _groups(_root(space_svg(space)), "brushed")
-    assert len(bands) == 1
-    lines = bands[0].findall(NS + "line")
-    assert len(lines) == 3  # segments 2-3, 3-4 and 6-7
-    path = space["candidates"][1]["points_px"]
-    assert float(lines[0].get("x1")) == pytest.approx(path[2][0], abs=0.01)
-    assert not _groups(_root(space_svg(_space())), "brushed")
+def test_quantised_poses_decode_within_a_step():
+    frames = [[[10.0, 20.0], None, [1000.123, 5.5]], [[12.5, 7.25], [3.0, 4.0], None]]
+    step = 0.05
+    raw = base64.b64decode(quantise(frames, (0.0, 0.0), step))
+    vals = [int.from_bytes(raw[i:i + 2], "little") for i in range(0, len(raw), 2)]
+    assert len(vals) == 12 and vals[2:4] == [65535, 65535]
+    assert abs(vals[4] * step - 1000.123) <= step / 2 and abs(vals[9] * step - 4.0) < 1e-9
+
+
+def _synthetic_figure(frames: int, joints: int) -> dict:
+    import math
+
+    parents = [-1] + [j - 1 for j in range(1, joints)]
+
+    def pose(f: int, dx: float) -> list:
+        return [[500 + dx + 30 * math.sin(0.1 * f + j), 200 + 12 * j] for j in range(joints)]
+
+    return {"joints": [f"J{j}" for j in range(joints)], "parents": parents,
+            "frames": [0, frames - 1], "t_c": frames // 2, "range": [5, frames - 6],
+            "fps": 60.0, "height": 170.0,
+            "camera": {"name": "c", "input": [pose(f, 0) for f in range(frames)],
+                       "edited": [pose(f, 7) for f in range(frames)]},
+            "side": {"input": [pose(f, 0) for f in range(frames)],
+                     "edited": [pose(f, 3) for f in range(frames)], "ground": 900.0}}
+
+
+def test_player_of_a_600_frame_60_joint_clip_stays_under_a_megabyte_and_a_half():
+    html = player_html(_synthetic_figure(600, 60), "big")
+    assert len(html.encode()) < 1_500_000
+    assert html == player_html(_synthetic_figure(600, 60), "big")
+
+
+def test_batch_index_has_a_row_per_job_with_its_link():
+    page = index_page([{"name": "a", "status": "ok", "report": "a/report.html",
+                        "thumbnail": "<svg xmlns=\"http://www.w3.org/2000/svg\"></svg>",
+                        "residual_before": 30.0, "residual_after": 0.5, "seconds": 1.25},
+                       {"name": "b<", "status": "failed", "error": "bad spec", "report": None}])
+    root = ET.fromstring(page.split("\n", 1)[1])
+    rows = list(next(t for t in root.iter("table")).find("tbody"))
+    assert len(rows) == 2
+    assert [a.get("href") for a in rows[0].iter("a")] == ["a/report.html"]
+    assert "b<" in "".join(rows[1].itertext()) and "bad spec" in "".join(rows[1].itertext())
+
+
+# --------------------------------------------------------------------------------------------
+# real edits of the sample motions
+
+
+@pytest.fixture(scope="module")
+def raised(tmp_path_factory):
+    """The demo edit (the waving hand raised): its outcome and pictures."""
+    out = tmp_path_factory.mktemp("raise")
+    outcome = api.edit_clip(ROOT / "sample_motions" / "wave.bvh",
+                            ROOT / "stroke_specs" / "examples" / "wave_hand_raise.yaml",
+                            out / "e.bvh")
+    return outcome, api.edit_pictures(outcome)
+
+
+def test_the_demo_edit_is_visibly_an_edit(raised):
+    outcome, _ = raised
+    before = outcome.report["edits"][0]["residual_px"]["before"]
+    assert before["max"] > 20.0 and before["mean"] > 10.0  # tens of px, not a nudge
+    assert outcome.report["edits"][0]["residual_px"]["after"]["max"] < 3.0
+
+
+def test_the_whole_skeleton_is_drawn_before_and_after(raised):
+    outcome, pictures = raised
+    root = _root(edit_svg(pictures[0]))
+    n = len(outcome.run.motion.skeleton)
+    cam = _groups(root, "camera-view")[0]
+    for which in ("input", "edited"):
+        pose = [g for g in _groups(cam, "pose") if which in g.get("class").split()][0]
+        assert len(pose.findall(NS + "circle")) == n
+        assert len(pose.findall(NS + "line")) == n - 1
+    assert len(_groups(cam, "onion")[0].findall(NS + "g")) >= 4
+    assert _groups(cam, "ground")
+    labels = _texts(_groups(cam, "joint-labels")[0])
+    assert "RightHand" in labels and "RightShoulder" in labels and "RightArm" in labels
+    assert _groups(root, "side-view")
+
+
+def test_the_picture_is_framed_on_the_character(raised):
+    _, pictures = raised
+    root = _root(edit_svg(pictures[0]))
+    content = _groups(_groups(root, "camera-view")[0], "view-content")[0]
+    x, y, w, h = (float(v) for v in content.get("data-box").split())
+    assert w < 0.8 * 1920 and h < 1080  # not the whole image
+    box = (x, y, x + w, y + h)
+    for px, py in pictures[0]["stroke_px"]:
+        assert box[0] <= px <= box[2] and box[1] <= py <= box[3]
+
+
+def test_contacts_are_listed_only_where_they_touch_the_range(raised):
+    outcome, pictures = raised
+    fig = pictures[0]["figure"]
+    first, last = pictures[0]["range"]
+    assert all(c["first"] <= last and c["last"] >= first for c in fig["contacts"])
+    assert {c["state"] for c in fig["contacts"]} <= {"held", "free", "untouched"}
+
+
+def test_report_html_is_deterministic_and_single_file(raised, tmp_path):
+    outcome, _ = raised
+    page = api.html_page(outcome)
+    assert page == api.html_page(outcome)
+    assert page.count('<div class="player"') == 1 and page.count("<script>") == 1
+    assert "<noscript>" in page

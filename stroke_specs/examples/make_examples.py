@@ -40,6 +40,13 @@ EXAMPLES = {
         "deform": [("RightArm", (0, 0, 1), -12.0)],
         "about": "Raise the waving hand's arcs (dynamic space spreads the frames apart)",
     },
+    "wave_hand_raise": {
+        "clip": "wave.bvh", "view": "front",
+        "edit": {"frame": 120, "select": ["RightShoulder", "RightHand"],
+                 "target": {"joint_path": "RightHand"}, "range": [96, 144]},
+        "deform": [("RightArm", (0, 0, 1), -45.0), ("RightForeArm", (0, 0, 1), -20.0)],
+        "about": "Wave with the hand held much higher (the demo: strokes tens of px away)",
+    },
     "wave_local_arc": {
         "clip": "wave.bvh", "view": "front",
         "edit": {"frame": 60, "select": ["RightShoulder", "RightHand"],

@@ -1,0 +1,235 @@
+"""The picture of one solved edit (`edit_svg`): the character before and after at t_c with
+onion skins, the chosen target before (muted) and after (strong) with a dot per frame, the
+stroke over them, the side view, a legend, and plots over the range: the per-frame stroke
+residual, the joint displacement and, for timing brushes, the speed before and after with
+the brushed frames shaded."""
+
+from __future__ import annotations
+
+from .figure import character
+from .plots import PLOT_H, PLOT_W, Plot, Series, plot_svg
+from .space_picture import (
+    MARGIN,
+    candidates,
+    chosen_index,
+    compose,
+    conditioned_stroke,
+    figure_legend,
+    frames_of,
+    head_block,
+    header,
+    is_warped,
+    space_explanation,
+    speed_note,
+    views_block,
+    world_path,
+)
+from .svg import (
+    CHOSEN,
+    DISPLACEMENT,
+    EDITED_POSE,
+    INPUT_POSE,
+    MUTED,
+    PATH_KINDS,
+    STROKE,
+    LabelPlacer,
+    LegendLine,
+    Style,
+    as_dict,
+    as_list,
+    attr,
+    finite,
+    floats,
+    frame_of,
+    frame_ticks,
+    joints_label,
+    num,
+    points,
+    polyline_body,
+    speed_range,
+    stroke_lines,
+    tc_marker,
+)
+
+TIMING_BRUSHES = ("retime", "linearize", "smooth")
+
+
+def residual_caption(edit: dict) -> str:
+    res = as_dict(edit.get("residual_px"))
+
+    def pair(key: str) -> str:
+        part = as_dict(res.get(key))
+        mean, mx = finite(part.get("mean")), finite(part.get("max"))
+        return (f"mean {num(mean) if mean is not None else '-'} / "
+                f"max {num(mx) if mx is not None else '-'} px")
+
+    return f"stroke residual before: {pair('before')}; after: {pair('after')}"
+
+
+def _scene(edit: dict, fig: dict):
+    def scene(st: Style, box) -> list[str]:
+        t_c = frame_of(edit.get("frame"))
+        cands = candidates(edit)
+        chosen = chosen_index(edit)
+        cand = cands[chosen] if chosen is not None else {}
+        kind = str(cand.get("kind", ""))
+        original = points(cand.get("points_px"))
+        edited = points(edit.get("edited_px"))
+        frames = frames_of(cand, edit, len(original))
+        speed = floats(cand.get("speed"), len(original))
+        edited_speed = floats(edit.get("edited_speed"), len(edited))
+        lim = speed_range(speed, edited_speed)
+        placer = LabelPlacer(st)
+        rings = []
+        if kind in PATH_KINDS:  # the t_c label is placed first, the joint labels around it
+            edited_frames = frames if frames is not None and len(edited) == len(original) \
+                else None
+            rings = (tc_marker(original, frames, t_c, box, st, strong=False, label="")
+                     + tc_marker(edited, edited_frames, t_c, box, st, strong=True,
+                                 placer=placer))
+        out = character(fig, "camera", st, box, placer=placer)
+        if is_warped(edit):
+            out += world_path(fig, "world_input", INPUT_POSE, st)
+            out += world_path(fig, "world_edited", EDITED_POSE, st)
+        out.append(f'<g class="original" data-kind="{attr(kind)}" stroke="{MUTED}" '
+                   'opacity="0.8">')
+        out += polyline_body(kind, original, speed, lim, MUTED, st, strong=False)
+        out.append("</g>")
+        out.append(f'<g class="edited" data-kind="{attr(kind)}" stroke="{CHOSEN}">')
+        out += polyline_body(kind, edited, edited_speed, lim, CHOSEN, st, strong=True)
+        out.append("</g>")
+        if kind in PATH_KINDS:
+            out += frame_ticks(original, "#5f738a", st, "original")
+            out += frame_ticks(edited, CHOSEN, st, "edited")
+        # a thin stroke over the edited target: where the edit met it, a red line runs
+        # inside the blue one; where it did not, the two visibly part
+        out += stroke_lines(points(edit.get("stroke_px")), st, width_scale=0.6)
+        out += conditioned_stroke(edit, st)
+        out += brush_layer(edit)
+        return out + rings
+    return scene
+
+
+def brush_layer(edit: dict) -> list[str]:
+    """What the edit's brush adds to its picture (the brushes' `picture_layer` hook)."""
+    name = as_dict(edit.get("brush")).get("kind") or edit.get("brush")
+    if not isinstance(name, str):
+        return []
+    from ..brushes import BRUSHES
+
+    found = BRUSHES.get(name)
+    return list(found.picture_layer(edit)) if found is not None else []
+
+
+def edit_plots(edit: dict) -> list[Plot]:
+    """The plots of an edit: residual and displacement per frame; speed for timing brushes."""
+    per = as_dict(edit.get("per_frame"))
+    frames = [finite(f) for f in as_list(per.get("frames"))]
+    rng = as_list(edit.get("range"))
+    x_range = (float(rng[0]), float(rng[1])) if len(rng) == 2 and all(
+        finite(r) is not None for r in rng) else None
+    t_c = frame_of(edit.get("frame"))
+    resid = floats(per.get("residual_px"), len(frames)) or []
+    disp = floats(per.get("displacement"), len(frames)) or []
+    brush = as_dict(edit.get("brush"))
+    shaded = [f for f in as_list(brush.get("brushed_frames")) if frame_of(f) is not None]
+    shade_label = "shaded: brushed frames" if shaded else ""
+    plots = [Plot("stroke residual (px)", "px", [Series("residual", frames, resid, STROKE)],
+                  t_c, shaded, shade_label, x_range),
+             Plot("max joint displacement (file units)", "file units",
+                  [Series("displacement", frames, disp, DISPLACEMENT)], t_c, shaded,
+                  shade_label, x_range)]
+    if brush.get("kind") in TIMING_BRUSHES:
+        cand = candidates(edit)[chosen_index(edit)] if chosen_index(edit) is not None else {}
+        vframes = frames_of(cand, edit, len(as_list(cand.get("points_px"))))
+        vframes = [float(f) if f is not None else None for f in vframes or []]
+        before = floats(brush.get("speed_before"), len(vframes)) or []
+        after = floats(brush.get("speed_after"), len(vframes)) or []
+        plots.append(Plot(f"speed of {joints_label(cand.get('joints'))} (file units/s)",
+                          "units/s", [Series("before", vframes, before, INPUT_POSE, True),
+                                      Series("after", vframes, after, EDITED_POSE)],
+                          t_c, shaded, shade_label, x_range))
+    return plots
+
+
+def plots_block(plots: list[Plot]) -> tuple[list[str], float]:
+    """Plots two to a row in page pixels, from y = 0."""
+    out: list[str] = []
+    for i, plot in enumerate(plots):
+        x = MARGIN + (i % 2) * (PLOT_W + MARGIN)
+        y = (i // 2) * (PLOT_H + MARGIN)
+        out += plot_svg(plot, x, y)
+    rows = (len(plots) + 1) // 2
+    return out, rows * (PLOT_H + MARGIN)
+
+
+def edit_svg(edit: dict) -> str:
+    """One edit as SVG text: a header (edit, camera, t_c, range, space; what the edit was
+    solved on; the residual before/after), the camera view framed on the character and the
+    stroke with the original target (muted) and the edited one (strong, on top; paths
+    thicker where faster on one speed scale, a dot per frame, t_c ringed), the side view, a
+    legend and the plots (`edit_plots`)."""
+    fig = as_dict(edit.get("figure"))
+    cands = candidates(edit)
+    chosen = chosen_index(edit)
+    cand = cands[chosen] if chosen is not None else {}
+    kind = str(cand.get("kind", ""))
+    original = points(cand.get("points_px"))
+    edited = points(edit.get("edited_px"))
+    focus = [original, edited, points(edit.get("stroke_px"))]
+    if is_warped(edit):
+        cam = as_dict(fig.get("camera"))
+        focus += [points(cam.get("world_input")), points(cam.get("world_edited"))]
+    extra = [residual_caption(edit)]
+    if edit.get("solved_on"):
+        extra.insert(0, f"solved on {edit['solved_on']}")
+    extra.append(space_explanation(edit))
+    head_lines, top = head_block(header(edit, "edit", extra))
+    views = views_block(edit, fig, focus, _scene(edit, fig), top, f"edit-{edit.get('edit', 0)}")
+    joints = f"{kind or '?'} {joints_label(cand.get('joints'))}"
+    speed = floats(cand.get("speed"), len(original))
+    edited_speed = floats(edit.get("edited_speed"), len(edited))
+    legend = [LegendLine(f"original {joints}{speed_note(speed_range(speed))}", swatch=MUTED,
+                         dashed=kind == "relational_line"),
+              LegendLine(f"edited {joints}{speed_note(speed_range(edited_speed))}",
+                         swatch=CHOSEN, bold=True, dashed=kind == "relational_line"),
+              LegendLine("stroke (dot = start, arrow = end)"
+                         + ("; path width ~ joint speed, a dot per frame" if kind in PATH_KINDS
+                            else ""), swatch=STROKE)]
+    if is_warped(edit):
+        legend.append(LegendLine("dashed: the target joint in the world (input grey, edited "
+                                 "blue)", swatch=INPUT_POSE, dashed=True))
+    legend += figure_legend(fig)
+    below, below_h = plots_block(edit_plots(edit))
+    return compose(f"edit {edit.get('edit', '?')}", head_lines, top, views[:2], legend, below,
+                   below_h)
+
+
+def thumbnail_svg(edit: dict, width: float = 240.0, height: float = 160.0,
+                  uid: str = "thumb") -> str:
+    """A small camera view of an edit for a batch index: the character at t_c (input grey,
+    edited blue), the target before and after and the stroke, framed on them. `uid` keeps
+    its clip path's id apart from other thumbnails on the same page."""
+    from .figure import View, camera_box
+    from .space_picture import resolution
+    from .svg import svg_open
+
+    fig = as_dict(edit.get("figure"))
+    cands = candidates(edit)
+    chosen = chosen_index(edit)
+    cand = cands[chosen] if chosen is not None else {}
+    focus = [points(cand.get("points_px")), points(edit.get("edited_px")),
+             points(edit.get("stroke_px"))]
+    w, h = resolution(edit)
+    box = camera_box(fig, focus, 0.12 * h) or (0.0, 0.0, w, h)
+    view = View(box, (0.0, 0.0, width, height), uid)
+    st = view.style
+    out = svg_open(width, height, f"edit {edit.get('edit', '?')}")
+    out += view.open("camera-view", "#e9e9e4")
+    out += character(fig, "camera", st, box, labels=False)
+    kind = str(cand.get("kind", ""))
+    out += polyline_body(kind, points(cand.get("points_px")), None, None, MUTED, st, False)
+    out += polyline_body(kind, points(edit.get("edited_px")), None, None, CHOSEN, st, True)
+    out += stroke_lines(points(edit.get("stroke_px")), st, 0.6)
+    out += ["</g>", "</g>", "</svg>"]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,273 @@
+"""The HTML report of a run (`html_report`) and the index page of a batch (`index_page`).
+
+A report is one self-contained file: styles, pictures (inline SVG), player data and its script
+all inline, nothing fetched, so it can be archived or mailed on its own. Without script it
+still reads: the summary, the still pictures and the figures are plain HTML and SVG.
+"""
+
+from __future__ import annotations
+
+import html as _html
+import math
+
+from .edit_picture import edit_svg
+from .player import PLAYER_JS, player_html
+from .space_picture import (
+    candidates,
+    chosen_index,
+    contact_words,
+    range_label,
+    resolution,
+    space_explanation,
+    space_name,
+)
+from .svg import as_dict, as_list, finite, joints_label, num
+
+CSS = """
+body { font-family: DejaVu Sans, Helvetica, Arial, sans-serif; margin: 24px; color: #1e1e1e;
+       background: #ffffff; font-size: 15px; }
+h1 { font-size: 22px; margin: 0 0 12px 0; }
+h2 { font-size: 18px; margin: 28px 0 8px 0; }
+p.note { margin: 4px 0; }
+table { border-collapse: collapse; margin: 8px 0 16px 0; font-size: 14px; }
+th, td { border: 1px solid #c8c8c8; padding: 4px 8px; text-align: left; vertical-align: top; }
+th { background: #efefef; }
+td.num { text-align: right; font-family: DejaVu Sans Mono, Menlo, Consolas, monospace; }
+tr.fail td { background: #fde3e3; }
+td.fail { color: #c0141c; font-weight: bold; }
+td.pass, td.ok { color: #17742b; font-weight: bold; }
+dl.inputs { display: grid; grid-template-columns: max-content auto; gap: 2px 14px;
+            font-size: 14px; }
+dl.inputs dt { font-weight: bold; }
+dl.inputs dd { margin: 0; font-family: DejaVu Sans Mono, Menlo, Consolas, monospace;
+               word-break: break-all; }
+.figure svg { max-width: 100%; height: auto; border: 1px solid #d0d0d0; }
+.player { margin: 8px 0 16px 0; }
+.player svg { max-width: 100%; height: auto; border: 1px solid #d0d0d0; }
+.controls { display: flex; gap: 14px; align-items: center; font-size: 14px; margin: 6px 0; }
+.controls input.frame { width: 420px; }
+table.figures td:first-child { font-weight: bold; white-space: nowrap; }
+img.thumb { width: 240px; border: 1px solid #d0d0d0; }
+"""
+
+SKIP_FIGURES = ("per_vertex_after", "edited_px", "per_frame")
+
+
+def residual_figures(edit: dict) -> tuple[list[float | None], float | None]:
+    """[before mean, before max, after mean, after max] and the after max (for pass/fail)."""
+    res = as_dict(edit.get("residual_px"))
+    vals: list[float | None] = []
+    for key in ("before", "after"):
+        part = as_dict(res.get(key))
+        vals += [finite(part.get("mean")), finite(part.get("max"))]
+    return vals, vals[3]
+
+
+def esc(value: object) -> str:
+    return _html.escape(str(value), quote=True)
+
+
+def compact(value: object, depth: int = 0) -> str:
+    """A short readable text for a figure of any JSON shape (floats with two decimals, long
+    numeric lists summarised)."""
+    if isinstance(value, bool) or value is None:
+        return str(value).lower() if value is not None else "-"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return num(value) if math.isfinite(value) else str(value)
+    if isinstance(value, dict):
+        if not value:
+            return "-"
+        inner = ", ".join(f"{k}: {compact(v, depth + 1)}" for k, v in value.items()
+                          if k not in SKIP_FIGURES)
+        return f"{{{inner}}}" if depth else inner
+    if isinstance(value, (list, tuple)):
+        if not value:
+            return "none"
+        nums = [finite(v) for v in value if not isinstance(v, bool)]
+        if len(value) > 8 and all(v is not None for v in nums) and len(nums) == len(value):
+            return f"{len(value)} values, {num(min(nums))}..{num(max(nums))}"  # type: ignore[type-var]
+        items = [compact(v, depth + 1) for v in value[:8]]
+        more = f", ... ({len(value)} in all)" if len(value) > 8 else ""
+        flat = all(not isinstance(v, (dict, list, tuple)) for v in value)
+        joined = (", " if flat else "; ").join(items) + more
+        return joined if depth == 0 else f"[{joined}]"
+    return str(value)
+
+
+def target_text(edit: dict) -> str:
+    target = as_dict(edit.get("target"))
+    return f"{target.get('kind', '?')} {joints_label(target.get('joints'))}"
+
+
+def _head(title: str) -> list[str]:
+    return ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8"/>',
+            f"<title>{esc(title)}</title>", f"<style>{CSS}</style>", "</head>", "<body>",
+            f"<h1>{esc(title)}</h1>"]
+
+
+def _summary(edits: list[dict], pictures: list[dict],
+             threshold: float) -> tuple[list[str], int]:
+    n_fail = 0
+    table = ['<table class="summary">', "<thead><tr><th>edit</th><th>target</th>"
+             "<th>range</th><th>space</th><th>solved on</th><th>before mean px</th>"
+             "<th>before max px</th><th>after mean px</th><th>after max px</th>"
+             "<th>solver</th><th>result</th></tr></thead>", "<tbody>"]
+    for i, edit in enumerate(edits):
+        vals, after_max = residual_figures(edit)
+        ok = after_max is not None and after_max <= threshold
+        n_fail += 0 if ok else 1
+        solver = as_dict(edit.get("solver"))
+        rng = edit.get("range")
+        rng_text = (f"{rng[0]}-{rng[1]}" if isinstance(rng, (list, tuple)) and len(rng) == 2
+                    else "?")
+        cells = "".join(f'<td class="num">{num(v) if v is not None else "-"}</td>'
+                        for v in vals)
+        verdict = "pass" if ok else "fail"
+        table.append(f'<tr class="{verdict}"><td><a href="#edit-{i}">'
+                     f'{esc(edit.get("edit", i))}</a></td><td>{esc(target_text(edit))}</td>'
+                     f"<td>{esc(rng_text)}</td><td>{esc(space_name(edit))}</td>"
+                     f"<td>{esc(_solved_on(pictures, i))}</td>{cells}"
+                     f"<td>{esc(solver.get('status', '?'))}</td>"
+                     f'<td class="{verdict}">{verdict.upper()}</td></tr>')
+    return table + ["</tbody>", "</table>"], n_fail
+
+
+def _solved_on(pictures: list[dict], i: int) -> str:
+    picture = pictures[i] if i < len(pictures) else {}
+    default = "the input clip" if i == 0 else f"the result of edit {i - 1}"
+    return str(picture.get("solved_on", default))
+
+
+def _contacts_table(fig: dict) -> list[str]:
+    kept = [as_dict(c) for c in as_list(fig.get("contacts"))]
+    if not fig:
+        return []
+    if not kept:
+        return ['<p class="note">No foot contact overlaps this edit\'s range.</p>']
+    out = ['<table class="contacts"><thead><tr><th>contact joint</th><th>frames</th>'
+           "<th>during the edit</th></tr></thead><tbody>"]
+    for c in kept:
+        held = bool(c.get("held"))
+        out.append(f"<tr><td>{esc(c.get('joint'))}</td><td>{esc(c.get('first'))}-"
+                   f"{esc(c.get('last'))}</td><td class=\"{'ok' if held else ''}\">"
+                   f"{esc(contact_words(c))}</td></tr>")
+    return out + ["</tbody></table>"]
+
+
+def _edit_player(picture: dict, i: int) -> str:
+    fig = as_dict(picture.get("figure"))
+    if not fig:
+        return ""
+    cands = candidates(picture)
+    chosen = chosen_index(picture)
+    cand = cands[chosen] if chosen is not None else {}
+    return player_html(fig, f"edit-{i}", picture.get("stroke_px"), cand.get("points_px"),
+                       picture.get("edited_px"), resolution(picture),
+                       f"Edit {picture.get('edit', i)} played back: input (grey) and edited "
+                       "(blue) poses; stroke in red, target path before (grey-blue) and after "
+                       "(blue)")
+
+
+def html_report(report: dict, pictures: list[dict], result: dict | None = None) -> str:
+    """One self-contained HTML page for a run: inputs with their sha256, a summary table
+    (one row per edit: target, range, space, what it was solved on, residuals, solver status,
+    pass/fail against `max_residual_px`), for several edits the final result against the
+    input played back, then per edit what it was solved on, its space explained, the contacts
+    that touch its range, a player, its still picture and a table of its figures.
+
+    `pictures[i]` is the dict `edit_svg` draws for `report["edits"][i]` (with its `figure`
+    when the character is known); `result` the figure of the whole run (input vs final).
+    """
+    threshold = finite(report.get("max_residual_px"))
+    threshold = 3.0 if threshold is None else threshold
+    tool = as_dict(report.get("tool"))
+    inputs = as_dict(report.get("inputs"))
+    edits = [e for e in as_list(report.get("edits")) if isinstance(e, dict)]
+    clip = inputs.get("clip")
+    out = _head(f"SketchiMo edit report{': ' + str(clip) if clip else ''}")
+    out.append('<dl class="inputs">')
+    rows = [("tool version", tool.get("version")), ("clip", clip),
+            ("clip sha256", inputs.get("clip_sha256")), ("spec", inputs.get("spec")),
+            ("spec sha256", inputs.get("spec_sha256")),
+            ("max residual", f"{num(threshold)} px")]
+    for key, value in rows:
+        if value is not None and value != "":
+            out.append(f"<dt>{esc(key)}</dt><dd>{esc(value)}</dd>")
+    out.append("</dl>")
+    table, n_fail = _summary(edits, pictures, threshold)
+    out.append(f"<p>{len(edits)} edit{'s' if len(edits) != 1 else ''}, {n_fail} failing "
+               f"(after max residual above {num(threshold)} px).</p>")
+    out += table
+    players = []
+    if result and len(edits) > 1:
+        out.append('<section id="result"><h2>Result: the final clip against the input</h2>')
+        out.append('<p class="note">The edits were applied in order, each solved on the '
+                   "result of the one before: "
+                   + "; ".join(f"edit {e.get('edit', k)} on {_solved_on(pictures, k)}"
+                               for k, e in enumerate(edits)) + ".</p>")
+        player = player_html(result, "result", title="The whole run played back: input clip "
+                             "(grey) and final result (blue)")
+        players.append(player)
+        out += [player, "</section>"]
+    for i in range(max(len(edits), len(pictures))):
+        edit = edits[i] if i < len(edits) else {}
+        picture = pictures[i] if i < len(pictures) else {}
+        index = edit.get("edit", i)
+        out.append(f'<section id="edit-{i}">')
+        out.append(f"<h2>Edit {esc(index)}: {esc(target_text(edit))}, "
+                   f"{esc(range_label(edit))}</h2>")
+        out.append(f'<p class="note"><b>Solved on</b> '
+                   f"{esc(_solved_on(pictures, i))}"
+                   f". <b>{esc(space_name(picture or edit))}</b>: "
+                   f"{esc(space_explanation(picture or edit))}</p>")
+        out += _contacts_table(as_dict(picture.get("figure")))
+        player = _edit_player(picture, i) if picture else ""
+        players.append(player)
+        out.append(player)
+        svg = edit_svg(picture) if picture else ""
+        out.append(f'<div class="figure">{svg.strip()}</div>' if svg else "<p>no figure</p>")
+        if edit:
+            out.append('<table class="figures"><tbody>')
+            for key, value in edit.items():
+                if key not in SKIP_FIGURES:
+                    out.append(f"<tr><td>{esc(key)}</td><td>{esc(compact(value))}</td></tr>")
+            out.append("</tbody></table>")
+        out.append("</section>")
+    if any(players):
+        out.append(f"<script>{PLAYER_JS}</script>")
+    out += ["</body>", "</html>"]
+    return "\n".join(out) + "\n"
+
+
+def index_page(rows: list[dict], title: str = "SketchiMo batch") -> str:
+    """The index of a batch: one row per job with a thumbnail (inline SVG of its first edit,
+    or none), status, the largest residual before/after, time and a link to its report.
+
+    Each row is a dict: name, status, report (relative link or None), thumbnail (SVG text or
+    ""), residual_before, residual_after (px or None), seconds (or None), error."""
+    out = _head(title)
+    ok = sum(1 for r in rows if r.get("status") == "ok")
+    out.append(f"<p>{len(rows)} job{'s' if len(rows) != 1 else ''}, {ok} ok, "
+               f"{len(rows) - ok} not ok.</p>")
+    out.append('<table class="jobs"><thead><tr><th>job</th><th>picture</th><th>status</th>'
+               "<th>max residual before px</th><th>max residual after px</th>"
+               "<th>time s</th><th>report</th></tr></thead><tbody>")
+    for r in rows:
+        status = str(r.get("status", "?"))
+        cls = "pass" if status == "ok" else "fail"
+        thumb = r.get("thumbnail") or ""
+        link = r.get("report")
+        cells = [f"<td>{esc(r.get('name', '?'))}</td>",
+                 f'<td class="thumb">{thumb if thumb else "-"}</td>',
+                 f'<td class="{cls}">{esc(status)}'
+                 + (f"<br/>{esc(r['error'])}" if r.get("error") else "") + "</td>"]
+        for key in ("residual_before", "residual_after", "seconds"):
+            v = finite(r.get(key))
+            cells.append(f'<td class="num">{num(v) if v is not None else "-"}</td>')
+        cells.append(f'<td><a class="report" href="{esc(link)}">{esc(link)}</a></td>' if link
+                     else "<td>-</td>")
+        out.append(f'<tr class="{"" if status == "ok" else "fail"}">{"".join(cells)}</tr>')
+    out += ["</tbody></table>", "</body>", "</html>"]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,512 @@
+"""SVG primitives shared by the report's pictures: number formatting, colours, sizes, joint
+paths and lines, the stroke, the t_c ring, legends and label placement.
+
+Everything returns SVG text lines and is deterministic: numbers are printed with fixed
+decimals and never in exponent notation. Input points come from JSON-like dicts, so malformed
+or non-finite entries are tolerated (they break a polyline instead of failing the picture).
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from xml.sax.saxutils import escape
+
+SVG_NS = "http://www.w3.org/2000/svg"
+
+# Colours: the chosen/edited target is strong blue, the input a muted grey-blue, the stroke
+# red (the paper's sketch colour); they also differ in lightness and width, so they stay
+# apart for common colour blindness.
+BACKGROUND = "#f6f6f3"
+FRAME = "#7d7d7d"
+BRUSHED = "#f0a020"   # the brushed part of a path (timing and smoothing brushes)
+CHOSEN = "#1450a8"
+MUTED = "#93a4b8"
+MUTED_RING = "#5f738a"
+STROKE = "#d62728"
+CONDITIONED = "#8c2d9c"  # the conditioned stroke, when the report carries one
+DISPLACEMENT = "#1450a8"
+INPUT_POSE = "#8a8a8a"
+EDITED_POSE = "#1450a8"
+GROUND = "#6b5a3a"
+HELD = "#17742b"
+TEXT = "#1e1e1e"
+
+SANS = "DejaVu Sans, Helvetica, Arial, sans-serif"
+MONO = "DejaVu Sans Mono, Menlo, Consolas, monospace"
+MONO_ADVANCE = 0.61  # width of one monospace character per font size (legend box estimate)
+SANS_ADVANCE = 0.58  # average width of a sans-serif character per font size
+
+PATH_KINDS = ("joint_path", "average_path")
+
+Point = tuple[float, float]
+Box = tuple[float, float, float, float]  # x0, y0, width, height
+
+
+# --------------------------------------------------------------------------------------------
+# formatting
+
+
+def num(value: float, decimals: int = 2) -> str:
+    """A number with fixed decimals, never in exponent notation and never '-0.00'."""
+    text = f"{float(value):.{decimals}f}"
+    if text.startswith("-") and float(text) == 0.0:
+        text = text[1:]
+    return text
+
+
+def dim(value: float) -> str:
+    """An image dimension: an integer when it is one, else two decimals."""
+    v = float(value)
+    return str(int(v)) if v.is_integer() else num(v)
+
+
+def attr(text: object) -> str:
+    """Text made safe inside a double-quoted XML attribute."""
+    return escape(str(text), {'"': "&quot;"})
+
+
+def text(value: object) -> str:
+    """Text made safe as XML character data."""
+    return escape(str(value))
+
+
+def finite(value: object) -> float | None:
+    """A finite float, or None for anything else (None, NaN, inf, strings)."""
+    if isinstance(value, bool):
+        return None
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def points(raw: object) -> list[Point | None]:
+    """Pixel points from a JSON list of [x, y]; malformed or non-finite entries become None so
+    vertex indices still line up with per-vertex lists (frames, speed)."""
+    out: list[Point | None] = []
+    for item in raw if isinstance(raw, (list, tuple)) else []:
+        if isinstance(item, (list, tuple)) and len(item) >= 2:
+            x, y = finite(item[0]), finite(item[1])
+            out.append((x, y) if x is not None and y is not None else None)
+        else:
+            out.append(None)
+    return out
+
+
+def runs(pts: Sequence[Point | None]) -> list[list[Point]]:
+    """Consecutive runs of valid points (a polyline is broken where a point is missing)."""
+    out: list[list[Point]] = [[]]
+    for p in pts:
+        if p is None:
+            if out[-1]:
+                out.append([])
+        else:
+            out[-1].append(p)
+    return [r for r in out if r]
+
+
+def pts_attr(pts: Iterable[Point]) -> str:
+    """The `points` attribute of a polyline/polygon."""
+    return " ".join(f"{num(x)},{num(y)}" for x, y in pts)
+
+
+def floats(raw: object, length: int) -> list[float | None] | None:
+    """A per-vertex list of numbers of exactly `length` entries, or None when absent or of
+    the wrong length (then it cannot be matched to the vertices)."""
+    if not isinstance(raw, (list, tuple)) or len(raw) != length:
+        return None
+    return [finite(v) for v in raw]
+
+
+def joints_label(joints: object) -> str:
+    """Joint names of a candidate as one short label."""
+    if isinstance(joints, (list, tuple)):
+        return ",".join(str(j) for j in joints) or "-"
+    return str(joints) if joints is not None else "-"
+
+
+def clip_text(value: str, max_chars: int) -> str:
+    """Text cut to max_chars with an ellipsis."""
+    if max_chars < 2 or len(value) <= max_chars:
+        return value
+    return value[: max_chars - 1] + "\u2026"
+
+
+def as_dict(value: object) -> dict:
+    return value if isinstance(value, dict) else {}
+
+
+def as_list(value: object) -> list:
+    return value if isinstance(value, list) else []
+
+
+def frame_of(value: object) -> int | None:
+    return value if isinstance(value, int) and not isinstance(value, bool) else None
+
+
+# --------------------------------------------------------------------------------------------
+# sizes
+
+
+@dataclass(frozen=True)
+class Style:
+    """Sizes on the page, in display pixels. `zoom` is the magnification of the coordinates
+    a drawing is placed under (a camera view scaled onto the page): every size is divided by
+    it, so lines, dots and labels come out at their page size whatever the magnification.
+    Text is never under 12 px on the page."""
+
+    zoom: float = 1.0
+
+    def px(self, value: float) -> float:
+        """A size in page pixels as a size in the drawing's coordinates."""
+        return value / self.zoom
+
+    @property
+    def font(self) -> float:
+        return self.px(15.0)
+
+    @property
+    def small(self) -> float:
+        return self.px(12.5)
+
+    @property
+    def line(self) -> float:
+        return self.px(2.4)
+
+    @property
+    def speed_min(self) -> float:
+        return self.px(1.5)
+
+    @property
+    def speed_max(self) -> float:
+        return self.px(7.0)
+
+    @property
+    def dot(self) -> float:
+        return self.px(3.6)
+
+    @property
+    def ring(self) -> float:
+        return self.px(10.0)
+
+
+PAGE = Style()
+
+
+def svg_open(width: float, height: float, title: str) -> list[str]:
+    """The root element of a `width` x `height` canvas (page pixels)."""
+    return [
+        f'<svg xmlns="{SVG_NS}" width="{dim(width)}" height="{dim(height)}" '
+        f'viewBox="0 0 {dim(width)} {dim(height)}" font-family="{SANS}">',
+        f"<title>{text(title)}</title>",
+    ]
+
+
+# --------------------------------------------------------------------------------------------
+# targets and strokes
+
+
+def _segment_widths(speed: Sequence[float | None], lo: float, hi: float,
+                    st: Style) -> list[float]:
+    """Stroke width of each segment from the mean speed of its two vertices, mapped linearly
+    from [lo, hi] to [speed_min, speed_max] (the middle width when all speeds are equal)."""
+    widths = []
+    for a, b in zip(speed[:-1], speed[1:]):
+        vals = [v for v in (a, b) if v is not None]
+        if not vals:
+            widths.append((st.speed_min + st.speed_max) / 2)
+            continue
+        s = sum(vals) / len(vals)
+        f = 0.5 if hi - lo <= 1e-12 else min(max((s - lo) / (hi - lo), 0.0), 1.0)
+        widths.append(st.speed_min + f * (st.speed_max - st.speed_min))
+    return widths
+
+
+def speed_range(*speeds: Sequence[float | None] | None) -> tuple[float, float] | None:
+    vals = [v for sp in speeds if sp for v in sp if v is not None]
+    return (min(vals), max(vals)) if vals else None
+
+
+def polyline_body(kind: str, pts: list[Point | None], speed: list[float | None] | None,
+                  speed_lim: tuple[float, float] | None, colour: str, st: Style,
+                  strong: bool) -> list[str]:
+    """The lines of one target: per-segment lines with speed widths for paths that have a
+    speed, dashed polylines for relational lines, polylines with joint dots for body lines.
+    Elements are opaque; a fade is the enclosing group's `opacity`."""
+    out: list[str] = []
+    if strong:  # a white halo under the strong target separates it from what lies beneath
+        halo = (st.speed_max if kind in PATH_KINDS and speed else st.line) + st.px(5.0)
+        for run in runs(pts):
+            if len(run) >= 2:
+                out.append(f'<polyline class="halo" points="{pts_attr(run)}" fill="none" '
+                           f'stroke="#ffffff" stroke-opacity="0.85" '
+                           f'stroke-width="{num(halo)}" stroke-linecap="round" '
+                           f'stroke-linejoin="round"/>')
+    if kind in PATH_KINDS and speed is not None and speed_lim is not None:
+        widths = _segment_widths(speed, speed_lim[0], speed_lim[1], st)
+        for i, w in enumerate(widths):
+            a, b = pts[i], pts[i + 1]
+            if a is None or b is None:
+                continue
+            out.append(f'<line class="seg" x1="{num(a[0])}" y1="{num(a[1])}" '
+                       f'x2="{num(b[0])}" y2="{num(b[1])}" stroke="{colour}" '
+                       f'stroke-width="{num(w)}" stroke-linecap="round"/>')
+        return out
+    dash = ""
+    if kind == "relational_line":
+        dash = f' stroke-dasharray="{num(4 * st.line)},{num(2.5 * st.line)}"'
+    width = st.line * (1.3 if strong else 1.0)
+    if kind in PATH_KINDS:
+        width = (st.speed_min + st.speed_max) / 2
+    for run in runs(pts):
+        if len(run) >= 2:
+            out.append(f'<polyline class="line" points="{pts_attr(run)}" fill="none" '
+                       f'stroke="{colour}" stroke-width="{num(width)}" stroke-linecap="round" '
+                       f'stroke-linejoin="round"{dash}/>')
+    if kind in ("body_line", "relational_line"):
+        r = st.dot * (1.2 if strong else 1.0)
+        for p in pts:
+            if p is not None:
+                out.append(f'<circle class="joint" cx="{num(p[0])}" cy="{num(p[1])}" '
+                           f'r="{num(r)}" fill="{colour}" stroke="#ffffff" '
+                           f'stroke-width="{num(st.px(1.0))}"/>')
+    elif len([p for p in pts if p is not None]) == 1:  # a one-vertex path: a dot
+        p = next(p for p in pts if p is not None)
+        out.append(f'<circle class="joint" cx="{num(p[0])}" cy="{num(p[1])}" '
+                   f'r="{num(st.dot)}" fill="{colour}"/>')
+    return out
+
+
+def frame_ticks(pts: list[Point | None], colour: str, st: Style, cls: str) -> list[str]:
+    """A small dot at every frame's vertex of a path: their spacing shows the speed."""
+    out = [f'<g class="frame-ticks {cls}" fill="{colour}" stroke="#ffffff" '
+           f'stroke-width="{num(st.px(0.8))}">']
+    out += [f'<circle cx="{num(p[0])}" cy="{num(p[1])}" r="{num(st.px(2.6))}"/>'
+            for p in pts if p is not None]
+    out.append("</g>")
+    return out if len(out) > 2 else []
+
+
+def tc_marker(pts: list[Point | None], frames: list[int | None] | None, t_c: int | None,
+              bounds: Box, st: Style, strong: bool, label: str | None = None,
+              placer: LabelPlacer | None = None) -> list[str]:
+    """A ring at the vertex whose frame is t_c and a label beside it (flipped inside
+    `bounds`, x0, y0, w, h, or where `placer` finds room); `label` None means "t_c = N",
+    "" means no label."""
+    if t_c is None or frames is None:
+        return []
+    idx = next((i for i, f in enumerate(frames) if f == t_c and pts[i] is not None), None)
+    if idx is None:
+        return []
+    x, y = pts[idx]  # type: ignore[misc]
+    r = st.ring * (1.0 if strong else 0.8)
+    colour = TEXT if strong else MUTED_RING
+    lw = st.px(2.5 if strong else 1.8)
+    out = [f'<g class="tc" data-frame="{t_c}" data-vertex="{idx}">',
+           f'<circle cx="{num(x)}" cy="{num(y)}" r="{num(r)}" fill="none" stroke="#ffffff" '
+           f'stroke-width="{num(lw + st.px(3))}"/>',
+           f'<circle cx="{num(x)}" cy="{num(y)}" r="{num(r)}" fill="none" stroke="{colour}" '
+           f'stroke-width="{num(lw)}"/>']
+    words = f"t_c = {t_c}" if label is None else label
+    if words:
+        font = st.font if strong else st.small
+        gap = r + st.px(3.0)
+        anchor, tx = "start", x + gap
+        if tx + len(words) * SANS_ADVANCE * font > bounds[0] + bounds[2]:
+            anchor, tx = "end", x - gap
+        ty = y - gap
+        if ty - font < bounds[1]:
+            ty = y + gap + font
+        spot = placer.place(x, y, words, font, gap) if placer else (tx, ty, anchor)
+        if spot is not None:
+            out.append(halo_text(spot[0], spot[1], words, font, colour, st, spot[2],
+                                 bold=strong))
+    out.append("</g>")
+    return out
+
+
+def halo_text(x: float, y: float, words: str, size: float, colour: str, st: Style,
+              anchor: str = "start", bold: bool = False, cls: str = "label") -> str:
+    """Text with a white outline so it stays readable over lines."""
+    weight = ' font-weight="bold"' if bold else ""
+    return (f'<text class="{cls}" x="{num(x)}" y="{num(y)}" font-size="{num(size)}"{weight} '
+            f'text-anchor="{anchor}" fill="{colour}" stroke="#ffffff" '
+            f'stroke-width="{num(st.px(3.5))}" paint-order="stroke" stroke-linejoin="round">'
+            f"{text(words)}</text>")
+
+
+def stroke_lines(pts: list[Point | None], st: Style, width_scale: float = 1.0,
+                 colour: str = STROKE, cls: str = "stroke") -> list[str]:
+    """A stroke: a polyline with a dot at its start and an arrowhead at its end, so its
+    direction is visible."""
+    valid = [p for p in pts if p is not None]
+    lw = st.px(3.0) * width_scale
+    out = [f'<g class="{cls}" stroke="{colour}" fill="none">']
+    for run in runs(pts):
+        if len(run) >= 2:
+            out.append(f'<polyline points="{pts_attr(run)}" stroke-width="{num(lw)}" '
+                       f'stroke-linecap="round" stroke-linejoin="round"/>')
+    if valid:
+        sx, sy = valid[0]
+        out.append(f'<circle class="start" cx="{num(sx)}" cy="{num(sy)}" '
+                   f'r="{num(st.px(5.5))}" fill="{colour}" stroke="#ffffff" '
+                   f'stroke-width="{num(st.px(1.2))}"/>')
+    if len(valid) >= 2:
+        tip = valid[-1]
+        base = next((p for p in reversed(valid[:-1])
+                     if math.hypot(p[0] - tip[0], p[1] - tip[1]) > 1e-6), None)
+        if base is not None:
+            dx, dy = tip[0] - base[0], tip[1] - base[1]
+            norm = math.hypot(dx, dy)
+            ux, uy = dx / norm, dy / norm
+            size = st.px(13.0)
+            bx, by = tip[0] - ux * size, tip[1] - uy * size
+            left = (bx - uy * size * 0.5, by + ux * size * 0.5)
+            right = (bx + uy * size * 0.5, by - ux * size * 0.5)
+            out.append(f'<polygon class="arrow" points="{pts_attr([tip, left, right])}" '
+                       f'fill="{colour}" stroke="none"/>')
+    out.append("</g>")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# legends and labels
+
+
+@dataclass
+class LegendLine:
+    """One legend row: text, and optionally a swatch in a colour (dashed for relational)."""
+
+    text: str
+    swatch: str | None = None
+    bold: bool = False
+    dashed: bool = False
+    colour: str = TEXT
+    dot: bool = False
+
+
+def legend_rows(lines: list[LegendLine], x0: float, y0: float, width: float,
+                st: Style = PAGE) -> tuple[list[str], float]:
+    """A legend block at (x0, y0) at most `width` wide: rows wrapped to fit, a swatch per
+    row. Returns its lines and its height."""
+    font = st.small
+    swatch_w = 2.4 * font
+    max_chars = max(12, int((width - swatch_w) / (MONO_ADVANCE * font)))
+    rows: list[LegendLine] = []
+    for ln in lines:  # long rows wrap onto indented continuation rows without a swatch
+        pieces = textwrap.wrap(ln.text, max_chars, subsequent_indent="  ",
+                               break_on_hyphens=False) or [""]
+        for k, piece in enumerate(pieces[:4]):
+            rows.append(LegendLine(clip_text(piece, max_chars), ln.swatch if k == 0 else None,
+                                   ln.bold, ln.dashed, ln.colour, ln.dot and k == 0))
+    line_h = 1.4 * font
+    out = [f'<g class="legend" font-family="{MONO}" font-size="{num(font)}">']
+    for i, ln in enumerate(rows):
+        base = y0 + font + i * line_h
+        sy = base - 0.33 * font
+        if ln.swatch:
+            dash = (f' stroke-dasharray="{num(0.35 * font)},{num(0.25 * font)}"'
+                    if ln.dashed else "")
+            out.append(f'<line x1="{num(x0)}" y1="{num(sy)}" '
+                       f'x2="{num(x0 + swatch_w * 0.75)}" y2="{num(sy)}" '
+                       f'stroke="{ln.swatch}" stroke-width="{num(0.3 * font)}" '
+                       f'stroke-linecap="round"{dash}/>')
+            if ln.dot:
+                out.append(f'<circle cx="{num(x0 + swatch_w * 0.375)}" cy="{num(sy)}" '
+                           f'r="{num(0.3 * font)}" fill="{ln.swatch}"/>')
+        weight = ' font-weight="bold"' if ln.bold else ""
+        out.append(f'<text x="{num(x0 + swatch_w)}" y="{num(base)}" '
+                   f'fill="{ln.colour}"{weight}>{text(ln.text)}</text>')
+    out.append("</g>")
+    return out, line_h * len(rows)
+
+
+class LabelPlacer:
+    """Places short labels next to anchor points without overlapping each other: each label
+    tries eight spots around its anchor, then rings further out, and takes the first free
+    one (or is dropped)."""
+
+    def __init__(self, st: Style):
+        self.st = st
+        self.taken: list[Box] = []
+
+    def place(self, x: float, y: float, words: str, size: float,
+              gap: float | None = None) -> tuple[float, float, str] | None:
+        """The text position and anchor of a free spot near (x, y), or None."""
+        w = len(words) * SANS_ADVANCE * size
+        h = size
+        gap = self.st.px(6.0) if gap is None else gap
+        spots = []
+        for k in (1.0, 2.5, 4.5):  # rings of spots, further out when the near ones are taken
+            g = gap * k
+            spots += [(x + g, y - g, "start"), (x + g, y + g + h, "start"),
+                      (x - g, y - g, "end"), (x - g, y + g + h, "end"),
+                      (x, y - g - gap, "middle"), (x, y + g + gap + h, "middle"),
+                      (x + g + 1.5 * gap, y + h / 2, "start"),
+                      (x - g - 1.5 * gap, y + h / 2, "end")]
+        for tx, ty, anchor in spots:
+            left = tx - (w if anchor == "end" else w / 2 if anchor == "middle" else 0.0)
+            box = (left, ty - h, w, h * 1.15)
+            if not any(_overlap(box, other) for other in self.taken):
+                self.taken.append(box)
+                return tx, ty, anchor
+        return None
+
+
+def _overlap(a: Box, b: Box) -> bool:
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+
+# --------------------------------------------------------------------------------------------
+# axes
+
+
+def nice_step(span: float, count: int) -> float:
+    """A 1/2/2.5/5 x 10^k step giving about `count` intervals over `span`."""
+    raw = span / max(count, 1)
+    if raw <= 0 or not math.isfinite(raw):
+        return 1.0
+    mag = 10.0 ** math.floor(math.log10(raw))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if m * mag >= raw * (1 - 1e-9):
+            return m * mag
+    return 10.0 * mag
+
+
+def tick_text(value: float, step: float) -> str:
+    """A tick label with just the decimals its step needs (0.0025 steps print 4), so ticks
+    of a small range never all read the same."""
+    decimals = 0
+    while decimals < 8 and abs(step * 10 ** decimals - round(step * 10 ** decimals)) > 1e-6:
+        decimals += 1
+    return num(value, decimals)
+
+
+def fit_box(boxes: Iterable[Box | None], pad: float, min_side: float) -> Box | None:
+    """The union of boxes, padded by `pad` of its longer side, at least `min_side` wide and
+    high (centred)."""
+    real = [b for b in boxes if b is not None]
+    if not real:
+        return None
+    x0 = min(b[0] for b in real)
+    y0 = min(b[1] for b in real)
+    x1 = max(b[0] + b[2] for b in real)
+    y1 = max(b[1] + b[3] for b in real)
+    p = pad * max(x1 - x0, y1 - y0)
+    w, h = max(x1 - x0 + 2 * p, min_side), max(y1 - y0 + 2 * p, min_side)
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    return cx - w / 2, cy - h / 2, w, h
+
+
+def bounds_of(pts: Iterable[Point | None]) -> Box | None:
+    """The bounding box of the valid points, or None."""
+    real = [p for p in pts if p is not None]
+    if not real:
+        return None
+    xs = [p[0] for p in real]
+    ys = [p[1] for p in real]
+    return min(xs), min(ys), max(xs) - min(xs), max(ys) - min(ys)
