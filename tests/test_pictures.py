@@ -390,3 +390,20 @@ def test_report_html_is_deterministic_and_single_file(raised, tmp_path):
     assert page == api.html_page(outcome)
     assert page.count('<div class="player"') == 1 and page.count("<script>") == 1
     assert "<noscript>" in page
+
+
+@pytest.mark.parametrize("spec", sorted(p.name for p in (ROOT / "stroke_specs" / "examples")
+                                        .glob("*.yaml")))
+def test_every_example_gets_a_report_with_its_character(spec):
+    text = (ROOT / "stroke_specs" / "examples" / spec).read_text()
+    clip = re.search(r"Clip: sample_motions/(\w+\.bvh)", text)
+    if clip is None:
+        pytest.skip(f"{spec} names no sample clip")
+    outcome = api.edit_clip(ROOT / "sample_motions" / clip.group(1),
+                            ROOT / "stroke_specs" / "examples" / spec)
+    page = api.html_page(outcome)
+    root = ET.fromstring(page.split("\n", 1)[1])
+    assert root.tag == "html"
+    n_edits = len(outcome.report["edits"])
+    assert page.count('<div class="player"') == n_edits + (1 if n_edits > 1 else 0)
+    assert page.count('class="pose edited"') >= 2 * n_edits

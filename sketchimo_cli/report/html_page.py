@@ -236,7 +236,8 @@ def html_report(report: dict, pictures: list[dict], result: dict | None = None) 
             out.append("</tbody></table>")
         out.append("</section>")
     if any(players):
-        out.append(f"<script>{PLAYER_JS}</script>")
+        # CDATA in comments: plain script to HTML, and the page still parses as XML
+        out.append(f"<script>//<![CDATA[{PLAYER_JS}//]]></script>")
     out += ["</body>", "</html>"]
     return "\n".join(out) + "\n"
 

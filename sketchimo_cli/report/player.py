@@ -187,10 +187,11 @@ def player_html(fig: dict, uid: str, stroke: list | None = None,
     payload = json.dumps(data, sort_keys=True, separators=(",", ":")).replace("</", "<\\/")
     rng = as_list(fig.get("range"))
     t_c = frame_of(fig.get("t_c")) or frames[0]
-    speed = "".join(f'<option value="{v}"{" selected" if v == "1" else ""}>{v}x</option>'
+    chosen = ' selected="selected"'
+    speed = "".join(f'<option value="{v}"{chosen if v == "1" else ""}>{v}x</option>'
                     for v in ("0.25", "0.5", "1", "2"))
     return "\n".join([
-        f'<div class="player" id="player-{attr(uid)}" hidden>',
+        f'<div class="player" id="player-{attr(uid)}" hidden="hidden">',
         f'<div class="player-title">{text(title)}</div>' if title else "",
         *svg,
         '<div class="controls">',
@@ -199,10 +200,10 @@ def player_html(fig: dict, uid: str, stroke: list | None = None,
         f'value="{t_c}" aria-label="frame"/>',
         f'<span class="frame-label">frame {t_c}</span>',
         f'<label>speed <select class="speed">{speed}</select></label>',
-        '<label><input type="checkbox" class="loop" checked/> loop</label>',
+        '<label><input type="checkbox" class="loop" checked="checked"/> loop</label>',
         '<span class="key"><span style="color:#8a8a8a">&#9632; input</span> '
         '<span style="color:#1450a8">&#9632; edited</span>'
-        + (f" &middot; range {rng[0]}-{rng[1]}, margin outside" if len(rng) == 2 else "")
+        + (f" &#183; range {rng[0]}-{rng[1]}, margin outside" if len(rng) == 2 else "")
         + "</span>",
         "</div>",
         f'<script type="application/json" class="player-data">{payload}</script>',
