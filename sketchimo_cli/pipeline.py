@@ -79,6 +79,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
                     current, edit, spec.cameras[edit.camera], spec.settings, profile,
                     edit_contacts, fk, pins)[1]
             elif edit.brush.kind == "retime" and not edit.brush.keep_length:
+                check_stretch(spec, edit, plan)
                 result = run_stretch(current, plan, edit_contacts, fk)
                 if pins:
                     result.warnings.append(f"{edit.path}: pins do not act on a time stretch "
@@ -99,6 +100,20 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
             progress(i + 1, len(edits))
     return RunResult(current, plans, reports, profile, contacts, warnings, timings,
                      motion.num_frames, received)
+
+
+MAX_STRETCH = 100  # a time stretch makes a range at most this many times longer
+
+
+def check_stretch(spec: Spec, edit: EditSpec, plan: EditPlan) -> None:
+    """A SpecError for a time stretch that would make its range absurdly long."""
+    n = plan.frame_range[1] - plan.frame_range[0] + 1
+    grown = float(np.where(plan.brushed, 1.0 / edit.brush.weight, 1.0).sum())
+    if grown > MAX_STRETCH * n:
+        path = f"{edit.path}.brush.retime.weight"
+        raise SpecError(spec.source, f"{path}: a time stretch at weight {edit.brush.weight:g} "
+                        f"would make the range's {n} frames {grown:.0f}; at most "
+                        f"{MAX_STRETCH} times as many are allowed", spec.line_of(path))
 
 
 def plan_edit_checked(motion: Motion, spec: Spec, edit: EditSpec, fk=None) -> EditPlan:

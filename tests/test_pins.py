@@ -146,3 +146,13 @@ def test_pin_joint_and_frames_are_checked_against_the_clip():
     doc["pins"] = [{"joint": "RightHand", "wieght": 2}]
     with pytest.raises(SpecError, match="unknown key 'wieght'"):
         parse_spec(yaml.safe_dump(doc), "p.yaml")
+
+
+def test_spec_wide_pins_hold_in_every_edit():
+    motion = read_bvh(SAMPLES / "wave.bvh")
+    doc = swivel_spec(motion, 120, (100, 140), 30.0, [])
+    doc["pins"] = [{"joint": "RightHand", "frames": [90, 150]}]
+    run = solved(motion, doc)
+    (pin,) = run.reports[0]["pins"]
+    assert pin["frames"] == [90, 150] and pin["met"]
+    check_pinned_hand(motion, doc)

@@ -162,3 +162,38 @@ def test_resample_slerps_rotations_and_keeps_whole_frames():
     assert np.array_equal(identity.values, motion.values)
     with pytest.raises(ValueError):
         resample_range(motion, first, last, np.array([first, last + 1.0]))
+
+
+def test_absurd_stretch_is_one_clear_error(tmp_path):
+    from click.testing import CliRunner
+
+    from sketchimo_cli.cli import main
+
+    doc = yaml.safe_load((ROOT / "stroke_specs" / "examples" / "walk_time_stretch.yaml")
+                         .read_text())
+    doc["edits"][0]["brush"]["retime"]["weight"] = 1e-6
+    spec = tmp_path / "s.yaml"
+    spec.write_text(yaml.safe_dump(doc))
+    result = CliRunner().invoke(main, ["edit", str(SAMPLES / "walk.bvh"), str(spec), "-o",
+                                       str(tmp_path / "o.bvh")])
+    assert result.exit_code == 2
+    assert "edits[0].brush.retime.weight: a time stretch" in result.output
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_a_later_edit_works_on_the_stretched_clip():
+    motion = read_bvh(SAMPLES / "walk.bvh")
+    doc = yaml.safe_load((ROOT / "stroke_specs" / "examples" / "walk_time_stretch.yaml")
+                         .read_text())
+    hips = yaml.safe_load((ROOT / "stroke_specs" / "examples" / "walk_hips_path.yaml")
+                          .read_text())["edits"][0]
+    hips = dict(hips, camera="side", frame=hips["frame"] + 60,
+                range=[hips["range"][0] + 60, hips["range"][1] + 60])
+    doc["edits"].append(hips)
+    run = run_spec(motion, parse_spec(yaml.safe_dump(doc)))
+    assert run.motion.num_frames == motion.num_frames + 40
+    held = run.reports[1]["held_contacts"]
+    shifted = {(c.joint, c.first + 40, c.last + 40) for c in run.contacts if c.first > 159}
+    assert held and all((motion.skeleton.index[h["joint"]], h["first"], h["last"]) in shifted
+                        for h in held if h["first"] > 200)
+    assert run.reports[1]["solver"]["success"]
