@@ -505,9 +505,11 @@ def bench_dask(runs: int, tmp: Path, count: int = 32) -> tuple[list[Row], dict]:
     """Issue 14: `count` jobs on the local pool (--jobs 2) and on Dask (local:1, local:2, a
     cluster start included; and a running 2-worker cluster), fresh processes, interleaved."""
     try:
-        import distributed
+        import distributed  # noqa: F401
     except ImportError:
         return [skipped_row("dask", f"{count} jobs", "dask is not installed")], {}
+    from sketchimo_cli.dask_backend import local_cluster
+
     folder = tmp / "dask"
     folder.mkdir()
     path, examples = write_manifest(folder)
@@ -518,9 +520,7 @@ def bench_dask(runs: int, tmp: Path, count: int = 32) -> tuple[list[Row], dict]:
     runs = min(runs, 3)  # 4 modes x 32 jobs: about a minute a round on a shared machine
     log(f"dask: {count} jobs, local pool vs Dask, {runs} runs each in fresh processes")
     seconds: dict[str, list[float]] = {}
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                                  dashboard_address=None, silence_logs=40,
-                                  preload=["sketchimo_cli.dask_worker"]) as cluster:
+    with local_cluster(2) as cluster:
         modes = {"--jobs 2": "2", "--scheduler local:2": "local:2",
                  "--scheduler local:1": "local:1",
                  "running 2-worker cluster": cluster.scheduler_address}

@@ -42,6 +42,17 @@ def parse_scheduler(text: str) -> tuple[str, object]:
                      "(tcp://HOST:PORT) or an existing scheduler file")
 
 
+def local_cluster(workers: int):
+    """A LocalCluster of `workers` single-threaded worker processes, every port (scheduler,
+    workers, their HTTP endpoints) on 127.0.0.1, no dashboard, quiet logs."""
+    distributed = _import_distributed()
+    return distributed.LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
+        dashboard_address=None, silence_logs=logging.ERROR,
+        scheduler_kwargs={"dashboard": False, "dashboard_address": f"{LOOPBACK}:0"},
+        preload=["sketchimo_cli.dask_worker"])
+
+
 def _import_distributed():
     try:
         import distributed
@@ -65,10 +76,7 @@ def connect(scheduler: str):
             logger.setLevel(quiet)
         try:
             if kind == "local":
-                cluster = stack.enter_context(distributed.LocalCluster(
-                    n_workers=value, threads_per_worker=1, processes=True, host=LOOPBACK,
-                    dashboard_address=None, silence_logs=quiet,
-                    preload=["sketchimo_cli.dask_worker"]))
+                cluster = stack.enter_context(local_cluster(value))
                 client = stack.enter_context(distributed.Client(cluster))
             elif kind == "address":
                 client = stack.enter_context(distributed.Client(

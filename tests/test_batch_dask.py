@@ -17,7 +17,7 @@ import pytest
 
 from sketchimo_cli import batch
 from sketchimo_cli.batch import load_manifest, run_batch
-from sketchimo_cli.dask_backend import parse_scheduler
+from sketchimo_cli.dask_backend import local_cluster, parse_scheduler
 from sketchimo_cli.errors import InputError
 
 from .conftest import ROOT, SAMPLES
@@ -88,9 +88,8 @@ def local_run(tmp_path_factory) -> tuple[dict, dict]:
 @pytest.fixture
 def cluster():
     """A local Dask cluster of 2 worker processes on the loopback interface."""
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None,
-                                  silence_logs=40) as running:
+    with local_cluster(2) as running:
+        assert running.scheduler_address.startswith("tcp://127.0.0.1:")
         yield running
 
 
