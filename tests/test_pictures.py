@@ -407,3 +407,25 @@ def test_every_example_gets_a_report_with_its_character(spec):
     n_edits = len(outcome.report["edits"])
     assert page.count('<div class="player"') == n_edits + (1 if n_edits > 1 else 0)
     assert page.count('class="pose edited"') >= 2 * n_edits
+
+
+def test_a_small_target_gets_a_detail_panel_marked_on_the_view(raised):
+    _, pictures = raised
+    root = _root(edit_svg(pictures[0]))
+    details = _groups(root, "detail-view")
+    assert len(details) == 1
+    mark = next(r for r in root.iter(NS + "rect") if r.get("class") == "detail-mark")
+    box = [float(mark.get(k)) for k in ("x", "y", "width", "height")]
+    for px, py in pictures[0]["stroke_px"]:
+        assert box[0] <= px <= box[0] + box[2] and box[1] <= py <= box[1] + box[3]
+    kinds = [g.get("data-kind") for g in _groups(details[0], "edited")]
+    assert "joint_path" in kinds
+
+
+def test_held_contacts_row_lists_only_those_overlapping_the_range():
+    report = _report()
+    report["edits"][0]["held_contacts"] = [{"joint": "LeftFoot", "first": f, "last": f + 10}
+                                           for f in range(0, 400, 20)]
+    page = html_report(report, [])
+    row = re.search(r"<td>held_contacts</td><td>([^<]*)</td>", page).group(1)
+    assert row.startswith("1 overlap the range (of 20 held over the clip): LeftFoot 120-130")

@@ -185,7 +185,8 @@ def edit_svg(edit: dict) -> str:
         extra.insert(0, f"solved on {edit['solved_on']}")
     extra.append(space_explanation(edit))
     head_lines, top = head_block(header(edit, "edit", extra))
-    views = views_block(edit, fig, focus, _scene(edit, fig), top, f"edit-{edit.get('edit', 0)}")
+    views = views_block(edit, fig, focus, _scene(edit, fig), top, f"edit-{edit.get('edit', 0)}",
+                        [original, edited, points(edit.get("stroke_px"))])
     joints = f"{kind or '?'} {joints_label(cand.get('joints'))}"
     speed = floats(cand.get("speed"), len(original))
     edited_speed = floats(edit.get("edited_speed"), len(edited))

@@ -213,24 +213,26 @@ def joint_labels(fig: dict, view: str, frame: int, st: Style,
 
 
 def character(fig: dict, view: str, st: Style, box: Box, labels: bool = True,
-              placer: LabelPlacer | None = None) -> list[str]:
-    """The whole character of a still: ground, faint onion skins of the edited motion over
-    the range, the input pose at t_c (grey) under the edited one (blue), contacts and
-    labels."""
+              placer: LabelPlacer | None = None, edited: bool = True) -> list[str]:
+    """The whole character of a still: ground, faint onion skins over the range, the input
+    pose at t_c (grey) under the edited one (blue), contacts and labels. Without `edited`
+    (a space not yet solved) only the input pose is drawn, in blue."""
     t_c = frame_of(fig.get("t_c"))
     if t_c is None or not pose(fig, view, "input", t_c):
         return []
     parents = as_list(fig.get("parents"))
     names = as_list(fig.get("joints"))
+    which = "edited" if edited else "input"
     out = ground_line(fig, view, st, box)
     out.append('<g class="onion" opacity="0.22">')
     for frame in onion_frames(fig):
-        out += bones(parents, pose(fig, view, "edited", frame), EDITED_POSE, st,
+        out += bones(parents, pose(fig, view, which, frame), EDITED_POSE, st,
                      f"onion-{frame}", 1.6, dots=False)
     out.append("</g>")
-    out += bones(parents, pose(fig, view, "input", t_c), INPUT_POSE, st, "input", 3.0, names)
-    out += bones(parents, pose(fig, view, "edited", t_c), EDITED_POSE, st, "edited", 3.0,
-                 names)
+    if edited:
+        out += bones(parents, pose(fig, view, "input", t_c), INPUT_POSE, st, "input", 3.0,
+                     names)
+    out += bones(parents, pose(fig, view, which, t_c), EDITED_POSE, st, which, 3.0, names)
     out += contact_marks(fig, view, t_c, st)
     if labels:
         out += joint_labels(fig, view, t_c, st, placer or LabelPlacer(st))

@@ -96,6 +96,18 @@ def compact(value: object, depth: int = 0) -> str:
     return str(value)
 
 
+def held_in_range(edit: dict) -> str:
+    """The held contacts that overlap the edit's range (of how many held over the clip)."""
+    held = [as_dict(c) for c in as_list(edit.get("held_contacts"))]
+    rng = as_list(edit.get("range"))
+    if len(rng) != 2:
+        return compact(held)
+    inside = [c for c in held if isinstance(c.get("first"), int) and isinstance(c.get("last"), int)
+              and c["first"] <= rng[1] and c["last"] >= rng[0]]
+    runs = "; ".join(f"{c.get('joint')} {c['first']}-{c['last']}" for c in inside) or "none"
+    return f"{len(inside)} overlap the range (of {len(held)} held over the clip): {runs}"
+
+
 def target_text(edit: dict) -> str:
     target = as_dict(edit.get("target"))
     return f"{target.get('kind', '?')} {joints_label(target.get('joints'))}"
@@ -231,6 +243,8 @@ def html_report(report: dict, pictures: list[dict], result: dict | None = None) 
         if edit:
             out.append('<table class="figures"><tbody>')
             for key, value in edit.items():
+                if key == "held_contacts":
+                    value = held_in_range(edit)
                 if key not in SKIP_FIGURES:
                     out.append(f"<tr><td>{esc(key)}</td><td>{esc(compact(value))}</td></tr>")
             out.append("</tbody></table>")

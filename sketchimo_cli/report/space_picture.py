@@ -31,7 +31,9 @@ from .svg import (
     as_dict,
     as_list,
     attr,
+    bounds_of,
     finite,
+    fit_box,
     floats,
     frame_of,
     frame_ticks,
@@ -171,14 +173,18 @@ def contact_words(contact: dict) -> str:
     return CONTACT_WORDS.get(str(state), str(state))
 
 
-def figure_legend(fig: dict) -> list[LegendLine]:
+def figure_legend(fig: dict, edited: bool = True) -> list[LegendLine]:
     """Legend rows of the character (when the picture has one)."""
     if not fig:
         return []
-    rows = [LegendLine("input pose at t_c", swatch=INPUT_POSE, dot=True),
-            LegendLine("edited pose at t_c (faint: edited poses over the range)",
-                       swatch=EDITED_POSE, dot=True, bold=True),
-            LegendLine("ground: lowest foot height over the range", swatch=GROUND)]
+    if edited:
+        rows = [LegendLine("input pose at t_c", swatch=INPUT_POSE, dot=True),
+                LegendLine("edited pose at t_c (faint: edited poses over the range)",
+                           swatch=EDITED_POSE, dot=True, bold=True)]
+    else:
+        rows = [LegendLine("pose at t_c of the motion this edit receives (faint: its poses "
+                           "over the range)", swatch=EDITED_POSE, dot=True, bold=True)]
+    rows.append(LegendLine("ground: lowest foot height over the range", swatch=GROUND))
     kept = [as_dict(c) for c in as_list(fig.get("contacts"))]
     if kept:
         rows.append(LegendLine("contacts in the range: "
@@ -200,11 +206,17 @@ def figure_legend(fig: dict) -> list[LegendLine]:
 Scene = Callable[[Style, tuple[float, float, float, float]], list[str]]
 
 
+DETAIL_COVER = 0.4  # a detail panel when the target and stroke fill less of the view than this
+DETAIL_MAX_H = 340.0
+
+
 def views_block(data: dict, fig: dict, focus: list[list[Point | None]], scene: Scene,
-                top: float, uid: str) -> tuple[list[str], float, View]:
+                top: float, uid: str,
+                detail: list[list[Point | None]] | None = None) -> tuple[list[str], float, View]:
     """The camera view (framed on the character and `focus`, drawn by `scene` in image
-    pixels) and the side view beside it, from `top`. Returns lines, the block height and
-    the camera view."""
+    pixels) and the side view beside it, from `top`; below them a detail panel magnifying
+    `detail` (target and stroke) when it fills under DETAIL_COVER of the view, its region
+    dashed on the view. Returns lines, the block height and the camera view."""
     width, height = resolution(data)
     box = camera_box(fig, focus, 0.12 * height) or (0.0, 0.0, width, height)
     has_side = bool(as_dict(fig.get("side"))) and frame_of(fig.get("t_c")) is not None
@@ -212,9 +224,18 @@ def views_block(data: dict, fig: dict, focus: list[list[Point | None]], scene: S
     cam_h = min(VIEW_MAX_H, max(VIEW_MIN_H, cam_w * box[3] / box[2]))
     view = View(box, (MARGIN, top, cam_w, cam_h), f"{uid}-camera")
     st = view.style
+    zoom = fit_box([bounds_of([p for line in detail or [] for p in line])], 0.15,
+                   0.04 * height)
+    if zoom is not None and (zoom[2] >= DETAIL_COVER * box[2] or zoom[3] >= DETAIL_COVER * box[3]):
+        zoom = None
     out = view.open("camera-view", "#e9e9e4")
     out += image_border(width, height, st)
     out += scene(st, box)
+    if zoom is not None:
+        out.append(f'<rect class="detail-mark" x="{num(zoom[0])}" y="{num(zoom[1])}" '
+                   f'width="{num(zoom[2])}" height="{num(zoom[3])}" fill="none" '
+                   f'stroke="#3a3a3a" stroke-width="{num(st.px(1.2))}" '
+                   f'stroke-dasharray="{num(st.px(5))},{num(st.px(3))}"/>')
     out += ["</g>", "</g>"]
     out.append(f'<text class="view-title" x="{num(MARGIN + 6)}" y="{num(top + 16)}" '
                f'font-size="12.5" fill="{TEXT}">camera {attr(data.get("camera", "?"))} '
@@ -222,7 +243,22 @@ def views_block(data: dict, fig: dict, focus: list[list[Point | None]], scene: S
     if has_side:
         _, side = side_view(fig, (PAGE_W - MARGIN - SIDE_W, top, SIDE_W, cam_h), f"{uid}-side")
         out += side
-    return out, cam_h, view
+    total = cam_h
+    if zoom is not None:
+        d_w = PAGE_W - 2 * MARGIN
+        d_h = min(DETAIL_MAX_H, max(200.0, d_w * zoom[3] / zoom[2]))
+        d_top = top + cam_h + MARGIN
+        dview = View(zoom, (MARGIN, d_top, d_w, d_h), f"{uid}-detail")
+        out += dview.open("detail-view", "#e9e9e4")
+        out += image_border(width, height, dview.style)
+        out += scene(dview.style, zoom)
+        out += ["</g>", "</g>"]
+        out.append(f'<text class="view-title" x="{num(MARGIN + 6)}" y="{num(d_top + 16)}" '
+                   f'font-size="12.5" fill="{TEXT}">detail of the dashed box '
+                   f'(shown x{num(dview.scale)}): target before and after, and the stroke'
+                   '</text>')
+        total += MARGIN + d_h
+    return out, total, view
 
 
 def head_block(head: list[LegendLine]) -> tuple[list[str], float]:
@@ -275,7 +311,7 @@ def _space_scene(space: dict, fig: dict) -> Scene:
         cands = candidates(space)
         chosen = chosen_index(space)
         placer = LabelPlacer(st)
-        out = character(fig, "camera", st, box, placer=placer)
+        out = character(fig, "camera", st, box, placer=placer, edited=False)
         if is_warped(space):
             out += world_path(fig, "world_input", INPUT_POSE, st)
         out += _brushed(space, cands, chosen, st)
@@ -406,7 +442,7 @@ def space_svg(space: dict) -> str:
         legend.append(LegendLine("no candidates"))
     legend.append(LegendLine("stroke (dot = start, arrow = end); path width ~ joint speed, "
                              "a dot per frame", swatch=STROKE))
-    legend += figure_legend(fig)
+    legend += figure_legend(fig, edited=False)
     leg_x = MARGIN + (SIDE_W + MARGIN if side_lines else 0.0)
     leg_lines, leg_h = legend_rows(legend, leg_x, top, page_w - leg_x - MARGIN)
     total = top + max(side_h, leg_h + 8)
