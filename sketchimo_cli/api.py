@@ -5,50 +5,40 @@ from __future__ import annotations
 import csv
 import io
 import os
-import time
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError, SpecError
 from .fileio import atomic_write_text
+from .job import (
+    EditOutcome,
+    JobOutcome,
+    JobRequest,
+    check_output_path,
+    check_outputs,
+    edit_clip,
+    read_inputs,
+    run_job,
+)
 from .jsonout import strict_json
-from .motion.bvh import format_bvh, read_bvh, write_bvh
+from .motion.bvh import read_bvh, write_bvh
 from .motion.frames import parse_frame_spec
 from .motion.kinematics import joint_positions
 from .motion.motion import Motion
-from .pipeline import RunResult, run_spec
-from .report.report import build_report, report_json
+from .pipeline import run_spec
 from .sketch.plan import plan_to_dict
 from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec
 
 __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_positions",
            "check_output_path", "load_spec", "validate", "sketch_spaces", "edit_clip",
-           "EditOutcome", "run_spec"]
+           "EditOutcome", "run_spec", "run_job", "JobRequest", "JobOutcome", "check_outputs",
+           "dry_run"]
 
 
 def load_motion(path: str | os.PathLike, lenient: bool = False) -> Motion:
     """Read a BVH clip (see motion.bvh for what is accepted)."""
     return read_bvh(path, lenient=lenient)
-
-
-def check_output_path(output: str | os.PathLike, inputs: list[str | os.PathLike],
-                      overwrite: bool = False) -> None:
-    """Refuse to write over an input (unless asked) or into a folder that does not exist."""
-    out = Path(output)
-    if out.is_dir():
-        raise InputError(str(output), "is a directory, not a file to write")
-    for src in inputs:
-        if not overwrite and out.exists() and Path(src).exists() and out.samefile(src):
-            raise InputError(str(output), "output would overwrite an input (use --overwrite "
-                             "to allow it)")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(str(output), f"output folder '{parent}' does not exist")
-    if not os.access(parent, os.W_OK):
-        raise InputError(str(output), f"output folder '{parent}' is not writable")
 
 
 def save_motion(motion: Motion, path: str | os.PathLike) -> None:
@@ -180,29 +170,13 @@ def validation_report(spec_path: str | os.PathLike, clip: str | os.PathLike | No
             "edits": len(spec.edits) if spec else None}
 
 
-def _checked(clip, spec_path, lenient: bool, data: dict[str, bytes] | None = None
-             ) -> tuple[Motion, Spec, list[str]]:
-    if data is not None:  # read by the caller (a batch client); the paths only name them
-        from .motion.bvh import parse_bvh
-        from .spec.schema import parse_spec
-
-        motion = parse_bvh(data["clip"], str(clip), lenient=lenient)
-        spec = parse_spec(data["spec"], str(spec_path))
-    else:
-        motion = load_motion(clip, lenient=lenient)
-        spec = load_spec(spec_path)
-    warnings = list(motion.warnings)
-    warnings += check_spec_against_motion(spec, motion.skeleton, motion.num_frames)
-    return motion, spec, warnings
-
-
 def sketch_spaces(clip: str | os.PathLike, spec_path: str | os.PathLike,
                   edit: int | None = None, lenient: bool = False,
                   figures: bool = False) -> tuple[list[dict], list[str]]:
     """The sketch space of each edit (or only edit `edit`), each built on the motion the
     earlier edits leave; returns the JSON dicts and the warnings. With `figures`, each dict
     also holds the character the space picture draws (`figure`, not JSON output)."""
-    motion, spec, warnings = _checked(clip, spec_path, lenient)
+    motion, spec, warnings = read_inputs(clip, spec_path, lenient)
     if edit is not None and not 0 <= edit < len(spec.edits):
         raise InputError("--edit", f"edit {edit} does not exist (the spec has "
                          f"{len(spec.edits)} edits)")
@@ -247,158 +221,12 @@ def _slice_spec(spec: Spec, first: int, last: int) -> Spec:
                 spec.lines, spec.pins)
 
 
-@dataclass
-class EditOutcome:
-    """What `edit_clip` produced: the run, its report and the edited BVH text."""
-
-    run: RunResult
-    report: dict
-    bvh_text: str
-    warnings: list[str]
-
-    @property
-    def status(self) -> str:
-        return self.report["status"]
-
-
-def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
-              output: str | os.PathLike | None = None, max_residual_px: float = 3.0,
-              lenient: bool = False, progress=None,
-              data: dict[str, bytes] | None = None) -> EditOutcome:
-    """Apply a spec's edits to a clip; write the result to `output` (atomically) if given.
-
-    `data`, when given, holds the clip's and the spec's bytes (keys "clip", "spec") already
-    read, e.g. on a batch client: nothing is then read from disk and the paths only name them.
-    """
-    start = time.perf_counter()
-    motion, spec, warnings = _checked(clip, spec_path, lenient, data)
-    run = run_spec(motion, spec, progress=progress)
-    text = format_bvh(run.motion)
-    report = build_report(run, motion.skeleton, str(clip), str(spec_path),
-                          str(output) if output is not None else None, max_residual_px,
-                          time.perf_counter() - start, data)
-    report["warnings"] = warnings + report["warnings"]
-    if output is not None:
-        atomic_write_text(output, text)
-    return EditOutcome(run, report, text, report["warnings"])
-
-
-def report_text(report: dict) -> str:
-    return report_json(report)
-
-
-def edit_pictures(outcome: EditOutcome) -> list[dict]:
-    """Per edit, the dict `report.pictures.edit_svg` draws: its sketch space as planned, the
-    stroke, the edited polyline, the per-frame residual and displacement, what it was solved
-    on and its `figure` (the character before and after it, report/scene.py)."""
-    from .report.scene import edit_figure
-
-    run = outcome.run
-    skeleton = run.motion.skeleton
-    frame_time = run.motion.frame_time
-    stages = list(run.received[:len(run.plans)]) + [run.motion]
-    fk = [joint_positions(skeleton, m.values) for m in _distinct(stages)]
-    positions = {id(m): p for m, p in zip(_distinct(stages), fk)}
-    out = []
-    for k, (plan, edit) in enumerate(zip(run.plans, outcome.report["edits"])):
-        picture = plan_to_dict(plan, skeleton, frame_time)
-        picture.update({key: edit[key] for key in ("edited_px", "per_frame", "residual_px")})
-        picture["brush"] = edit.get("brush", picture.get("brush"))
-        picture["solved_on"] = "the input clip" if k == 0 else f"the result of edit {k - 1}"
-        if k + 1 < len(stages):
-            picture["figure"] = edit_figure(
-                skeleton, positions[id(stages[k])], positions[id(stages[k + 1])], plan.camera,
-                plan.edit.frame, plan.frame_range, list(plan.target.joints),
-                _contact_dicts(outcome, edit), list(plan.edit.select.joints),
-                list(edit.get("moving_joints", [])), edit.get("translated_joint"),
-                1.0 / frame_time)
-        out.append(picture)
-    return out
-
-
-def _distinct(motions: list[Motion]) -> list[Motion]:
-    seen: dict[int, Motion] = {}
-    for m in motions:
-        seen.setdefault(id(m), m)
-    return list(seen.values())
-
-
-def _contact_dicts(outcome: EditOutcome, edit: dict | None) -> list[dict]:
-    """The clip's contact runs, each marked `held` when the edit (any edit, without one)
-    held it, and `state`: held, free (its limb moves with the edit) or untouched."""
-    sk = outcome.run.motion.skeleton
-    edits = [edit] if edit is not None else outcome.report["edits"]
-    held = {(c["joint"], c["first"], c["last"]) for e in edits
-            for c in e.get("held_contacts", [])}
-    moved = {sk.index[n] for e in edits for n in [*e.get("moving_joints", []),
-                                                   e.get("translated_joint")] if n in sk.index}
-    out = []
-    for c in outcome.run.contacts:
-        key = (sk.names[c.joint], int(c.first), int(c.last))
-        state = ("held" if key in held else
-                 "free" if moved & {c.joint, *sk.ancestors(c.joint)} else "untouched")
-        out.append({"joint": key[0], "first": key[1], "last": key[2], "held": key in held,
-                    "state": state})
-    return out
-
-
-def result_picture(outcome: EditOutcome) -> dict | None:
-    """The figure of the whole run, input clip against the final result (several edits)."""
-    from .report.scene import result_figure
-
-    run = outcome.run
-    if len(run.plans) < 2 or not run.received:
-        return None
-    skeleton = run.motion.skeleton
-    first = min(p.frame_range[0] for p in run.plans)
-    last = max(p.frame_range[1] for p in run.plans)
-    plan = run.plans[0]
-    return result_figure(skeleton, joint_positions(skeleton, run.received[0].values),
-                         joint_positions(skeleton, run.motion.values), plan.camera,
-                         (first, last), plan.edit.frame, _contact_dicts(outcome, None),
-                         1.0 / run.motion.frame_time)
-
-
-def html_page(outcome: EditOutcome) -> str:
-    """The self-contained HTML report of an edit run (pictures and players of each edit)."""
-    from .report.pictures import html_report
-
-    return html_report(outcome.report, edit_pictures(outcome), result_picture(outcome))
-
-
-def html_page_and_thumbnail(outcome: EditOutcome,
-                            uid: str = "thumb") -> tuple[str, str | None]:
-    """The HTML report and a thumbnail SVG of its first edit (for a batch index; `uid` makes
-    its ids unique on that page)."""
-    from .report.pictures import html_report, thumbnail_svg
-
-    pictures = edit_pictures(outcome)
-    page = html_report(outcome.report, pictures, result_picture(outcome))
-    return page, thumbnail_svg(pictures[0], uid=uid) if pictures else None
-
-
-def edit_svgs(outcome: EditOutcome) -> list[str]:
-    from .report.pictures import edit_svg
-
-    return [edit_svg(p) for p in edit_pictures(outcome)]
-
-
-def check_against_golden(outcome: EditOutcome, golden: str | os.PathLike, tol: float) -> dict:
-    """Compare the edited BVH, as it is written, with a golden BVH (world positions, file
-    units)."""
-    from .motion.bvh import parse_bvh
-    from .report.diff import compare_motions
-
-    written = parse_bvh(outcome.bvh_text.encode("utf-8", "surrogateescape"), "edited")
-    return compare_motions(written, load_motion(golden), tol, "edited", str(golden))
-
-
 def dry_run(clip: str | os.PathLike, spec_path: str | os.PathLike,
             lenient: bool = False, data: dict[str, bytes] | None = None
             ) -> tuple[list[dict], list[str]]:
     """Validate a clip and spec and build every edit's sketch space on the input clip;
     write nothing. Returns the spaces and the warnings (`data` as for `edit_clip`)."""
-    motion, spec, warnings = _checked(clip, spec_path, lenient, data)
+    motion, spec, warnings = read_inputs(clip, spec_path, lenient, data)
     run = run_spec(motion, spec, solve=False)
     return [plan_to_dict(p, motion.skeleton, motion.frame_time) for p in run.plans], \
         warnings + run.warnings

@@ -6,28 +6,33 @@ style: every problem is one line `manifest.yaml:LINE: jobs[3].clip: no such file
 All manifest problems are found before anything runs and raised together as one
 `ManifestError`; a manifest with any problem runs nothing and writes nothing.
 
-`run_batch` then runs the jobs, each with `api.edit_clip` (in this process with jobs=1, in
-spawned worker processes otherwise). Workers only compute; the parent writes each job's
-BVH and report atomically once the job is done, so a job that fails writes nothing and no file
-is ever half-written. Results come back in manifest order whatever the completion order;
-`summary_table` and `summary_json` report them.
+`run_batch` then runs the jobs, each with `job.run_job`, the job runner `sketchimo edit`
+uses (in this process with jobs=1, in worker processes otherwise), so a job takes the options
+of `edit` (html, svg_dir, strict, max_residual_px, golden/tol) and gives the same report.
+Workers only compute; the parent writes each job's files as one set once the job is done
+(`job.write_files`), so a job that fails writes nothing and no file is ever half-written.
+Results come back in manifest order whatever the completion order; `summary_table` and
+`summary_json` report them.
 
 Job statuses:
 
   ok                   the edit landed on every stroke (and matched its golden clip)
   residual_over_limit  an edit's largest stroke residual stays over max_residual_px
   solver_failed        IPOPT did not converge on an edit
+  pin_missed           a pin of an edit is missed by more than its tolerance
   regression           the edited clip differs from its golden clip by more than tol
+  warned               strict: the job is otherwise ok but warned
   error                bad input in that job (the one-line message says what), or a crash
   skipped              not run: an earlier job failed and keep_going was not asked for
 
 Like `sketchimo edit`, the BVH and the report are still written for residual_over_limit,
-solver_failed and regression (unless strict=True, which writes only the report), but the job
-counts as failed. An `error` or `skipped` job writes nothing.
+solver_failed and regression (strict writes no BVH for the first two), but the job counts as
+failed. An `error` or `skipped` job writes nothing.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import math
@@ -44,6 +49,7 @@ from pathlib import Path
 import jsonschema
 
 from .errors import BVHError, InputError, SpecError
+from .job import JobRequest, run_job, write_files
 from .jsonout import strict_json
 from .spec.schema import (
     _explain,
@@ -63,13 +69,13 @@ BATCH_VERSION = 1
 SUMMARY_VERSION = 1
 SCHEMA_FILE = "batch_v1.schema.json"
 DEFAULT_MAX_RESIDUAL_PX = 3.0
-STATUSES = ("ok", "residual_over_limit", "solver_failed", "regression", "warned", "error",
-            "skipped")
+STATUSES = ("ok", "residual_over_limit", "solver_failed", "pin_missed", "regression", "warned",
+            "error", "skipped")
 FAILED_STATUSES = frozenset(STATUSES) - {"ok"}
-_EDITED = ("ok", "residual_over_limit", "solver_failed", "regression")  # a BVH was produced
-_PATH_KEYS = ("clip", "spec", "output", "report", "golden")
+_EDITED = STATUSES[:-2]  # the edit ran (files are written)
+_PATH_KEYS = ("clip", "spec", "output", "report", "html", "svg_dir", "golden")
 _INPUT_KEYS = ("clip", "spec", "golden")
-_OUTPUT_KEYS = ("output", "report")
+_OUTPUT_KEYS = ("output", "report", "html")
 _INPUT_WHAT = {"clip": "a BVH clip", "spec": "a stroke spec", "golden": "a BVH clip"}
 
 
@@ -105,6 +111,17 @@ class Job:
     max_residual_px: float
     given: dict[str, str] = field(default_factory=dict)
     page: str | None = None   # the job's HTML report, when the batch writes an index
+    html: str | None = None
+    svg_dir: str | None = None
+    strict: bool = False
+
+    def request(self, data: dict[str, bytes] | None = None) -> JobRequest:
+        """The job as the job runner takes it (`data`: its input bytes, read by the batch
+        client); files are named as the manifest names them."""
+        return JobRequest(self.clip, self.spec, self.output, self.report, self.html,
+                          self.svg_dir, self.golden, self.tol, self.max_residual_px,
+                          self.strict, names=dict(self.given), data=data,
+                          index_page=self.page)
 
     def name(self, key: str) -> str | None:
         """The file name (no folders) of a path field, as the manifest gave it."""
@@ -176,6 +193,7 @@ def parse_manifest(data: bytes | str, source: str = "<manifest>",
         raise ManifestError([exc]) from None
     base = os.path.abspath(folder if folder is not None else os.getcwd())
     default_limit = float(tree.get("max_residual_px", DEFAULT_MAX_RESIDUAL_PX))
+    default_strict = bool(tree.get("strict", False))
     jobs = []
     for i, raw in enumerate(tree["jobs"]):
         jpath = _join("jobs", i)
@@ -186,7 +204,9 @@ def parse_manifest(data: bytes | str, source: str = "<manifest>",
             spec=paths["spec"], output=paths["output"], report=paths.get("report"),
             golden=paths.get("golden"),
             tol=float(raw["tol"]) if "tol" in raw else None,
-            max_residual_px=float(raw.get("max_residual_px", default_limit)), given=given))
+            max_residual_px=float(raw.get("max_residual_px", default_limit)), given=given,
+            html=paths.get("html"), svg_dir=paths.get("svg_dir"),
+            strict=bool(raw.get("strict", default_strict))))
     manifest = Manifest(source, base, int(tree["sketchimo_batch"]), default_limit, jobs, lines)
     if "html" in tree:
         manifest = with_html(manifest, os.path.join(base, tree["html"]))
@@ -305,6 +325,14 @@ def page_name(job: Job) -> str:
     return f"job-{job.index:03d}-{Path(job.output).stem}.html"
 
 
+def _folder_problem(abs_path: str, text: str) -> str | None:
+    if not os.path.isdir(abs_path):
+        return f"SVG folder '{text}' does not exist"
+    if not os.access(abs_path, os.W_OK | os.X_OK):
+        return f"SVG folder '{text}' is not writable"
+    return None
+
+
 def _check_files(manifest: Manifest, manifest_file: str | os.PathLike | None) \
         -> list[SpecError]:
     """Every file-system problem of every job, in file order."""
@@ -331,7 +359,18 @@ def _check_files(manifest: Manifest, manifest_file: str | os.PathLike | None) \
             inputs.append((_identity(abs_path), f"{where} (line {line})"))
 
     outputs: list[tuple[set[tuple], str]] = []
+    folders: list[tuple[set[tuple], str]] = []
     for job in manifest.jobs:
+        if job.svg_dir is not None:
+            where = _join(job.path, "svg_dir")
+            problem = _folder_problem(job.svg_dir, job.given["svg_dir"])
+            ids = _identity(job.svg_dir)
+            hit = next((name for keys, name in folders if keys & ids), None)
+            if problem is None and hit is not None:
+                problem = f"'{job.given['svg_dir']}' is also the SVG folder of {hit}"
+            if problem:
+                fail(where, problem)
+            folders.append((ids, f"{where} (line {manifest.line_of(where)})"))
         for key in _OUTPUT_KEYS:
             abs_path = getattr(job, key)
             if abs_path is None:
@@ -364,7 +403,7 @@ class JobResult:
     index: int
     status: str
     message: str | None = None
-    edit_status: str | None = None      # the edit report's own status, when the edit ran
+    edit_status: str | None = None      # the edits' own status (before golden), if they ran
     edits: int | None = None            # edits in the spec
     residual_px: float | None = None    # largest stroke residual after the solve, all edits
     golden: dict | None = None          # the comparison with the golden clip (compact)
@@ -407,12 +446,10 @@ class BatchResult:
 
 @dataclass
 class _Outcome:
-    """A worker's answer: the result plus the text the parent is to write."""
+    """A worker's answer: the result plus the files the parent is to write."""
 
     result: JobResult
-    bvh_text: str | None = None
-    report_text: str | None = None
-    html_text: str | None = None
+    files: list[tuple[str, str]] | None = None
 
 
 def read_job_inputs(job: Job) -> dict[str, bytes]:
@@ -453,53 +490,23 @@ def execute_job(job: Job, dry_run: bool, data: dict[str, bytes]) -> _Outcome:
 
 
 def _edit_job(job: Job, data: dict[str, bytes]) -> _Outcome:
-    from . import api
-    from .motion.bvh import parse_bvh
-
-    edited = api.edit_clip(job.clip, job.spec, None, job.max_residual_px, data=data)
-    report = edited.report
-    # Name the files as the manifest does: the report is then the same wherever the batch
-    # runs from, whatever the folder it is checked out in.
-    report["inputs"]["clip"] = job.given["clip"]
-    report["inputs"]["spec"] = job.given["spec"]
-    report["output"] = job.given["output"]
+    outcome = run_job(job.request(data), write=False)
+    report = outcome.report
     residuals = [e["residual_px"]["after"]["max"] for e in report["edits"]]
-    result = JobResult(job.index, edited.status, edit_status=edited.status,
-                       edits=len(report["edits"]),
+    result = JobResult(job.index, outcome.status, message=outcome.message,
+                       edit_status=outcome.edit_status, edits=len(report["edits"]),
                        residual_px=max(residuals) if residuals else None,
-                       warnings=list(edited.warnings), report=report)
-    result.message = _edit_message(report)
-    html_text = None
-    if job.page is not None:
-        html_text, result.thumbnail = api.html_page_and_thumbnail(edited)
-    if job.golden is not None:
-        from .report.diff import compare_motions
-
-        golden = parse_bvh(data["golden"], job.golden)
-        diff = compare_motions(parse_bvh(edited.bvh_text, job.given["output"]), golden,
-                               job.tol, job.given["output"], job.given["golden"])
-        result.golden = _compact_diff(diff)
-        if not diff["within_tolerance"] and result.status == "ok":
-            result.status = "regression"
-            worst = diff["worst"]
-            result.message = (f"differs from golden '{job.given['golden']}' by "
-                              f"{diff['max']:.6g} (at {worst['joint']} frame {worst['frame']})"
-                              f", over tol {job.tol:g}, on {diff['frames_over_count']} of "
-                              f"{diff['frames']} frames")
-    return _Outcome(result, edited.bvh_text, api.report_text(report), html_text)
+                       warnings=list(outcome.warnings), report=report,
+                       thumbnail=outcome.thumbnail)
+    if outcome.check is not None:
+        result.golden = _compact_diff(outcome.check)
+    return _Outcome(result, outcome.files)
 
 
-def _edit_message(report: dict) -> str | None:
-    failed = [e for e in report["edits"] if e["status"] == "solver_failed"]
-    if failed:
-        e = failed[0]
-        return f"edit {e['edit']}: the solver failed ({e['solver']['status']})"
-    over = [e for e in report["edits"] if e["status"] == "residual_over_limit"]
-    if over:
-        e = max(over, key=lambda e: e["residual_px"]["after"]["max"])
-        return (f"edit {e['edit']}: max stroke residual {e['residual_px']['after']['max']:.3f} "
-                f"px is over {report['max_residual_px']:g} px")
-    return None
+def _warned(result: JobResult) -> None:
+    """A strict job that is ok but warned fails with status `warned`."""
+    result.status = "warned"
+    result.message = f"--strict: {len(result.warnings)} warning(s), first: {result.warnings[0]}"
 
 
 def _compact_diff(diff: dict) -> dict:
@@ -539,31 +546,30 @@ def crashed(job: Job, exc: BaseException) -> _Outcome:
     return _Outcome(JobResult(job.index, "error", message=message))
 
 
-def _commit(job: Job, outcome: _Outcome, dry_run: bool, strict: bool) -> JobResult:
-    """Write a finished job's files here (the batch client) as one output set: all of them
-    or, when one cannot be written or a signal arrives, none of its new files."""
-    from .fileio import OutputError, output_set
-
+def _commit(job: Job, outcome: _Outcome, dry_run: bool) -> JobResult:
+    """Write a finished job's files (in the parent, as one set); a job that cannot write all
+    of them leaves none of its new files."""
     result = outcome.result
-    if dry_run or result.status not in _EDITED or outcome.bvh_text is None:
+    if dry_run or result.status not in _EDITED or outcome.files is None:
         return result
-    files = []
-    if not (strict and result.status != "ok"):
-        files.append((job.output, job.given["output"], outcome.bvh_text))
-    if job.report is not None and outcome.report_text is not None:
-        files.append((job.report, job.given["report"], outcome.report_text))
-    if job.page is not None and outcome.html_text is not None:
-        files.append((job.page, page_name(job), outcome.html_text))
     try:
-        with output_set() as out:
-            for abs_path, _, content in files:
-                out.add(abs_path, content)
-    except OutputError as exc:
+        write_files(outcome.files)
+    except InputError as exc:  # fileio.OutputError: nothing of the job was written
         result.status = "error"
         result.message = exc.one_line()
         return result
-    result.written = [text for _, text, _ in files]
+    result.written = [_given_name(job, path) for path, _ in outcome.files]
     return result
+
+
+def _given_name(job: Job, path: str) -> str:
+    """A written file as the manifest names it."""
+    for key in _OUTPUT_KEYS:
+        if getattr(job, key) == path:
+            return job.given[key]
+    if path == job.page:
+        return page_name(job)
+    return os.path.join(job.given["svg_dir"], os.path.basename(path))
 
 
 def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
@@ -577,10 +583,11 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     Without `keep_going`, no job is started after one fails; with jobs > 1 the jobs already
     running then are finished, written and reported. `dry_run` checks every job (always all
     of them) and writes nothing. `progress(done, total, result)` is called in this process as
-    each job finishes (in completion order). `strict` makes a job with any warning fail
-    (status `warned`) and writes no BVH for a job that is not ok. `scheduler` runs the jobs on
-    Dask instead of a local pool (`local[:N]`, `tcp://HOST:PORT` or a scheduler file; see
-    dask_backend); the outputs are the same either way.
+    each job finishes (in completion order). `strict=True` makes every job strict (else each
+    job's own `strict` holds): a job with any warning fails (status `warned`) and a job that is
+    not ok writes no BVH. `scheduler` runs the jobs on Dask instead of a local pool
+    (`local[:N]`, `tcp://HOST:PORT` or a scheduler file; see dask_backend); the outputs are the
+    same either way.
 
     With jobs > 1 the workers are spawned (not forked) processes, so a script calling this
     needs the usual `if __name__ == "__main__":` guard. `html` (or the manifest's `html`)
@@ -594,14 +601,15 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     total = len(manifest.jobs)
     workers = min(jobs, total)
     stop_on_failure = not (keep_going or dry_run)
+    if strict:
+        manifest = dataclasses.replace(manifest, jobs=[dataclasses.replace(j, strict=strict)
+                                                       for j in manifest.jobs])
     results: dict[int, JobResult] = {}
 
     def finish(job: Job, outcome: _Outcome) -> bool:
-        if strict and outcome.result.status == "ok" and outcome.result.warnings:
-            outcome.result.status = "warned"
-            outcome.result.message = (f"--strict: {len(outcome.result.warnings)} warning(s), "
-                                      f"first: {outcome.result.warnings[0]}")
-        result = _commit(job, outcome, dry_run, strict)
+        if job.strict and outcome.result.status == "ok" and outcome.result.warnings:
+            _warned(outcome.result)  # a dry run (an edit job is judged by run_job)
+        result = _commit(job, outcome, dry_run)
         results[job.index] = result
         if progress is not None:
             progress(len(results), total, result)

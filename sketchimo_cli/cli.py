@@ -266,54 +266,26 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         return
     if output is None:
         raise InputError("-o", "an output BVH is required (or use --dry-run)")
-    streams = [p for p in (output, report_path, html_path) if p == STDOUT]
-    if len(streams) > 1:
-        raise InputError("-", "only one output can be '-' (stdout)")
-    files = [p for p in (output, report_path, html_path) if p and p != STDOUT]
-    inputs = [clip, spec] + ([golden] if golden else [])
-    for path in files:  # --overwrite lets only the edited BVH replace an input
-        api.check_output_path(path, inputs, overwrite=overwrite and path == output)
-    if len(set(files)) != len(files):
-        raise InputError(output, "two outputs would be the same file")
-    if svg_dir is not None and not os.path.isdir(svg_dir):
-        raise InputError(svg_dir, "--svg-dir folder does not exist")
+    request = api.JobRequest(clip, spec, output, report_path, html_path, svg_dir, golden, tol,
+                             max_residual_px, strict, lenient, overwrite=overwrite)
+    api.check_outputs(request)
     with click.progressbar(length=1, label="editing", file=sys.stderr,
                            hidden=quiet or not sys.stderr.isatty()) as bar:
         def progress(done: int, total: int) -> None:
             bar.length = total
             bar.update(1)
 
-        outcome = api.edit_clip(clip, spec, None, max_residual_px, lenient, progress)
-    outcome.report["output"] = output
-    check = api.check_against_golden(outcome, golden, tol) if golden else None
-    if check is not None:
-        outcome.report["check"] = {k: check[k] for k in ("tol", "within_tolerance", "max",
-                                                          "rms", "worst")}
-        if not check["within_tolerance"] and outcome.status == "ok":
-            outcome.report["status"] = "regression"
-    failed = outcome.status not in ("ok", "regression")
-    with output_set() as out:  # all of them or none
-        if not (failed and strict):
-            out.add(output, outcome.bvh_text)
-        if report_path:
-            out.add(report_path, api.report_text(outcome.report))
-        if html_path:
-            out.add(html_path, api.html_page(outcome))
-        if svg_dir:
-            for i, picture in enumerate(api.edit_svgs(outcome)):
-                out.add(os.path.join(svg_dir, f"edit-{i}.svg"), picture)
+        outcome = api.run_job(request, progress=progress)
     _warn_lines(outcome.warnings)
     if not quiet:
         _summarise(outcome, verbose)
-        if check is not None:
+        if outcome.check is not None:
             from .report.diff import format_diff
-            click.echo(format_diff(check).rstrip(), err=True)
-    if failed:
+            click.echo(format_diff(outcome.check).rstrip(), err=True)
+    if outcome.exit_code == 3:
         click.echo(f"sketchimo: {outcome.status.replace('_', ' ')}"
                    + (" (no BVH written: --strict)" if strict else ""), err=True)
-        sys.exit(3)
-    if check is not None and not check["within_tolerance"]:
-        sys.exit(1)
+    sys.exit(outcome.exit_code)
 
 
 def _non_negative(param, value: float) -> float:

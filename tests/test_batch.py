@@ -340,7 +340,8 @@ def test_keep_going_runs_the_others_and_the_broken_job_writes_nothing(work: Path
                                       "job3.bvh", "job3.json"]
     assert result.exit_code == 1 and not result.ok
     assert result.counts == {"ok": 3, "residual_over_limit": 0, "solver_failed": 0,
-                             "regression": 0, "warned": 0, "error": 1, "skipped": 0}
+                             "pin_missed": 0, "regression": 0, "warned": 0, "error": 1,
+                             "skipped": 0}
     table = batch.summary_table(result)
     assert f"jobs[1] (line 4): error: {broken.message}" in table
     assert "4 jobs: 3 ok, 1 error" in table

@@ -13,6 +13,7 @@ from sketchimo_cli.brushes.base import _distance_to_polyline
 from sketchimo_cli.brushes.mask import brushed_runs
 from sketchimo_cli.brushes.smooth import second_difference_energy
 from sketchimo_cli.cli import main
+from sketchimo_cli.motion.bvh import format_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics, local_rotations
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.sketch.matching import sample_at
@@ -107,7 +108,7 @@ def test_retime_changes_speed_and_keeps_the_path(name, weight):
     assert len(report["speed_before"]) == len(report["speed_after"]) == last - first + 1
     # Frames outside the range are byte-identical in the output.
     text_in = clip.read_text() if hasattr(clip, "read_text") else ""
-    out_lines = api.format_bvh(run.motion).split("MOTION")[1].splitlines()[3:]
+    out_lines = format_bvh(run.motion).split("MOTION")[1].splitlines()[3:]
     in_lines = [ln for ln in text_in.split("MOTION")[1].splitlines()[3:] if ln.strip()]
     for f in list(range(0, first + 1)) + list(range(last, len(in_lines))):
         assert out_lines[f] == in_lines[f].rstrip("\r")

@@ -13,7 +13,7 @@ import socket
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-FAILURE_STATUSES = ("residual_over_limit", "solver_failed", "regression", "warned")
+FAILURE_STATUSES = ("residual_over_limit", "solver_failed", "pin_missed", "regression", "warned")
 ERROR_STATUSES = ("error",)
 
 

@@ -1,0 +1,286 @@
+"""One edit job, the same for `sketchimo edit` and for every job of `sketchimo batch`.
+
+`run_job(JobRequest)` reads the clip and the spec, plans and solves every edit, compares the
+result with a golden clip (`check` block, status `regression`), applies the residual gate and
+`strict`, decides which files the job writes (BVH, report, HTML, SVGs) and its exit status,
+and writes them as one set through `write_files` (or leaves that to the caller).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import InputError
+from .fileio import STDOUT, atomic_write_text, output_set
+from .motion.bvh import format_bvh, parse_bvh, read_bvh
+from .motion.motion import Motion
+from .pipeline import RunResult, run_spec
+from .report.job_pictures import edit_svgs, html_page, html_page_and_thumbnail
+from .report.report import build_report, report_json
+from .spec.model import Spec
+from .spec.schema import check_spec_against_motion, load_spec, parse_spec
+
+CHECK_KEYS = ("tol", "within_tolerance", "max", "rms", "worst")
+
+
+def read_inputs(clip, spec_path, lenient: bool = False, data: dict[str, bytes] | None = None
+                ) -> tuple[Motion, Spec, list[str]]:
+    """The clip and the spec, checked against each other; the warnings so far. `data`, when
+    given, holds their bytes already read (keys "clip", "spec"): the paths only name them."""
+    if data is not None:  # read by the caller (a batch client)
+        motion = parse_bvh(data["clip"], str(clip), lenient=lenient)
+        spec = parse_spec(data["spec"], str(spec_path))
+    else:
+        motion = read_bvh(clip, lenient=lenient)
+        spec = load_spec(spec_path)
+    warnings = list(motion.warnings)
+    warnings += check_spec_against_motion(spec, motion.skeleton, motion.num_frames)
+    return motion, spec, warnings
+
+
+@dataclass
+class EditOutcome:
+    """What `edit_clip` produced: the run, its report and the edited BVH text."""
+
+    run: RunResult
+    report: dict
+    bvh_text: str
+    warnings: list[str]
+
+    @property
+    def status(self) -> str:
+        return self.report["status"]
+
+
+def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
+              output: str | os.PathLike | None = None, max_residual_px: float = 3.0,
+              lenient: bool = False, progress=None,
+              data: dict[str, bytes] | None = None) -> EditOutcome:
+    """Apply a spec's edits to a clip; write the result to `output` (atomically) if given.
+
+    `data`, when given, holds the clip's and the spec's bytes (keys "clip", "spec") already
+    read, e.g. on a batch client: nothing is then read from disk and the paths only name them.
+    """
+    start = time.perf_counter()
+    motion, spec, warnings = read_inputs(clip, spec_path, lenient, data)
+    run = run_spec(motion, spec, progress=progress)
+    text = format_bvh(run.motion)
+    report = build_report(run, motion.skeleton, str(clip), str(spec_path),
+                          str(output) if output is not None else None, max_residual_px,
+                          time.perf_counter() - start, data)
+    report["warnings"] = warnings + report["warnings"]
+    if output is not None:
+        atomic_write_text(output, text)
+    return EditOutcome(run, report, text, report["warnings"])
+
+
+def check_against_golden(outcome: EditOutcome, golden: str | os.PathLike, tol: float,
+                         names: tuple[str, str] = ("edited", ""),
+                         golden_bytes: bytes | None = None) -> dict:
+    """Compare the edited BVH, as it is written, with a golden BVH (world positions, file
+    units); `names` name the two clips in the comparison; `golden_bytes` is the golden
+    clip already read."""
+    from .report.diff import compare_motions
+
+    written = parse_bvh(outcome.bvh_text.encode("utf-8", "surrogateescape"), names[0])
+    reference = parse_bvh(golden_bytes, str(golden)) if golden_bytes is not None \
+        else read_bvh(golden)
+    return compare_motions(written, reference, tol, names[0], names[1] or str(golden))
+
+
+@dataclass
+class JobRequest:
+    """One job: its inputs, the files it may write and how it is judged.
+
+    `output` is the edited BVH, `report` the JSON report (`-`: stdout), `html` the HTML page,
+    `svg_dir` a folder for one SVG per edit (edit-N.svg). `golden` and `tol` compare the
+    result with a golden clip; `strict` fails a job on any warning (status `warned`) and
+    writes no BVH for a job that is not ok; `overwrite` lets
+    the BVH replace an input. `names` says how the report names the clip, spec, output and
+    golden (default: as given here); `data` holds the inputs' bytes when the caller has read
+    them (keys "clip", "spec", "golden"); `index_page` is the job's HTML page in a batch's
+    HTML folder (written beside `html`, with a thumbnail for the batch index)."""
+
+    clip: str
+    spec: str
+    output: str | None = None
+    report: str | None = None
+    html: str | None = None
+    svg_dir: str | None = None
+    golden: str | None = None
+    tol: float | None = None
+    max_residual_px: float = 3.0
+    strict: bool = False
+    lenient: bool = False
+    overwrite: bool = False
+    names: dict[str, str] = field(default_factory=dict)
+    data: dict[str, bytes] | None = None
+    index_page: str | None = None
+
+    @property
+    def paths(self) -> list[str]:
+        """The files the job may write (stdout not counted; the SVGs are in svg_dir)."""
+        return [p for p in (self.output, self.report, self.html, self.index_page)
+                if p and p != STDOUT]
+
+    def name(self, key: str) -> str:
+        value = getattr(self, key)
+        return self.names.get(key, str(value) if value is not None else "")
+
+
+@dataclass
+class JobOutcome:
+    """What a job came to: its status, the report, the files it writes and its exit code."""
+
+    status: str              # ok, regression, or a failure: residual_over_limit, ... warned
+    edit_status: str         # the edits' own status, before the golden comparison
+    edit: EditOutcome
+    check: dict | None       # the whole comparison with the golden clip, when asked
+    files: list[tuple[str, str]]   # (path, text) in writing order
+    strict_dropped_bvh: bool = False
+    thumbnail: str | None = None   # an SVG of the first edit, with `index_page`
+
+    @property
+    def report(self) -> dict:
+        return self.edit.report
+
+    @property
+    def bvh_text(self) -> str:
+        return self.edit.bvh_text
+
+    @property
+    def warnings(self) -> list[str]:
+        return self.edit.warnings
+
+    @property
+    def failed(self) -> bool:
+        return self.status != "ok"
+
+    @property
+    def exit_code(self) -> int:
+        """0 ok; 3 an edit missed its stroke, the solver failed, or (strict) a warning; 1 a
+        regression."""
+        return 0 if self.status == "ok" else 1 if self.status == "regression" else 3
+
+    @property
+    def message(self) -> str | None:
+        """One line saying why the job failed (None when it is ok)."""
+        edits = self.report["edits"]
+        failed = [e for e in edits if e["status"] == "solver_failed"]
+        if failed:
+            e = failed[0]
+            return f"edit {e['edit']}: the solver failed ({e['solver']['status']})"
+        over = [e for e in edits if e["status"] == "residual_over_limit"]
+        if over:
+            e = max(over, key=lambda e: e["residual_px"]["after"]["max"])
+            return (f"edit {e['edit']}: max stroke residual "
+                    f"{e['residual_px']['after']['max']:.3f} px is over "
+                    f"{self.report['max_residual_px']:g} px")
+        missed = [(e, p) for e in edits for p in e.get("pins", []) if not p["met"]]
+        if missed:
+            e, pin = missed[0]
+            return (f"edit {e['edit']}: pin on {pin['joint']} missed by "
+                    f"{100 * pin['error']['of_height']:.3f}% of height")
+        if self.status == "warned":
+            return (f"--strict: {len(self.warnings)} warning(s), first: {self.warnings[0]}")
+        if self.status == "regression" and self.check is not None:
+            c = self.check
+            worst = c["worst"]
+            return (f"differs from golden '{c['b']}' by {c['max']:.6g} (at {worst['joint']} "
+                    f"frame {worst['frame']}), over tol {c['tol']:g}, on "
+                    f"{c['frames_over_count']} of {c['frames']} frames")
+        return None
+
+
+def check_output_path(output: str | os.PathLike, inputs: list[str | os.PathLike],
+                      overwrite: bool = False) -> None:
+    """Refuse to write over an input (unless asked) or into a folder that does not exist."""
+    out = Path(output)
+    if out.is_dir():
+        raise InputError(str(output), "is a directory, not a file to write")
+    for src in inputs:
+        if not overwrite and out.exists() and Path(src).exists() and out.samefile(src):
+            raise InputError(str(output), "output would overwrite an input (use --overwrite "
+                             "to allow it)")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(str(output), f"output folder '{parent}' does not exist")
+    if not os.access(parent, os.W_OK):
+        raise InputError(str(output), f"output folder '{parent}' is not writable")
+
+
+def check_outputs(request: JobRequest) -> None:
+    """Before anything runs: every output can be written, none replaces an input (only the
+    BVH may, with `overwrite`), no two are the same file, and the SVG folder exists."""
+    if [request.output, request.report, request.html].count(STDOUT) > 1:
+        raise InputError(STDOUT, "only one output can be '-' (stdout)")
+    files = request.paths
+    inputs = [request.clip, request.spec] + ([request.golden] if request.golden else [])
+    for path in files:
+        check_output_path(path, inputs, overwrite=request.overwrite and path == request.output)
+    if len(set(files)) != len(files):
+        raise InputError(files[0], "two outputs would be the same file")
+    if request.svg_dir is not None and not os.path.isdir(request.svg_dir):
+        raise InputError(request.svg_dir, "--svg-dir folder does not exist")
+
+
+def run_job(request: JobRequest, write: bool = True,
+            progress: Callable[[int, int], None] | None = None) -> JobOutcome:
+    """Run one job; write its files as one set when `write` (else the caller writes
+    `outcome.files` with `write_files`). Bad input raises InputError; a failed edit or a
+    regression is the outcome's status, never an exception."""
+    if request.golden is not None and request.tol is None:
+        raise InputError(request.golden, "a golden clip needs a tolerance (tol, in the "
+                         "clip's units)")
+    edited = edit_clip(request.clip, request.spec, None, request.max_residual_px,
+                       request.lenient, progress, request.data)
+    report = edited.report
+    report["inputs"]["clip"] = request.name("clip")
+    report["inputs"]["spec"] = request.name("spec")
+    report["output"] = request.name("output") if request.output is not None else None
+    check = None
+    edit_status = report["status"]
+    if request.golden is not None:
+        check = check_against_golden(edited, request.golden, request.tol,
+                                     (request.name("output") or "edited",
+                                      request.name("golden")),
+                                     (request.data or {}).get("golden"))
+        report["check"] = {k: check[k] for k in CHECK_KEYS}
+        if not check["within_tolerance"] and report["status"] == "ok":
+            report["status"] = "regression"
+    if request.strict and report["status"] == "ok" and edited.warnings:
+        report["status"] = "warned"   # --strict: any warning fails the job
+    status = report["status"]
+    files: list[tuple[str, str]] = []
+    dropped = request.strict and status != "ok"
+    if request.output is not None and not dropped:
+        files.append((request.output, edited.bvh_text))
+    if request.report is not None:
+        files.append((request.report, report_json(report)))
+    page = thumbnail = None
+    if request.index_page is not None:
+        page, thumbnail = html_page_and_thumbnail(edited)
+    elif request.html is not None:
+        page = html_page(edited)
+    for path in (request.html, request.index_page):
+        if path is not None:
+            files.append((path, page))
+    if request.svg_dir is not None:
+        for i, picture in enumerate(edit_svgs(edited)):
+            files.append((os.path.join(request.svg_dir, f"edit-{i}.svg"), picture))
+    outcome = JobOutcome(status, edit_status, edited, check, files, dropped, thumbnail)
+    if write:
+        write_files(files)
+    return outcome
+
+
+def write_files(files: list[tuple[str, str]]) -> None:
+    """Write a job's files as one set (`fileio.output_set`): all of them, or on any failure
+    or signal none (the previous files kept); `-` is stdout. Raises fileio.OutputError."""
+    with output_set() as out:
+        for path, text in files:
+            out.add(path, text)

@@ -1,0 +1,110 @@
+"""Pictures of a finished job: per edit the dict the edit picture draws (its sketch space as
+planned, the stroke, the edited polyline, the character before and after), the whole run's
+figure, and the HTML page and SVGs built from them (report/pictures.py draws them)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..motion.kinematics import joint_positions
+from ..motion.motion import Motion
+from ..sketch.plan import plan_to_dict
+
+if TYPE_CHECKING:
+    from ..job import EditOutcome
+
+
+def edit_pictures(outcome: EditOutcome) -> list[dict]:
+    """Per edit, the dict `report.pictures.edit_svg` draws: its sketch space as planned, the
+    stroke, the edited polyline, the per-frame residual and displacement, what it was solved
+    on and its `figure` (the character before and after it, report/scene.py)."""
+    from .scene import edit_figure
+
+    run = outcome.run
+    skeleton = run.motion.skeleton
+    frame_time = run.motion.frame_time
+    stages = list(run.received[:len(run.plans)]) + [run.motion]
+    fk = [joint_positions(skeleton, m.values) for m in _distinct(stages)]
+    positions = {id(m): p for m, p in zip(_distinct(stages), fk)}
+    out = []
+    for k, (plan, edit) in enumerate(zip(run.plans, outcome.report["edits"])):
+        picture = plan_to_dict(plan, skeleton, frame_time)
+        picture.update({key: edit[key] for key in ("edited_px", "per_frame", "residual_px")})
+        picture["brush"] = edit.get("brush", picture.get("brush"))
+        picture["solved_on"] = "the input clip" if k == 0 else f"the result of edit {k - 1}"
+        if k + 1 < len(stages):
+            picture["figure"] = edit_figure(
+                skeleton, positions[id(stages[k])], positions[id(stages[k + 1])], plan.camera,
+                plan.edit.frame, plan.frame_range, list(plan.target.joints),
+                _contact_dicts(outcome, edit), list(plan.edit.select.joints),
+                list(edit.get("moving_joints", [])), edit.get("translated_joint"),
+                1.0 / frame_time)
+        out.append(picture)
+    return out
+
+
+def _distinct(motions: list[Motion]) -> list[Motion]:
+    seen: dict[int, Motion] = {}
+    for m in motions:
+        seen.setdefault(id(m), m)
+    return list(seen.values())
+
+
+def _contact_dicts(outcome: EditOutcome, edit: dict | None) -> list[dict]:
+    """The clip's contact runs, each marked `held` when the edit (any edit, without one)
+    held it, and `state`: held, free (its limb moves with the edit) or untouched."""
+    sk = outcome.run.motion.skeleton
+    edits = [edit] if edit is not None else outcome.report["edits"]
+    held = {(c["joint"], c["first"], c["last"]) for e in edits
+            for c in e.get("held_contacts", [])}
+    moved = {sk.index[n] for e in edits for n in [*e.get("moving_joints", []),
+                                                   e.get("translated_joint")] if n in sk.index}
+    out = []
+    for c in outcome.run.contacts:
+        key = (sk.names[c.joint], int(c.first), int(c.last))
+        state = ("held" if key in held else
+                 "free" if moved & {c.joint, *sk.ancestors(c.joint)} else "untouched")
+        out.append({"joint": key[0], "first": key[1], "last": key[2], "held": key in held,
+                    "state": state})
+    return out
+
+
+def result_picture(outcome: EditOutcome) -> dict | None:
+    """The figure of the whole run, input clip against the final result (several edits)."""
+    from .scene import result_figure
+
+    run = outcome.run
+    if len(run.plans) < 2 or not run.received:
+        return None
+    skeleton = run.motion.skeleton
+    first = min(p.frame_range[0] for p in run.plans)
+    last = max(p.frame_range[1] for p in run.plans)
+    plan = run.plans[0]
+    return result_figure(skeleton, joint_positions(skeleton, run.received[0].values),
+                         joint_positions(skeleton, run.motion.values), plan.camera,
+                         (first, last), plan.edit.frame, _contact_dicts(outcome, None),
+                         1.0 / run.motion.frame_time)
+
+
+def html_page(outcome: EditOutcome) -> str:
+    """The self-contained HTML report of an edit run (pictures and players of each edit)."""
+    from .pictures import html_report
+
+    return html_report(outcome.report, edit_pictures(outcome), result_picture(outcome))
+
+
+def html_page_and_thumbnail(outcome: EditOutcome,
+                            uid: str = "thumb") -> tuple[str, str | None]:
+    """The HTML report and a thumbnail SVG of its first edit (for a batch index; `uid` makes
+    its ids unique on that page)."""
+    from .pictures import html_report, thumbnail_svg
+
+    pictures = edit_pictures(outcome)
+    page = html_report(outcome.report, pictures, result_picture(outcome))
+    return page, thumbnail_svg(pictures[0], uid=uid) if pictures else None
+
+
+def edit_svgs(outcome: EditOutcome) -> list[str]:
+    from .pictures import edit_svg
+
+    return [edit_svg(p) for p in edit_pictures(outcome)]
