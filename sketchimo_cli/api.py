@@ -26,6 +26,7 @@ from .motion.frames import parse_frame_spec
 from .motion.kinematics import joint_positions
 from .motion.motion import Motion
 from .pipeline import run_spec
+from .report.job_pictures import edit_pictures, edit_svgs, html_page
 from .sketch.plan import plan_to_dict
 from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec
@@ -33,7 +34,8 @@ from .spec.schema import check_spec_against_motion, load_spec
 __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_positions",
            "check_output_path", "load_spec", "validate", "sketch_spaces", "edit_clip",
            "EditOutcome", "run_spec", "run_job", "JobRequest", "JobOutcome", "check_outputs",
-           "dry_run"]
+           "dry_run",
+           "html_page", "edit_svgs", "edit_pictures"]
 
 
 def load_motion(path: str | os.PathLike, lenient: bool = False) -> Motion:

@@ -239,7 +239,8 @@ def svg_numbered(path: str, index: int) -> str:
 @click.option("--max-residual-px", type=float, default=3.0, show_default=True,
               callback=lambda ctx, param, value: _non_negative(param, value),
               help="Exit 3 when an edit's max stroke residual stays over this.")
-@click.option("--strict", is_flag=True, help="Write no BVH when the exit code would be 3.")
+@click.option("--strict", is_flag=True,
+              help="Any warning fails the edit (status warned, exit 4); no BVH unless ok.")
 @click.option("--dry-run", is_flag=True,
               help="Validate everything and build the sketch spaces; write nothing.")
 @click.option("--overwrite", is_flag=True, help="Allow the output to replace an input.")
@@ -253,7 +254,8 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
     """Apply a spec's sketch edits to a clip and write the edited BVH.
 
     Exit 0: every edit landed; 3: an edit missed its stroke or a pin, or the solver failed; 1: the
-    result differs from --check GOLDEN by more than --tol; 2: bad input.
+    result differs from --check GOLDEN by more than --tol; 2: bad input; 4: a warning under
+    --strict.
     """
     if golden is not None and tol is None:
         raise InputError("--check", "needs --tol (a distance in the clip's units)")
@@ -282,7 +284,7 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         if outcome.check is not None:
             from .report.diff import format_diff
             click.echo(format_diff(outcome.check).rstrip(), err=True)
-    if outcome.exit_code == 3:
+    if outcome.exit_code in (3, 4):
         click.echo(f"sketchimo: {outcome.status.replace('_', ' ')}"
                    + (" (no BVH written: --strict)" if strict else ""), err=True)
     sys.exit(outcome.exit_code)

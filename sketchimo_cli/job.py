@@ -24,6 +24,7 @@ from .report.report import build_report, report_json
 from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec, parse_spec
 
+WARNED_EXIT = 4   # --strict and a warning, as `sketchimo validate --strict`
 CHECK_KEYS = ("tol", "within_tolerance", "max", "rms", "worst")
 
 
@@ -162,9 +163,10 @@ class JobOutcome:
 
     @property
     def exit_code(self) -> int:
-        """0 ok; 3 an edit missed its stroke, the solver failed, or (strict) a warning; 1 a
-        regression."""
-        return 0 if self.status == "ok" else 1 if self.status == "regression" else 3
+        """0 ok; 3 an edit missed its stroke or a pin, or the solver failed; 1 a regression;
+        4 (strict) a warning."""
+        codes = {"ok": 0, "regression": 1, "warned": WARNED_EXIT}
+        return codes.get(self.status, 3)
 
     @property
     def message(self) -> str | None:

@@ -19,7 +19,8 @@ EXAMPLES = ROOT / "stroke_specs" / "examples"
 SAMPLES = ROOT / "sample_motions"
 
 # exit code of `sketchimo edit` for each job status
-EXIT_OF = {"ok": 0, "regression": 1, "residual_over_limit": 3, "solver_failed": 3}
+EXIT_OF = {"ok": 0, "regression": 1, "residual_over_limit": 3, "solver_failed": 3, "pin_missed": 3,
+           "warned": 4}
 
 CASES = {
     # name: (spec, edit options, manifest keys)
