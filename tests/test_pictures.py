@@ -17,9 +17,10 @@ from pathlib import Path
 import pytest
 
 from sketchimo_cli import api
+from sketchimo_cli.report.labels import LabelPlacer
 from sketchimo_cli.report.pictures import edit_svg, html_report, index_page, space_svg
 from sketchimo_cli.report.player import player_html, quantise
-from sketchimo_cli.report.svg import LabelPlacer, Style, nice_step, tick_text
+from sketchimo_cli.report.svg import Style, nice_step, tick_text
 
 ROOT = Path(__file__).resolve().parents[1]
 NS = "{http://www.w3.org/2000/svg}"

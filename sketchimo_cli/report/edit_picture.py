@@ -7,6 +7,7 @@ the brushed frames shaded."""
 from __future__ import annotations
 
 from .figure import character
+from .labels import LabelPlacer, LegendLine
 from .plots import PLOT_H, PLOT_W, Plot, Series, plot_svg
 from .space_picture import (
     MARGIN,
@@ -32,8 +33,6 @@ from .svg import (
     MUTED,
     PATH_KINDS,
     STROKE,
-    LabelPlacer,
-    LegendLine,
     Style,
     as_dict,
     as_list,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .labels import LabelPlacer
 from .svg import (
     EDITED_POSE,
     GROUND,
@@ -19,7 +20,6 @@ from .svg import (
     MUTED_RING,
     TEXT,
     Box,
-    LabelPlacer,
     Point,
     Style,
     as_dict,

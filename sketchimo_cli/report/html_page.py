@@ -16,6 +16,7 @@ from .space_picture import (
     candidates,
     chosen_index,
     contact_words,
+    is_warped,
     range_label,
     resolution,
     space_explanation,
@@ -175,11 +176,17 @@ def _edit_player(picture: dict, i: int) -> str:
     cands = candidates(picture)
     chosen = chosen_index(picture)
     cand = cands[chosen] if chosen is not None else {}
-    return player_html(fig, f"edit-{i}", picture.get("stroke_px"), cand.get("points_px"),
-                       picture.get("edited_px"), resolution(picture),
+    before, after = cand.get("points_px"), picture.get("edited_px")
+    where = ""
+    if is_warped(picture):  # the figure moves in the world: show the target's world path
+        cam = as_dict(fig.get("camera"))
+        before, after = cam.get("world_input"), cam.get("world_edited")
+        where = f" in the world (the stroke was drawn in the {space_name(picture)})"
+    return player_html(fig, f"edit-{i}", picture.get("stroke_px"), before, after,
+                       resolution(picture),
                        f"Edit {picture.get('edit', i)} played back: input (grey) and edited "
                        "(blue) poses; stroke in red, target path before (grey-blue) and after "
-                       "(blue)")
+                       f"(blue){where}")
 
 
 def html_report(report: dict, pictures: list[dict], result: dict | None = None) -> str:

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .figure import View, camera_box, character, image_border, side_view
+from .labels import LabelPlacer, LegendLine, legend_rows
 from .svg import (
     BRUSHED,
     CHOSEN,
@@ -24,8 +25,6 @@ from .svg import (
     PATH_KINDS,
     STROKE,
     TEXT,
-    LabelPlacer,
-    LegendLine,
     Point,
     Style,
     as_dict,
@@ -38,7 +37,6 @@ from .svg import (
     frame_of,
     frame_ticks,
     joints_label,
-    legend_rows,
     num,
     points,
     polyline_body,
