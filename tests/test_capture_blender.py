@@ -123,6 +123,25 @@ def test_spec_records_where_it_came_from(session):
     assert edits[0]["target"] == {"joint_path": "LeftWrist"}
 
 
+def test_export_spec_in_blender_equals_the_headless_export(session):
+    inside = yaml.safe_load((session["tmp"] / "exported_in_blender.yaml").read_text())
+    headless = yaml.safe_load(session["spec"].read_text())
+    assert inside["cameras"] == headless["cameras"] and inside["edits"] == headless["edits"]
+    assert {k: v for k, v in inside["capture"].items() if k not in ("source", "sketchimo")} \
+        == {k: v for k, v in headless["capture"].items() if k not in ("source", "sketchimo")}
+    load_spec(session["tmp"] / "exported_in_blender.yaml")
+
+
+def test_not_a_blend_file_is_one_line(session, tmp_path):
+    bogus = tmp_path / "scene.blend"
+    bogus.write_bytes(b"not a blend file\n")
+    proc = run(sketchimo_cmd() + ["capture", "blender", bogus, "-o", tmp_path / "x.yaml"],
+               tmp_path, code=2)
+    line = proc.stderr.strip()
+    assert line.startswith(f"sketchimo: error: {bogus}: Blender could not ") and "\n" not in line
+    assert "not supported" in line or "could not open it as a .blend" in line, line
+
+
 def test_cameras_are_in_the_clips_axes_and_units(session):
     """Blender's own projection of the displaced points (the recorded stroke) equals the spec
     camera's projection of the same points in clip space: shift, pixel aspect, resolution

@@ -16,6 +16,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from .. import __version__
 from ..errors import InputError
 
 ADDON_DIR = Path(__file__).resolve().parent / "blender_addon" / "sketchimo_blender"
@@ -59,7 +60,7 @@ def blender_spec(blend: str | os.PathLike, blender: str | None = None,
     with tempfile.TemporaryDirectory(prefix="sketchimo-capture-") as tmp:
         out = os.path.join(tmp, "spec.json")
         cmd = [exe, "-b", "--factory-startup", os.path.abspath(source), "--python-exit-code",
-               "1", "-P", str(EXPORT_SCRIPT), "--", out, armature or ""]
+               "1", "-P", str(EXPORT_SCRIPT), "--", out, armature or "", os.path.abspath(source)]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S,
                                   stdin=subprocess.DEVNULL)
@@ -69,10 +70,15 @@ def blender_spec(blend: str | os.PathLike, blender: str | None = None,
         if tagged:
             raise InputError(source, tagged[-1][len(_ERROR_TAG):].strip())
         if proc.returncode != 0 or not os.path.isfile(out):
-            lines = [ln for ln in (proc.stderr + proc.stdout).splitlines() if ln.strip()]
-            last = lines[-1] if lines else f"exit code {proc.returncode}"
-            raise InputError(source, f"Blender could not export the edits: {last}")
+            lines = [ln.strip() for ln in (proc.stdout + "\n" + proc.stderr).splitlines()
+                     if ln.strip()]
+            errors = [ln[len("Error:"):].strip() for ln in lines if ln.startswith("Error:")]
+            why = errors[0] if errors else (lines[-1] if lines else f"exit code "
+                                            f"{proc.returncode}")
+            raise InputError(source, f"Blender could not export the edits: {why}")
         with open(out, encoding="utf-8") as fh:
             doc = json.load(fh)
-    doc["capture"]["source"] = source
+    capture = doc["capture"]
+    doc["capture"] = {"tool": capture.pop("tool"), "sketchimo": __version__,
+                      **capture, "source": source}
     return doc

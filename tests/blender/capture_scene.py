@@ -142,6 +142,9 @@ def record(zip_path, clip, out_blend, out_json):
     assert len(core.read_records()) == len(EDITS)
     st.stroke_source = "GPENCIL"
     bpy.ops.wm.save_as_mainfile(filepath=out_blend)
+    # Export spec from inside Blender (the add-on's own YAML writer)
+    exported = os.path.join(os.path.dirname(out_json), "exported_in_blender.yaml")
+    assert bpy.ops.sketchimo.export_spec(filepath=exported) == {"FINISHED"}
     with open(out_json, "w", encoding="utf-8") as fh:
         json.dump(out, fh)
 
