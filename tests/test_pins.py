@@ -156,3 +156,23 @@ def test_spec_wide_pins_hold_in_every_edit():
     (pin,) = run.reports[0]["pins"]
     assert pin["frames"] == [90, 150] and pin["met"]
     check_pinned_hand(motion, doc)
+
+
+def test_a_weak_pin_yields_to_the_stroke():
+    """Conflicts are settled by the weights: a pin 3% of the height above where the stroke
+    wants the hand wins at the default weight, and yields to the stroke at weight 1e-4 (the
+    report says by how much the pin was missed)."""
+    motion = read_bvh(SAMPLES / "wave.bvh")
+    sk = motion.skeleton
+    hand = forward_kinematics(sk, motion.values)[0][120, sk.index["RightHand"]]
+    above = (hand + [0.0, 0.03 * sk.height(), 0.0]).tolist()
+
+    def report(weight):
+        pin = {"joint": "RightHand", "at": above, "frames": [119, 121], "weight": weight}
+        return solved(motion, swivel_spec(motion, 120, (100, 140), 30.0, [pin])).reports[0]
+
+    strong, weak = report(10.0), report(1e-4)
+    assert strong["pins"][0]["met"]
+    assert weak["pins"][0]["error"]["of_height"] > 0.01
+    assert edit_status(weak, 3.0) == "pin_missed"
+    assert weak["residual_px"]["after"]["max"] < strong["residual_px"]["after"]["max"]

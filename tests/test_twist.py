@@ -129,3 +129,13 @@ def test_twist_joint_is_checked(tmp_path):
     doc["edits"][0]["twist"] = {"joint": "RightForeArm", "degrees": 200}
     with pytest.raises(SpecError, match="out of range"):
         parse_spec(yaml.safe_dump(doc))
+
+
+def test_twist_stroke_off_the_limb_warns():
+    motion = read_bvh(SAMPLES / "wave.bvh")
+    doc = twist_doc(motion, "RightForeArm", 120, None, arc=30.0)
+    doc["edits"][0]["stroke"] = [[x + 400.0, y] for x, y in doc["edits"][0]["stroke"]]
+    run = run_spec(motion, parse_spec(yaml.safe_dump(doc)))
+    assert any("of the twist stroke lies on RightForeArm's limb" in w for w in run.warnings)
+    doc = twist_doc(motion, "RightForeArm", 120, None, arc=30.0)
+    assert not run_spec(motion, parse_spec(yaml.safe_dump(doc))).warnings

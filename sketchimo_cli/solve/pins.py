@@ -109,8 +109,10 @@ class PinProblem:
         self.moving = sorted(set(limbs))
         self.top = top
         pinned = {pin.joint for pin in pins}
+        # The edit's target joints, a pinned one too, are held where the edit put them: a
+        # pin pulling a stroke's joint away competes with that hold by the weights.
         self.vertex_joints = [j for j in dict.fromkeys(plan.target.joints)
-                              if j not in pinned and _descends(sk, j, top) and j != top]
+                              if _descends(sk, j, top) and j != top]
         self.held = sorted({c.joint for c in contacts if _descends(sk, c.joint, top)
                             and c.joint != top and c.joint not in pinned})
         self.contacts = [c for c in contacts if c.joint in self.held]

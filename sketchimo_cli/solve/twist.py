@@ -55,9 +55,10 @@ def _perpendicular_frame(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def stroke_sweep_deg(camera: Camera, stroke: np.ndarray, start: np.ndarray, end: np.ndarray,
-                     radius: float) -> float:
+                     radius: float) -> tuple[float, float]:
     """Degrees a stroke sweeps about the bone from `start` to `end` (world points), read on a
-    cylinder of `radius` about it (right-hand rule about start -> end)."""
+    cylinder of `radius` about it (right-hand rule about start -> end), and the share of the
+    stroke's points that lie on the limb (off it, a point is read at the limb's silhouette)."""
     axis = end - start
     axis = axis / np.linalg.norm(axis)
     e1, e2 = _perpendicular_frame(axis)
@@ -70,23 +71,28 @@ def stroke_sweep_deg(camera: Camera, stroke: np.ndarray, start: np.ndarray, end:
     c = np.einsum("ij,ij->i", w_perp, w_perp) - radius ** 2
     along = np.abs(dirs @ axis)
     radial = np.empty_like(origins)
+    on_limb = np.zeros(len(origins), dtype=bool)
+    length = float(np.linalg.norm(end - start))
     for i in range(len(origins)):
         if along[i] > 0.95:  # looking down the bone: the plane across its middle
             mid = 0.5 * (start + end)
             s = (mid - origins[i]) @ axis / (dirs[i] @ axis)
             hit = origins[i] + s * dirs[i]
             radial[i] = hit - start - ((hit - start) @ axis) * axis
+            on_limb[i] = np.linalg.norm(radial[i]) <= 1.5 * radius
             continue
         disc = b[i] ** 2 - 4 * a[i] * c[i]
         s = (-b[i] - np.sqrt(disc)) / (2 * a[i]) if disc >= 0 else -b[i] / (2 * a[i])
         radial[i] = w_perp[i] + s * d_perp[i]  # off the limb: its silhouette
+        along_bone = (w[i] + s * dirs[i]) @ axis
+        on_limb[i] = disc >= 0 and -0.25 * length <= along_bone <= 1.25 * length
     angles = np.unwrap(np.arctan2(radial @ e2, radial @ e1))
     # The sweep is the slope of a line fitted to angle over the stroke's arc length: exact for
     # an arc drawn at any pace along it, and little moved by jitter or a hook at one end.
     steps = np.linalg.norm(np.diff(np.asarray(stroke, dtype=float), axis=0), axis=1)
     share = np.concatenate(([0.0], np.cumsum(steps))) / max(float(steps.sum()), 1e-12)
     slope = np.polyfit(share, angles, 1)[0]
-    return float(np.degrees(slope))
+    return float(np.degrees(slope)), float(on_limb.mean())
 
 
 def twist_plan(motion: Motion, edit, camera: Camera, frame_range: tuple[int, int],
@@ -103,11 +109,12 @@ def twist_plan(motion: Motion, edit, camera: Camera, frame_range: tuple[int, int
                     parent if parent >= 0 else joint, [joint], [], None, None)
 
 
-def twist_angle_deg(motion: Motion, edit, camera: Camera, fk) -> tuple[float, bool]:
-    """The requested twist at t_c in degrees, and whether it was read from the stroke."""
+def twist_angle_deg(motion: Motion, edit, camera: Camera, fk) -> tuple[float, bool, float]:
+    """The requested twist at t_c in degrees, whether it was read from the stroke, and the
+    share of the stroke on the limb (1 for given degrees)."""
     spec = edit.twist
     if spec.degrees is not None:
-        return spec.degrees, False
+        return spec.degrees, False, 1.0
     sk = motion.skeleton
     j = sk.index[spec.joint]
     bone = bone_direction(sk, j)
@@ -117,7 +124,8 @@ def twist_angle_deg(motion: Motion, edit, camera: Camera, fk) -> tuple[float, bo
     length = float(np.linalg.norm(offset))
     start = fk[0][edit.frame, j]
     end = start + fk[1][edit.frame, j] @ (bone * length)
-    return stroke_sweep_deg(camera, edit.stroke, start, end, spec.radius * length), True
+    degrees, on_limb = stroke_sweep_deg(camera, edit.stroke, start, end, spec.radius * length)
+    return degrees, True, on_limb
 
 
 def twist_profile(first: int, last: int, t_c: int, level: int, fps: float) -> np.ndarray:
@@ -220,7 +228,12 @@ def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts,
                         edit.space.dynamic)
     first, last = edit_range(edit, motion, fk[0], probe, settings)
     plan = twist_plan(motion, edit, camera, (first, last), fk)
-    requested, from_stroke = twist_angle_deg(motion, edit, camera, fk)
+    requested, from_stroke, on_limb = twist_angle_deg(motion, edit, camera, fk)
+    warnings = []
+    if on_limb < 0.5:
+        warnings.append(f"{edit.path}.stroke: only {100 * on_limb:.0f}% of the twist stroke "
+                        f"lies on {edit.twist.joint}'s limb (radius {edit.twist.radius:g} of "
+                        f"its bone); read as {requested:.1f} degrees")
     frames = np.arange(first, last + 1)
     shape = twist_profile(first, last, edit.frame, edit.brush.level, motion.fps)
     inner = (shape != 0) & (frames > first) & (frames < last) if last - first >= 2 \
@@ -241,7 +254,7 @@ def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts,
     report["solver"] = {"status": "analytic twist", "success": True, "iterations": iterations,
                         "levels": 1}
     report["timings"] = {"compile_s": 0.0, "ik_s": time.perf_counter() - start, "fit_s": 0.0}
-    return plan, EditResult(edited, report, [])
+    return plan, EditResult(edited, report, warnings)
 
 
 def twist_report(before: Motion, after: Motion, plan: EditPlan, joint: int, contacts,
