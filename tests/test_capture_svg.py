@@ -131,6 +131,22 @@ def test_template_stroke_into_base_spec_edits_like_the_original(template, tmp_pa
     assert doc["cameras"] == base["cameras"] and doc["capture"]["base"] == str(SPEC)
 
 
+def test_template_keeps_every_edit_field(tmp_path):
+    """Fields beyond the paper (pins, twist, ...) travel through the template too."""
+    spec = ROOT / "stroke_specs" / "examples" / "wave_pinned_hand.yaml"
+    run("space", CLIP, spec, "-o", tmp_path / "s.json", "--svg", tmp_path / "t.svg")
+    text = (tmp_path / "t.svg").read_text().replace(
+        'inkscape:label="strokes"/>', 'inkscape:label="strokes"><path d="M 600 150 L 700 200"/>'
+        '</g>')
+    (tmp_path / "d.svg").write_text(text)
+    run("capture", "svg", tmp_path / "d.svg", "-o", tmp_path / "c.yaml")
+    base = yaml.safe_load(spec.read_text())["edits"][0]
+    got = yaml.safe_load((tmp_path / "c.yaml").read_text())["edits"][0]
+    assert {k: v for k, v in got.items() if k != "stroke"} == {
+        k: v for k, v in base.items() if k != "stroke"}
+    assert got["stroke"] == [[600.0, 150.0], [700.0, 200.0]]
+
+
 def test_plain_svg_over_a_rendered_frame(tmp_path):
     """An <image> at (10, 20) shown at half size is the camera's 1920 x 1080 frame."""
     drawn = tmp_path / "plain.svg"

@@ -2,9 +2,9 @@
 
 The template is the space picture plus, in `<metadata>`, one `<sketchimo:template>` element
 whose text is JSON: format version, the clip's sha256, the edit's index and its spec fields
-(frame = t_c, select, space, target, range, brush), the camera (matrix form) and its
-resolution, and the pixel frame (the image's box in SVG user units). An empty layer
-`strokes` (Inkscape layer) is added on top for the artist to draw in.
+but the stroke (frame = t_c, select, space, target, range, brush and any others), the camera
+(matrix form) and its resolution, and the pixel frame (the image's box in SVG user units).
+An empty layer `strokes` (Inkscape layer) is added on top for the artist to draw in.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ TEMPLATE_VERSION = 1
 INKSCAPE_NS = "http://www.inkscape.org/namespaces/inkscape"
 STROKE_LAYER = "strokes"
 STROKE_CLASS = "sketchimo-stroke"
-EDIT_KEYS = ("camera", "frame", "select", "space", "target", "range", "brush", "twist", "pins")
 
 
 def file_sha256(path: str | os.PathLike) -> str:
@@ -39,7 +38,7 @@ def camera_spec(camera) -> dict:
 
 def template_metadata(clip_sha256: str, edit_index: int, raw_edit: dict, camera) -> dict:
     """The JSON a template carries for one edit."""
-    edit = {k: raw_edit[k] for k in EDIT_KEYS if k in raw_edit}
+    edit = {k: v for k, v in raw_edit.items() if k != "stroke"}  # pins, twist... kept too
     return {"sketchimo_template": TEMPLATE_VERSION, "clip_sha256": clip_sha256,
             "edit": edit_index, "t_c": raw_edit["frame"], "selection": raw_edit.get(
                 "select", [raw_edit.get("twist", {}).get("joint")]),
