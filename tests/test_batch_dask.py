@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from sketchimo_cli import batch
+from sketchimo_cli import api, batch
 from sketchimo_cli.batch import load_manifest, run_batch
 from sketchimo_cli.dask_backend import local_cluster, parse_scheduler
 from sketchimo_cli.errors import InputError
@@ -113,6 +113,8 @@ def test_local_cluster_gives_the_local_pool_s_files(tmp_path, local_run):
     files, summary = local_run
     assert _files(folder) == files
     assert _summary(result) == summary
+    edited = api.edit_clip(folder / "wave.bvh", folder / SPECS[0])  # as `sketchimo edit`
+    assert (folder / "out" / "j0.bvh").read_bytes() == edited.bvh_text.encode()
 
 
 def test_a_worker_killed_mid_batch_costs_a_retry_not_a_job(tmp_path, local_run, cluster):
