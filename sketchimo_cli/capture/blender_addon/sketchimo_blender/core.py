@@ -16,7 +16,7 @@ import os
 import bpy
 from bpy_extras.io_utils import axis_conversion
 from bpy_extras.object_utils import world_to_camera_view
-from mathutils import Matrix
+from mathutils import Matrix, Vector
 
 RECORDS_TEXT = "sketchimo_edits.json"
 AXES = ("X", "Y", "Z", "-X", "-Y", "-Z")
@@ -146,14 +146,22 @@ def _frame_at(layer, scene_frame: int):
     return max(frames, key=lambda f: f.frame_number) if frames else None
 
 
+def _layer_name(layer) -> str:
+    return getattr(layer, "info", None) or getattr(layer, "name", "?")
+
+
 def _last_stroke(layer, scene_frame: int, what: str):
+    """The last stroke of the layer's frame shown at scene_frame (legacy Grease Pencil and
+    annotations: frame.strokes; Grease Pencil v3 of Blender 4.3+: frame.drawing.strokes)."""
     if layer is None:
         raise CaptureError(f"the {what} has no active layer")
     frame = _frame_at(layer, scene_frame)
-    if frame is None or not len(frame.strokes):
-        raise CaptureError(f"no {what} stroke on layer '{layer.info}' at frame {scene_frame}: "
-                           "draw one first")
-    return frame.strokes[len(frame.strokes) - 1]
+    holder = getattr(frame, "drawing", frame) if frame is not None else None
+    strokes = getattr(holder, "strokes", None)
+    if strokes is None or not len(strokes):
+        raise CaptureError(f"no {what} stroke on layer '{_layer_name(layer)}' at frame "
+                           f"{scene_frame}: draw one first")
+    return strokes[len(strokes) - 1]
 
 
 def grease_pencil_object(context):
@@ -182,20 +190,18 @@ def stroke_world_points(context, source: str) -> list:
                                "tool's placement to 3D Cursor or Surface and draw again")
         return [p.co.copy() for p in stroke.points]
     obj = grease_pencil_object(context)
-    if obj.type == "GREASEPENCIL":  # Blender 4.3+: the new Grease Pencil
-        layer = obj.data.layers.active
-        if layer is None:
-            raise CaptureError("the Grease Pencil object has no active layer")
-        frame = layer.current_frame() if hasattr(layer, "current_frame") else None
-        drawing = getattr(frame, "drawing", None)
-        if drawing is None or not len(drawing.strokes):
-            raise CaptureError(f"no Grease Pencil stroke on layer '{layer.name}' at frame {f}")
-        stroke = drawing.strokes[len(drawing.strokes) - 1]
-        to_world = obj.matrix_world @ getattr(layer, "matrix_local", Matrix())
-        return [to_world @ p.position for p in stroke.points]
     layer = obj.data.layers.active
-    if layer is not None and layer.parent is not None:
-        raise CaptureError(f"layer '{layer.info}' is parented to an object: unparent it")
+    if obj.type == "GREASEPENCIL":  # Blender 4.3+: Grease Pencil v3 (layer space positions)
+        stroke = _last_stroke(layer, f, "Grease Pencil")
+        try:
+            to_world = obj.matrix_world @ layer.matrix_local
+            return [to_world @ Vector(p.position) for p in stroke.points]
+        except AttributeError as exc:
+            raise CaptureError(f"this Blender's Grease Pencil API is not supported ({exc}): "
+                               "draw an annotation instead") from None
+    if layer is not None and getattr(layer, "parent", None) is not None:
+        raise CaptureError(f"layer '{_layer_name(layer)}' is parented to an object: "
+                           "unparent it")
     stroke = _last_stroke(layer, f, "Grease Pencil")
     to_world = obj.matrix_world @ layer.matrix_layer
     return [to_world @ p.co for p in stroke.points]
