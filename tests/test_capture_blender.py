@@ -195,6 +195,22 @@ def test_apply_edited_clip_matches_sketchimo_positions(session):
     assert moved > 0.02 * height  # the edit is there to be seen
 
 
+def test_damaged_records_are_one_line(session, tmp_path):
+    """A .blend whose record text was edited by hand into nonsense."""
+    damaged = tmp_path / "damaged.blend"
+    script = tmp_path / "damage.py"
+    script.write_text("import bpy\n"
+                      "bpy.data.texts['sketchimo_edits.json'].from_string('[{\"armature\": 1}]')\n"
+                      f"bpy.ops.wm.save_as_mainfile(filepath={str(damaged)!r})\n")
+    run([BLENDER, "-b", "--factory-startup", session["blend"], "--python-exit-code", "1", "-P",
+         script], tmp_path)
+    proc = run(sketchimo_cmd() + ["capture", "blender", damaged, "-o", tmp_path / "x.yaml"],
+               tmp_path, code=2)
+    line = proc.stderr.strip()
+    assert "\n" not in line and "damaged edit record" in line, line
+    assert not (tmp_path / "x.yaml").exists()
+
+
 def test_headless_export_refusals(session, tmp_path):
     cli = sketchimo_cmd()
     proc = run(cli + ["capture", "blender", session["blend"], "-o", tmp_path / "x.yaml",

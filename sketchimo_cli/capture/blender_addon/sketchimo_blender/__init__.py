@@ -175,6 +175,9 @@ class SKETCHIMO_OT_export_spec(bpy.types.Operator, ExportHelper):
             doc = core.spec_document(core.read_records(), self.armature)
         except core.CaptureError as exc:
             return _report(self, exc)
+        except (KeyError, TypeError, AttributeError) as exc:
+            return _report(self, f"text '{core.RECORDS_TEXT}' holds a damaged edit record "
+                           f"({exc!r})")
         text = yamlout.dump(doc, "Recorded in Blender by the sketchimo add-on.")
         tmp = self.filepath + ".tmp"
         with open(tmp, "w", encoding="utf-8") as fh:

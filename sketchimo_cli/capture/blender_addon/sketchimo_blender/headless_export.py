@@ -35,6 +35,11 @@ def main() -> None:
         pass  # already registered (the add-on is enabled in this Blender)
     try:
         doc = core.spec_document(core.read_records(), armature)
+    except (KeyError, TypeError, AttributeError) as exc:
+        exc = f"text '{core.RECORDS_TEXT}' holds a damaged edit record ({exc!r})"
+        sys.stderr.write(f"sketchimo-capture-error: {exc}\n")
+        sys.stderr.flush()
+        os._exit(3)
     except core.CaptureError as exc:
         sys.stderr.write(f"sketchimo-capture-error: {exc}\n")
         sys.stderr.flush()
