@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 
@@ -9,7 +10,7 @@ import click
 
 from . import __version__, api, signals
 from .errors import InputError
-from .fileio import STDOUT, output_set, remove_live_temps
+from .fileio import STDOUT, forget_inputs, output_set, remove_live_temps
 from .jsonout import strict_json
 from .numerics import quiet_numerics
 
@@ -59,6 +60,10 @@ class SketchimoGroup(click.Group):
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
              **extra):
         previous = signals.install()
+        forget_inputs()
+        for stream in (sys.stdout, sys.stderr):  # names read as bytes are printed as bytes
+            with contextlib.suppress(AttributeError, ValueError):
+                stream.reconfigure(errors="surrogateescape")
         try:
             with quiet_numerics():
                 code = super().main(args, prog_name or "sketchimo", complete_var,
@@ -75,6 +80,11 @@ class SketchimoGroup(click.Group):
             remove_live_temps()
             where = f"{exc.filename}: " if exc.filename else ""
             _error_line(f"{where}{exc.strerror or exc}")
+            code = 2
+        except ValueError as exc:
+            if "null byte" not in str(exc):
+                raise
+            _error_line("a file name cannot hold a NUL byte")
             code = 2
         except MemoryError:
             remove_live_temps()

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
 import os
 import secrets
 import socket
@@ -41,6 +42,8 @@ _CHUNK = 1 << 20
 # Temporary files of this process not yet renamed or removed (the CLI removes what is left
 # when a run stops on a signal, whatever was running).
 _LIVE: set[str] = set()
+# SHA-256 of each stdin/pipe/device input read by this run, by the name it was given.
+_STREAM_DIGESTS: dict[str, str] = {}
 
 
 class OutputError(InputError):
@@ -155,7 +158,9 @@ def read_input(path: str | os.PathLike, what: str, error: type[InputError] = Inp
     `limit` bytes, and one holding NUL bytes is refused at once (`/dev/zero`)."""
     name = os.fspath(path)
     if name == STDOUT:
-        return _read_stream(sys.stdin.buffer, "stdin", what, error, limit)
+        if name in _STREAM_DIGESTS:
+            raise error(name, "stdin is already read by another input (only one can be '-')")
+        return _digested(name, _read_stream(sys.stdin.buffer, "stdin", what, error, limit))
     try:
         mode = os.stat(name).st_mode
         if stat.S_ISDIR(mode):
@@ -164,11 +169,35 @@ def read_input(path: str | os.PathLike, what: str, error: type[InputError] = Inp
             with open(name, "rb") as fh:
                 return fh.read()
         with open(name, "rb") as fh:
-            return _read_stream(fh, name, what, error, limit)
+            return _digested(name, _read_stream(fh, name, what, error, limit))
     except FileNotFoundError:
         raise error(name, "no such file") from None
     except OSError as exc:
         raise error(name, f"cannot read: {exc.strerror or exc}") from None
+    except ValueError:  # a NUL byte in the name
+        raise error(name.replace("\0", "\\0"), "a file name cannot hold a NUL byte") from None
+
+
+def input_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of an input as it was read (stdin and pipes can be read only once)."""
+    name = os.fspath(path)
+    if name in _STREAM_DIGESTS:
+        return _STREAM_DIGESTS[name]
+    digest = hashlib.sha256()
+    with open(name, "rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def forget_inputs() -> None:
+    """Forget which streams were read (a new command run starts)."""
+    _STREAM_DIGESTS.clear()
+
+
+def _digested(name: str, data: bytes) -> bytes:
+    _STREAM_DIGESTS[name] = hashlib.sha256(data).hexdigest()
+    return data
 
 
 def _read_stream(fh, name: str, what: str, error: type[InputError], limit: int) -> bytes:

@@ -30,7 +30,8 @@ def local_rotations(skeleton: Skeleton, values: np.ndarray) -> np.ndarray:
                 rotvec[:, j, "XYZ".index(order[slot])] = np.radians(values[:, col])
         mats = Rotation.from_rotvec(rotvec.reshape(-1, 3)).as_matrix()
         out = out @ mats.reshape(frames, count, 3, 3)
-    return np.ascontiguousarray(out)
+    out = np.ascontiguousarray(out)
+    return out if out.flags.writeable else out.copy()  # no rotation channel, no frames
 
 
 def local_translations(skeleton: Skeleton, values: np.ndarray) -> np.ndarray:

@@ -91,7 +91,7 @@ def compare_motions(a: Motion, b: Motion, tol: float, a_name: str = "A", b_name:
         total_rms = 0.0
         worst = None
     per_count = over.sum(axis=0)
-    per_first = over.argmax(axis=0)
+    per_first = over.argmax(axis=0) if frames else np.zeros(points, dtype=int)
     frames_over = np.flatnonzero(over.any(axis=1))
 
     joints = []

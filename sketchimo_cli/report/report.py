@@ -3,19 +3,18 @@ CI job can drop that one key and compare reports byte for byte."""
 
 from __future__ import annotations
 
-import hashlib
 import os
-from pathlib import Path
 
 from .. import __version__
 from ..brushes import brush
+from ..fileio import input_sha256
 from ..jsonout import strict_json
 
 REPORT_SCHEMA_VERSION = 1
 
 
 def file_sha256(path: str | os.PathLike) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return input_sha256(path)
 
 
 def edit_status(edit_report: dict, max_residual_px: float) -> str:

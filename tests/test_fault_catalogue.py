@@ -1,0 +1,603 @@
+"""A catalogue of hostile inputs and faults (issue 11), run through the CLI in-process.
+
+Every case asserts what a pipeline relies on: the exit code, exactly one `sketchimo: error:`
+line on stderr for a failure (never a traceback, never a numpy/casadi warning), no output and
+no temporary file left behind by a failed run, inputs unchanged, and strict JSON (no NaN or
+Infinity) in everything written or printed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import stat
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from sketchimo_cli.cli import main
+
+from .conftest import ROOT, SAMPLES
+
+WAVE = (SAMPLES / "wave.bvh").read_bytes()
+SPEC = (ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml").read_text()
+SMOOTH_SPEC = (ROOT / "stroke_specs" / "examples" / "wave_hand_smooth.yaml").read_text()
+
+TINY = """HIERARCHY
+ROOT Hips
+{
+\tOFFSET 0 90 0
+\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+\tJOINT Chest
+\t{
+\t\tOFFSET 0 20 0
+\t\tCHANNELS 3 Zrotation Xrotation Yrotation
+\t\tEnd Site
+\t\t{
+\t\t\tOFFSET 0 10 0
+\t\t}
+\t}
+}
+MOTION
+Frames: 3
+Frame Time: 0.0333333
+0 90 0 0 0 0 0 0 0
+1 90 0 5 0 0 10 0 0
+2 90 0 10 0 0 20 0 0
+"""
+
+
+def tiny(**changes: str) -> str:
+    """TINY with whole-line or token replacements (old=new pairs as keyword values)."""
+    text = TINY
+    for old, new in changes.values():
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    return text
+
+
+def zero_frames(text: str = TINY) -> str:
+    head = text[:text.index("Frames:")]
+    return head + "Frames: 0\nFrame Time: 0.0333333\n"
+
+
+def deep_chain(depth: int, frames: int = 2) -> str:
+    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0",
+             "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for k in range(1, depth):
+        lines += [f"JOINT J{k}", "{", "OFFSET 0 0.1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+    lines += ["End Site", "{", "OFFSET 0 0.1 0", "}"] + ["}"] * depth
+    width = 6 + 3 * (depth - 1)
+    lines += ["MOTION", f"Frames: {frames}", "Frame Time: 0.04"]
+    lines += [" ".join(["0"] * width) for _ in range(frames)]
+    return "\n".join(lines) + "\n"
+
+
+def spec(**changes: tuple[str, str]) -> str:
+    text = SPEC
+    for old, new in changes.values():
+        assert old in text, old
+        text = text.replace(old, new, 1)
+    return text
+
+
+def strict_loads(text: str):
+    def refuse(name):
+        raise ValueError(f"non-strict JSON constant {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
+@dataclass
+class Case:
+    """One CLI run: files to create (under in/), argv with {i}/{o} for the in/out folders,
+    the exit codes allowed, and what the error line must contain."""
+
+    args: list[str]
+    files: dict[str, str | bytes] = field(default_factory=dict)
+    codes: tuple[int, ...] = (2,)
+    expect: str | None = None
+    stdin: bytes | None = None
+
+
+def run_case(tmp_path: Path, case: Case):
+    inp, out = tmp_path / "in", tmp_path / "out"
+    inp.mkdir()
+    out.mkdir()
+    for name, content in case.files.items():
+        data = content.encode("utf-8", "surrogateescape") if isinstance(content, str) else content
+        (inp / name).write_bytes(data)
+    args = [a.format(i=inp, o=out) for a in case.args]
+    before = _hashes(inp)
+    result = CliRunner().invoke(main, args, input=case.stdin)
+    assert result.exit_code in case.codes, (result.exit_code, result.stderr, result.stdout[:500])
+    assert result.exception is None or isinstance(result.exception, SystemExit), \
+        repr(result.exception)
+    stderr = result.stderr.splitlines()
+    assert "Traceback" not in result.stderr and "Warning" not in result.stderr, result.stderr
+    assert not any("CasADi" in line for line in stderr), result.stderr
+    assert _hashes(inp) == before  # inputs never touched
+    leftovers = [p.name for p in tmp_path.rglob("*") if ".sketchimo-" in p.name
+                 or p.name.endswith(".tmp")]
+    assert not leftovers
+    if result.exit_code == 2:
+        assert len(stderr) == 1, stderr
+        assert stderr[0].startswith("sketchimo: error: ")
+        if case.expect:
+            assert re.search(case.expect, stderr[0]), stderr[0]
+        assert not list(out.iterdir())  # a failed run writes nothing
+    elif result.exit_code == 3:  # the edit ran and missed: warnings, then the status line
+        assert all(line.startswith("sketchimo: ") for line in stderr), stderr
+    else:
+        assert all(line.startswith("sketchimo: warning: ") for line in stderr), stderr
+    for path in out.rglob("*.json"):
+        strict_loads(path.read_text())
+    if result.stdout.lstrip().startswith(("{", "[")):
+        strict_loads(result.stdout)
+    return result
+
+
+def _hashes(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _edit(clip: str = "c.bvh", spec_name: str = "s.yaml", *extra: str) -> list[str]:
+    return ["edit", f"{{i}}/{clip}", f"{{i}}/{spec_name}", "-o", "{o}/e.bvh", "--report",
+            "{o}/r.json", "-q", *extra]
+
+
+# ------------------------------------------------------------------ BVH reader: every command
+
+BAD_BVH = {
+    "superscript_channel_count": (tiny(a=("CHANNELS 3 Z", "CHANNELS ³ Z")), "count"),
+    "superscript_frames": (tiny(a=("Frames: 3", "Frames: ²")), "whole number"),
+    "arabic_indic_frames": (tiny(a=("Frames: 3", "Frames: ٣")), "whole number"),
+    "fullwidth_channel_count": (tiny(a=("CHANNELS 6", "CHANNELS ６")), "count"),
+    "frames_400_digits": (tiny(a=("Frames: 3", "Frames: " + "9" * 400)), "whole number"),
+    "frames_5000_digits": (tiny(a=("Frames: 3", "Frames: " + "1" * 5000)), "whole number"),
+    "channel_count_huge": (tiny(a=("CHANNELS 3 Z", "CHANNELS " + "9" * 500 + " Z")), "count"),
+    "negative_frames": (tiny(a=("Frames: 3", "Frames: -3")), "whole number"),
+    "nul_in_header": (tiny(a=("ROOT Hips", "ROOT Hi\x00ps")), "binary"),
+    "nul_after_64k": (TINY + "\n" * 70000 + "\x00", "binary"),
+    "arabic_digit_value": (tiny(a=("1 90 0 5", "١ 90 0 5")), "not a number"),
+    "underscore_value": (tiny(a=("1 90 0 5", "1_0 90 0 5")), "not a number"),
+    "hex_value": (tiny(a=("1 90 0 5", "0x1 90 0 5")), "not a number"),
+    "nan_value": (tiny(a=("1 90 0 5", "nan 90 0 5")), "finite"),
+    "infinity_offset": (tiny(a=("OFFSET 0 20 0", "OFFSET 0 Infinity 0")), "finite"),
+    "offset_near_max_double": (tiny(a=("OFFSET 0 20 0", "OFFSET 0 1.7e308 0")), "beyond"),
+    "offset_1e300": (tiny(a=("OFFSET 0 90 0", "OFFSET 1e300 90 0")), "beyond"),
+    "value_1e300": (tiny(a=("2 90 0 10", "2 1e300 0 10")), "beyond"),
+    "value_overflowing_float": (tiny(a=("2 90 0 10", "2 1e400 0 10")), "beyond"),
+    "frame_time_zero": (tiny(a=("Frame Time: 0.0333333", "Frame Time: 0")), "Frame Time"),
+    "frame_time_negative": (tiny(a=("Frame Time: 0.0333333", "Frame Time: -0.03")),
+                            "Frame Time"),
+    "frame_time_1e-300": (tiny(a=("Frame Time: 0.0333333", "Frame Time: 1e-300")),
+                          "Frame Time"),
+    "frame_time_1e-320": (tiny(a=("Frame Time: 0.0333333", "Frame Time: 1e-320")),
+                          "Frame Time"),
+    "frame_time_huge": (tiny(a=("Frame Time: 0.0333333", "Frame Time: 1e300")), "Frame Time"),
+    "frame_time_nan": (tiny(a=("Frame Time: 0.0333333", "Frame Time: nan")), "Frame Time"),
+    "frame_time_word": (tiny(a=("Frame Time: 0.0333333", "Frame Time: fast")), "Frame Time"),
+    "truncated_in_hierarchy": (TINY[:TINY.index("End Site")], "truncated|never closed"),
+    "truncated_mid_row": (TINY[:-8], "values"),
+    "empty": ("", "empty"),
+    "only_whitespace": ("  \n\t\n", "empty"),
+    "binary_junk": (b"\x89PNG\r\n\x1a\n\x00\x00", "binary"),
+    "utf16_bom": (TINY.encode("utf-16"), "binary|HIERARCHY"),
+}
+
+BVH_COMMANDS = {
+    "info": ["info", "{i}/c.bvh"],
+    "info_json": ["info", "--json", "{i}/c.bvh"],
+    "positions": ["positions", "{i}/c.bvh", "-o", "{o}/p.json"],
+    "edit": _edit(),
+    "diff": ["diff", "{i}/c.bvh", "{i}/c.bvh"],
+}
+
+
+@pytest.mark.parametrize("command", list(BVH_COMMANDS))
+@pytest.mark.parametrize("name", list(BAD_BVH))
+def test_bad_bvh_is_one_line_in_every_command(tmp_path, name, command):
+    text, expect = BAD_BVH[name]
+    run_case(tmp_path, Case(BVH_COMMANDS[command], {"c.bvh": text, "s.yaml": SPEC},
+                            expect=expect))
+
+
+GOOD_ODD_BVH = {
+    "latin1_joint_name": tiny(a=("JOINT Chest", "JOINT Ch\udce9st")),
+    "crlf": TINY.replace("\n", "\r\n"),
+    "exponent_values": tiny(a=("1 90 0 5", "1e0 9.0E1 0 5")),
+    "frame_time_1e-6": tiny(a=("Frame Time: 0.0333333", "Frame Time: 0.000001")),
+    "offsets_1e9": tiny(a=("OFFSET 0 20 0", "OFFSET 0 1e9 0")),
+    "deep_chain_1500": deep_chain(1500),
+}
+
+
+@pytest.mark.parametrize("command", ["info", "info_json", "positions", "diff"])
+@pytest.mark.parametrize("name", list(GOOD_ODD_BVH))
+def test_odd_but_valid_bvh_works(tmp_path, name, command):
+    run_case(tmp_path, Case(BVH_COMMANDS[command], {"c.bvh": GOOD_ODD_BVH[name]}, codes=(0,)))
+
+
+def test_deep_chain_round_trips_through_the_writer(tmp_path):
+    from sketchimo_cli.motion.bvh import format_bvh, parse_bvh
+
+    motion = parse_bvh(deep_chain(3000), "deep")
+    motion.source = None  # force the hierarchy writer (no source text to copy)
+    again = parse_bvh(format_bvh(motion), "again")
+    assert len(again.skeleton) == 3000
+
+
+# --------------------------------------------------------------------------- 0-frame clips
+
+ZERO = zero_frames()
+ZERO_NO_ROTATION = zero_frames(TINY.replace(
+    "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    "CHANNELS 3 Xposition Yposition Zposition").replace(
+    "CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 0"))
+
+ZERO_FRAME_RUNS = {
+    "info": (["info", "{i}/c.bvh"], (0,)),
+    "info_json": (["info", "--json", "{i}/c.bvh"], (0,)),
+    "positions": (["positions", "{i}/c.bvh", "-o", "{o}/p.json"], (0,)),
+    "positions_csv": (["positions", "{i}/c.bvh", "-o", "{o}/p.csv"], (0,)),
+    "positions_frame_0": (["positions", "{i}/c.bvh", "--frames", "0"], (2,)),
+    "diff_self": (["diff", "{i}/c.bvh", "{i}/c.bvh"], (0, 2)),
+    "diff_json": (["diff", "--json", "{i}/c.bvh", "{i}/c.bvh"], (0, 2)),
+    "diff_against_tiny": (["diff", "{i}/c.bvh", "{i}/t.bvh"], (2,)),
+    "validate": (["validate", "{i}/s.yaml", "--motion", "{i}/c.bvh"], (2,)),
+    "space": (["space", "{i}/c.bvh", "{i}/s.yaml", "-o", "{o}/sp.json"], (2,)),
+    "edit": (_edit(), (2,)),
+    "edit_dry_run": (["edit", "{i}/c.bvh", "{i}/s.yaml", "--dry-run", "-q"], (2,)),
+}
+
+
+@pytest.mark.parametrize("clip", ["zero", "zero_no_rotation"])
+@pytest.mark.parametrize("name", list(ZERO_FRAME_RUNS))
+def test_zero_frame_clip_in_every_command(tmp_path, name, clip):
+    args, codes = ZERO_FRAME_RUNS[name]
+    text = ZERO if clip == "zero" else ZERO_NO_ROTATION
+    run_case(tmp_path, Case(args, {"c.bvh": text, "t.bvh": TINY, "s.yaml": SPEC},
+                            codes=codes))
+
+
+# ------------------------------------------------------ specs: degenerate cameras, absurd values
+
+BAD_SPECS = {
+    "fov_1e-300": spec(a=("fov_y: 40.0", "fov_y: 1.0e-300")),
+    "fov_tiny": spec(a=("fov_y: 40.0", "fov_y: 1.0e-9")),
+    "fov_almost_180": spec(a=("fov_y: 40.0", "fov_y: 179.9999999")),
+    "fov_zero": spec(a=("fov_y: 40.0", "fov_y: 0")),
+    "fov_huge_int": spec(a=("fov_y: 40.0", "fov_y: " + "9" * 400)),
+    "camera_at_look_at": spec(a=("look_at: [-0.245, 97.256, 5.417]",
+                                 "look_at: [-0.245, 97.256, 397.017]")),
+    "up_along_view": spec(a=("up: [0.0, 1.0, 0.0]", "up: [0.0, 0.0, 1.0]")),
+    "up_zero": spec(a=("up: [0.0, 1.0, 0.0]", "up: [0.0, 0.0, 0.0]")),
+    "camera_far_away": spec(a=("position: [-0.245, 97.256, 397.017]",
+                               "position: [-0.245, 97.256, 1.0e300]")),
+    "camera_1e308": spec(a=("position: [-0.245, 97.256, 397.017]",
+                            "position: [1.0e308, 1.0e308, 1.0e308]")),
+    "resolution_1x1": spec(a=("resolution: [1920, 1080]", "resolution: [1, 1]")),
+    "resolution_huge": spec(a=("resolution: [1920, 1080]", "resolution: [1000000000000, 1]")),
+    "resolution_400_digits": spec(a=("resolution: [1920, 1080]",
+                                     "resolution: [" + "9" * 400 + ", 1080]")),
+    "stroke_point_1e300": spec(a=("- [708.9, 221.2]", "- [1.0e300, 221.2]")),
+    "stroke_point_minus_1e300": spec(a=("- [712.2, 222.3]", "- [-1.0e300, -1.0e300]")),
+    "stroke_point_huge_int": spec(a=("- [708.9, 221.2]", "- [" + "7" * 400 + ", 221.2]")),
+    "stroke_point_nan": spec(a=("- [708.9, 221.2]", "- [.nan, 221.2]")),
+    "stroke_point_inf": spec(a=("- [708.9, 221.2]", "- [.inf, 221.2]")),
+    "dynamic_1e300": spec(a=("space: {dynamic: 1.5}", "space: {dynamic: 1.0e300}")),
+    "frame_huge": spec(a=("frame: 120", "frame: " + "9" * 30)),
+    "range_huge": spec(a=("range: [96, 144]", "range: [96, " + "9" * 30 + "]")),
+    "weights_1e300": spec(a=("edits:", "settings: {weights: {sketch: 1.0e300}}\nedits:")),
+    "pose_weight_1e300": spec(a=("edits:", "settings: {weights: {pose: 1.0e300}}\nedits:")),
+    "nul_in_joint_name": spec(a=("joint_path: RightHand", "joint_path: \"Right\\0Hand\"")),
+    "non_utf8_spec": spec(a=("front", "fr\udcffnt")),
+    "profile_missing": spec(a=("edits:", "settings: {profile: /nonexistent/p.yaml}\nedits:")),
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_SPECS))
+def test_degenerate_specs_are_one_line_or_work(tmp_path, name):
+    run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": BAD_SPECS[name]},
+                            codes=(0, 2, 3)))
+
+
+@pytest.mark.parametrize("name", ["fov_1e-300", "fov_zero", "camera_at_look_at", "up_zero",
+                                  "stroke_point_nan", "non_utf8_spec", "nul_in_joint_name"])
+def test_degenerate_specs_refused_up_front(tmp_path, name):
+    run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": BAD_SPECS[name]}))
+
+
+SMOOTH_CASES = {
+    "weight_1e300": ("weight: 3.0", "weight: 1.0e300"),
+    "radius_1e300": ("radius_px: 8", "radius_px: 1.0e300"),
+    "weight_tiny": ("weight: 3.0", "weight: 1.0e-300"),
+    "radius_tiny": ("radius_px: 8", "radius_px: 1.0e-300"),
+}
+
+
+@pytest.mark.parametrize("name", list(SMOOTH_CASES))
+def test_absurd_brush_values_are_one_line_or_work(tmp_path, name):
+    old, new = SMOOTH_CASES[name]
+    run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": SMOOTH_SPEC.replace(old, new)},
+                            codes=(0, 2, 3)))
+
+
+PROFILE_OK = """profile: 1
+name: test
+joints:
+- name: RightForeArm
+  dof: hinge
+  axis: [1, 0, 0]
+"""
+
+BAD_PROFILES = {
+    "non_utf8": PROFILE_OK.encode() + b"# caf\xe9\n",
+    "huge_integer": PROFILE_OK.replace("axis: [1, 0, 0]", "axis: [" + "1" * 400 + ", 0, 0]"),
+    "huge_limit": PROFILE_OK + "  limits: {x: [0, " + "9" * 400 + "]}\n",
+    "nul_byte": PROFILE_OK + "# \x00\n",
+    "not_a_mapping": "- 1\n- 2\n",
+    "yaml_bomb": "a: &a [x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a, *a, *a]\n"
+                 "c: &c [*b, *b, *b, *b, *b, *b, *b, *b]\nd: [*c, *c, *c, *c, *c, *c, *c]\n",
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_PROFILES))
+def test_bad_profile_files_are_one_line(tmp_path, name):
+    text = spec(a=("edits:", "settings: {profile: '{i}/p.yaml'}\nedits:".replace(
+        "{i}", str(tmp_path / "in"))))
+    run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": text, "p.yaml": BAD_PROFILES[name]},
+                            codes=(2,)))
+
+
+# --------------------------------------------------------------------------- output failures
+
+LONG_OK = "n" * 250 + ".bvh"   # 254 bytes: legal
+LONG_BAD = "n" * 252 + ".bvh"  # 256 bytes: over NAME_MAX
+
+OUTPUT_CASES = {
+    "edit_long_legal_name": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "{o}/" + LONG_OK,
+                              "--report", "{o}/" + "r" * 250 + ".json"], (0,)),
+    "edit_name_too_long": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "{o}/" + LONG_BAD],
+                           (2,)),
+    "edit_report_name_too_long": (_edit()[:-2] + ["--report", "{o}/" + LONG_BAD, "-q"], (2,)),
+    "edit_html_name_too_long": (_edit() + ["--html", "{o}/" + LONG_BAD], (2,)),
+    "edit_missing_folder": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "{o}/no/e.bvh"],
+                            (2,)),
+    "edit_report_missing_folder": (_edit()[:-2] + ["--report", "{o}/no/r.json", "-q"], (2,)),
+    "edit_output_is_folder": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "{o}"], (2,)),
+    "edit_output_over_input": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "{i}/c.bvh"],
+                               (2,)),
+    "edit_two_stdouts": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "-", "--report", "-"],
+                         (2,)),
+    "edit_stdout_bvh": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "-"], (0,)),
+    "edit_stdout_html": (_edit() + ["--html", "-"], (0,)),
+    "edit_dev_full": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "/dev/full",
+                       "--report", "{o}/r.json"], (2,)),
+    "edit_report_dev_full": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "{o}/e.bvh",
+                              "--report", "/dev/full"], (2,)),
+    "edit_dev_null": (["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "/dev/null",
+                       "--report", "/dev/null"], (2,)),
+    "positions_name_too_long": (["positions", "{i}/c.bvh", "-o", "{o}/" + LONG_BAD], (2,)),
+    "positions_long_legal_name": (["positions", "{i}/c.bvh", "-o", "{o}/" + LONG_OK[:-4]
+                                   + ".csv"], (0,)),
+    "positions_dev_full": (["positions", "{i}/c.bvh", "-o", "/dev/full"], (2,)),
+    "positions_missing_folder": (["positions", "{i}/c.bvh", "-o", "{o}/x/p.json"], (2,)),
+    "space_name_too_long": (["space", "{i}/c.bvh", "{i}/s.yaml", "-o", "{o}/" + LONG_BAD],
+                            (2,)),
+    "space_svg_name_too_long": (["space", "{i}/c.bvh", "{i}/s.yaml", "-o", "{o}/sp.json",
+                                 "--svg", "{o}/" + LONG_BAD], (2,)),
+    "space_dev_full": (["space", "{i}/c.bvh", "{i}/s.yaml", "-o", "/dev/full"], (2,)),
+}
+
+
+@pytest.mark.parametrize("name", list(OUTPUT_CASES))
+def test_output_failures_are_one_line_and_leave_nothing(tmp_path, name):
+    args, codes = OUTPUT_CASES[name]
+    result = run_case(tmp_path, Case(args, {"c.bvh": WAVE, "s.yaml": SPEC}, codes=codes))
+    if name == "edit_stdout_bvh":
+        assert result.stdout.startswith("HIERARCHY")
+        assert not list((tmp_path / "out").iterdir())
+        assert not Path("-").exists()
+    if name == "edit_dev_null":  # same device twice
+        assert "same file" in result.stderr
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+def test_dev_null_outputs_are_written_in_place(tmp_path):
+    run_case(tmp_path, Case(["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "/dev/null",
+                             "--report", "{o}/r.json"], {"c.bvh": WAVE, "s.yaml": SPEC},
+                            codes=(0,)))
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    strict_loads((tmp_path / "out" / "r.json").read_text())
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    """A 64 KiB tmpfs at tmp_path/out (skipped without mount rights)."""
+    mnt = tmp_path / "out"
+    mnt.mkdir()
+    if os.system(f"mount -t tmpfs -o size=64k tmpfs {mnt} 2>/dev/null") != 0:
+        pytest.skip("cannot mount a small tmpfs here (needs root)")
+    yield mnt
+    os.system(f"umount {mnt}")
+
+
+@pytest.fixture
+def readonly_tmpfs(tmp_path):
+    mnt = tmp_path / "out"
+    mnt.mkdir()
+    if os.system(f"mount -t tmpfs -o size=64k,ro tmpfs {mnt} 2>/dev/null") != 0:
+        pytest.skip("cannot mount a read-only tmpfs here (needs root)")
+    yield mnt
+    os.system(f"umount {mnt}")
+
+
+def _run_in_existing_out(tmp_path: Path, case: Case):
+    """run_case with tmp_path/out already made (a mount point)."""
+    out = tmp_path / "out"
+    inp = tmp_path / "in"
+    inp.mkdir()
+    for name, content in case.files.items():
+        (inp / name).write_bytes(content if isinstance(content, bytes) else content.encode())
+    before = _hashes(inp)
+    args = [a.format(i=inp, o=out) for a in case.args]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code in case.codes, result.stderr
+    assert _hashes(inp) == before
+    return result
+
+
+DISK_FULL_RUNS = {
+    "edit_bvh_too_big": _edit(),
+    "edit_html_too_big": ["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "/dev/null",
+                          "--report", "{o}/r.json", "--html", "{o}/r.html"],
+    "positions": ["positions", "{i}/c.bvh", "-o", "{o}/p.json"],
+    "space": ["space", "{i}/c.bvh", "{i}/s.yaml", "-o", "{o}/sp.json", "--svg", "{o}/sp.svg"],
+}
+
+
+@pytest.mark.parametrize("name", list(DISK_FULL_RUNS))
+def test_disk_full_is_one_line_and_nothing_is_left(tmp_path, small_tmpfs, name):
+    (small_tmpfs / "kept.txt").write_text("kept")
+    files = {"c.bvh": WAVE, "s.yaml": SPEC}
+    (small_tmpfs / "filler").write_bytes(b"x" * 40_000)  # the small outputs may still fit
+    result = _run_in_existing_out(tmp_path, Case(DISK_FULL_RUNS[name], files))
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and "no space left" in lines[0], lines
+    assert sorted(p.name for p in small_tmpfs.iterdir()) == ["filler", "kept.txt"]
+
+
+@pytest.mark.parametrize("name", ["edit", "positions", "space"])
+def test_read_only_folder_is_one_line(tmp_path, readonly_tmpfs, name):
+    args = {"edit": _edit(), "positions": ["positions", "{i}/c.bvh", "-o", "{o}/p.json"],
+            "space": ["space", "{i}/c.bvh", "{i}/s.yaml", "-o", "{o}/sp.json"]}[name]
+    result = _run_in_existing_out(tmp_path, Case(args, {"c.bvh": WAVE, "s.yaml": SPEC}))
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sketchimo: error: "), lines
+    assert not list(readonly_tmpfs.iterdir())
+
+
+@pytest.mark.parametrize("code", ["EACCES", "EIO", "EDQUOT"])
+def test_injected_write_error_on_the_report_keeps_the_bvh_out_too(tmp_path, monkeypatch, code):
+    """The BVH's temp file is complete when the report's write fails: neither appears."""
+    import errno
+
+    from sketchimo_cli import fileio
+
+    real_open = os.open
+    calls = {"n": 0}
+
+    class FaultyOS:
+        def __getattr__(self, attr):
+            if attr != "open":
+                return getattr(os, attr)
+
+            def faulty(path, *args, **kwargs):
+                calls["n"] += 1
+                if calls["n"] == 2:
+                    number = getattr(errno, code)
+                    raise OSError(number, os.strerror(number), path)
+                return real_open(path, *args, **kwargs)
+            return faulty
+
+    monkeypatch.setattr(fileio, "os", FaultyOS())
+    result = run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": SPEC}))
+    assert "r.json: cannot write" in result.stderr
+
+
+# --------------------------------------------------------------------------- special inputs
+
+SPECIAL_INPUTS = {
+    "clip_dev_zero": (["info", "/dev/zero"], (2,), "binary"),
+    "clip_dev_null": (["info", "/dev/null"], (2,), "empty"),
+    "spec_dev_zero": (["validate", "/dev/zero"], (2,), "binary"),
+    "clip_folder": (["info", "{i}"], (2,), "directory"),
+    "clip_missing": (["info", "{i}/none.bvh"], (2,), "no such file"),
+    "clip_stdin": (["info", "-"], (0,), None),
+    "clip_stdin_edit": (["edit", "-", "{i}/s.yaml", "-q", "-o", "{o}/e.bvh"], (0,), None),
+    "spec_stdin": (["validate", "-", "--motion", "{i}/c.bvh"], (0,), None),
+    "both_stdin": (["edit", "-", "-", "-q", "-o", "{o}/e.bvh"], (2,), "stdin"),
+}
+
+
+@pytest.mark.parametrize("name", list(SPECIAL_INPUTS))
+def test_special_inputs(tmp_path, name):
+    args, codes, expect = SPECIAL_INPUTS[name]
+    stdin = None
+    if "stdin" in name:
+        stdin = SPEC.encode() if name == "spec_stdin" else WAVE
+    run_case(tmp_path, Case(args, {"c.bvh": WAVE, "s.yaml": SPEC}, codes=codes, expect=expect,
+                            stdin=stdin))
+
+
+def test_clip_from_a_fifo_is_read(tmp_path):
+    fifo = tmp_path / "clip.fifo"
+    os.mkfifo(fifo)
+    writer = threading.Thread(target=lambda: fifo.write_text(TINY))
+    writer.start()
+    result = CliRunner().invoke(main, ["info", "--json", str(fifo)])
+    writer.join(5)
+    assert result.exit_code == 0, result.stderr
+    assert strict_loads(result.stdout)["frames"] == 3
+
+
+def test_output_fifo_is_streamed_not_replaced(tmp_path):
+    fifo = tmp_path / "out.fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    result = CliRunner().invoke(main, ["positions", str(SAMPLES / "wave.bvh"), "-o", str(fifo),
+                                       "--frames", "0-2"])
+    reader.join(10)
+    assert result.exit_code == 0, result.stderr
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert strict_loads(got[0].decode())["frames"] == [0, 1, 2]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.fifo"]
+
+
+# --------------------------------------------------------------------------- usage errors
+
+USAGE = {
+    "jobs_zero": ["batch", "m.yaml", "--jobs", "0"],
+    "jobs_word": ["batch", "m.yaml", "--jobs", "many"],
+    "jobs_huge": ["batch", "m.yaml", "--jobs", "9" * 400],
+    "unknown_option": ["edit", "--frobnicate"],
+    "unknown_command": ["frobnicate"],
+    "missing_argument": ["info"],
+    "missing_spec": ["edit", "a.bvh"],
+    "max_residual_nan": ["edit", "a.bvh", "b.yaml", "-o", "x.bvh", "--max-residual-px", "nan"],
+    "max_residual_inf": ["edit", "a.bvh", "b.yaml", "-o", "x.bvh", "--max-residual-px", "inf"],
+    "max_residual_negative": ["edit", "a.bvh", "b.yaml", "-o", "x.bvh",
+                              "--max-residual-px", "-1"],
+    "tol_word": ["edit", "a.bvh", "b.yaml", "-o", "x.bvh", "--tol", "abc"],
+    "tol_nan": ["diff", "a.bvh", "b.bvh", "--tol", "nan"],
+    "tol_negative": ["diff", "a.bvh", "b.bvh", "--tol", "-1"],
+    "edit_index_word": ["space", "a.bvh", "b.yaml", "-o", "x.json", "--edit", "one"],
+    "edit_index_huge": ["space", "a.bvh", "b.yaml", "-o", "x.json", "--edit", "9" * 5000],
+    "option_missing_value": ["edit", "a.bvh", "b.yaml", "-o"],
+    "frames_superscript": ["positions", str(SAMPLES / "wave.bvh"), "--frames", "²"],
+    "frames_arabic": ["positions", str(SAMPLES / "wave.bvh"), "--frames", "١-٣"],
+    "frames_underscore": ["positions", str(SAMPLES / "wave.bvh"), "--frames", "1_0"],
+    "frames_huge": ["positions", str(SAMPLES / "wave.bvh"), "--frames", "9" * 5000],
+    "frames_backwards": ["positions", str(SAMPLES / "wave.bvh"), "--frames", "9-3"],
+    "joints_unknown": ["positions", str(SAMPLES / "wave.bvh"), "--joints", "Nope"],
+    "nul_in_path": ["info", "a\x00b.bvh"],
+}
+
+
+@pytest.mark.parametrize("name", list(USAGE))
+def test_usage_errors_are_one_line_exit_2(tmp_path, name, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(main, USAGE[name])
+    lines = result.stderr.splitlines()
+    assert result.exit_code == 2, (result.exit_code, result.stderr)
+    assert len(lines) == 1 and lines[0].startswith("sketchimo: error: "), lines
+    assert not list(tmp_path.iterdir())
