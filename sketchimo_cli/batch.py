@@ -32,22 +32,26 @@ failed. An `error` or `skipped` job writes nothing.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import json
 import math
 import multiprocessing
 import os
+import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
 from importlib import resources
+from multiprocessing import forkserver, resource_tracker
 from pathlib import Path
 
 import jsonschema
 
+from . import signals
 from .errors import BVHError, InputError, SpecError
 from .job import JobRequest, run_job, write_files
 from .jsonout import strict_json
@@ -428,6 +432,7 @@ class BatchResult:
     workers: int
     seconds: float
     backend: str = "local"      # "local" (this process or a process pool) or "dask"
+    interrupted: int | None = None  # the signal that stopped the batch (SIGINT, SIGTERM)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -439,8 +444,11 @@ class BatchResult:
 
     @property
     def exit_code(self) -> int:
-        """0 when every job is ok, 1 when any failed (a bad manifest is exit 2, raised by
-        load_manifest as an InputError before anything runs)."""
+        """0 when every job is ok, 1 when any failed, 128 + signal number when a signal
+        stopped the batch (a bad manifest is exit 2, raised by load_manifest as an InputError
+        before anything runs)."""
+        if self.interrupted is not None:
+            return 128 + self.interrupted
         return 0 if self.ok else 1
 
 
@@ -616,20 +624,24 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
         return result.failed
 
     backend = "local"
-    if scheduler is not None:
-        from . import dask_backend
+    interrupted = None
+    try:  # a signal stops the batch: finished jobs keep their files, the rest is not run
+        if scheduler is not None:
+            from . import dask_backend
 
-        backend = "dask"
-        workers = dask_backend.run_jobs(manifest.jobs, scheduler, dry_run, stop_on_failure,
-                                        finish)
-    elif workers <= 1:
-        for job in manifest.jobs:
-            data = prepare_job(job)
-            outcome = data if isinstance(data, _Outcome) else execute_job(job, dry_run, data)
-            if finish(job, outcome) and stop_on_failure:
-                break
-    else:
-        _run_pool(manifest.jobs, workers, dry_run, stop_on_failure, finish)
+            backend = "dask"
+            workers = dask_backend.run_jobs(manifest.jobs, scheduler, dry_run, stop_on_failure,
+                                            finish)
+        elif workers <= 1:
+            for job in manifest.jobs:
+                data = prepare_job(job)
+                outcome = data if isinstance(data, _Outcome) else execute_job(job, dry_run, data)
+                if finish(job, outcome) and stop_on_failure:
+                    break
+        else:
+            _run_pool(manifest.jobs, workers, dry_run, stop_on_failure, finish)
+    except signals.Interrupted as exc:
+        interrupted = exc.signum
 
     first_failed = next((j for j in manifest.jobs if j.index in results
                          and results[j.index].failed), None)
@@ -638,13 +650,15 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
         if job.index in results:
             ordered.append(results[job.index])
             continue
-        because = f"{first_failed.path} failed" if first_failed is not None else "stopped"
-        ordered.append(JobResult(job.index, "skipped",
-                                 message=f"not run: {because} (use --keep-going to run every "
-                                         "job)"))
+        if interrupted is not None:
+            message = f"not run: the batch was interrupted ({signal.Signals(interrupted).name})"
+        else:
+            because = f"{first_failed.path} failed" if first_failed is not None else "stopped"
+            message = f"not run: {because} (use --keep-going to run every job)"
+        ordered.append(JobResult(job.index, "skipped", message=message))
     result = BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start,
-                         backend)
-    if manifest.html is not None and not dry_run:
+                         backend, interrupted)
+    if manifest.html is not None and not dry_run and interrupted is None:
         from . import api
 
         api.write_text_output(index_html(result), os.path.join(manifest.html, "index.html"))
@@ -676,9 +690,48 @@ def _new_pool(workers: int) -> ProcessPoolExecutor:
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
         context.set_forkserver_preload(["sketchimo_cli.api", "sketchimo_cli.batch"])
+        with signals.children_ignore_sigint():  # a terminal's Ctrl-C is for this process
+            forkserver.ensure_running()
+            resource_tracker.ensure_running()
     else:
         context = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_worker_init)
+
+
+def _worker_init() -> None:
+    """A worker leaves SIGINT to the parent (which stops it) and keeps numerical warnings
+    off the terminal, as the CLI does in its own process."""
+    import warnings
+
+    import numpy as np
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    np.seterr(all="ignore")
+    warnings.simplefilter("ignore", RuntimeWarning)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop at once: workers terminated (and reaped), then the fork server, so no process of
+    the batch outlives it."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(2)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(1)
+    server = forkserver._forkserver
+    with contextlib.suppress(Exception):  # killed: its interpreter teardown takes ~0.5 s
+        if getattr(server, "_forkserver_pid", None):
+            os.kill(server._forkserver_pid, signal.SIGKILL)
+        server._stop()
+    # the resource tracker ends by itself once this process exits (no worker holds its pipe
+    # any more); stopping it here would unlink semaphores the pool's finalizers still own
 
 
 def _run_pool(jobs: list[Job], workers: int, dry_run: bool, stop_on_failure: bool,
@@ -718,7 +771,7 @@ def _run_pool(jobs: list[Job], workers: int, dry_run: bool, stop_on_failure: boo
                 if finish(job, outcome) and stop_on_failure:
                     stopped = True
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        _stop_pool(pool)
         raise
     pool.shutdown(wait=True)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 
 import click
@@ -106,10 +107,9 @@ def _error_line(message: str) -> None:
     click.echo(f"sketchimo: error: {text}", err=True)
 
 
-def _interrupted_line(name: str) -> None:
+def _interrupted_line(name: str, what: str = "outputs not completed were not written") -> None:
     try:
-        click.echo(f"sketchimo: interrupted ({name}): outputs not completed were not written",
-                   err=True)
+        click.echo(f"sketchimo: interrupted ({name}): {what}", err=True)
     except OSError:
         pass
 
@@ -398,6 +398,12 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
 
         result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress, strict,
                                      scheduler, html=html_dir)
+    if result.interrupted is not None:  # one line; the summary says which jobs completed
+        done = sum(job.status != "skipped" for job in result.jobs)
+        _interrupted_line(signal.Signals(result.interrupted).name,
+                          f"{done} of {len(result.jobs)} jobs completed, the rest not run")
+        sys.stdout.write(batch_mod.summary_json_text(result))
+        sys.exit(result.exit_code)
     for job in result.jobs:
         for line in job.warnings:
             click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)

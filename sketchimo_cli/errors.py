@@ -14,7 +14,7 @@ class InputError(Exception):
 
     def one_line(self) -> str:
         where = self.source if self.line is None else f"{self.source}:{self.line}"
-        return f"{where}: {self.message}"
+        return " ".join(f"{where}: {self.message}".split())  # a parser's multi-line text too
 
 
 class BVHError(InputError):

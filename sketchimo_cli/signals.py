@@ -65,6 +65,24 @@ def raise_pending() -> None:
 
 
 @contextlib.contextmanager
+def children_ignore_sigint() -> Iterator[None]:
+    """Processes started inside ignore SIGINT (the disposition survives exec; Python then
+    installs no KeyboardInterrupt handler), so a terminal's Ctrl-C reaches only this process,
+    which stops them. SIGINT arriving meanwhile is held, not lost."""
+    try:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+@contextlib.contextmanager
 def deferred() -> Iterator[None]:
     """A critical section: a signal arriving inside is raised only when it ends."""
     global _defer_depth

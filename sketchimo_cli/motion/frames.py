@@ -23,6 +23,8 @@ def parse_frame_spec(spec: str | None, num_frames: int) -> np.ndarray:
         hi = int(last) if sep else lo
         if lo > hi:
             raise ValueError(f"range '{part}' runs backwards")
+        if num_frames == 0:
+            raise ValueError("the clip has no frames")
         if lo < 0 or hi >= num_frames:
             raise ValueError(f"frame range '{part}' is outside 0-{num_frames - 1}")
         out.extend(range(lo, hi + 1))

@@ -344,7 +344,7 @@ def _line(doc: _Doc, path: tuple) -> int | None:
 
 
 def _fail(doc: _Doc, path: tuple, message: str) -> InputError:
-    where = "".join(f"[{p}]" if isinstance(p, int) else (f".{p}" if i else p)
+    where = "".join(f"[{p}]" if isinstance(p, int) else (f".{p}" if i else str(p))
                     for i, p in enumerate(path))
     return InputError(doc.source, f"{where}: {message}" if where else message, _line(doc, path))
 

@@ -1,0 +1,257 @@
+"""SIGINT/SIGTERM: a run stops promptly at any phase (start-up, reading, inside IPOPT,
+writing), prints one line, exits 130/143 and leaves either nothing or the complete output
+set, never a temporary file."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from sketchimo_cli import api, fileio, signals
+from sketchimo_cli.cli import main
+from sketchimo_cli.solve import ik
+
+from .conftest import ROOT, SAMPLES
+
+CLIP = SAMPLES / "wave.bvh"
+SPEC = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
+SCRIPT = Path(sys.executable).with_name("sketchimo")
+
+
+def _edit_args(out: Path) -> list[str]:
+    return ["edit", str(CLIP), str(SPEC), "-o", str(out / "e.bvh"), "--report",
+            str(out / "r.json"), "--html", str(out / "r.html"), "-q"]
+
+
+def _state(out: Path) -> list[str]:
+    names = sorted(p.name for p in out.iterdir())
+    assert not [n for n in names if n.startswith(".sketchimo-") or n.endswith(".tmp")], names
+    return names
+
+
+def _assert_interrupted(result, signum: int) -> None:
+    assert result.exit_code == 128 + signum, (result.exit_code, result.stderr)
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted ("), lines
+    assert signal.Signals(signum).name in lines[0]
+
+
+def _raise_signal(signum: int) -> None:
+    """What the installed handler does when the signal arrives."""
+    signals._handler(signum, None)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("phase", ["load", "plan", "format", "temp_written", "second_temp",
+                                   "rename"])
+def test_signal_at_each_phase_leaves_nothing_or_everything(tmp_path, monkeypatch, phase,
+                                                           signum):
+    out = tmp_path / "out"
+    out.mkdir()
+    hits = {"n": 0}
+
+    def after(module, name, nth=1):
+        real = getattr(module, name)
+
+        def hooked(*args, **kwargs):
+            result = real(*args, **kwargs)
+            hits["n"] += 1
+            if hits["n"] == nth:
+                _raise_signal(signum)
+            return result
+        monkeypatch.setattr(module, name, hooked)
+
+    if phase == "load":
+        after(api, "load_motion")
+    elif phase == "plan":
+        after(api, "run_spec")
+    elif phase == "format":
+        after(api, "format_bvh")
+    elif phase == "temp_written":
+        after(fileio, "_write_temp")
+    elif phase == "second_temp":
+        after(fileio, "_write_temp", nth=2)
+    elif phase == "rename":
+        after(fileio, "_backup", nth=1)
+    result = CliRunner().invoke(main, _edit_args(out))
+    _assert_interrupted(result, signum)
+    # a signal during the renames is held until they are done: the whole set is there
+    assert _state(out) == (["e.bvh", "r.html", "r.json"] if phase == "rename" else [])
+    assert not fileio._LIVE
+
+
+def _long_ipopt(seconds_before_signal: float, signum: int):
+    """A real IPOPT solve that runs for seconds, with `signum` sent to this process while it
+    iterates; returns when casadi gives control back."""
+    import casadi as ca
+
+    n = 2000
+    x = ca.MX.sym("x", n)
+    f = ca.sum1((1 - x[:-1]) ** 2 + 100 * (x[1:] - x[:-1] ** 2) ** 2)
+    solver = ca.nlpsol("long", "ipopt", {"x": x, "f": f}, {
+        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+        "ipopt.max_iter": 100000, "ipopt.tol": 1e-30,
+        "ipopt.hessian_approximation": "limited-memory"})
+    timer = threading.Timer(seconds_before_signal, os.kill, (os.getpid(), signum))
+    timer.start()
+    start = time.perf_counter()
+    solver(x0=[-1.2] * n)
+    timer.join()
+    return time.perf_counter() - start
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_signal_inside_ipopt_stops_the_edit_promptly(tmp_path, monkeypatch, signum):
+    """casadi catches the signal inside IPOPT and returns early; solve_frames re-raises it."""
+    out = tmp_path / "out"
+    out.mkdir()
+    real = ik.batch_solver
+    timing = {}
+
+    class SlowSolver:
+        def __init__(self, solver):
+            self.solver = solver
+
+        def __call__(self, **kwargs):
+            timing["elapsed"] = _long_ipopt(0.3, signum)
+            return self.solver(**kwargs)
+
+        def stats(self):
+            return self.solver.stats()
+
+    monkeypatch.setattr(ik, "batch_solver", lambda *a, **k: SlowSolver(real(*a, **k)))
+    result = CliRunner().invoke(main, _edit_args(out))
+    _assert_interrupted(result, signum)
+    assert timing["elapsed"] < 1.3  # IPOPT stopped within a second of the signal
+    assert _state(out) == []
+
+
+def test_casadi_warning_lines_never_reach_stderr(capfd):
+    signals.install()
+    try:
+        with pytest.raises(signals.Interrupted):
+            from sketchimo_cli.numerics import solver_output_dropped
+            with solver_output_dropped():
+                _long_ipopt(0.2, signal.SIGINT)
+            signals.raise_pending()
+    finally:
+        signals.restore({s: signal.default_int_handler if s == signal.SIGINT
+                         else signal.SIG_DFL for s in signals.HANDLED})
+    captured = capfd.readouterr()
+    assert "CasADi" not in captured.err and "CasADi" not in captured.out
+
+
+# ------------------------------------------------------------------- real processes, real signals
+
+def _script() -> list[str]:
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    return [str(SCRIPT)]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("delay", [0.0, 0.15, 0.4, 0.7, 1.0, 1.4])
+def test_real_signal_at_any_moment(tmp_path, delay, signum):
+    """Start-up, imports, reading, planning, solving, writing: whenever the signal lands the
+    run ends with the complete set (exit 0) or nothing (exit 130/143), in one line."""
+    out = tmp_path / "out"
+    out.mkdir()
+    proc = subprocess.Popen(_script() + _edit_args(out), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=tmp_path)
+    time.sleep(delay)
+    proc.send_signal(signum)
+    sent = time.perf_counter()
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    elapsed = time.perf_counter() - sent
+    lines = err.decode().splitlines()
+    state = _state(out)
+    if proc.returncode == 0:  # finished before the signal was handled
+        assert state == ["e.bvh", "r.html", "r.json"]
+    elif proc.returncode == -signum:  # arrived before the interpreter ran any of our code
+        assert delay == 0.0 and not err and state == []
+    else:
+        assert proc.returncode == 128 + signum, (proc.returncode, err)
+        assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted"), lines
+        assert state == []
+        assert elapsed < 2.0
+
+
+@pytest.mark.parametrize("signum, to_group, jobs", [
+    (signal.SIGTERM, False, 2),   # a scheduler stopping the batch
+    (signal.SIGINT, True, 2),     # Ctrl-C in a terminal: the whole process group
+    (signal.SIGTERM, True, 2),
+    (signal.SIGINT, True, 1),
+])
+def test_signal_to_batch_stops_every_worker(tmp_path, signum, to_group, jobs):
+    """A signal to `batch`: no process left, no traceback, completed jobs keep both files, the
+    rest is reported as not run (in the summary too)."""
+    out = tmp_path / "out"
+    out.mkdir()
+    job_lines = "\n".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
+                     f"report: out/r{k}.json}}" for k in range(8))
+    manifest = tmp_path / "m.yaml"
+    manifest.write_text(f"sketchimo_batch: 1\njobs:\n{job_lines}\n")
+    proc = subprocess.Popen(_script() + ["batch", str(manifest), "--jobs", str(jobs), "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path,
+                            start_new_session=True, env={**os.environ, "PYTHONFAULTHANDLER": "1"})
+    deadline = time.time() + 60
+    while time.time() < deadline and not list(out.glob("e*.bvh")):
+        time.sleep(0.05)
+    if to_group:
+        os.killpg(proc.pid, signum)
+    else:
+        proc.send_signal(signum)
+    try:
+        stdout, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:  # show where it hangs (faulthandler), then fail
+        proc.send_signal(signal.SIGABRT)
+        stdout, err = proc.communicate(timeout=10)
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail(f"batch still running 30 s after the signal:\n{err.decode()}")
+    deadline = time.time() + 3  # the resource tracker ends just after its parent
+    while (left := _session_processes(proc.pid)) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not left, left
+    assert proc.returncode == 128 + signum, (proc.returncode, err)
+    lines = err.decode().splitlines()
+    assert len(lines) == 1 and "interrupted" in lines[0], lines
+    names = _state(out)
+    done = {n[1:-4] for n in names if n.endswith(".bvh")}
+    assert done == {n[1:-5] for n in names if n.endswith(".json")}  # each job whole
+    summary = json.loads(stdout)  # the summary is still printed, in strict JSON
+    statuses = [j["status"] for j in summary["jobs"]]
+    assert statuses.count("ok") == len(done) and len(done) < 8
+    assert all(s in ("ok", "skipped") for s in statuses), statuses
+    name = signal.Signals(signum).name
+    assert all(f"interrupted ({name})" in j["message"] for j in summary["jobs"]
+               if j["status"] == "skipped")
+
+
+def _session_processes(sid: int) -> list[str]:
+    """Live processes of session `sid` (zombies aside)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat_text = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat_text.rsplit(")", 1)[1].split()
+        state, session = fields[0], int(fields[3])
+        if session == sid and state != "Z":
+            found.append(f"{entry.name}: {(entry / 'cmdline').read_bytes()[:80]!r}")
+    return found
