@@ -40,6 +40,7 @@ import math
 import multiprocessing
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -690,13 +691,25 @@ def _new_pool(workers: int) -> ProcessPoolExecutor:
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
         context.set_forkserver_preload(["sketchimo_cli.api", "sketchimo_cli.batch"])
-        with signals.children_ignore_sigint():  # a terminal's Ctrl-C is for this process
+        with signals.children_ignore_sigint(), _helpers_quiet():
             forkserver.ensure_running()
             resource_tracker.ensure_running()
     else:
         context = multiprocessing.get_context("spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                initializer=_worker_init)
+
+
+@contextlib.contextmanager
+def _helpers_quiet():
+    """The fork server and the resource tracker start with -W flags that keep their warnings
+    (semaphores cleaned up after a batch was stopped by a signal) off the terminal."""
+    flag = "ignore:::multiprocessing.resource_tracker"
+    sys.warnoptions.append(flag)
+    try:
+        yield
+    finally:
+        sys.warnoptions.remove(flag)
 
 
 def _worker_init() -> None:

@@ -3,9 +3,12 @@ so a Ctrl-C during start-up is one line too, not a traceback."""
 
 from __future__ import annotations
 
+import os
 import sys
 
 from . import signals
+
+INTERRUPTED_CODES = {128 + s for s in signals.HANDLED}
 
 
 def run() -> None:
@@ -13,7 +16,23 @@ def run() -> None:
     signals.install()
     try:
         from .cli import main
-    except signals.Interrupted as exc:
+
+        main()
+    except signals.Interrupted as exc:  # during the imports
         sys.stderr.write(f"sketchimo: interrupted ({exc.args[0]})\n")
-        sys.exit(exc.exit_code)
-    main()
+        _leave(exc.exit_code)
+    except SystemExit as exc:
+        if exc.code in INTERRUPTED_CODES:
+            _leave(exc.code)
+        raise
+
+
+def _leave(code: int) -> None:
+    """Exit at once after an interrupt: the temporary files are gone and the output is
+    flushed; waiting on threads of a stopped worker pool could hang the exit."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)

@@ -3,6 +3,7 @@ CI job can drop that one key and compare reports byte for byte."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 
 from .. import __version__
