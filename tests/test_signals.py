@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from sketchimo_cli import api, fileio, signals
+from sketchimo_cli import fileio, job, signals
 from sketchimo_cli.cli import main
 from sketchimo_cli.solve import ik
 
@@ -71,11 +71,11 @@ def test_signal_at_each_phase_leaves_nothing_or_everything(tmp_path, monkeypatch
         monkeypatch.setattr(module, name, hooked)
 
     if phase == "load":
-        after(api, "load_motion")
+        after(job, "read_bvh")
     elif phase == "plan":
-        after(api, "run_spec")
+        after(job, "run_spec")
     elif phase == "format":
-        after(api, "format_bvh")
+        after(job, "format_bvh")
     elif phase == "temp_written":
         after(fileio, "_write_temp")
     elif phase == "second_temp":
