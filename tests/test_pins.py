@@ -176,3 +176,20 @@ def test_a_weak_pin_yields_to_the_stroke():
     assert weak["pins"][0]["error"]["of_height"] > 0.01
     assert edit_status(weak, 3.0) == "pin_missed"
     assert weak["residual_px"]["after"]["max"] < strong["residual_px"]["after"]["max"]
+
+
+def test_pictures_mark_pins_and_twists():
+    from sketchimo_cli.report.job_pictures import edit_svgs
+
+    pinned = api.edit_clip(SAMPLES / "wave.bvh",
+                           ROOT / "stroke_specs" / "examples" / "wave_pinned_hand.yaml")
+    (svg,) = edit_svgs(pinned)
+    assert 'class="pin" data-joint="RightHand"' in svg and "% of height" in svg
+    twisted = api.edit_clip(SAMPLES / "wave.bvh",
+                            ROOT / "stroke_specs" / "examples" / "wave_forearm_twist.yaml")
+    (svg,) = edit_svgs(twisted)
+    assert 'class="twist" data-joint="RightForeArm"' in svg and "30.0°" in svg
+    stretched = api.edit_clip(SAMPLES / "walk.bvh",
+                              ROOT / "stroke_specs" / "examples" / "walk_time_stretch.yaml")
+    (svg,) = edit_svgs(stretched)
+    assert "stretched" in svg

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from .figure import character
 from .labels import LabelPlacer, LegendLine
+from .marks import pin_marks, twist_mark
 from .plots import PLOT_H, PLOT_W, Plot, Series, plot_svg
 from .space_picture import (
     MARGIN,
@@ -50,7 +51,7 @@ from .svg import (
     tc_marker,
 )
 
-TIMING_BRUSHES = ("retime", "linearize", "smooth")
+TIMING_BRUSHES = ("retime", "linearize", "smooth", "exaggerate")
 
 
 def residual_caption(edit: dict) -> str:
@@ -105,6 +106,7 @@ def _scene(edit: dict, fig: dict):
         out += stroke_lines(points(edit.get("stroke_px")), st, width_scale=0.6)
         out += conditioned_stroke(edit, st)
         out += brush_layer(edit)
+        out += pin_marks(edit, st, placer) + twist_mark(edit, st, placer)
         return out + rings
     return scene
 
@@ -127,6 +129,9 @@ def edit_plots(edit: dict) -> list[Plot]:
     rng = as_list(edit.get("range"))
     x_range = (float(rng[0]), float(rng[1])) if len(rng) == 2 and all(
         finite(r) is not None for r in rng) else None
+    after_rng = as_list(as_dict(as_dict(edit.get("brush")).get("stretch")).get("range_after"))
+    if x_range and len(after_rng) == 2 and all(finite(r) is not None for r in after_rng):
+        x_range = (min(x_range[0], float(after_rng[0])), max(x_range[1], float(after_rng[1])))
     t_c = frame_of(edit.get("frame"))
     resid = floats(per.get("residual_px"), len(frames)) or []
     disp = floats(per.get("displacement"), len(frames)) or []
@@ -144,6 +149,18 @@ def edit_plots(edit: dict) -> list[Plot]:
         vframes = [float(f) if f is not None else None for f in vframes or []]
         before = floats(brush.get("speed_before"), len(vframes)) or []
         after = floats(brush.get("speed_after"), len(vframes)) or []
+        stretch = as_dict(brush.get("stretch"))
+        if stretch:  # a time stretch: the speed after over the new, longer or shorter range
+            new = as_list(stretch.get("range_after"))
+            if len(new) == 2 and all(finite(f) is not None for f in new):
+                after_frames = [float(f) for f in range(int(new[0]), int(new[1]) + 1)]
+                after = floats(brush.get("speed_after"), len(after_frames)) or []
+                plots.append(Plot(f"speed of {joints_label(cand.get('joints'))} "
+                                  "(units/s), stretched", "units/s",
+                                  [Series("before", vframes, before, INPUT_POSE, True),
+                                   Series("after", after_frames, after, EDITED_POSE)],
+                                  t_c, shaded, shade_label, x_range))
+                return plots
         plots.append(Plot(f"speed of {joints_label(cand.get('joints'))} (file units/s)",
                           "units/s", [Series("before", vframes, before, INPUT_POSE, True),
                                       Series("after", vframes, after, EDITED_POSE)],

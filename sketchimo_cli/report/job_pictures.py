@@ -6,9 +6,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from ..motion.kinematics import joint_positions
 from ..motion.motion import Motion
 from ..sketch.plan import plan_to_dict
+from .svg import as_dict
 
 if TYPE_CHECKING:
     from ..job import EditOutcome
@@ -30,17 +33,33 @@ def edit_pictures(outcome: EditOutcome) -> list[dict]:
     for k, (plan, edit) in enumerate(zip(run.plans, outcome.report["edits"])):
         picture = plan_to_dict(plan, skeleton, frame_time)
         picture.update({key: edit[key] for key in ("edited_px", "per_frame", "residual_px")})
+        picture.update({key: edit[key] for key in ("pins", "twist") if key in edit})
         picture["brush"] = edit.get("brush", picture.get("brush"))
         picture["solved_on"] = "the input clip" if k == 0 else f"the result of edit {k - 1}"
         if k + 1 < len(stages):
             picture["figure"] = edit_figure(
-                skeleton, positions[id(stages[k])], positions[id(stages[k + 1])], plan.camera,
+                skeleton, positions[id(stages[k])],
+                _on_input_frames(positions[id(stages[k + 1])], edit, len(stages[k].values)),
+                plan.camera,
                 plan.edit.frame, plan.frame_range, list(plan.target.joints),
                 _contact_dicts(outcome, edit), list(plan.edit.select.joints),
                 list(edit.get("moving_joints", [])), edit.get("translated_joint"),
                 1.0 / frame_time)
         out.append(picture)
     return out
+
+
+def _on_input_frames(after: np.ndarray, edit: dict, frames: int) -> np.ndarray:
+    """An edit's result on the frames of the clip it received: as is, except after a time
+    stretch, where each received frame shows the stretched clip's nearest frame."""
+    stretch = as_dict(as_dict(edit.get("brush")).get("stretch"))
+    if not stretch:
+        return after
+    first, last = stretch["range_before"]
+    inside = np.rint(np.asarray(stretch["old_to_new"], dtype=float)).astype(int)
+    index = np.concatenate([np.arange(first), inside,
+                            np.arange(last + 1, frames) + int(stretch["shift"])])
+    return after[np.clip(index, 0, len(after) - 1)]
 
 
 def _distinct(motions: list[Motion]) -> list[Motion]:

@@ -415,7 +415,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         timings["ik_s"] += time.perf_counter() - start
     report = edit_report(motion, edited, plan, problem, positions)
     if pins:
-        report["pins"] = pin_report(pins, edited, (positions, rotations))
+        report["pins"] = pin_report(pins, edited, (positions, rotations), plan.camera,
+                                    plan.edit.frame)
         moved = {sk.index[n] for n in report["moving_joints"]} | set(turned)
         report["moving_joints"] = [sk.names[j] for j in sorted(moved)]
     failed = [st for st, ok in zip(statuses, level_ok) if not ok]

@@ -307,11 +307,12 @@ def hold_pins(edited: Motion, pins: list[Pin], span: tuple[int, int],
     return iterations, success, status, sorted(turned)
 
 
-def pin_report(pins: list[Pin], after: Motion, input_fk: tuple[np.ndarray, np.ndarray]
-               ) -> list[dict]:
+def pin_report(pins: list[Pin], after: Motion, input_fk: tuple[np.ndarray, np.ndarray],
+               camera=None, t_c: int | None = None) -> list[dict]:
     """Each pin's largest slip (file units and share of height) and, for a rotation pin, its
     largest turn, over its frames; `met` when within PIN_TOLERANCE_OF_HEIGHT (and
-    PIN_ORIENT_TOLERANCE_DEG)."""
+    PIN_ORIENT_TOLERANCE_DEG). With a camera, `px`: where the pin holds its joint, projected,
+    at t_c (or the pin's nearest frame to it), for pictures."""
     sk = after.skeleton
     height = sk.height()
     out = []
@@ -334,5 +335,9 @@ def pin_report(pins: list[Pin], after: Motion, input_fk: tuple[np.ndarray, np.nd
             entry["orientation_error_deg"] = worst
             met &= worst <= PIN_ORIENT_TOLERANCE_DEG
         entry["met"] = bool(met)
+        if camera is not None:
+            mark = int(np.clip(t_c if t_c is not None else pin.first, pin.first, pin.last))
+            px, _ = camera.project(pin.targets(np.array([mark]), input_fk[0]).reshape(1, 3))
+            entry["px"] = [float(v) for v in px[0]]
         out.append(entry)
     return out

@@ -47,9 +47,14 @@ def run_stretch(motion: Motion, plan: EditPlan, contacts, fk) -> EditResult:
     # residual (the stroke only says which frames are brushed).
     res = _distance_to_polyline(placed.px, target.px)
     height = sk.height()
+    # Each new frame against the input's joint positions at its (fractional) old time,
+    # interpolated linearly: what the resampling moved beyond a plain blend of frames.
     before = forward_kinematics(sk, motion.values[first:last + 1])[0]
-    moved = np.linalg.norm(pos[new_frames] - before[np.clip(np.rint(times).astype(int) - first,
-                                                             0, last - first)], axis=2)
+    lo = np.clip(np.floor(times - first).astype(int), 0, last - first)
+    hi = np.minimum(lo + 1, last - first)
+    frac = (times - first - lo)[:, None, None]
+    moved = np.linalg.norm(pos[new_frames] - ((1 - frac) * before[lo] + frac * before[hi]),
+                           axis=2)
     figures = path_figures(plan, target.points, motion.frame_time)
     figures.update(_after_figures(plan, placed.points, motion.frame_time))
     figures["keep_length"] = False

@@ -118,10 +118,7 @@ def twist_angle_deg(motion: Motion, edit, camera: Camera, fk) -> tuple[float, bo
     sk = motion.skeleton
     j = sk.index[spec.joint]
     bone = bone_direction(sk, j)
-    kids = sk.children[j]
-    offset = (np.asarray(sk.offsets[kids[0]], dtype=float) if kids
-              else np.asarray(sk.joints[j].end_sites[0][0], dtype=float))
-    length = float(np.linalg.norm(offset))
+    length = float(np.linalg.norm(_bone_offset(sk, j)))
     start = fk[0][edit.frame, j]
     end = start + fk[1][edit.frame, j] @ (bone * length)
     degrees, on_limb = stroke_sweep_deg(camera, edit.stroke, start, end, spec.radius * length)
@@ -203,12 +200,23 @@ def twist_figures(before: Motion, after: Motion, joint: int, plan: EditPlan,
     subtree = {j for j in range(len(sk)) if j != joint and joint in sk.ancestors(j)}
     keep = [j for j in range(len(sk)) if j not in subtree]
     outside = float(np.linalg.norm(pos1[:, keep] - pos0[:, keep], axis=2).max())
+    k = plan.edit.frame - first
+    end = pos1[k, joint] + d1[k] * float(np.linalg.norm(_bone_offset(sk, joint)))
+    px, _ = plan.camera.project(np.stack([pos1[k, joint], end]))
     return {"joint": sk.names[joint], "requested_deg": float(requested),
             "from_stroke": from_stroke,
             "measured_deg": measured_twist_deg(before, after, joint, plan.edit.frame),
             "limited_frames": limited,
             "bone_direction_change_deg": float(bone_change.max()),
-            "outside_displacement": {"max": outside, "of_height": outside / sk.height()}}
+            "outside_displacement": {"max": outside, "of_height": outside / sk.height()},
+            "px": [[float(v) for v in p] for p in px]}
+
+
+def _bone_offset(sk, joint: int) -> np.ndarray:
+    """The joint's bone: its first child's OFFSET, or its End Site's."""
+    kids = sk.children[joint]
+    return (np.asarray(sk.offsets[kids[0]], dtype=float) if kids
+            else np.asarray(sk.joints[joint].end_sites[0][0], dtype=float))
 
 
 def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts, fk,
@@ -250,7 +258,7 @@ def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts,
     report["twist"] = twist_figures(motion, edited, joint, plan, requested, from_stroke,
                                     limited)
     if pins:
-        report["pins"] = pin_report(pins, edited, fk)
+        report["pins"] = pin_report(pins, edited, fk, camera, edit.frame)
     report["solver"] = {"status": "analytic twist", "success": True, "iterations": iterations,
                         "levels": 1}
     report["timings"] = {"compile_s": 0.0, "ik_s": time.perf_counter() - start, "fit_s": 0.0}
