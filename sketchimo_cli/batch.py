@@ -34,9 +34,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import functools
-import json
-import math
 import multiprocessing
 import os
 import signal
@@ -45,362 +42,36 @@ import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field, replace
-from importlib import resources
+from dataclasses import dataclass, field
 from multiprocessing import forkserver, resource_tracker
-from pathlib import Path
-
-import jsonschema
 
 from . import signals
 from .errors import BVHError, InputError, SpecError
 from .job import JobRequest, run_job, write_files
 from .jsonout import strict_json
-from .spec.schema import (
-    _explain,
-    _join,
-    _line_of,
-    _number,
-    _read_yaml,
-    decode_text,
-    raise_first_error,
+from .spec.manifest import (
+    BATCH_VERSION,
+    OUTPUT_KEYS,
+    PATH_KEYS,
+    Job,
+    Manifest,
+    ManifestError,
+    batch_schema,
+    load_manifest,
+    page_name,
+    parse_manifest,
+    with_html,
 )
 
 __all__ = ["BATCH_VERSION", "STATUSES", "FAILED_STATUSES", "Job", "Manifest", "ManifestError",
            "JobResult", "BatchResult", "batch_schema", "load_manifest", "parse_manifest",
            "run_batch", "summary_table", "summary_json", "summary_json_text"]
 
-BATCH_VERSION = 1
 SUMMARY_VERSION = 1
-SCHEMA_FILE = "batch_v1.schema.json"
-DEFAULT_MAX_RESIDUAL_PX = 3.0
 STATUSES = ("ok", "residual_over_limit", "solver_failed", "pin_missed", "regression", "warned",
             "error", "skipped")
 FAILED_STATUSES = frozenset(STATUSES) - {"ok"}
 _EDITED = STATUSES[:-2]  # the edit ran (files are written)
-_PATH_KEYS = ("clip", "spec", "output", "report", "html", "svg_dir", "golden")
-_INPUT_KEYS = ("clip", "spec", "golden")
-_OUTPUT_KEYS = ("output", "report", "html")
-_INPUT_WHAT = {"clip": "a BVH clip", "spec": "a stroke spec", "golden": "a BVH clip"}
-
-
-# --------------------------------------------------------------------------- the manifest
-
-class ManifestError(SpecError):
-    """Every problem of a manifest, in file order; the exception itself reads as the first."""
-
-    def __init__(self, problems: list[SpecError]):
-        self.problems = list(problems)
-        first = self.problems[0]
-        super().__init__(first.source, first.message, first.line)
-
-    def lines(self) -> list[str]:
-        """One line per problem: `manifest.yaml:LINE: jobs[3].clip: ...`."""
-        return [p.one_line() for p in self.problems]
-
-
-@dataclass
-class Job:
-    """One job of a manifest. Paths are absolute; `given` holds them as the manifest wrote
-    them (relative to the manifest's folder), which is how reports and summaries name them."""
-
-    index: int
-    path: str                 # YAML path, "jobs[3]"
-    line: int | None          # line of the job in the manifest
-    clip: str
-    spec: str
-    output: str
-    report: str | None
-    golden: str | None
-    tol: float | None
-    max_residual_px: float
-    given: dict[str, str] = field(default_factory=dict)
-    page: str | None = None   # the job's HTML report, when the batch writes an index
-    html: str | None = None
-    svg_dir: str | None = None
-    strict: bool = False
-
-    def request(self, data: dict[str, bytes] | None = None) -> JobRequest:
-        """The job as the job runner takes it (`data`: its input bytes, read by the batch
-        client); files are named as the manifest names them."""
-        return JobRequest(self.clip, self.spec, self.output, self.report, self.html,
-                          self.svg_dir, self.golden, self.tol, self.max_residual_px,
-                          self.strict, names=dict(self.given), data=data,
-                          index_page=self.page)
-
-    def name(self, key: str) -> str | None:
-        """The file name (no folders) of a path field, as the manifest gave it."""
-        text = self.given.get(key)
-        return Path(text).name if text else None
-
-
-@dataclass
-class Manifest:
-    """A checked manifest: its jobs in file order, and the line of every YAML path."""
-
-    path: str                 # as given to load_manifest
-    folder: str               # absolute: relative paths in the manifest start here
-    version: int
-    max_residual_px: float
-    jobs: list[Job]
-    lines: dict[str, int] = field(default_factory=dict)
-    html: str | None = None   # absolute: the folder of the HTML index and job reports
-
-    def line_of(self, path: str) -> int | None:
-        return _line_of(self.lines, path)
-
-
-@functools.lru_cache(maxsize=1)
-def batch_schema() -> dict:
-    """The version-1 batch manifest JSON Schema (draft 2020-12) as a dict."""
-    text = resources.files("sketchimo_cli.spec").joinpath(SCHEMA_FILE).read_text(
-        encoding="utf-8")
-    return json.loads(text)
-
-
-@functools.lru_cache(maxsize=1)
-def _validator() -> jsonschema.Draft202012Validator:
-    return jsonschema.Draft202012Validator(batch_schema())
-
-
-def load_manifest(path: str | os.PathLike) -> Manifest:
-    """Read and check a manifest file; raise ManifestError listing every problem.
-
-    Checks, after the schema: every clip, spec and golden exists and is a readable file;
-    every output and report folder exists and is writable, and no output or report is a
-    folder, another job's output or report, any job's input, or the manifest itself.
-    """
-    source = str(path)
-    p = Path(path)
-    if p.is_dir():
-        raise ManifestError([SpecError(source, "is a directory, not a batch manifest")])
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise ManifestError([SpecError(source, "no such file")]) from None
-    except OSError as exc:
-        raise ManifestError([SpecError(source, f"cannot read: {exc.strerror or exc}")]) \
-            from None
-    return parse_manifest(data, source, p.parent, manifest_file=p)
-
-
-def parse_manifest(data: bytes | str, source: str = "<manifest>",
-                   folder: str | os.PathLike | None = None,
-                   manifest_file: str | os.PathLike | None = None) -> Manifest:
-    """Parse manifest text as `load_manifest` does; relative paths start at `folder` (default:
-    the working directory). `manifest_file`, when given, counts as an input nothing may
-    overwrite."""
-    try:
-        tree, lines, root_line = _read_manifest_yaml(data, source)
-        raise_first_error(_validator(), tree, lines, root_line, source, _explain_batch)
-        _check_finite(tree, lines, source)
-    except SpecError as exc:
-        raise ManifestError([exc]) from None
-    base = os.path.abspath(folder if folder is not None else os.getcwd())
-    default_limit = float(tree.get("max_residual_px", DEFAULT_MAX_RESIDUAL_PX))
-    default_strict = bool(tree.get("strict", False))
-    jobs = []
-    for i, raw in enumerate(tree["jobs"]):
-        jpath = _join("jobs", i)
-        given = {k: raw[k] for k in _PATH_KEYS if k in raw}
-        paths = {k: os.path.abspath(os.path.join(base, v)) for k, v in given.items()}
-        jobs.append(Job(
-            index=i, path=jpath, line=_line_of(lines, jpath), clip=paths["clip"],
-            spec=paths["spec"], output=paths["output"], report=paths.get("report"),
-            golden=paths.get("golden"),
-            tol=float(raw["tol"]) if "tol" in raw else None,
-            max_residual_px=float(raw.get("max_residual_px", default_limit)), given=given,
-            html=paths.get("html"), svg_dir=paths.get("svg_dir"),
-            strict=bool(raw.get("strict", default_strict))))
-    manifest = Manifest(source, base, int(tree["sketchimo_batch"]), default_limit, jobs, lines)
-    if "html" in tree:
-        manifest = with_html(manifest, os.path.join(base, tree["html"]))
-    problems = _check_files(manifest, manifest_file)
-    if manifest.html is not None and not os.path.isdir(manifest.html):
-        problems.append(SpecError(source, f"html: folder '{tree['html']}' does not exist",
-                                  manifest.line_of("html")))
-    if problems:
-        raise ManifestError(problems)
-    return manifest
-
-
-def _read_manifest_yaml(data: bytes | str, source: str) -> tuple[dict, dict[str, int], int]:
-    text = decode_text(data, source)
-    try:
-        tree, lines, root_line = _read_yaml(text, source)
-    except SpecError as exc:
-        if exc.message.startswith("empty file"):
-            raise SpecError(source, "empty file (a batch manifest needs 'sketchimo_batch' and "
-                            "'jobs')", exc.line) from None
-        raise
-    if isinstance(tree, dict) and "sketchimo" in tree and not {"sketchimo_batch", "jobs"} & set(
-            tree):
-        raise SpecError(source, "top level: this is a stroke spec, not a batch manifest (a "
-                        "manifest has 'sketchimo_batch: 1' and 'jobs'; see "
-                        "stroke_specs/BATCH.md)", root_line)
-    return tree, lines, root_line
-
-
-def _explain_batch(error: jsonschema.ValidationError) -> tuple[str, str]:
-    path = ""
-    for part in error.absolute_path:
-        path = _join(path, part)
-    if error.validator == "const" and path == "sketchimo_batch":
-        value = error.instance
-        shown = _number(value) if isinstance(value, (int, float)) and not isinstance(
-            value, bool) else f"'{value}'" if isinstance(value, str) else str(value)
-        return path, (f"unsupported manifest version {shown}: this sketchimo reads version "
-                      f"{BATCH_VERSION}")
-    if error.validator == "dependentRequired" and isinstance(error.instance, dict):
-        for key, needs in error.validator_value.items():
-            missing = [n for n in needs if n not in error.instance]
-            if key in error.instance and missing:
-                if key == "tol":
-                    return _join(path, key), ("'tol' is only used with 'golden' (give the "
-                                              "golden clip to compare with, or remove tol)")
-                return _join(path, key), (f"'{key}' needs '{missing[0]}' (the largest allowed "
-                                          "world-position distance to the golden clip, in the "
-                                          "clip's file units)")
-    return _explain(error)
-
-
-def _check_finite(tree: dict, lines: dict[str, int], source: str) -> None:
-    """YAML .nan and .inf pass a JSON Schema `number` and its bounds; refuse them."""
-    numbers = [("max_residual_px", tree.get("max_residual_px"))]
-    for i, raw in enumerate(tree["jobs"]):
-        numbers += [(_join(_join("jobs", i), k), raw.get(k)) for k in ("tol", "max_residual_px")]
-    for path, value in numbers:
-        try:
-            finite = value is None or math.isfinite(float(value))
-        except OverflowError:
-            finite = False
-        if not finite:
-            raise SpecError(source, f"{path}: must be a finite number (got {_number(value)})",
-                            _line_of(lines, path))
-
-
-def _identity(path: str) -> set[tuple]:
-    """Keys under which two paths are the same file: the resolved path and, for an existing
-    file, its device and inode (hard links, case-insensitive file systems)."""
-    keys: set[tuple] = {("path", os.path.normcase(os.path.realpath(path)))}
-    try:
-        st = os.stat(path)
-    except OSError:
-        return keys
-    keys.add(("inode", st.st_dev, st.st_ino))
-    return keys
-
-
-def _input_problem(abs_path: str, text: str, key: str) -> str | None:
-    if not os.path.exists(abs_path):
-        hint = ""
-        if not os.path.isabs(text) and os.path.exists(text) \
-                and os.path.abspath(text) != abs_path:
-            hint = (" (paths are relative to the manifest's folder; this one exists relative "
-                    "to the working directory)")
-        return f"no such file '{text}'{hint}"
-    if os.path.isdir(abs_path):
-        return f"'{text}' is a directory, not {_INPUT_WHAT[key]}"
-    if not os.access(abs_path, os.R_OK):
-        return f"cannot read '{text}' (permission denied)"
-    return None
-
-
-def _output_problem(abs_path: str, text: str) -> str | None:
-    if os.path.isdir(abs_path):
-        return f"'{text}' is a directory"
-    parent = os.path.dirname(abs_path)
-    shown = os.path.dirname(text) or "."
-    if not os.path.isdir(parent):
-        return f"output folder '{shown}' does not exist"
-    if not os.access(parent, os.W_OK | os.X_OK):
-        return f"output folder '{shown}' is not writable"
-    return None
-
-
-def with_html(manifest: Manifest, folder: str | os.PathLike) -> Manifest:
-    """The manifest with an HTML folder: each job writes its report page there
-    (`job-003-name.html`) and the batch an `index.html` linking them."""
-    html = os.path.abspath(folder)
-    jobs = [replace(job, page=os.path.join(html, page_name(job))) for job in manifest.jobs]
-    return replace(manifest, jobs=jobs, html=html)
-
-
-def page_name(job: Job) -> str:
-    return f"job-{job.index:03d}-{Path(job.output).stem}.html"
-
-
-def _folder_problem(abs_path: str, text: str) -> str | None:
-    if not os.path.isdir(abs_path):
-        return f"SVG folder '{text}' does not exist"
-    if not os.access(abs_path, os.W_OK | os.X_OK):
-        return f"SVG folder '{text}' is not writable"
-    return None
-
-
-def _check_files(manifest: Manifest, manifest_file: str | os.PathLike | None) \
-        -> list[SpecError]:
-    """Every file-system problem of every job, in file order."""
-    problems: list[tuple[int, int, SpecError]] = []
-
-    def fail(path: str, message: str) -> None:
-        line = manifest.line_of(path)
-        problems.append((line if line is not None else 0, len(problems),
-                         SpecError(manifest.path, f"{path}: {message}", line)))
-
-    inputs: list[tuple[set[tuple], str]] = []
-    if manifest_file is not None:
-        inputs.append((_identity(os.path.abspath(manifest_file)), "the manifest itself"))
-    for job in manifest.jobs:
-        for key in _INPUT_KEYS:
-            abs_path = getattr(job, key)
-            if abs_path is None:
-                continue
-            where = _join(job.path, key)
-            problem = _input_problem(abs_path, job.given[key], key)
-            if problem:
-                fail(where, problem)
-            line = manifest.line_of(where)
-            inputs.append((_identity(abs_path), f"{where} (line {line})"))
-
-    outputs: list[tuple[set[tuple], str]] = []
-    folders: list[tuple[set[tuple], str]] = []
-    for job in manifest.jobs:
-        if job.svg_dir is not None:
-            where = _join(job.path, "svg_dir")
-            problem = _folder_problem(job.svg_dir, job.given["svg_dir"])
-            ids = _identity(job.svg_dir)
-            hit = next((name for keys, name in folders if keys & ids), None)
-            if problem is None and hit is not None:
-                problem = f"'{job.given['svg_dir']}' is also the SVG folder of {hit}"
-            if problem:
-                fail(where, problem)
-            folders.append((ids, f"{where} (line {manifest.line_of(where)})"))
-        for key in _OUTPUT_KEYS:
-            abs_path = getattr(job, key)
-            if abs_path is None:
-                continue
-            where = _join(job.path, key)
-            text = job.given[key]
-            ids = _identity(abs_path)
-            problem = _output_problem(abs_path, text)
-            if problem is None:
-                hit = next((name for keys, name in inputs if keys & ids), None)
-                if hit is not None:
-                    problem = f"'{text}' would overwrite the input {hit}"
-            if problem is None:
-                hit = next((name for keys, name in outputs if keys & ids), None)
-                if hit is not None:
-                    problem = (f"'{text}' is also written by {hit} (every output and report "
-                               "must be a different file)")
-            if problem:
-                fail(where, problem)
-            outputs.append((ids, f"{where} (line {manifest.line_of(where)})"))
-    return [p for _, _, p in sorted(problems, key=lambda t: (t[0], t[1]))]
-
-
-# --------------------------------------------------------------------------- running
-
 @dataclass
 class JobResult:
     """What became of one job. Paths (`written`) are as the manifest gave them."""
@@ -498,8 +169,16 @@ def execute_job(job: Job, dry_run: bool, data: dict[str, bytes]) -> _Outcome:
     return outcome
 
 
+def _request(job: Job, data: dict[str, bytes] | None = None) -> JobRequest:
+    """The job as the job runner takes it (`data`: its input bytes, read by the batch
+    client); files are named as the manifest names them."""
+    return JobRequest(job.clip, job.spec, job.output, job.report, job.html, job.svg_dir,
+                      job.golden, job.tol, job.max_residual_px, job.strict,
+                      names=dict(job.given), data=data, index_page=job.page)
+
+
 def _edit_job(job: Job, data: dict[str, bytes]) -> _Outcome:
-    outcome = run_job(job.request(data), write=False)
+    outcome = run_job(_request(job, data), write=False)
     report = outcome.report
     residuals = [e["residual_px"]["after"]["max"] for e in report["edits"]]
     result = JobResult(job.index, outcome.status, message=outcome.message,
@@ -573,7 +252,7 @@ def _commit(job: Job, outcome: _Outcome, dry_run: bool) -> JobResult:
 
 def _given_name(job: Job, path: str) -> str:
     """A written file as the manifest names it."""
-    for key in _OUTPUT_KEYS:
+    for key in OUTPUT_KEYS:
         if getattr(job, key) == path:
             return job.given[key]
     if path == job.page:
@@ -829,7 +508,7 @@ def summary_json(result: BatchResult) -> dict:
         jobs.append({
             "index": job.index,
             "line": job.line,
-            **{k: job.given.get(k) for k in _PATH_KEYS},
+            **{k: job.given.get(k) for k in PATH_KEYS},
             "tol": job.tol,
             "max_residual_px": job.max_residual_px,
             "status": r.status,
