@@ -153,10 +153,12 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 
 
 def read_input(path: str | os.PathLike, what: str, error: type[InputError] = InputError,
-               limit: int = MAX_STREAM_INPUT) -> bytes:
+               limit: int | None = None) -> bytes:
     """The bytes of an input file (`-`: stdin). A pipe, device or socket is read only up to
-    `limit` bytes, and one holding NUL bytes is refused at once (`/dev/zero`)."""
+    `limit` bytes (default MAX_STREAM_INPUT), and one holding NUL bytes is refused at once
+    (`/dev/zero`)."""
     name = os.fspath(path)
+    limit = MAX_STREAM_INPUT if limit is None else limit
     if name == STDOUT:
         if name in _STREAM_DIGESTS:
             raise error(name, "stdin is already read by another input (only one can be '-')")
@@ -236,13 +238,22 @@ def _check_target(path: str) -> None:
         raise OutputError(path, "is a directory, not a file to write")
     if not os.path.isdir(parent):
         raise OutputError(path, f"output folder '{parent}' does not exist")
+    problem = name_too_long(path)
+    if problem:
+        raise OutputError(path, problem)
+
+
+def name_too_long(path: str | os.PathLike) -> str | None:
+    """What is wrong when the file name is over its folder's NAME_MAX, else None."""
+    parent = os.path.dirname(os.fspath(path)) or "."
+    size = len(os.fsencode(os.path.basename(os.fspath(path))))
     try:
         name_max = os.pathconf(parent, "PC_NAME_MAX")
     except (OSError, ValueError):
         name_max = 255
-    if len(os.fsencode(base)) > name_max:
-        raise OutputError(path, f"file name too long ({len(os.fsencode(base))} bytes, the "
-                          f"file system allows {name_max})")
+    if size > name_max:
+        return f"file name too long ({size} bytes, the file system allows {name_max})"
+    return None
 
 
 def _temp_name(target: str) -> str:

@@ -8,6 +8,7 @@ Infinity) in everything written or printed.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -601,3 +602,111 @@ def test_usage_errors_are_one_line_exit_2(tmp_path, name, monkeypatch):
     assert result.exit_code == 2, (result.exit_code, result.stderr)
     assert len(lines) == 1 and lines[0].startswith("sketchimo: error: "), lines
     assert not list(tmp_path.iterdir())
+
+
+def test_stream_input_over_the_size_bound_is_one_line(tmp_path, monkeypatch):
+    from sketchimo_cli import fileio
+
+    monkeypatch.setattr(fileio, "MAX_STREAM_INPUT", 1 << 20)
+    fifo = tmp_path / "big.fifo"
+    os.mkfifo(fifo)
+
+    def feed():
+        with contextlib.suppress(BrokenPipeError), open(fifo, "wb") as fh:
+            for _ in range(64):
+                fh.write(b"0 " * 32768)
+
+    writer = threading.Thread(target=feed)
+    writer.start()
+    result = CliRunner().invoke(main, ["info", str(fifo)])
+    writer.join(10)
+    lines = result.stderr.splitlines()
+    assert result.exit_code == 2 and len(lines) == 1 and "more than 1 MiB" in lines[0], lines
+
+
+def test_socket_output_is_written_in_place(tmp_path):
+    import socket
+
+    path = str(tmp_path / "out.sock")
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    server.bind(path)
+    server.listen(1)
+    got = []
+
+    def serve():
+        conn, _ = server.accept()
+        with conn:
+            chunks = []
+            while chunk := conn.recv(65536):
+                chunks.append(chunk)
+            got.append(b"".join(chunks))
+
+    thread = threading.Thread(target=serve)
+    thread.start()
+    result = CliRunner().invoke(main, ["positions", str(SAMPLES / "wave.bvh"), "-o", path,
+                                       "--frames", "0"])
+    thread.join(10)
+    server.close()
+    assert result.exit_code == 0, result.stderr
+    assert strict_loads(got[0].decode())["frames"] == [0]
+    assert stat.S_ISSOCK(os.stat(path).st_mode)
+
+
+# --------------------------------------------------------------------------- batch manifests
+
+def _manifest(jobs: str, top: str = "") -> str:
+    return f"sketchimo_batch: 1\n{top}jobs:\n{jobs}"
+
+
+JOB = "  - {{clip: '{i}/c.bvh', spec: '{i}/s.yaml', output: '{o}/e.bvh', report: '{o}/r.json'}}\n"
+
+BAD_MANIFESTS = {
+    "nul_in_clip_path": _manifest(JOB.replace("c.bvh", "c\\0.bvh").replace("'{i}/c", '"{i}/c')
+                                  .replace(".bvh', spec", '.bvh", spec')),
+    "nul_in_output": _manifest(JOB.replace("output: '{o}/e.bvh'", 'output: "{o}/e\\0.bvh"')),
+    "non_utf8": _manifest(JOB) + "# caf\udce9\n",
+    "huge_max_residual": _manifest(JOB, "max_residual_px: " + "9" * 400 + "\n"),
+    "nan_max_residual": _manifest(JOB, "max_residual_px: .nan\n"),
+    "huge_version": _manifest(JOB).replace("sketchimo_batch: 1", "sketchimo_batch: " + "1" * 400),
+    "output_name_too_long": _manifest(JOB.replace("e.bvh", LONG_BAD)),
+    "output_missing_folder": _manifest(JOB.replace("'{o}/e.bvh'", "'{o}/none/e.bvh'")),
+    "output_is_input": _manifest(JOB.replace("'{o}/e.bvh'", "'{i}/c.bvh'")),
+    "zero_frame_clip": _manifest(JOB.replace("c.bvh", "z.bvh")),
+    "clip_is_dev_zero": _manifest(JOB.replace("'{i}/c.bvh'", "/dev/zero")),
+    "empty": "",
+    "jobs_not_a_list": "sketchimo_batch: 1\njobs: 3\n",
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_MANIFESTS))
+def test_bad_manifests_run_nothing(tmp_path, name):
+    inp = tmp_path / "in"
+    text = BAD_MANIFESTS[name].format(i=inp, o=tmp_path / "out")
+    # a job that is bad only when run (0-frame clip) fails alone: exit 1, nothing written
+    codes = (1,) if name in ("zero_frame_clip", "clip_is_dev_zero") else (2,)
+    result = run_case(tmp_path, Case(["batch", "{i}/m.yaml", "-q"],
+                                     {"m.yaml": text, "c.bvh": WAVE, "s.yaml": SPEC,
+                                      "z.bvh": ZERO}, codes=codes))
+    if codes == (1,):
+        summary = strict_loads(result.stdout)
+        assert [j["status"] for j in summary["jobs"]] == ["error"]
+        assert not list((tmp_path / "out").iterdir())
+
+
+def test_batch_job_on_a_full_disk_fails_alone(tmp_path, small_tmpfs):
+    (small_tmpfs / "filler").write_bytes(b"x" * 40_000)
+    inp = tmp_path / "in"
+    inp.mkdir()
+    (inp / "c.bvh").write_bytes(WAVE)
+    (inp / "s.yaml").write_text(SPEC)
+    jobs = (JOB.format(i=inp, o=small_tmpfs)
+            + JOB.format(i=inp, o=tmp_path).replace("e.bvh", "e2.bvh").replace("r.json",
+                                                                              "r2.json"))
+    (inp / "m.yaml").write_text(_manifest(jobs))
+    result = CliRunner().invoke(main, ["batch", str(inp / "m.yaml"), "-q", "--keep-going"])
+    assert result.exit_code == 1, result.stderr
+    summary = strict_loads(result.stdout)
+    assert [j["status"] for j in summary["jobs"]] == ["error", "ok"]
+    assert "no space left" in summary["jobs"][0]["message"]
+    assert sorted(p.name for p in small_tmpfs.iterdir()) == ["filler"]
+    assert (tmp_path / "e2.bvh").is_file() and (tmp_path / "r2.json").is_file()

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from .. import signals
+
 
 def cache_dir() -> Path:
     base = os.environ.get("SKETCHIMO_CACHE") or os.path.join(
@@ -56,9 +58,16 @@ def compile_function(fn: ca.Function, with_reverse: bool = False) -> tuple[ca.Fu
                                   str(partial), "-lm"], capture_output=True)
             if run.returncode != 0:
                 return fn, False
-            fd, staged = tempfile.mkstemp(dir=target.parent, suffix=".so.tmp")
-            os.close(fd)
-            shutil.copyfile(partial, staged)
-            os.replace(staged, target)  # atomic: parallel workers never load a partial file
+            with signals.deferred():  # a signal here would leave the staged copy behind
+                staged = None
+                try:
+                    fd, staged = tempfile.mkstemp(dir=target.parent, suffix=".so.tmp")
+                    os.close(fd)
+                    shutil.copyfile(partial, staged)
+                    os.replace(staged, target)  # atomic: workers never load a partial file
+                except OSError:  # the cache cannot take it (full disk): run uncompiled
+                    if staged:
+                        Path(staged).unlink(missing_ok=True)
+                    return fn, False
             built = True
     return ca.external(name, str(target)), built

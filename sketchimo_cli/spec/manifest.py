@@ -16,6 +16,7 @@ from pathlib import Path
 import jsonschema
 
 from ..errors import SpecError
+from ..fileio import name_too_long, read_input
 from .schema_errors import explain, number_text, raise_first_error
 from .yaml_lines import decode_text, join_path, line_of, read_yaml
 
@@ -108,15 +109,10 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
     """
     source = str(path)
     p = Path(path)
-    if p.is_dir():
-        raise ManifestError([SpecError(source, "is a directory, not a batch manifest")])
     try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise ManifestError([SpecError(source, "no such file")]) from None
-    except OSError as exc:
-        raise ManifestError([SpecError(source, f"cannot read: {exc.strerror or exc}")]) \
-            from None
+        data = read_input(path, "a batch manifest", SpecError)
+    except SpecError as exc:  # no such file, a folder, a device, ...
+        raise ManifestError([exc]) from None
     return parse_manifest(data, source, p.parent, manifest_file=p)
 
 
@@ -252,7 +248,7 @@ def _output_problem(abs_path: str, text: str) -> str | None:
         return f"output folder '{shown}' does not exist"
     if not os.access(parent, os.W_OK | os.X_OK):
         return f"output folder '{shown}' is not writable"
-    return None
+    return name_too_long(abs_path)
 
 
 def with_html(manifest: Manifest, folder: str | os.PathLike) -> Manifest:
