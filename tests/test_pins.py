@@ -193,3 +193,18 @@ def test_pictures_mark_pins_and_twists():
                               ROOT / "stroke_specs" / "examples" / "walk_time_stretch.yaml")
     (svg,) = edit_svgs(stretched)
     assert "stretched" in svg
+
+
+def test_pinned_feet_hold_where_no_contact_is_detected():
+    """Sec. 9's case: a foot that must stay planted where the contact detector does not see
+    it (contacts off here); the hips are lowered by a root-path stroke, the feet pinned."""
+    motion = read_bvh(SAMPLES / "walk.bvh")
+    doc = yaml.safe_load((ROOT / "stroke_specs" / "examples" / "walk_hips_path.yaml")
+                         .read_text())
+    doc["settings"] = {"contact_joints": []}
+    doc["edits"][0]["pins"] = [{"joint": "LeftFoot", "frames": [145, 165]},
+                               {"joint": "RightToeBase"}]
+    report = solved(motion, doc).reports[0]
+    assert all(p["met"] for p in report["pins"]), report["pins"]
+    assert report["residual_px"]["after"]["max"] < 1.0
+    assert edit_status(report, 3.0) == "ok"

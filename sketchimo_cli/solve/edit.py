@@ -100,15 +100,16 @@ class EditProblem:
                     or (root is not None and _descends(sk, j, root))]
         held = sorted({c.joint for c in contacts if c.joint in affected
                        and not any(_descends(sk, c.joint, d) for d in drawn)})
-        limbs = [j for j in _contact_limbs(sk, held, moving)
+        # Pins at their input position on joints the edit moves are weighed against the
+        # stroke in this solve too, their limbs free to hold them as a contact's are (a pin
+        # at a point, maybe out of reach, only in the pins' own pass: solve.pins).
+        self.pins = [p for p in pins or [] if p.at is None and p.joint in affected
+                     and p.joint != top and _descends(sk, p.joint, top)]
+        pinned = sorted({p.joint for p in self.pins} - set(held))
+        limbs = [j for j in _contact_limbs(sk, held + pinned, moving)
                  if len(sk.joints[j].rotation_order) == 3]
         self.moving = sorted(moving | set(limbs))
         self.contacts = [c for c in contacts if c.joint in held]
-        # Pins at their input position on joints the edit moves are weighed against the
-        # stroke in this solve too (a pin at a point, maybe out of reach, only in the pins'
-        # own pass: solve.pins).
-        self.pins = [p for p in pins or [] if p.at is None and p.joint in affected
-                     and p.joint != top and _descends(sk, p.joint, top)]
         frame_parent = plan.space.parent_joint
         needed = set(target.joints) | set(held) | set(self.moving) | {p.joint for p in self.pins}
         if frame_parent is not None and _descends(sk, frame_parent, top):

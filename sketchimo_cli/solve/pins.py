@@ -71,13 +71,14 @@ def resolve_pins(specs: tuple[PinSpec, ...], skeleton, default_frames: tuple[int
 
 def _limb(skeleton, joint: int, orientation: bool) -> list[int]:
     """The joints that turn to hold a pinned joint: up to PIN_LIMB_JOINTS ancestors with three
-    rotation channels, stopping above a branch point, and the joint itself for a rotation pin."""
+    rotation channels below the nearest branch point (a chest or hips joint is never turned:
+    that would move the rest of the body), and the joint itself for a rotation pin."""
     out = [joint] if orientation and len(skeleton.joints[joint].rotation_order) == 3 else []
     for j in skeleton.ancestors(joint)[:PIN_LIMB_JOINTS]:
-        if len(skeleton.joints[j].rotation_order) == 3:
-            out.append(j)
         if len(skeleton.children[j]) != 1:
             break
+        if len(skeleton.joints[j].rotation_order) == 3:
+            out.append(j)
     return out
 
 
