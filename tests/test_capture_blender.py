@@ -18,7 +18,6 @@ import os
 import shutil
 import subprocess
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,8 +80,7 @@ def run(cmd, cwd, env=None, code=0):
 def session(tmp_path_factory):
     if BLENDER is None:
         pytest.skip("blender is not on PATH (apt-get install blender)")
-    mocap = Path(os.environ.get("SKETCHIMO_SHARED_MOCAP", SHARED_MOCAP))
-    clip = mocap / CLIP_NAME
+    clip = SHARED_MOCAP / CLIP_NAME
     if not clip.is_file():
         pytest.skip(f"real clip not available: {clip} is absent")
     tmp = tmp_path_factory.mktemp("blender_capture")
