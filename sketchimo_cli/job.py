@@ -20,12 +20,11 @@ from .motion.bvh import format_bvh, parse_bvh, read_bvh
 from .motion.motion import Motion
 from .pipeline import RunResult, run_spec
 from .report.job_pictures import edit_svgs, html_page, html_page_and_thumbnail
-from .report.report import build_report, report_json
+from .report.report import ReportContext, RunReport, report_json, run_report
 from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec, parse_spec
 
 WARNED_EXIT = 4   # --strict and a warning, as `sketchimo validate --strict`
-CHECK_KEYS = ("tol", "within_tolerance", "max", "rms", "worst")
 
 
 def read_inputs(clip, spec_path, lenient: bool = False, data: dict[str, bytes] | None = None
@@ -45,16 +44,32 @@ def read_inputs(clip, spec_path, lenient: bool = False, data: dict[str, bytes] |
 
 @dataclass
 class EditOutcome:
-    """What `edit_clip` produced: the run, its report and the edited BVH text."""
+    """A solved run: the run, its typed report (`summary`), the report's JSON form (`report`,
+    read-only) and the edited BVH text."""
 
     run: RunResult
-    report: dict
+    summary: RunReport
     bvh_text: str
-    warnings: list[str]
+    report: dict = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.report = self.summary.to_json()
 
     @property
     def status(self) -> str:
-        return self.report["status"]
+        return self.summary.status
+
+    @property
+    def warnings(self) -> list[str]:
+        return self.summary.warnings
+
+
+def solve_inputs(clip, spec_path, lenient: bool = False, progress=None,
+                 data: dict[str, bytes] | None = None) -> tuple[RunResult, str, list[str]]:
+    """Read, plan and solve: the run, the edited BVH text and the input warnings."""
+    motion, spec, warnings = read_inputs(clip, spec_path, lenient, data)
+    run = run_spec(motion, spec, progress=progress)
+    return run, format_bvh(run.motion), warnings
 
 
 def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
@@ -67,27 +82,26 @@ def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
     read, e.g. on a batch client: nothing is then read from disk and the paths only name them.
     """
     start = time.perf_counter()
-    motion, spec, warnings = read_inputs(clip, spec_path, lenient, data)
-    run = run_spec(motion, spec, progress=progress)
-    text = format_bvh(run.motion)
-    report = build_report(run, motion.skeleton, str(clip), str(spec_path),
-                          str(output) if output is not None else None, max_residual_px,
-                          time.perf_counter() - start, data)
-    report["warnings"] = warnings + report["warnings"]
+    run, text, warnings = solve_inputs(clip, spec_path, lenient, progress, data)
+    context = ReportContext(str(clip), str(spec_path),
+                            str(output) if output is not None else None, max_residual_px,
+                            input_warnings=warnings, data=data)
+    outcome = EditOutcome(run, run_report(run, run.motion.skeleton, context,
+                                          time.perf_counter() - start), text)
     if output is not None:
         atomic_write_text(output, text)
-    return EditOutcome(run, report, text, report["warnings"])
+    return outcome
 
 
-def check_against_golden(outcome: EditOutcome, golden: str | os.PathLike, tol: float,
+def check_against_golden(bvh_text: str, golden: str | os.PathLike, tol: float,
                          names: tuple[str, str] = ("edited", ""),
                          golden_bytes: bytes | None = None) -> dict:
-    """Compare the edited BVH, as it is written, with a golden BVH (world positions, file
+    """Compare the edited BVH text, as it is written, with a golden BVH (world positions, file
     units); `names` name the two clips in the comparison; `golden_bytes` is the golden
     clip already read."""
     from .report.diff import compare_motions
 
-    written = parse_bvh(outcome.bvh_text.encode("utf-8", "surrogateescape"), names[0])
+    written = parse_bvh(bvh_text.encode("utf-8", "surrogateescape"), names[0])
     reference = parse_bvh(golden_bytes, str(golden)) if golden_bytes is not None \
         else read_bvh(golden)
     return compare_motions(written, reference, tol, names[0], names[1] or str(golden))
@@ -238,25 +252,24 @@ def run_job(request: JobRequest, write: bool = True,
     if request.golden is not None and request.tol is None:
         raise InputError(request.golden, "a golden clip needs a tolerance (tol, in the "
                          "clip's units)")
-    edited = edit_clip(request.clip, request.spec, None, request.max_residual_px,
-                       request.lenient, progress, request.data)
-    report = edited.report
-    report["inputs"]["clip"] = request.name("clip")
-    report["inputs"]["spec"] = request.name("spec")
-    report["output"] = request.name("output") if request.output is not None else None
+    start = time.perf_counter()
+    run, text, warnings = solve_inputs(request.clip, request.spec, request.lenient, progress,
+                                       request.data)
     check = None
-    edit_status = report["status"]
     if request.golden is not None:
-        check = check_against_golden(edited, request.golden, request.tol,
+        check = check_against_golden(text, request.golden, request.tol,
                                      (request.name("output") or "edited",
                                       request.name("golden")),
                                      (request.data or {}).get("golden"))
-        report["check"] = {k: check[k] for k in CHECK_KEYS}
-        if not check["within_tolerance"] and report["status"] == "ok":
-            report["status"] = "regression"
-    if request.strict and report["status"] == "ok" and edited.warnings:
-        report["status"] = "warned"   # --strict: any warning fails the job
-    status = report["status"]
+    context = ReportContext(request.name("clip"), request.name("spec"),
+                            request.name("output") if request.output is not None else None,
+                            request.max_residual_px, check, request.strict, warnings,
+                            request.data)
+    summary = run_report(run, run.motion.skeleton, context, time.perf_counter() - start)
+    edited = EditOutcome(run, summary, text)
+    report = edited.report
+    edit_status = summary.edit_status
+    status = summary.status
     files: list[tuple[str, str]] = []
     dropped = request.strict and status != "ok"
     if request.output is not None and not dropped:

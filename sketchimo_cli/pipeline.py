@@ -18,8 +18,9 @@ from .motion.kinematics import forward_kinematics
 from .motion.motion import Motion
 from .motion.profiles import Profile, detect_profile, load_profile
 from .sketch.plan import EditPlan, plan_edit
-from .solve.edit import EditResult, run_edit
+from .solve.edit import run_edit
 from .solve.pins import resolve_pins
+from .solve.result import EditResult
 from .solve.stretch import frame_map, remap_contacts, run_stretch
 from .solve.twist import run_twist
 from .spec.model import EditSpec, Spec
@@ -93,7 +94,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
                 result = run_edit(current, plan, profile, edit_contacts, spec.settings, fk,
                                   pins)
             current = result.motion
-            timings.append({"plan_s": plan_s, **result.report.pop("timings")})
+            timings.append({"plan_s": plan_s, **result.timings.to_json()})
             reports.append(result.report)
             warnings.extend(result.warnings)
         if progress:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -9,6 +10,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "sample_motions"
 SHARED_MOCAP = ROOT.parent / "shared" / "mocap"
+
+# Every report the suite writes (in this process and in the CLI processes it starts) is
+# validated against report_v1.schema.json before it is written (report.report_json).
+os.environ["SKETCHIMO_CHECK_REPORTS"] = "1"
 
 
 def shared_clips() -> list[Path]:

@@ -15,7 +15,7 @@ from sketchimo_cli import api
 from sketchimo_cli.brushes import BRUSHES, brush
 from sketchimo_cli.brushes.base import PathBrush
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.report.report import build_report
+from sketchimo_cli.report.report import ReportContext, run_report
 from sketchimo_cli.targets import TARGET_KINDS, target_kind
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -82,7 +82,8 @@ def test_a_brush_registered_in_a_test_edits_end_to_end(monkeypatch):
     edit = spec.edits[0]
     edit.brush = replace(edit.brush, kind="test_lift", weight=8.0)
     run = run_spec(motion, spec)
-    report = build_report(run, motion.skeleton, str(clip), str(spec_path), None, 3.0, 0.0)
+    report = run_report(run, motion.skeleton, ReportContext(str(clip), str(spec_path)),
+                        0.0).to_json()
     entry = report["edits"][0]
     assert entry["brush"]["kind"] == "test_lift"
     brushed = entry["brush"]["brushed_frames"]

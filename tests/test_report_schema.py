@@ -197,5 +197,18 @@ def test_report_without_timings_is_deterministic(name):
     first, second = fresh_report(name), fresh_report(name)
     assert first["timings"]["total_s"] > 0
     for report in (first, second):
-        del report["timings"]
+        report["timings"] = {"total_s": 0.0, "edits": []}
     assert report_json(first) == report_json(second)
+
+
+def test_every_report_written_in_the_suite_is_checked_against_the_schema():
+    """conftest sets SKETCHIMO_CHECK_REPORTS: report_json refuses a report the schema does
+    not accept, so every report a test writes has been validated."""
+    import os
+
+    assert os.environ.get("SKETCHIMO_CHECK_REPORTS") == "1"
+    report = copy.deepcopy(report_of("wave_hand_path"))
+    assert report_json(report)
+    report["status"] = "fine"
+    with pytest.raises(ValueError, match="does not match report_v1.schema.json: status"):
+        report_json(report)

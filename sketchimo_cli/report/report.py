@@ -1,10 +1,16 @@
-"""The versioned JSON report of an edit run. Everything but `timings` is deterministic, so a
-CI job can drop that one key and compare reports byte for byte."""
+"""The versioned JSON report of an edit run, typed (`RunReport`, `EditReport`) and built once
+by `run_report`; `RunReport.to_json()` is its one JSON form and `report_json` its text.
+Everything but `timings` is deterministic, so a CI job can drop that one key and compare
+reports byte for byte."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import json
 import os
+from dataclasses import dataclass, field
+from importlib import resources
 
 from .. import __version__
 from ..brushes import brush
@@ -29,57 +35,132 @@ def edit_status(edit_report: dict, max_residual_px: float) -> str:
     return "ok"
 
 
-def build_report(run, skeleton, clip: str, spec: str, output: str | None,
-                 max_residual_px: float, total_s: float,
-                 data: dict[str, bytes] | None = None) -> dict:
-    """The whole report of a run (see stroke_specs/report_v1.schema.json); the digests are
-    of `data` (the bytes the run read) when given, else of the files."""
+CHECK_KEYS = ("tol", "within_tolerance", "max", "rms", "worst")
+
+
+@dataclass
+class ReportContext:
+    """How a run is judged and named: the names of its inputs and output as the user gave
+    them, the residual limit, the golden comparison (`check`), `strict`, the warnings found
+    while reading the inputs, and `data` (the bytes read, for the digests)."""
+
+    clip: str
+    spec: str
+    output: str | None = None
+    max_residual_px: float = 3.0
+    check: dict | None = None
+    strict: bool = False
+    input_warnings: list[str] = field(default_factory=list)
+    data: dict[str, bytes] | None = None
+
+
+@dataclass
+class EditReport:
+    """One edit's entry: where it was drawn, its status, its brush and the solve's figures."""
+
+    edit: int
+    frame: int
+    camera: str
+    space: dict
+    status: str
+    brush: dict
+    figures: dict
+
+    def to_json(self) -> dict:
+        return {"edit": self.edit, "frame": self.frame, "camera": self.camera,
+                "space": self.space, **self.figures, "brush": self.brush,
+                "status": self.status}
+
+
+@dataclass
+class RunReport:
+    """A whole run's report (stroke_specs/report_v1.schema.json), built once; `to_json` is
+    the one JSON form of it."""
+
+    inputs: dict
+    output: str | None
+    profile: str
+    contacts: list[dict]
+    max_residual_px: float
+    edit_status: str            # the edits' own status, before golden and strict
+    status: str
+    edits: list[EditReport]
+    warnings: list[str]
+    check: dict | None
+    timings: dict
+
+    def to_json(self) -> dict:
+        out = {
+            "schema_version": REPORT_SCHEMA_VERSION,
+            "tool": {"name": "sketchimo", "version": __version__},
+            "inputs": dict(self.inputs),
+            "output": self.output,
+            "profile": self.profile,
+            "contacts": [dict(c) for c in self.contacts],
+            "max_residual_px": self.max_residual_px,
+            "status": self.status,
+            "edits": [e.to_json() for e in self.edits],
+            "warnings": list(self.warnings),
+            "timings": self.timings,
+        }
+        if self.check is not None:
+            out["check"] = {k: self.check[k] for k in CHECK_KEYS}
+        return out
+
+
+def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunReport:
+    """The report of a run: each edit's status (and a warning for each failure), then the
+    run's: the edits' worst, a golden over tolerance makes an ok run `regression`, and under
+    `strict` any warning makes it `warned`."""
+    data = context.data
+
     def digest(key: str, path: str) -> str:
         return hashlib.sha256(data[key]).hexdigest() if data else file_sha256(path)
 
-    edits, warnings = [], list(run.warnings)
+    limit = context.max_residual_px
+    edits, warnings = [], list(context.input_warnings) + list(run.warnings)
     for plan, rep in zip(run.plans, run.reports):
-        rep = dict(rep)
-        entry = {"edit": plan.edit.index, "frame": plan.edit.frame, "camera": plan.camera.name,
-                 "space": {"frame_joint": (skeleton.names[plan.space.frame_joint]
-                                           if plan.space.frame_joint is not None else None),
-                           "dynamic": plan.space.alpha},
-                 **rep, "brush": brush_entry(plan.edit.brush, rep.get("brush"))}
-        entry["status"] = edit_status(rep, max_residual_px)
-        if entry["status"] == "residual_over_limit":
-            warnings.append(f"{plan.edit.path}: stroke not reached: max residual "
-                            f"{rep['residual_px']['after']['max']:.1f} px > "
-                            f"{max_residual_px:g} px")
-        elif entry["status"] == "solver_failed":
-            warnings.append(f"{plan.edit.path}: IPOPT failed ({rep['solver']['status']})")
-        elif entry["status"] == "pin_missed":
-            for pin in rep["pins"]:
-                if not pin["met"]:
-                    warnings.append(f"{plan.edit.path}: pin on {pin['joint']} missed by "
-                                    f"{100 * pin['error']['of_height']:.3f}% of height (frame "
-                                    f"{pin['error']['worst_frame']})")
-        edits.append(entry)
-    statuses = [e["status"] for e in edits]
+        status = edit_status(rep, limit)
+        warnings += _failure_warnings(plan.edit.path, status, rep, limit)
+        space = {"frame_joint": (skeleton.names[plan.space.frame_joint]
+                                 if plan.space.frame_joint is not None else None),
+                 "dynamic": plan.space.alpha}
+        figures = {k: v for k, v in rep.items() if k != "brush"}
+        edits.append(EditReport(plan.edit.index, plan.edit.frame, plan.camera.name, space,
+                                status, brush_entry(plan.edit.brush, rep.get("brush")),
+                                figures))
+    statuses = [e.status for e in edits]
     overall = next((s for s in ("solver_failed", "residual_over_limit", "pin_missed")
                     if s in statuses), "ok")
-    return {
-        "schema_version": REPORT_SCHEMA_VERSION,
-        "tool": {"name": "sketchimo", "version": __version__},
-        "inputs": {"clip": clip, "clip_sha256": digest("clip", clip),
-                   "spec": spec, "spec_sha256": digest("spec", spec),
-                   "clip_frames": run.input_frames or run.motion.num_frames,
-                   "clip_frame_time": run.motion.frame_time,
-                   "clip_height": skeleton.height()},
-        "output": output,
-        "profile": run.profile.name,
-        "contacts": [{"joint": skeleton.names[c.joint], "first": int(c.first),
-                      "last": int(c.last)} for c in run.contacts],
-        "max_residual_px": max_residual_px,
-        "status": overall,
-        "edits": edits,
-        "warnings": warnings,
-        "timings": {"total_s": total_s, "edits": run.timings},
-    }
+    status = overall
+    check = context.check
+    if check is not None and not check["within_tolerance"] and status == "ok":
+        status = "regression"
+    if context.strict and status == "ok" and warnings:
+        status = "warned"   # --strict: any warning fails the run
+    inputs = {"clip": context.clip, "clip_sha256": digest("clip", context.clip),
+              "spec": context.spec, "spec_sha256": digest("spec", context.spec),
+              "clip_frames": run.input_frames or run.motion.num_frames,
+              "clip_frame_time": run.motion.frame_time,
+              "clip_height": skeleton.height()}
+    contacts = [{"joint": skeleton.names[c.joint], "first": int(c.first), "last": int(c.last)}
+                for c in run.contacts]
+    return RunReport(inputs, context.output, run.profile.name, contacts, limit, overall, status,
+                     edits, warnings, check, {"total_s": total_s, "edits": run.timings})
+
+
+def _failure_warnings(path: str, status: str, rep: dict, limit: float) -> list[str]:
+    """The warning lines of an edit that failed."""
+    if status == "residual_over_limit":
+        return [f"{path}: stroke not reached: max residual "
+                f"{rep['residual_px']['after']['max']:.1f} px > {limit:g} px"]
+    if status == "solver_failed":
+        return [f"{path}: IPOPT failed ({rep['solver']['status']})"]
+    if status == "pin_missed":
+        return [f"{path}: pin on {pin['joint']} missed by "
+                f"{100 * pin['error']['of_height']:.3f}% of height (frame "
+                f"{pin['error']['worst_frame']})" for pin in rep["pins"] if not pin["met"]]
+    return []
 
 
 def brush_entry(spec, figures: dict | None) -> dict:
@@ -87,6 +168,31 @@ def brush_entry(spec, figures: dict | None) -> dict:
     return brush(spec.kind).report_entry(spec, figures)
 
 
+SCHEMA_FILE = "report_v1.schema.json"
+CHECK_ENV = "SKETCHIMO_CHECK_REPORTS"
+"""Set (the test suite sets it), every report written is first validated against the schema."""
+
+
 def report_json(report: dict) -> str:
     """Stable JSON text: sorted keys, fixed indentation, a final newline."""
+    if os.environ.get(CHECK_ENV):
+        problems = schema_problems(report)
+        if problems:
+            raise ValueError(f"report does not match {SCHEMA_FILE}: {'; '.join(problems[:5])}")
     return strict_json(report, indent=2, sort_keys=True) + "\n"
+
+
+@functools.lru_cache(maxsize=1)
+def report_schema() -> dict:
+    """The version-1 report JSON Schema (draft 2020-12) as a dict."""
+    text = resources.files(__package__).joinpath(SCHEMA_FILE).read_text(encoding="utf-8")
+    return json.loads(text)
+
+
+def schema_problems(report: dict) -> list[str]:
+    """Where a report breaks report_v1.schema.json (empty when it is valid)."""
+    import jsonschema
+
+    validator = jsonschema.Draft202012Validator(report_schema())
+    return [f"{'/'.join(str(p) for p in e.absolute_path) or 'top level'}: {e.message[:200]}"
+            for e in validator.iter_errors(report)]

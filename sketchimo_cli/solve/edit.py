@@ -4,7 +4,6 @@ then write the displaced rotations back into each joint's own Euler channels."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -23,6 +22,7 @@ from .displacement import (
     level_intervals,
 )
 from .pins import Pin, hold_pins, pin_report
+from .result import EditResult, EditTimings
 
 if TYPE_CHECKING:
     from ..motion.contacts import Contact
@@ -32,13 +32,6 @@ CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while cont
 SWING_HOLD = 0.1         # weight factor holding a held effector between its contacts
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
 NO_LIMIT = 1e3           # radians: an axis without limits
-
-
-@dataclass
-class EditResult:
-    motion: Motion
-    report: dict
-    warnings: list[str] = field(default_factory=list)
 
 
 def _descends(skeleton, joint: int, ancestor: int) -> bool:
@@ -425,8 +418,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
                         else "nothing to solve",
                         "success": bool(success), "iterations": iterations,
                         "levels": len(statuses)}
-    report["timings"] = timings
-    return EditResult(edited, report, warnings)
+    return EditResult(edited, report, warnings, EditTimings(**timings))
 
 
 def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarray,

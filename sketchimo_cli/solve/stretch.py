@@ -16,7 +16,7 @@ from ..motion.kinematics import forward_kinematics
 from ..motion.motion import Motion
 from ..motion.resample import resample_range
 from ..sketch.plan import EditPlan, place_candidate
-from .edit import EditResult
+from .result import EditResult, EditTimings
 
 
 def frame_map(first: int, last: int, times: np.ndarray, num_frames: int) -> np.ndarray:
@@ -88,9 +88,8 @@ def run_stretch(motion: Motion, plan: EditPlan, contacts, fk) -> EditResult:
                       "displacement": moved.max(axis=1).tolist()},
         "brush": figures,
         "solver": {"status": "resampled", "success": True, "iterations": 0, "levels": 0},
-        "timings": {"compile_s": 0.0, "ik_s": 0.0, "fit_s": time.perf_counter() - start},
     }
-    return EditResult(edited, report, [])
+    return EditResult(edited, report, [], EditTimings(fit_s=time.perf_counter() - start))
 
 
 def _after_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float) -> dict:

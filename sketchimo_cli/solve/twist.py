@@ -225,8 +225,8 @@ def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts,
     import time
 
     from ..sketch.plan import edit_range
-    from .edit import EditResult
     from .pins import hold_pins, pin_report
+    from .result import EditResult, EditTimings
 
     start = time.perf_counter()
     sk = motion.skeleton
@@ -261,8 +261,8 @@ def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts,
         report["pins"] = pin_report(pins, edited, fk, camera, edit.frame)
     report["solver"] = {"status": "analytic twist", "success": True, "iterations": iterations,
                         "levels": 1}
-    report["timings"] = {"compile_s": 0.0, "ik_s": time.perf_counter() - start, "fit_s": 0.0}
-    return plan, EditResult(edited, report, warnings)
+    return plan, EditResult(edited, report, warnings,
+                            EditTimings(ik_s=time.perf_counter() - start))
 
 
 def twist_report(before: Motion, after: Motion, plan: EditPlan, joint: int, contacts,
