@@ -430,3 +430,23 @@ def test_held_contacts_row_lists_only_those_overlapping_the_range():
     page = html_report(report, [])
     row = re.search(r"<td>held_contacts</td><td>([^<]*)</td>", page).group(1)
     assert row.startswith("1 overlap the range (of 20 held over the clip): LeftFoot 120-130")
+
+
+def test_space_svg_draws_the_character_and_its_json_leaves_it_out(tmp_path):
+    from click.testing import CliRunner
+
+    from sketchimo_cli.cli import main
+
+    spec = ROOT / "stroke_specs" / "examples" / "wave_local_arc.yaml"
+    result = CliRunner().invoke(main, ["space", str(ROOT / "sample_motions" / "wave.bvh"),
+                                       str(spec), "-o", str(tmp_path / "s.json"), "--svg",
+                                       str(tmp_path / "s.svg")])
+    assert result.exit_code == 0, result.output
+    assert "figure" not in (tmp_path / "s.json").read_text()
+    root = _root((tmp_path / "s.svg").read_text())
+    poses = [g for g in _groups(root, "pose") if "onion" not in g.get("class")]
+    # the one pose the edit receives (nothing is solved yet), in the camera and side views
+    assert [g.get("class") for g in poses] == ["pose input", "pose input"]
+    texts = " ".join(_texts(root))
+    assert "local to RightShoulder space" in texts and "in the world" in texts
+    assert root.findall(f".//{NS}polyline[@class='world-path world_input']")

@@ -239,8 +239,8 @@ def character(fig: dict, view: str, st: Style, box: Box, labels: bool = True,
     return out
 
 
-def side_view(fig: dict, panel: Box, uid: str, frame: int | None = None) -> tuple[View | None,
-                                                                                   list[str]]:
+def side_view(fig: dict, panel: Box, uid: str, frame: int | None = None,
+              edited: bool = True) -> tuple[View | None, list[str]]:
     """The orthographic side panel: ground, the target's world path before/after, the input
     and edited poses at `frame` (t_c by default) with onion skins, and where the camera
     looks from. Returns the view (for a player) and the lines."""
@@ -267,10 +267,14 @@ def side_view(fig: dict, panel: Box, uid: str, frame: int | None = None) -> tupl
     out += [f'<polyline class="path-edited" points="{pts_attr(r)}" fill="none" '
             f'stroke="{EDITED_POSE}" stroke-width="{num(st.px(1.8))}"/>'
             for r in runs(path_out) if len(r) >= 2]
-    out += bones(parents, pose(fig, "side", "input", frame), INPUT_POSE, st, "input", 2.6,
-                 names)
-    out += bones(parents, pose(fig, "side", "edited", frame), EDITED_POSE, st, "edited", 2.6,
-                 names)
+    if edited:
+        out += bones(parents, pose(fig, "side", "input", frame), INPUT_POSE, st, "input", 2.6,
+                     names)
+        out += bones(parents, pose(fig, "side", "edited", frame), EDITED_POSE, st, "edited",
+                     2.6, names)
+    else:  # a space not yet solved: the one pose the edit receives
+        out += bones(parents, pose(fig, "side", "input", frame), EDITED_POSE, st, "input", 2.6,
+                     names)
     out += ["</g>", "</g>"]
     x, y, w, h = panel
     axis = str(side.get("axis", "camera depth"))

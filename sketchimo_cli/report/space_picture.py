@@ -428,7 +428,7 @@ def space_svg(space: dict) -> str:
     side_h = 0.0
     if fig:
         _, side_lines = side_view(fig, (MARGIN, top, SIDE_W, SIDE_W),
-                                  f"space-{space.get('edit', 0)}-side")
+                                  f"space-{space.get('edit', 0)}-side", edited=False)
         side_h = SIDE_W + 8 if side_lines else 0.0
     legend = []
     for i, cand in enumerate(cands):
