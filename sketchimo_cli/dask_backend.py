@@ -42,6 +42,29 @@ def parse_scheduler(text: str) -> tuple[str, object]:
                      "(tcp://HOST:PORT) or an existing scheduler file")
 
 
+FORKSERVER_PRELOAD = ["distributed", "sketchimo_cli.dask_worker", "sketchimo_cli.api",
+                      "sketchimo_cli.batch"]
+
+
+@contextlib.contextmanager
+def _fork_from_a_preloaded_server():
+    """Worker processes forked from a fork server that has imported Dask and the editor (as
+    the local pool's are), not spawned interpreters that import both again: a local cluster
+    starts in about a second, not several. Spawned where there is no fork server."""
+    import multiprocessing
+
+    import dask
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        yield
+        return
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        from distributed.utils import get_mp_context
+
+        get_mp_context().set_forkserver_preload(FORKSERVER_PRELOAD)  # after Dask's own
+        yield
+
+
 def local_cluster(workers: int):
     """A LocalCluster of `workers` single-threaded worker processes, every port (scheduler,
     workers, their HTTP endpoints) on 127.0.0.1, no dashboard, quiet logs."""
@@ -76,6 +99,7 @@ def connect(scheduler: str):
             logger.setLevel(quiet)
         try:
             if kind == "local":
+                stack.enter_context(_fork_from_a_preloaded_server())
                 cluster = stack.enter_context(local_cluster(value))
                 client = stack.enter_context(distributed.Client(cluster))
             elif kind == "address":
