@@ -8,6 +8,7 @@
 record: installs and enables the add-on zip (into BLENDER_USER_SCRIPTS), imports the clip with
 its Import BVH operator (forward -Z, up Y, scale 0.01: Blender's default axes, cm to m), makes
 a perspective camera (lens shift, 1.3 pixel aspect, 80% resolution) and an orthographic one,
+moves and turns the armature object with its cameras,
 draws one Grease Pencil stroke per camera over a wrist's path displaced upwards by
 DISPLACE_OF_HEIGHT x height (sin^2 over the range), records both edits with the add-on's
 operator and saves the .blend. OUT.json: the displaced points in clip space and the strokes.
@@ -25,7 +26,7 @@ import sys
 
 import bpy
 import io_anim_bvh.import_bvh as import_bvh
-from mathutils import Euler, Vector
+from mathutils import Euler, Matrix, Vector
 
 # (camera, selected chain, t_c, range): scene frames (BVH frame f is scene frame f + 1)
 EDITS = (("Persp", ("LeftShoulder", "LeftWrist"), 346, (331, 361)),
@@ -88,6 +89,13 @@ def record(zip_path, clip, out_blend, out_json):
     look_at(ortho, hips)
     for cam in (persp, ortho):
         scene.collection.objects.link(cam)
+    # The artist then moved and turned the armature and its cameras together: the views (and
+    # so the strokes) stay the same, the cameras must still come out in clip space.
+    bpy.context.view_layer.update()
+    moved = Matrix.Translation((0.4, -0.25, 0.05)) @ Matrix.Rotation(0.35, 4, "Z")
+    for obj in (arm, persp, ortho):
+        obj.matrix_world = moved @ obj.matrix_world
+    bpy.context.view_layer.update()
 
     gp_data = bpy.data.grease_pencils.new("Sketch")
     gp = bpy.data.objects.new("Sketch", gp_data)
