@@ -153,9 +153,10 @@ def test_path_segments_are_wider_where_the_joint_is_faster():
 
 def test_a_dot_marks_every_frame_of_the_chosen_path():
     root = _root(edit_svg(_edit()))
-    for cls in ("original", "edited"):
+    marks = {"original": NS + "line", "edited": NS + "circle"}  # input: bars beside the path
+    for cls, tag in marks.items():
         ticks = next(g for g in _groups(root, "frame-ticks") if cls in g.get("class"))
-        assert len(ticks.findall(NS + "circle")) == 9
+        assert len(ticks.findall(tag)) == 9
 
 
 def test_t_c_is_ringed_and_labelled_once():

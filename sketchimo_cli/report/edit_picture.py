@@ -12,6 +12,7 @@ from .marks import pin_marks, twist_mark
 from .plots import PLOT_H, PLOT_W, Plot, Series, plot_svg
 from .space_picture import (
     MARGIN,
+    brushed_band,
     candidates,
     chosen_index,
     compose,
@@ -91,6 +92,7 @@ def _scene(edit: dict, fig: dict):
         if is_warped(edit):
             out += world_path(fig, "world_input", INPUT_POSE, st)
             out += world_path(fig, "world_edited", EDITED_POSE, st)
+        out += brushed_band(edit, cands, chosen, st)
         out.append(f'<g class="original" data-kind="{attr(kind)}" stroke="{MUTED}" '
                    'opacity="0.8">')
         out += polyline_body(kind, original, speed, lim, MUTED, st, strong=False)
@@ -99,7 +101,7 @@ def _scene(edit: dict, fig: dict):
         out += polyline_body(kind, edited, edited_speed, lim, CHOSEN, st, strong=True)
         out.append("</g>")
         if kind in PATH_KINDS:
-            out += frame_ticks(original, "#5f738a", st, "original")
+            out += frame_ticks(original, "#5f738a", st, "original", bars=True)
             out += frame_ticks(edited, CHOSEN, st, "edited")
         # a thin stroke over the edited target: where the edit met it, a red line runs
         # inside the blue one; where it did not, the two visibly part
@@ -211,8 +213,9 @@ def edit_svg(edit: dict) -> str:
               LegendLine(f"edited {joints}{speed_note(speed_range(edited_speed))}",
                          swatch=CHOSEN, bold=True, dashed=kind == "relational_line"),
               LegendLine("stroke (dot = start, arrow = end)"
-                         + ("; path width ~ joint speed, a dot per frame" if kind in PATH_KINDS
-                            else ""), swatch=STROKE)]
+                         + ("; path width ~ joint speed; a frame is a dot on the edited path, "
+                            "a bar beside the original" if kind in PATH_KINDS else ""),
+                         swatch=STROKE)]
     if is_warped(edit):
         legend.append(LegendLine("dashed: the target joint in the world (input grey, edited "
                                  "blue)", swatch=INPUT_POSE, dashed=True))

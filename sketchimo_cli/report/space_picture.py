@@ -312,7 +312,7 @@ def _space_scene(space: dict, fig: dict) -> Scene:
         out = character(fig, "camera", st, box, placer=placer, edited=False)
         if is_warped(space):
             out += world_path(fig, "world_input", INPUT_POSE, st)
-        out += _brushed(space, cands, chosen, st)
+        out += brushed_band(space, cands, chosen, st)
         rings: list[str] = []
         order = [i for i in range(len(cands)) if i != chosen] + (
             [chosen] if chosen is not None else [])
@@ -351,7 +351,7 @@ def conditioned_stroke(data: dict, st: Style) -> list[str]:
     return stroke_lines(pts, st, 0.6, CONDITIONED, "conditioned-stroke") if pts else []
 
 
-def _brushed(space: dict, cands: list[dict], chosen: int | None, st: Style) -> list[str]:
+def brushed_band(space: dict, cands: list[dict], chosen: int | None, st: Style) -> list[str]:
     """Under the candidates: a wide translucent band over the chosen path's brushed
     segments (re-timing, linearize and smoothing brushes act only there)."""
     mask = space.get("brushed")

@@ -284,12 +284,28 @@ def polyline_body(kind: str, pts: list[Point | None], speed: list[float | None] 
     return out
 
 
-def frame_ticks(pts: list[Point | None], colour: str, st: Style, cls: str) -> list[str]:
-    """A small dot at every frame's vertex of a path: their spacing shows the speed."""
-    out = [f'<g class="frame-ticks {cls}" fill="{colour}" stroke="#ffffff" '
-           f'stroke-width="{num(st.px(0.8))}">']
-    out += [f'<circle cx="{num(p[0])}" cy="{num(p[1])}" r="{num(st.px(2.6))}"/>'
-            for p in pts if p is not None]
+def frame_ticks(pts: list[Point | None], colour: str, st: Style, cls: str,
+                bars: bool = False) -> list[str]:
+    """A mark at every frame's vertex of a path, so their spacing shows the speed: a dot on
+    the path, or (`bars`) a short bar standing off its left side, so the input's marks stay
+    visible beside the edited path's dots where the two paths coincide."""
+    out = [f'<g class="frame-ticks {cls}" fill="{colour}" stroke="{colour}">']
+    for i, p in enumerate(pts):
+        if p is None:
+            continue
+        if not bars:
+            out.append(f'<circle cx="{num(p[0])}" cy="{num(p[1])}" r="{num(st.px(2.6))}" '
+                       f'stroke="#ffffff" stroke-width="{num(st.px(0.8))}"/>')
+            continue
+        a = next((q for q in reversed(pts[:i]) if q is not None), p)
+        b = next((q for q in pts[i + 1:] if q is not None), p)
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        norm = math.hypot(dx, dy)
+        nx, ny = (dy / norm, -dx / norm) if norm > 1e-9 else (0.0, -1.0)
+        near, far = st.px(4.0), st.px(11.0)
+        out.append(f'<line x1="{num(p[0] + nx * near)}" y1="{num(p[1] + ny * near)}" '
+                   f'x2="{num(p[0] + nx * far)}" y2="{num(p[1] + ny * far)}" '
+                   f'stroke-width="{num(st.px(1.6))}"/>')
     out.append("</g>")
     return out if len(out) > 2 else []
 
