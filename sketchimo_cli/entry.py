@@ -4,6 +4,7 @@ so a Ctrl-C during start-up is one line too, not a traceback."""
 from __future__ import annotations
 
 import os
+import signal
 import sys
 
 from . import signals
@@ -24,6 +25,10 @@ def run() -> None:
     except SystemExit as exc:
         if exc.code in INTERRUPTED_CODES:
             _leave(exc.code)
+        # the run is over (outputs complete): a signal during the interpreter's shutdown
+        # must not print a traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         raise
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -267,3 +268,34 @@ def test_frames_parser(text, frames):
         for part in text.split(","):
             assert part.strip().replace("-", "").isascii()
     json.dumps(picked.tolist())
+
+
+# ------------------------------------------------------------- planner on absurd spec numbers
+
+ABSURD = ["0", "-0.0", "1.0e-300", "1.0e300", "-1.0e300", "1.0e-9", "179.9999", "9.0e15",
+          "-1", "0.5", "1.0e+20", "2147483648", "-2147483649"]
+_NUMBER = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:[eE][+-]?\d+)?(?![\w.])")
+PLAN_SPEC = (ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml").read_text()
+PLAN_NUMBERS = list(_NUMBER.finditer(PLAN_SPEC))
+
+
+@given(st.lists(st.tuples(st.integers(0, len(PLAN_NUMBERS) - 1), st.sampled_from(ABSURD)),
+                min_size=1, max_size=4, unique_by=lambda t: t[0]))
+def test_planner_on_absurd_numbers(changes):
+    """Cameras, frames, ranges, strokes and space factors set to absurd values: the spec is
+    refused in one line or its sketch spaces are built, with finite JSON."""
+    from sketchimo_cli import api
+
+    text = PLAN_SPEC
+    for index, value in sorted(changes, reverse=True):
+        m = PLAN_NUMBERS[index]
+        text = text[:m.start()] + value + text[m.end():]
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "s.yaml"
+        path.write_text(text)
+        try:
+            spaces, _ = api.dry_run(str(SAMPLES / "wave.bvh"), str(path))
+        except InputError as exc:
+            assert "\n" not in exc.one_line()
+            return
+    strict_json(spaces)

@@ -26,6 +26,8 @@ from .schema_errors import number_text, quoted, suggest
 from .yaml_lines import join_path, line_of, path_text
 
 ROTATION_TOL = 1e-6        # world_from_camera: |R^T R - I| and |det R - 1| bounds
+MAX_CAMERA_SCALE = 1e9     # px: focal lengths and principal points past it overflow pictures
+MAX_CAMERA_DISTANCE = 1e9  # file units (as far as BVH values may reach)
 _WEIGHT_KEYS = {"pose": "w_pose", "sketch": "w_sketch", "depth": "w_depth",
                 "constraint": "w_constraint", "root": "w_root"}
 _RANGE_KEYS = {"eta_px": float, "frames_per_height": float, "max_frames": int,
@@ -61,6 +63,22 @@ class _Builder:
                 self.fail(parent, f"point has a coordinate that is not a finite number "
                                   f"({number_text(value)})")
             self.fail(path, f"must be a finite number (got {number_text(value)})")
+
+    def usable_camera(self, name: str, raw: dict) -> Camera:
+        """`camera`, refusing one whose numbers would overflow a projection (a field of view
+        near 0 or 180 degrees, a huge resolution or scale, a position past 1e9 units)."""
+        camera = self.camera(name, raw)
+        path = join_path("cameras", name)
+        scales = np.array([camera.fx, camera.fy, camera.cx, camera.cy], dtype=float)
+        if not (np.all(np.isfinite(scales)) and 1e-9 <= min(camera.fx, camera.fy)
+                and np.max(np.abs(scales)) <= MAX_CAMERA_SCALE):
+            self.fail(path, f"unusable projection (focal length {camera.fy:.3g} px, principal "
+                      f"point {camera.cx:.3g}, {camera.cy:.3g}): field of view, resolution or "
+                      "scale out of any usable range")
+        if not np.max(np.abs(camera.world_from_camera[:3, 3])) <= MAX_CAMERA_DISTANCE:
+            self.fail(path, f"position is more than {MAX_CAMERA_DISTANCE:g} units from the "
+                      "origin")
+        return camera
 
     def camera(self, name: str, raw: dict) -> Camera:
         path = join_path("cameras", name)
@@ -264,7 +282,7 @@ def build_spec(data: dict, lines: dict[str, int], source: str,
             for k, v in items:
                 block = key if k is None else join_path(key, k)
                 each(block, b.check_finite, v, block)
-    cameras = {name: each(join_path("cameras", name), b.camera, name, raw)
+    cameras = {name: each(join_path("cameras", name), b.usable_camera, name, raw)
                for name, raw in data["cameras"].items()}
     edits = [each(join_path("edits", i), b.edit, i, raw, cameras)
              for i, raw in enumerate(data["edits"])]
