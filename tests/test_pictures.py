@@ -451,3 +451,29 @@ def test_space_svg_draws_the_character_and_its_json_leaves_it_out(tmp_path):
     texts = " ".join(_texts(root))
     assert "local to RightShoulder space" in texts and "in the world" in texts
     assert root.findall(f".//{NS}polyline[@class='world-path world_input']")
+
+
+def _broken_figures() -> list[dict]:
+    good = _synthetic_figure(12, 4)
+    variants = [{}, {"joints": [], "parents": [], "frames": [0, -1], "t_c": 0},
+                {**good, "camera": {"input": [[None] * 4] * 12, "edited": [[None] * 4] * 12}},
+                {**good, "parents": [5, "x", None, -7]},
+                {**good, "frames": "0-11"}, {**good, "t_c": 99}, {**good, "range": None},
+                {**good, "side": {"input": [], "edited": [], "ground": "low"}},
+                {**good, "contacts": [{"joint": "J1", "first": "a"}, None, 3]},
+                {**good, "camera": {**good["camera"], "ground": [[float("nan"), 1.0]]}}]
+    one = _synthetic_figure(3, 1)  # a single joint: no bones at all
+    variants.append(one)
+    return variants
+
+
+@pytest.mark.parametrize("index", range(11))
+def test_malformed_figures_still_draw(index):
+    fig = _broken_figures()[index]
+    edit = {**_edit(), "figure": fig}
+    _root(edit_svg(edit))
+    _root(space_svg({**_space(), "figure": fig}))
+    html = player_html(fig, "p")
+    assert html == "" or html.count('class="player"') == 1
+    page = html_report(_report(), [edit, edit], fig)
+    ET.fromstring(page.split("\n", 1)[1])

@@ -28,6 +28,7 @@ from .svg import (
     as_list,
     attr,
     bounds_of,
+    finite,
     fit_box,
     frame_of,
     num,
@@ -146,8 +147,10 @@ def player_html(fig: dict, uid: str, stroke: list | None = None,
     cam_enc = _encoding(fig, "camera", 0.01)
     side_enc = _encoding(fig, "side", 1e-4)
     frames = as_list(fig.get("frames"))
-    if cam_enc is None or len(frames) != 2:
+    if cam_enc is None or len(frames) != 2 or any(frame_of(f) is None for f in frames):
         return ""
+    t_c = frame_of(fig.get("t_c"))
+    t_c = t_c if t_c is not None and frames[0] <= t_c <= frames[1] else frames[0]
     stroke_pts = points(stroke)
     t_in, t_out = points(target_input), points(target_edited)
     cam_box = fit_box([bounds_of(_all_points(fig, "camera")), bounds_of(stroke_pts),
@@ -180,13 +183,14 @@ def player_html(fig: dict, uid: str, stroke: list | None = None,
     svg.append(f'<text x="6" y="16" font-size="12.5" fill="#1e1e1e">camera '
                f'{attr(as_dict(fig.get("camera")).get("name", ""))}</text>')
     svg.append("</svg>")
-    data = {"first": frames[0], "last": frames[1], "t_c": fig.get("t_c"),
-            "range": fig.get("range"), "fps": fig.get("fps") or 30.0,
+    rng = as_list(fig.get("range"))
+    rng = rng if len(rng) == 2 and all(frame_of(r) is not None for r in rng) else None
+    data = {"first": frames[0], "last": frames[1], "t_c": t_c, "range": rng,
+            "fps": finite(fig.get("fps")) or 30.0,
             "parents": as_list(fig.get("parents")),
             "views": {"camera": cam_enc, **({"side": side_enc} if side_box else {})}}
-    payload = json.dumps(data, sort_keys=True, separators=(",", ":")).replace("</", "<\\/")
-    rng = as_list(fig.get("range"))
-    t_c = frame_of(fig.get("t_c")) or frames[0]
+    payload = json.dumps(data, sort_keys=True, separators=(",", ":"),
+                         allow_nan=False).replace("</", "<\\/")
     chosen = ' selected="selected"'
     speed = "".join(f'<option value="{v}"{chosen if v == "1" else ""}>{v}x</option>'
                     for v in ("0.25", "0.5", "1", "2"))
@@ -203,7 +207,7 @@ def player_html(fig: dict, uid: str, stroke: list | None = None,
         '<label><input type="checkbox" class="loop" checked="checked"/> loop</label>',
         '<span class="key"><span style="color:#8a8a8a">&#9632; input</span> '
         '<span style="color:#1450a8">&#9632; edited</span>'
-        + (f" &#183; range {rng[0]}-{rng[1]}, margin outside" if len(rng) == 2 else "")
+        + (f" &#183; range {rng[0]}-{rng[1]}, margin outside" if rng else "")
         + "</span>",
         "</div>",
         f'<script type="application/json" class="player-data">{payload}</script>',
