@@ -388,6 +388,8 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
             click.echo(f"sketchimo: error: {line}", err=True)
         sys.exit(2)
     if junit_path is not None:
+        if junit_path == STDOUT:
+            raise InputError("--junit", "give a file: stdout carries the JSON summary")
         api.check_output_path(junit_path, [manifest_path])
     if html_dir is not None and not os.path.isdir(html_dir):
         raise InputError(html_dir, "--html folder does not exist")

@@ -93,6 +93,12 @@ def connect(scheduler: str):
     distributed = _import_distributed()
     quiet = logging.ERROR
     with contextlib.ExitStack() as stack:
+        import dask
+
+        # Each task carries its job's input bytes (so no shared file system is needed): a
+        # large clip is expected, not a mistake worth a warning on stderr.
+        stack.enter_context(dask.config.set(
+            {"distributed.admin.large-graph-warning-threshold": "64GiB"}))
         for name in ("distributed", "tornado", "asyncio"):
             logger = logging.getLogger(name)
             stack.callback(logger.setLevel, logger.level)

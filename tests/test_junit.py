@@ -60,3 +60,27 @@ def test_an_invalid_junit_file_fails_the_schema(tmp_path: Path):
                    '<testcase name="x" time="0.1"/></testsuite></testsuites>')
     with pytest.raises(xmlschema.XMLSchemaValidationError):
         xmlschema.XMLSchema(str(SCHEMA)).validate(str(bad))
+
+
+def test_characters_xml_cannot_hold_are_escaped(work: Path, tmp_path: Path):
+    """A message with a control character or an undecodable byte (a joint or file name read
+    with surrogateescape) still gives a valid file."""
+    from sketchimo_cli.batch import BatchResult, JobResult, parse_manifest
+    from sketchimo_cli.report.junit import junit_xml
+
+    manifest = parse_manifest("sketchimo_batch: 1\njobs:\n  - {clip: wave.bvh, spec: "
+                              "wave_hand_path.yaml, output: out/a.bvh}\n", "m.yaml", work)
+    job = JobResult(0, "error", message="bad joint 'L\x01eg\udcff' \x7f", seconds=0.1,
+                    warnings=["odd \x1b[31m"])
+    text = junit_xml(BatchResult(manifest, [job], False, 1, 0.1))
+    path = tmp_path / "j.xml"
+    path.write_text(text, encoding="utf-8")
+    xmlschema.XMLSchema(str(SCHEMA)).validate(str(path))
+    error = ET.parse(path).getroot().find("testsuite/testcase/error")
+    assert error.get("message") == "bad joint 'L\\x01eg\\xff' \x7f"
+
+
+def test_junit_to_stdout_is_refused(work: Path):
+    manifest = _manifest(work, [_job("wave_hand_path.yaml", "a")])
+    result = CliRunner().invoke(main, ["batch", str(manifest), "--junit", "-"])
+    assert result.exit_code == 2 and "--junit" in result.output

@@ -9,12 +9,26 @@ GitHub, Azure and Jenkins read (tests/fixtures/junit.xsd).
 
 from __future__ import annotations
 
+import re
 import socket
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 FAILURE_STATUSES = ("residual_over_limit", "solver_failed", "pin_missed", "regression", "warned")
 ERROR_STATUSES = ("error",)
+# What XML 1.0 cannot hold: control characters and lone surrogates (undecodable bytes of a
+# file name or a joint name, as read with surrogateescape).
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def _xml(text: str) -> str:
+    """Text XML can carry: every character it cannot is written as \\xNN (\\uNNNN)."""
+    def escape(m: re.Match) -> str:
+        code = ord(m.group(0))
+        if 0xDC80 <= code <= 0xDCFF:  # an undecodable byte
+            return f"\\x{code - 0xDC00:02x}"
+        return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
+    return _NOT_XML.sub(escape, text)
 
 
 def _seconds(value: float | None) -> str:
@@ -65,6 +79,10 @@ def junit_xml(result, timestamp: str | None = None) -> str:
         if r.warnings:
             ET.SubElement(case, "system-err").text = "\n".join(
                 f"sketchimo: warning: {w}" for w in r.warnings) + "\n"
+    for element in root.iter():
+        element.attrib.update({k: _xml(v) for k, v in element.attrib.items()})
+        if element.text:
+            element.text = _xml(element.text)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=False) \
         .join(['<?xml version="1.0" encoding="UTF-8"?>\n', "\n"])
