@@ -12,7 +12,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import yaml
@@ -78,15 +77,18 @@ def main() -> int:
         print("chromium not found: apt-get install -y chromium", file=sys.stderr)
         return 1
     sketchimo = Path(sys.executable).parent / "sketchimo"
-    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
+    work = ROOT / "out" / "screenshots"  # relative names, so the pages name no machine path
+    work.mkdir(parents=True, exist_ok=True)
+    with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=exe, args=ARGS)
         for name, (clip, spec) in REPORTS.items():
             if spec == "two_edits":
-                spec = two_edit_spec(Path(tmp) / "two_edits.yaml")
-            html = Path(tmp) / f"{name}.html"
-            subprocess.run([str(sketchimo), "edit", str(SAMPLES / clip), str(spec), "-o",
-                            str(Path(tmp) / f"{name}.bvh"), "--html", str(html), "-q"],
-                           check=False)
+                spec = two_edit_spec(work / "two_edits.yaml")
+            html = work / f"{name}.html"
+            subprocess.run([str(sketchimo), "edit", f"sample_motions/{clip}",
+                            str(Path(spec).relative_to(ROOT)), "-o",
+                            str((work / f"{name}.bvh").relative_to(ROOT)), "--html",
+                            str(html.relative_to(ROOT)), "-q"], cwd=ROOT, check=False)
             png = ROOT / "docs" / f"report_{name}.png"
             errors = screenshot(browser, html, png)
             print(f"wrote {png.relative_to(ROOT)}" + (f" (console: {errors})" if errors else ""))
