@@ -104,6 +104,18 @@ def test_play_advances_the_figure(browser, demo):
     page.close()
 
 
+def test_arrow_keys_step_the_frame(browser, demo):
+    page, errors = _open(browser, demo / "report.html")
+    start = int(page.get_attribute("div.player", "data-frame"))
+    page.focus("div.player")
+    page.keyboard.press("ArrowRight")
+    page.keyboard.press("ArrowRight")
+    page.keyboard.press("ArrowLeft")
+    assert int(page.get_attribute("div.player", "data-frame")) == start + 1
+    assert errors == []
+    page.close()
+
+
 @pytest.mark.parametrize("frame", [100, 120, 140])
 def test_slider_draws_the_edited_pose_where_positions_projects_it(browser, demo, frame):
     from sketchimo_cli.spec.schema import load_spec

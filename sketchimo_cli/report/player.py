@@ -291,6 +291,14 @@ PLAYER_JS = r"""
       window.requestAnimationFrame(tick);
     });
     slider.addEventListener("input", function () { stop(); frame = +slider.value; draw(); });
+    root.tabIndex = 0;  // focused, the player takes space (play/pause) and arrows (step)
+    root.addEventListener("keydown", function (e) {
+      if (e.key === " ") { button.click(); e.preventDefault(); return; }
+      var step = e.key === "ArrowRight" ? 1 : e.key === "ArrowLeft" ? -1 : 0;
+      if (!step || e.target === slider) return;
+      stop(); frame = Math.min(data.last, Math.max(data.first, frame + step)); draw();
+      e.preventDefault();
+    });
     root.hidden = false;
     draw();
   }
