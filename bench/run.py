@@ -56,11 +56,13 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.motion.motion import Motion
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
 from sketchimo_cli.spec.model import Spec
 from sketchimo_cli.spec.schema import load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the test helpers (tests/synthetic.py) are not in the package
+from tests.synthetic import framing_camera, synthetic_stroke  # noqa: E402
+
 SHARED = ROOT.parent / "shared" / "mocap"
 SAMPLES = ROOT / "sample_motions"
 EXAMPLES = ROOT / "stroke_specs" / "examples"

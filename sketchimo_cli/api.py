@@ -9,7 +9,6 @@ import os
 import numpy as np
 
 from .errors import InputError, SpecError
-from .fileio import atomic_write_text
 from .job import (
     EditOutcome,
     JobOutcome,
@@ -32,10 +31,9 @@ from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec
 
 __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_positions",
-           "check_output_path", "load_spec", "validate", "sketch_spaces", "edit_clip",
-           "EditOutcome", "run_spec", "run_job", "JobRequest", "JobOutcome", "check_outputs",
-           "dry_run",
-           "html_page", "edit_svgs", "edit_pictures"]
+           "check_output_path", "check_outputs", "load_spec", "validate", "validation_report",
+           "sketch_spaces", "dry_run", "run_spec", "edit_clip", "EditOutcome", "run_job",
+           "JobRequest", "JobOutcome", "html_page", "edit_svgs", "edit_pictures"]
 
 
 def load_motion(path: str | os.PathLike, lenient: bool = False) -> Motion:
@@ -114,11 +112,6 @@ def format_positions(result: dict, fmt: str) -> str:
         for j, name in enumerate(result["joints"]):
             writer.writerow([frame, name, *(repr(float(v)) for v in pos[k, j])])
     return buf.getvalue()
-
-
-def write_text_output(text: str, output: str | os.PathLike) -> None:
-    """Write a report or export atomically."""
-    atomic_write_text(output, text)
 
 
 def validate(spec_path: str | os.PathLike, clip: str | os.PathLike | None = None,

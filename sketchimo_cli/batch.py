@@ -47,6 +47,7 @@ from multiprocessing import forkserver, resource_tracker
 
 from . import signals
 from .errors import BVHError, InputError, SpecError
+from .fileio import atomic_write_text
 from .job import JobRequest, run_job, write_files
 from .jsonout import strict_json
 from .spec.manifest import (
@@ -339,9 +340,8 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     result = BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start,
                          backend, interrupted)
     if manifest.html is not None and not dry_run and interrupted is None:
-        from . import api
 
-        api.write_text_output(index_html(result), os.path.join(manifest.html, "index.html"))
+        atomic_write_text(os.path.join(manifest.html, "index.html"), index_html(result))
     return result
 
 

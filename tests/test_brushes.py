@@ -10,17 +10,17 @@ from scipy.spatial.transform import Rotation
 
 from sketchimo_cli import api
 from sketchimo_cli.brushes.base import _distance_to_polyline
-from sketchimo_cli.brushes.mask import brushed_runs
 from sketchimo_cli.brushes.smooth import second_difference_energy
 from sketchimo_cli.cli import main
 from sketchimo_cli.motion.bvh import format_bvh
+from sketchimo_cli.motion.frames import true_runs
 from sketchimo_cli.motion.kinematics import forward_kinematics, local_rotations
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.sketch.matching import sample_at
-from sketchimo_cli.sketch.synthetic import framing_camera
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import SAMPLES, shared_clip
+from .synthetic import framing_camera
 
 CASES = {
     # name: (clip, chain, drawn joint, t_c, range, brushed share of the path)
@@ -123,11 +123,11 @@ def test_linearize_evens_out_the_steps(name):
     run = run_brush(motion, text)
     plan = run.plans[0]
     after = world_path(run.motion, joint, *plan.frame_range)
-    assert brushed_runs(plan.brushed) and not plan.brushed[[0, -1]].any()
+    assert true_runs(plan.brushed) and not plan.brushed[[0, -1]].any()
     before = world_path(motion, joint, *plan.frame_range)
     along = arc_position(after, before)
     original = arc_position(before, before)
-    for lo, hi in brushed_runs(plan.brushed):
+    for lo, hi in true_runs(plan.brushed):
         steps = np.diff(along[lo:hi + 1])
         assert steps.max() <= 1.1 * steps.min(), steps
         steps0 = np.diff(original[lo:hi + 1])

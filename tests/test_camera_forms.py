@@ -12,11 +12,11 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.sketch.bounds import view_dependent_range
 from sketchimo_cli.sketch.spaces import build_space
-from sketchimo_cli.sketch.synthetic import synthetic_stroke
 from sketchimo_cli.spec.camera import Camera
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import ROOT
+from .synthetic import synthetic_stroke
 
 
 def spec_text(camera: str) -> str:

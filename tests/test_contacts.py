@@ -17,8 +17,8 @@ from sketchimo_cli.motion.contacts import (
     detect_contacts,
     estimate_up,
     hysteresis,
-    runs,
 )
+from sketchimo_cli.motion.frames import true_runs
 from sketchimo_cli.motion.kinematics import joint_positions
 
 from .conftest import SAMPLES, shared_clip
@@ -124,7 +124,7 @@ def test_short_touch_dropped(down, expected):
 
 def test_run_helpers():
     mask = np.array([1, 1, 0, 1, 1, 1, 0, 0, 0, 1, 1, 0, 1], dtype=bool)
-    assert runs(mask) == [(0, 1), (3, 5), (9, 10), (12, 12)]
+    assert true_runs(mask) == [(0, 1), (3, 5), (9, 10), (12, 12)]
     # 1-frame gaps filled, the 3-frame gap kept; then runs shorter than the minimum dropped
     assert clean_runs(mask, max_gap=1, min_len=3) == [(0, 5), (9, 12)]
     assert clean_runs(mask, max_gap=1, min_len=5) == [(0, 5)]
@@ -193,11 +193,11 @@ def _feet(motion, contacts) -> dict[str, np.ndarray]:
 def _gait(motion, contacts):
     """(steps per foot, alternation share, double-support share, flights of >= 0.1 s)."""
     feet = _feet(motion, contacts)
-    steps = {side: len(runs(mask)) for side, mask in feet.items()}
-    starts = sorted((a, side) for side, mask in feet.items() for a, _ in runs(mask))
+    steps = {side: len(true_runs(mask)) for side, mask in feet.items()}
+    starts = sorted((a, side) for side, mask in feet.items() for a, _ in true_runs(mask))
     alternation = float(np.mean([x[1] != y[1] for x, y in zip(starts, starts[1:])]))
     double = float(np.mean(feet["L"] & feet["R"]))
-    air = runs(~(feet["L"] | feet["R"]))
+    air = true_runs(~(feet["L"] | feet["R"]))
     flights = sum(1 for a, b in air if (b - a + 1) * motion.frame_time >= 0.1)
     return steps, alternation, double, flights
 

@@ -16,10 +16,10 @@ from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.sketch.matching import sample_at
 from sketchimo_cli.sketch.plan import place_candidate
-from sketchimo_cli.sketch.synthetic import framing_camera
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import ROOT, SAMPLES, shared_clip
+from .synthetic import framing_camera
 
 
 def exaggerate_doc(motion, chain: list[str], frame: int, rng: tuple[int, int],

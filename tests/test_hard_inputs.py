@@ -38,10 +38,10 @@ from sketchimo_cli.motion.motion import Motion
 from sketchimo_cli.motion.profiles import detect_profile, limit_violation_deg
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.sketch.matching import sample_at
-from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import SAMPLES
+from .synthetic import framing_camera, synthetic_stroke
 
 MAX_PX = 3.0          # the CLI's default --max-residual-px
 ARM = ["LeftShoulder", "LeftHand"]

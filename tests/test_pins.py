@@ -14,10 +14,10 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.report.report import edit_status
-from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
 from sketchimo_cli.spec.schema import check_spec_against_motion, parse_spec
 
 from .conftest import ROOT, SAMPLES, shared_clip
+from .synthetic import framing_camera, synthetic_stroke
 
 PIN_TOL = 1e-3
 

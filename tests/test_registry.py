@@ -98,3 +98,11 @@ def test_a_brush_registered_in_a_test_edits_end_to_end(monkeypatch):
     outside = [k for k in range(len(before)) if k + first not in brushed]
     assert outside, "the whole range was brushed"
     assert entry["residual_px"]["after"]["mean"] < 1.5
+
+
+def test_api_all_is_what_the_readme_lists():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Python API", 1)[1].split("\n## ", 1)[0]
+    listed = [line.split("`")[1] for line in section.splitlines() if line.startswith("| `")]
+    assert listed == list(api.__all__)
+    assert all(hasattr(api, name) for name in api.__all__)

@@ -7,7 +7,7 @@ import pytest
 from scipy.linalg import solve_banded
 
 from sketchimo_cli.brushes.linearize import linearize_parameters
-from sketchimo_cli.brushes.mask import brushed_mask, brushed_runs, path_speed
+from sketchimo_cli.brushes.mask import brushed_mask, path_speed
 from sketchimo_cli.brushes.retime import (
     MIN_REST_SCALE,
     RETIME_EASE_SHARE,
@@ -19,6 +19,7 @@ from sketchimo_cli.brushes.smooth import (
     second_difference_energy,
     smooth_path,
 )
+from sketchimo_cli.motion.frames import true_runs
 from sketchimo_cli.sketch.matching import arc_parameters, sample_at
 from sketchimo_cli.solve.displacement import ease_in_out
 
@@ -77,17 +78,17 @@ def test_brushed_mask_dab_and_two_stretches():
     # A stroke that dips to the path twice (at x = 20 and x = 70) brushes two separate runs.
     stroke = np.array([[15, 1], [25, 1], [30, 50], [60, 50], [65, 1], [75, 1]], dtype=float)
     mask = brushed_mask(path, stroke, 2.0)
-    assert brushed_runs(mask) == [(2, 2), (7, 7)]
+    assert true_runs(mask) == [(2, 2), (7, 7)]
     # At 6 px the neighbours, 5.1 px from the dips' ends, join: (10, 0) from (15, 1) etc.
-    assert brushed_runs(brushed_mask(path, stroke, 6.0)) == [(1, 3), (6, 8)]
+    assert true_runs(brushed_mask(path, stroke, 6.0)) == [(1, 3), (6, 8)]
 
 
 def test_brushed_runs():
     m = np.array([0, 1, 1, 0, 1, 0, 1, 1], dtype=bool)
-    assert brushed_runs(m) == [(1, 2), (4, 4), (6, 7)]
-    assert brushed_runs(np.zeros(4, bool)) == []
-    assert brushed_runs(np.ones(3, bool)) == [(0, 2)]
-    assert brushed_runs(np.zeros(0, bool)) == []
+    assert true_runs(m) == [(1, 2), (4, 4), (6, 7)]
+    assert true_runs(np.zeros(4, bool)) == []
+    assert true_runs(np.ones(3, bool)) == [(0, 2)]
+    assert true_runs(np.zeros(0, bool)) == []
 
 
 def test_brushed_segments_need_both_vertices():

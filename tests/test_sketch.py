@@ -35,7 +35,6 @@ from sketchimo_cli.sketch.selection import (
     chain_between,
     chain_top,
     drawn_joints,
-    lowest_common_ancestor,
     moving_joints,
 )
 from sketchimo_cli.sketch.spaces import build_space
@@ -226,15 +225,15 @@ def test_chain_between_is_the_tree_path_in_selection_order():
     assert chain_between(sk, L_ELBOW, L_ELBOW) == [L_ELBOW]
 
 
-def test_lowest_common_ancestor_and_separate_roots():
+def test_lowest_common_ancestor_and_separate_roots():  # Skeleton.common_ancestor
     """LCA of the two hands is the Chest, of a joint and its descendant the joint itself; two
     separate roots have none, and chain_between says they are not connected."""
     sk = skeleton_of(HUMANOID)
-    assert lowest_common_ancestor(sk, L_HAND, R_HAND) == CHEST
-    assert lowest_common_ancestor(sk, L_SHOULDER, L_HAND) == L_SHOULDER
-    assert lowest_common_ancestor(sk, R_ELBOW, HIPS) == HIPS
+    assert sk.common_ancestor(L_HAND, R_HAND) == CHEST
+    assert sk.common_ancestor(L_SHOULDER, L_HAND) == L_SHOULDER
+    assert sk.common_ancestor(R_ELBOW, HIPS) == HIPS
     two = Skeleton([Joint("A", -1, np.zeros(3), []), Joint("B", -1, np.zeros(3), [])])
-    assert lowest_common_ancestor(two, 0, 1) is None
+    assert two.common_ancestor(0, 1) is None
     with pytest.raises(ValueError, match="not connected"):
         chain_between(two, 0, 1)
 

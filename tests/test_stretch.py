@@ -18,10 +18,10 @@ from sketchimo_cli.motion.bvh import parse_bvh, read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics, local_rotations
 from sketchimo_cli.motion.resample import resample_range
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.sketch.synthetic import framing_camera
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import ROOT, SAMPLES, shared_clip
+from .synthetic import framing_camera
 
 _BREAK = re.compile(r"\r\n|\r|\n")
 

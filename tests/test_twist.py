@@ -13,11 +13,11 @@ from sketchimo_cli.errors import SpecError
 from sketchimo_cli.motion.bvh import parse_bvh, read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.sketch.synthetic import framing_camera, twist_arc
 from sketchimo_cli.solve.twist import measured_twist_deg
 from sketchimo_cli.spec.schema import check_spec_against_motion, parse_spec
 
 from .conftest import ROOT, SAMPLES, shared_clip
+from .synthetic import framing_camera, twist_arc
 
 
 def twist_doc(motion, joint: str, frame: int, degrees: float | None, arc: float | None = None,

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..motion.frames import true_runs
 from ..sketch.matching import arc_parameters, sample_at
 from .base import PathBrush
-from .mask import brushed_runs, check_mask, check_points
+from .mask import check_mask, check_points
 
 
 def linearize_parameters(points: np.ndarray, brushed: np.ndarray) -> np.ndarray:
@@ -20,7 +21,7 @@ def linearize_parameters(points: np.ndarray, brushed: np.ndarray) -> np.ndarray:
     pts = check_points(points)
     mask = check_mask(brushed, len(pts))
     params = arc_parameters(pts)
-    for first, last in brushed_runs(mask):
+    for first, last in true_runs(mask):
         if last - first >= 2:
             params[first:last + 1] = np.linspace(params[first], params[last], last - first + 1)
     return params

@@ -68,22 +68,12 @@ def brushed_mask(path_px: np.ndarray, stroke_px: np.ndarray, radius_px: float) -
     return dist <= radius
 
 
-def brushed_runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """The maximal runs of True in mask, as inclusive (first, last) index pairs, in order."""
-    m = np.asarray(mask, dtype=bool).ravel()
-    padded = np.concatenate(([False], m, [False])).astype(np.int8)
-    edges = np.diff(padded)
-    starts = np.flatnonzero(edges == 1)
-    ends = np.flatnonzero(edges == -1) - 1
-    return [(int(s), int(e)) for s, e in zip(starts, ends)]
-
-
 def path_speed(points: np.ndarray, frame_time: float) -> np.ndarray:
     """Per-frame speed |s'(t)| of a path, in file units per second (n values).
 
     Central differences |s(t+1) - s(t-1)| / (2 dt) inside, one-sided differences at the two
-    ends. Used for the speed report and for the speed-bounded range selection of Eq. 24
-    (the range grows from the current frame until the speed drops below nu).
+    ends (np.gradient's rule). The one path speed of the brush figures, the time stretch and
+    the candidates' speeds in a sketch space (frame_time 1: file units per frame).
     """
     pts = check_points(points)
     dt = check_positive(frame_time, "frame_time")

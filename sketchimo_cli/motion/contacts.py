@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frames import true_runs
 from .kinematics import joint_positions
 from .motion import Motion
 
@@ -173,17 +174,10 @@ def hysteresis(enter: np.ndarray, stay: np.ndarray) -> np.ndarray:
     return state
 
 
-def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(first, last) inclusive frame ranges where `mask` is True."""
-    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
-    edges = np.flatnonzero(m[1:] != m[:-1])
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
-
-
 def clean_runs(mask: np.ndarray, max_gap: int, min_len: int) -> list[tuple[int, int]]:
     """Fill gaps of at most `max_gap` frames between runs, then drop runs under `min_len`."""
     merged: list[list[int]] = []
-    for a, b in runs(mask):
+    for a, b in true_runs(mask):
         if merged and a - merged[-1][1] - 1 <= max_gap:
             merged[-1][1] = b
         else:

@@ -1,4 +1,5 @@
-"""Frame selections like `0-99,120` (0-based, inclusive ranges)."""
+"""Frame selections like `0-99,120` (0-based, inclusive ranges), and the runs of frames
+where a mask holds."""
 
 from __future__ import annotations
 
@@ -29,3 +30,10 @@ def parse_frame_spec(spec: str | None, num_frames: int) -> np.ndarray:
             raise ValueError(f"frame range '{part}' is outside 0-{num_frames - 1}")
         out.extend(range(lo, hi + 1))
     return np.array(out, dtype=int)
+
+
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The maximal runs of True in `mask`, as inclusive (first, last) index pairs, in order."""
+    m = np.concatenate([[False], np.asarray(mask, dtype=bool).ravel(), [False]])
+    edges = np.flatnonzero(m[1:] != m[:-1])
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]

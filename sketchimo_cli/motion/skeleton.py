@@ -82,6 +82,19 @@ class Skeleton:
             p = int(self.parents[p])
         return out
 
+    def descends(self, joint: int, ancestor: int) -> bool:
+        """Whether `joint` is `ancestor` or below it."""
+        return joint == ancestor or ancestor in self.ancestors(joint)
+
+    def common_ancestor(self, *joints: int) -> int | None:
+        """The lowest joint every one of `joints` is or descends from (None across separate
+        roots): the lowest common ancestor."""
+        common: list[int] | None = None
+        for j in joints:
+            chain = [j] + self.ancestors(j)
+            common = chain if common is None else [a for a in common if a in chain]
+        return common[0] if common else None
+
     def depth_levels(self) -> list[np.ndarray]:
         """Joint indices grouped by tree depth (roots first), for level-by-level FK."""
         depth = np.zeros(len(self.joints), dtype=int)

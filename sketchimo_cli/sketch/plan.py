@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..brushes import brush
+from ..brushes.mask import path_speed
 from ..motion.kinematics import forward_kinematics
 from ..motion.motion import Motion
 from ..spec.camera import Camera
@@ -72,8 +73,7 @@ def place_candidate(kind: str, joints: tuple[int, ...], space: SketchSpace,
     speed = None
     if placer.is_path:
         world = positions[:, list(joints)].mean(axis=1)
-        speed = np.linalg.norm(np.gradient(world, axis=0), axis=1)[frames] if len(world) > 1 \
-            else np.zeros(len(frames))
+        speed = path_speed(world, 1.0)[frames]   # file units per frame
     return Candidate(kind, joints, vertex_frames, pts, px, depth, speed=speed)
 
 

@@ -9,16 +9,9 @@ from ..motion.skeleton import Skeleton
 from ..spec.model import Selection
 
 
-def lowest_common_ancestor(skeleton: Skeleton, a: int, b: int) -> int | None:
-    """The deepest joint that is an ancestor-or-self of both (None across separate roots)."""
-    up_a = [a] + skeleton.ancestors(a)
-    up_b = set([b] + skeleton.ancestors(b))
-    return next((j for j in up_a if j in up_b), None)
-
-
 def chain_between(skeleton: Skeleton, a: int, b: int) -> list[int]:
     """The shortest path in the skeleton tree from joint a to joint b, both included."""
-    top = lowest_common_ancestor(skeleton, a, b)
+    top = skeleton.common_ancestor(a, b)
     if top is None:
         raise ValueError(f"'{skeleton.names[a]}' and '{skeleton.names[b]}' are not connected")
     up = [a] + skeleton.ancestors(a)
@@ -35,9 +28,7 @@ def selection_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
 def chain_top(skeleton: Skeleton, selection: Selection) -> int:
     """The top-most joint of a selection (it keeps its world position during the edit)."""
     joints = selection_joints(skeleton, selection)
-    top = joints[0]
-    for j in joints[1:]:
-        top = lowest_common_ancestor(skeleton, top, j)
+    top = skeleton.common_ancestor(*joints)
     if selection.kind == "single" and skeleton.parents[top] >= 0:
         return int(skeleton.parents[top])  # one non-root joint: FK control from its parent
     return int(top)

@@ -12,7 +12,12 @@ from scipy.spatial.transform import Rotation
 from ..brushes import brush
 from ..motion.kinematics import forward_kinematics, local_rotations, local_translations
 from ..motion.motion import Motion
-from ..motion.profiles import bone_direction, displacement_axes
+from ..motion.profiles import (
+    bone_direction,
+    displacement_axes,
+    limit_excess_deg,
+    widened_limits,
+)
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
@@ -32,10 +37,6 @@ CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while cont
 SWING_HOLD = 0.1         # weight factor holding a held effector between its contacts
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
 NO_LIMIT = 1e3           # radians: an axis without limits
-
-
-def _descends(skeleton, joint: int, ancestor: int) -> bool:
-    return joint == ancestor or ancestor in skeleton.ancestors(joint)
 
 
 def _contact_limbs(skeleton, effectors: list[int], moving: set[int]) -> list[int]:
@@ -89,15 +90,15 @@ class EditProblem:
         moving = {j for j in plan.moving if len(sk.joints[j].rotation_order) == 3}
         drawn = {j for j in target.joints if j != root}  # a root path holds the feet
         affected = [j for j in range(len(sk))
-                    if any(_descends(sk, j, m) and j != m for m in moving)
-                    or (root is not None and _descends(sk, j, root))]
+                    if any(sk.descends(j, m) and j != m for m in moving)
+                    or (root is not None and sk.descends(j, root))]
         held = sorted({c.joint for c in contacts if c.joint in affected
-                       and not any(_descends(sk, c.joint, d) for d in drawn)})
+                       and not any(sk.descends(c.joint, d) for d in drawn)})
         # Pins at their input position on joints the edit moves are weighed against the
         # stroke in this solve too, their limbs free to hold them as a contact's are (a pin
         # at a point, maybe out of reach, only in the pins' own pass: solve.pins).
         self.pins = [p for p in pins or [] if p.at is None and p.joint in affected
-                     and p.joint != top and _descends(sk, p.joint, top)]
+                     and p.joint != top and sk.descends(p.joint, top)]
         pinned = sorted({p.joint for p in self.pins} - set(held))
         limbs = [j for j in _contact_limbs(sk, held + pinned, moving)
                  if len(sk.joints[j].rotation_order) == 3]
@@ -105,7 +106,7 @@ class EditProblem:
         self.contacts = [c for c in contacts if c.joint in held]
         frame_parent = plan.space.parent_joint
         needed = set(target.joints) | set(held) | set(self.moving) | {p.joint for p in self.pins}
-        if frame_parent is not None and _descends(sk, frame_parent, top):
+        if frame_parent is not None and sk.descends(frame_parent, top):
             needed.add(frame_parent)
         region: set[int] = set()
         for j in needed:
@@ -231,16 +232,11 @@ class EditProblem:
         frame, per axis), the limits widened to wherever the edit's input already was: the
         solver's penalty keeps the solution inside, this makes sure of it, between solve
         frames too."""
-        limits = self.profile.dof(joint).limits_deg
-        if not limits:
+        dof = self.profile.dof(joint)
+        if not dof.limits_deg:
             return rotations
-        phi = rotations.as_rotvec()
-        base = self.input_rotvecs[joint][frames]
-        for axis, (low, high) in limits.items():
-            lo = np.minimum(np.radians(low), base[:, axis])
-            hi = np.maximum(np.radians(high), base[:, axis])
-            phi[:, axis] = np.clip(phi[:, axis], lo, hi)
-        return Rotation.from_rotvec(phi)
+        lo, hi = widened_limits(dof, self.input_rotvecs[joint][frames])
+        return Rotation.from_rotvec(np.clip(rotations.as_rotvec(), lo, hi))
 
     def _frame_axes(self, lrot: np.ndarray) -> list[np.ndarray]:
         """Per moving joint, its allowed local axes at each solve frame (n x k x 3): a hinge's
@@ -298,10 +294,8 @@ class EditProblem:
             phi = Rotation.from_matrix(lrot[:, j]).as_rotvec()
             base[:, i] = phi
             jinv[:, i] = _inverse_right_jacobians(phi).reshape(-1, 9)
-            for axis, (low, high) in self.profile.dof(j).limits_deg.items():
-                # Never demand more than the input already satisfies.
-                lo[:, i, axis] = np.minimum(np.radians(low), phi[:, axis])
-                hi[:, i, axis] = np.maximum(np.radians(high), phi[:, axis])
+            # Never demand more than the input already satisfies.
+            lo[:, i], hi[:, i] = widened_limits(self.profile.dof(j), phi, NO_LIMIT)
         out[:, pl.slice("limit_base")] = base.reshape(frames, -1)
         out[:, pl.slice("limit_jinv")] = jinv.reshape(frames, -1)
         out[:, pl.slice("limit_lo")] = lo.reshape(frames, -1)
@@ -510,10 +504,9 @@ def limit_report(problem: EditProblem, before: Motion, after: Motion) -> dict:
         j = problem.moving[mpos]
         phi_b = np.degrees(Rotation.from_matrix(rot_b[:, j]).as_rotvec())
         phi_a = np.degrees(Rotation.from_matrix(rot_a[:, j]).as_rotvec())
-        for axis, (lo, hi) in problem.profile.dof(j).limits_deg.items():
-            excess_b = np.maximum(phi_b[:, axis] - hi, lo - phi_b[:, axis]).clip(0)
-            excess_a = np.maximum(phi_a[:, axis] - hi, lo - phi_a[:, axis]).clip(0)
-            grew = excess_a - excess_b
+        dof = problem.profile.dof(j)
+        for axis in dof.limits_deg:
+            grew = limit_excess_deg(dof, phi_a)[:, axis] - limit_excess_deg(dof, phi_b)[:, axis]
             bad = grew > 1e-3
             count += int(bad.sum())
             worst = max(worst, float(grew.max(initial=0.0)))

@@ -82,19 +82,6 @@ def _limb(skeleton, joint: int, orientation: bool) -> list[int]:
     return out
 
 
-def _descends(skeleton, joint: int, ancestor: int) -> bool:
-    return joint == ancestor or ancestor in skeleton.ancestors(joint)
-
-
-def _common_ancestor(skeleton, joints: list[int]) -> int | None:
-    """The lowest joint every one of `joints` descends from (or is), None across trees."""
-    common = None
-    for j in joints:
-        chain = [j] + skeleton.ancestors(j)
-        common = chain if common is None else [a for a in common if a in chain]
-    return common[0] if common else None
-
-
 class PinProblem:
     """The per-frame IK holding pins together: limb variables, pins, held vertices and
     contacts. `activity` is frames x pins."""
@@ -113,8 +100,8 @@ class PinProblem:
         # The edit's target joints, a pinned one too, are held where the edit put them: a
         # pin pulling a stroke's joint away competes with that hold by the weights.
         self.vertex_joints = [j for j in dict.fromkeys(plan.target.joints)
-                              if _descends(sk, j, top) and j != top]
-        self.held = sorted({c.joint for c in contacts if _descends(sk, c.joint, top)
+                              if sk.descends(j, top) and j != top]
+        self.held = sorted({c.joint for c in contacts if sk.descends(c.joint, top)
                             and c.joint != top and c.joint not in pinned})
         self.contacts = [c for c in contacts if c.joint in self.held]
         needed = set(self.vertex_joints) | set(self.held) | set(self.moving) | pinned
@@ -286,7 +273,7 @@ def hold_pins(edited: Motion, pins: list[Pin], span: tuple[int, int],
         trees.setdefault(([pin.joint] + sk.ancestors(pin.joint))[-1], []).append(pin)
     for group in trees.values():
         tops = [(_limb(sk, p.joint, p.orientation) or [p.joint])[-1] for p in group]
-        top = _common_ancestor(sk, tops)
+        top = sk.common_ancestor(*tops)
         own = [pin_frames(p, span, edited.num_frames) for p in group]
         frames = np.unique(np.concatenate(own))
         if not len(frames):

@@ -139,11 +139,9 @@ def twist_profile(first: int, last: int, t_c: int, level: int, fps: float) -> np
 
 def _excess(profile, joint: int, rotvec_deg: np.ndarray) -> np.ndarray:
     """Per frame, the largest excess (degrees) past the joint's limits, any axis."""
-    out = np.zeros(len(rotvec_deg))
-    for axis, (lo, hi) in (profile.dof(joint).limits_deg or {}).items():
-        phi = rotvec_deg[:, axis]
-        out = np.maximum(out, np.maximum(phi - hi, lo - phi).clip(0))
-    return out
+    from ..motion.profiles import limit_excess_deg
+
+    return limit_excess_deg(profile.dof(joint), rotvec_deg).max(axis=1, initial=0.0)
 
 
 def apply_twist(motion: Motion, joint: int, frames: np.ndarray, degrees: np.ndarray,

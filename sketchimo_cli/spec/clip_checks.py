@@ -77,11 +77,6 @@ def _root_of(skeleton: Skeleton, joint: int) -> int:
     return up[-1] if up else joint
 
 
-def _lowest_common_ancestor(skeleton: Skeleton, a: int, b: int) -> int | None:
-    up_b = set([b] + skeleton.ancestors(b))
-    return next((j for j in [a] + skeleton.ancestors(a) if j in up_b), None)
-
-
 def _check_edit(spec: Spec, edit: EditSpec, skeleton: Skeleton, num_frames: int) -> list[str]:
     p = edit.path or f"edits[{edit.index}]"
     if edit.twist is not None:  # before the selection, which a twist may leave implicit
@@ -118,7 +113,7 @@ def _check_edit(spec: Spec, edit: EditSpec, skeleton: Skeleton, num_frames: int)
         a, b = joints
         if a == b:
             _spec_fail(spec, f"{p}.select", "the two end joints must be different")
-        top = _lowest_common_ancestor(skeleton, a, b)
+        top = skeleton.common_ancestor(a, b)
         if top is None or _root_of(skeleton, a) != _root_of(skeleton, b):
             _spec_fail(spec, f"{p}.select", f"'{names[a]}' and '{names[b]}' are not connected "
                        "(they are in different skeleton trees)")

@@ -20,12 +20,12 @@ sys.path.insert(0, str(ROOT))
 from sketchimo_cli.motion.bvh import read_bvh  # noqa: E402
 from sketchimo_cli.pipeline import run_spec  # noqa: E402
 from sketchimo_cli.sketch.matching import sample_at  # noqa: E402
-from sketchimo_cli.sketch.synthetic import (  # noqa: E402
+from sketchimo_cli.spec.schema import parse_spec  # noqa: E402
+from tests.synthetic import (  # noqa: E402
     framing_camera,
     synthetic_stroke,
     twist_arc,
 )
-from sketchimo_cli.spec.schema import parse_spec  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 

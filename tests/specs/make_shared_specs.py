@@ -20,8 +20,8 @@ from sketchimo_cli.motion.bvh import read_bvh  # noqa: E402
 from sketchimo_cli.motion.contacts import default_effectors, estimate_up  # noqa: E402
 from sketchimo_cli.motion.kinematics import forward_kinematics  # noqa: E402
 from sketchimo_cli.pipeline import run_spec  # noqa: E402
-from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke  # noqa: E402
 from sketchimo_cli.spec.schema import parse_spec  # noqa: E402
+from tests.synthetic import framing_camera, synthetic_stroke  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "mocap"
 HERE = Path(__file__).resolve().parent

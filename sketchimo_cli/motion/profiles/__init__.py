@@ -154,6 +154,30 @@ def rotation_vectors_deg(local_rotations: np.ndarray) -> np.ndarray:
     return flat.reshape(mats.shape[:-2] + (3,))
 
 
+def limit_excess_deg(dof: JointDoF, rotvec_deg: np.ndarray) -> np.ndarray:
+    """F x 3: how far (degrees) each axis of a rotation vector lies past the joint's limits
+    (0 inside them and on axes without limits)."""
+    phi = np.asarray(rotvec_deg, dtype=float)
+    out = np.zeros(phi.shape)
+    for axis, (lo, hi) in (dof.limits_deg or {}).items():
+        out[..., axis] = np.maximum(phi[..., axis] - hi, lo - phi[..., axis]).clip(0)
+    return out
+
+
+def widened_limits(dof: JointDoF, base_rad: np.ndarray, unlimited: float = np.inf
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """F x 3 lower and upper bounds (radians) of a rotation vector: the joint's limits,
+    widened to wherever `base_rad` (the edit's input) already is, so an edit never has to
+    do better than its input; `unlimited` on axes without limits."""
+    base = np.asarray(base_rad, dtype=float)
+    lo = np.full(base.shape, -unlimited)
+    hi = np.full(base.shape, unlimited)
+    for axis, (low, high) in (dof.limits_deg or {}).items():
+        lo[..., axis] = np.minimum(np.radians(low), base[..., axis])
+        hi[..., axis] = np.maximum(np.radians(high), base[..., axis])
+    return lo, hi
+
+
 def limit_violation_deg(profile: Profile, skeleton, local_rotations: np.ndarray) -> np.ndarray:
     """F x J: how far (degrees) each joint's rotation vector lies outside its limit box.
 
@@ -170,11 +194,7 @@ def limit_violation_deg(profile: Profile, skeleton, local_rotations: np.ndarray)
         return out
     rv = rotation_vectors_deg(mats[:, limited])
     for k, j in enumerate(limited):
-        excess = np.zeros((frames, 3))
-        for axis, (lo, hi) in profile.dof(j).limits_deg.items():
-            comp = rv[:, k, axis]
-            excess[:, axis] = np.maximum(lo - comp, 0.0) + np.maximum(comp - hi, 0.0)
-        out[:, j] = np.linalg.norm(excess, axis=1)
+        out[:, j] = np.linalg.norm(limit_excess_deg(profile.dof(j), rv[:, k]), axis=1)
     return out
 
 

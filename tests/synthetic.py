@@ -3,7 +3,8 @@
 A stroke is made by turning some joints (or shifting the root) by a smooth bump over the
 edit's range, projecting the target in its sketch space on that deformed motion, and
 resampling the polyline to evenly spaced, tablet-like points. Used for the example specs and
-for regression specs on real clips: the right answer is known to exist.
+for regression specs on real clips: the right answer is known to exist. Test and tooling
+code (tests, bench/, the example generators), not part of the package.
 """
 
 from __future__ import annotations
@@ -11,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..motion.contacts import default_effectors, estimate_up
-from ..motion.kinematics import forward_kinematics, local_rotations
-from ..motion.motion import Motion
-from .matching import sample_at
-from .plan import EditPlan, place_candidate
+from sketchimo_cli.motion.contacts import default_effectors, estimate_up
+from sketchimo_cli.motion.kinematics import forward_kinematics, local_rotations
+from sketchimo_cli.motion.motion import Motion
+from sketchimo_cli.sketch.matching import sample_at
+from sketchimo_cli.sketch.plan import EditPlan, place_candidate
 
 
 def bump_weights(first: int, last: int, t_c: int, static: bool) -> np.ndarray:
@@ -86,8 +87,8 @@ def twist_arc(motion: Motion, camera: dict, frame: int, joint: str, degrees: flo
     """A twist stroke: an arc across the limb's middle on its surface (a cylinder of `radius`
     x bone length), centred on the side facing the camera, sweeping `degrees` about the bone
     (right-hand rule), projected and rounded to 0.1 px."""
-    from ..motion.profiles import bone_direction
-    from ..spec.camera import Camera
+    from sketchimo_cli.motion.profiles import bone_direction
+    from sketchimo_cli.spec.camera import Camera
 
     sk = motion.skeleton
     cam = Camera.look_at("arc", camera["position"], camera["look_at"], camera["up"],
