@@ -139,3 +139,19 @@ def test_twist_stroke_off_the_limb_warns():
     assert any("of the twist stroke lies on RightForeArm's limb" in w for w in run.warnings)
     doc = twist_doc(motion, "RightForeArm", 120, None, arc=30.0)
     assert not run_spec(motion, parse_spec(yaml.safe_dump(doc))).warnings
+
+
+def test_hooked_twist_stroke_reads_near_its_angle():
+    """A hook where the pen lands and where it lifts (two points each, off the arc) moves the
+    reading by under a quarter of the sweep."""
+    motion = read_bvh(SAMPLES / "wave.bvh")
+    doc = twist_doc(motion, "RightForeArm", 120, None, arc=30.0, jitter=0.3)
+    st = np.array(doc["edits"][0]["stroke"])
+    d = st[1] - st[0]
+    across = np.array([d[1], -d[0]])
+    head = [st[0] + 1.5 * d + 2.0 * across, st[0] + 0.7 * d + 1.2 * across]
+    e = st[-1] - st[-2]
+    tail = [st[-1] + 0.5 * e + [1.5, 2.0], st[-1] + 0.8 * e + [3.0, 3.5]]
+    doc["edits"][0]["stroke"] = np.round(np.vstack([head, st, tail]), 1).tolist()
+    twist = run_spec(motion, parse_spec(yaml.safe_dump(doc))).reports[0]["twist"]
+    assert twist["requested_deg"] == pytest.approx(30.0, rel=0.25)

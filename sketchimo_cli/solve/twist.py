@@ -5,7 +5,8 @@ The angle is given (`twist: {joint: J, degrees: D}`) or read from the stroke, a 
 across the limb around its projected axis: each stroke point's camera ray meets the limb,
 taken as a cylinder of radius `radius` x bone length about the bone at t_c (or, looking down
 the bone, the plane across it), and the angle that point has about the axis is measured; the
-sweep is the slope of those angles over the stroke's arc length (a line fit). A point on the
+sweep is the slope of those angles over the stroke's arc length (a line fit, capped by their
+10th-90th percentile spread against hooks at the stroke's ends). A point on the
 limb's surface turned by the twist moves along exactly that arc.
 
 The turn is R_J <- R_J Rot(b, theta(t)), b the bone's direction in J's frame: the bone (J's
@@ -92,7 +93,13 @@ def stroke_sweep_deg(camera: Camera, stroke: np.ndarray, start: np.ndarray, end:
     steps = np.linalg.norm(np.diff(np.asarray(stroke, dtype=float), axis=0), axis=1)
     share = np.concatenate(([0.0], np.cumsum(steps))) / max(float(steps.sum()), 1e-12)
     slope = np.polyfit(share, angles, 1)[0]
-    return float(np.degrees(slope)), float(on_limb.mean())
+    # A hook where the pen lands or lifts adds length and wild angles at the ends: the spread
+    # of the angles between their 10th and 90th percentiles (over the points' arc-length
+    # share, 0.8 of an evenly drawn arc) is not moved by it; the smaller of the two wins.
+    inner = np.interp([0.1, 0.9], share, angles)
+    spread = (np.percentile(angles, 90) - np.percentile(angles, 10)) / 0.8
+    robust = np.sign(inner[1] - inner[0]) * min(spread, abs(slope)) if len(angles) > 4 else slope
+    return float(np.degrees(robust)), float(on_limb.mean())
 
 
 def twist_plan(motion: Motion, edit, camera: Camera, frame_range: tuple[int, int],
