@@ -45,6 +45,16 @@ def test_report_schema_kinds_are_the_registry():
     assert reported | {defs["line_brush"]["properties"]["kind"]["const"]} == set(BRUSHES)
 
 
+def test_a_brush_reads_its_own_options_without_a_model_field():
+    from sketchimo_cli.spec.schema import parse_spec
+
+    text = (EXAMPLES / "walk_hand_retime.yaml").read_text()
+    spec = parse_spec(text, "walk_hand_retime.yaml")
+    brush_spec = spec.edits[0].brush
+    assert brush_spec.option("weight") == brush_spec.weight
+    assert brush_spec.option("not_an_option", 7) == 7
+
+
 def test_unknown_names_are_one_clear_error():
     with pytest.raises(ValueError, match="unknown brush 'paint'"):
         brush("paint")

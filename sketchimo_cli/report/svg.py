@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 from xml.sax.saxutils import escape
 
+from ..targets import TARGET_KINDS
+
 if TYPE_CHECKING:
     from .labels import LabelPlacer
 
@@ -42,7 +44,8 @@ MONO = "DejaVu Sans Mono, Menlo, Consolas, monospace"
 MONO_ADVANCE = 0.61  # width of one monospace character per font size (legend box estimate)
 SANS_ADVANCE = 0.58  # average width of a sans-serif character per font size
 
-PATH_KINDS = ("joint_path", "average_path")
+PATH_KINDS = tuple(name for name, kind in TARGET_KINDS.items() if kind.is_path)
+"""The target kinds drawn as paths over time (from the registry, targets/)."""
 
 Point = tuple[float, float]
 Box = tuple[float, float, float, float]  # x0, y0, width, height

@@ -236,7 +236,8 @@ class _Builder:
                          weight=float(opts.get("weight", defaults.weight)),
                          radius_px=float(opts.get("radius_px", defaults.radius_px)),
                          keep_length=bool(opts.get("keep_length", defaults.keep_length)),
-                         sigma_s=float(opts.get("sigma_s", defaults.sigma_s)))
+                         sigma_s=float(opts.get("sigma_s", defaults.sigma_s)),
+                         options=tuple(sorted(opts.items())))
 
     @staticmethod
     def settings(raw: dict) -> Settings:

@@ -49,6 +49,13 @@ class BrushSpec:
     radius_px: float = 25.0
     keep_length: bool = True
     sigma_s: float = 0.25     # exaggerate: width of the low-pass Gaussian, seconds
+    options: tuple[tuple[str, object], ...] = field(default=(), compare=False)
+    """Every option as the spec gives it (sorted): a new brush reads its own with `option`
+    (the schema has checked them), with no field added here."""
+
+    def option(self, name: str, default=None):
+        """The brush option `name` as given in the spec, else `default`."""
+        return dict(self.options).get(name, default)
 
 
 @dataclass(frozen=True)
