@@ -82,11 +82,6 @@ class SketchimoGroup(click.Group):
             where = f"{exc.filename}: " if exc.filename else ""
             _error_line(f"{where}{exc.strerror or exc}")
             code = 2
-        except ValueError as exc:
-            if "null byte" not in str(exc):
-                raise
-            _error_line("a file name cannot hold a NUL byte")
-            code = 2
         except MemoryError:
             remove_live_temps()
             _error_line("out of memory (an input is far too large)")
@@ -96,6 +91,17 @@ class SketchimoGroup(click.Group):
             code = getattr(exc, "exit_code", 130)
             name = exc.args[0] if isinstance(exc, signals.Interrupted) else "SIGINT"
             _interrupted_line(name)
+        except Exception as exc:  # a bug: still one line (the traceback on request)
+            remove_live_temps()
+            if isinstance(exc, ValueError) and "null byte" in str(exc):  # os.stat("a\0b")
+                _error_line("a file name cannot hold a NUL byte")
+                sys.exit(2)
+            if os.environ.get("SKETCHIMO_TRACEBACK"):
+                raise
+            text = " ".join(str(exc).split())[:300]
+            click.echo(f"sketchimo: internal error: {type(exc).__name__}: {text} (a bug; "
+                       "SKETCHIMO_TRACEBACK=1 shows where)", err=True)
+            code = 1
         finally:
             signals.restore(previous)
         sys.exit(code if isinstance(code, int) else 0)

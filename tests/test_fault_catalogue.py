@@ -280,26 +280,33 @@ BAD_SPECS = {
     "up_along_view": spec(a=("up: [0.0, 1.0, 0.0]", "up: [0.0, 0.0, 1.0]")),
     "up_zero": spec(a=("up: [0.0, 1.0, 0.0]", "up: [0.0, 0.0, 0.0]")),
     "camera_far_away": spec(a=("position: [-0.245, 97.256, 397.017]",
-                               "position: [-0.245, 97.256, 1.0e300]")),
+                               "position: [-0.245, 97.256, 1.0e+300]")),
     "camera_1e308": spec(a=("position: [-0.245, 97.256, 397.017]",
-                            "position: [1.0e308, 1.0e308, 1.0e308]")),
+                            "position: [1.0e+308, 1.0e+308, 1.0e+308]")),
     "resolution_1x1": spec(a=("resolution: [1920, 1080]", "resolution: [1, 1]")),
     "resolution_huge": spec(a=("resolution: [1920, 1080]", "resolution: [1000000000000, 1]")),
     "resolution_400_digits": spec(a=("resolution: [1920, 1080]",
                                      "resolution: [" + "9" * 400 + ", 1080]")),
-    "stroke_point_1e300": spec(a=("- [708.9, 221.2]", "- [1.0e300, 221.2]")),
-    "stroke_point_minus_1e300": spec(a=("- [712.2, 222.3]", "- [-1.0e300, -1.0e300]")),
+    "stroke_point_1e300": spec(a=("- [708.9, 221.2]", "- [1.0e+300, 221.2]")),
+    "stroke_point_minus_1e300": spec(a=("- [712.2, 222.3]", "- [-1.0e+300, -1.0e+300]")),
     "stroke_point_huge_int": spec(a=("- [708.9, 221.2]", "- [" + "7" * 400 + ", 221.2]")),
     "stroke_point_nan": spec(a=("- [708.9, 221.2]", "- [.nan, 221.2]")),
     "stroke_point_inf": spec(a=("- [708.9, 221.2]", "- [.inf, 221.2]")),
-    "dynamic_1e300": spec(a=("space: {dynamic: 1.5}", "space: {dynamic: 1.0e300}")),
+    "dynamic_1e300": spec(a=("space: {dynamic: 1.5}", "space: {dynamic: 1.0e+300}")),
     "frame_huge": spec(a=("frame: 120", "frame: " + "9" * 30)),
     "range_huge": spec(a=("range: [96, 144]", "range: [96, " + "9" * 30 + "]")),
-    "weights_1e300": spec(a=("edits:", "settings: {weights: {sketch: 1.0e300}}\nedits:")),
-    "pose_weight_1e300": spec(a=("edits:", "settings: {weights: {pose: 1.0e300}}\nedits:")),
+    "weights_1e300": spec(a=("edits:", "settings: {weights: {sketch: 1.0e+300}}\nedits:")),
+    "pose_weight_1e300": spec(a=("edits:", "settings: {weights: {pose: 1.0e+300}}\nedits:")),
     "nul_in_joint_name": spec(a=("joint_path: RightHand", "joint_path: \"Right\\0Hand\"")),
     "non_utf8_spec": spec(a=("front", "fr\udcffnt")),
     "profile_missing": spec(a=("edits:", "settings: {profile: /nonexistent/p.yaml}\nedits:")),
+    "deep_yaml_nesting": SPEC + "x: " + "[" * 5000 + "]" * 5000 + "\n",
+    "yaml_alias_bomb": SPEC + "a: &a [x, x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a]\n"
+                       "c: &c [*b, *b, *b, *b, *b, *b]\nd: &d [*c, *c, *c, *c, *c, *c]\n"
+                       "e: [*d, *d, *d, *d, *d, *d, *d, *d, *d]\n",
+    "stroke_1e12": spec(a=("- [708.9, 221.2]", "- [1.0e+12, 221.2]")),
+    "dynamic_1e11": spec(a=("space: {dynamic: 1.5}", "space: {dynamic: 1.0e+11}")),
+    "sketch_weight_1e11": spec(a=("edits:", "settings: {weights: {sketch: 1.0e+11}}\nedits:")),
 }
 
 
@@ -309,17 +316,26 @@ def test_degenerate_specs_are_one_line_or_work(tmp_path, name):
                             codes=(0, 2, 3)))
 
 
-@pytest.mark.parametrize("name", ["fov_1e-300", "fov_zero", "camera_at_look_at", "up_zero",
-                                  "stroke_point_nan", "non_utf8_spec", "nul_in_joint_name"])
+@pytest.mark.parametrize("name", ["fov_1e-300", "fov_tiny", "fov_zero", "fov_huge_int",
+                                  "camera_at_look_at", "up_along_view", "up_zero",
+                                  "camera_far_away", "camera_1e308", "resolution_huge",
+                                  "resolution_400_digits", "stroke_point_1e300",
+                                  "stroke_point_minus_1e300", "stroke_point_huge_int",
+                                  "stroke_point_nan", "stroke_point_inf", "dynamic_1e300",
+                                  "frame_huge", "range_huge", "weights_1e300",
+                                  "pose_weight_1e300", "non_utf8_spec", "nul_in_joint_name",
+                                  "deep_yaml_nesting", "yaml_alias_bomb"])
 def test_degenerate_specs_refused_up_front(tmp_path, name):
     run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": BAD_SPECS[name]}))
 
 
 SMOOTH_CASES = {
-    "weight_1e300": ("weight: 3.0", "weight: 1.0e300"),
-    "radius_1e300": ("radius_px: 8", "radius_px: 1.0e300"),
+    "weight_1e300": ("weight: 3.0", "weight: 1.0e+300"),
+    "radius_1e300": ("radius_px: 8", "radius_px: 1.0e+300"),
     "weight_tiny": ("weight: 3.0", "weight: 1.0e-300"),
     "radius_tiny": ("radius_px: 8", "radius_px: 1.0e-300"),
+    "weight_1e12": ("weight: 3.0", "weight: 1.0e+12"),
+    "radius_1e12": ("radius_px: 8", "radius_px: 1.0e+12"),
 }
 
 
@@ -710,3 +726,32 @@ def test_batch_job_on_a_full_disk_fails_alone(tmp_path, small_tmpfs):
     assert "no space left" in summary["jobs"][0]["message"]
     assert sorted(p.name for p in small_tmpfs.iterdir()) == ["filler"]
     assert (tmp_path / "e2.bvh").is_file() and (tmp_path / "r2.json").is_file()
+
+
+def test_deep_chain_through_edit(tmp_path):
+    """1,100 joints in one chain (past Python's recursion limit): edited and written."""
+    import math
+
+    depth, frames = 1100, 12
+    text = deep_chain(depth, frames)
+    width = 6 + 3 * (depth - 1)
+    rows = [" ".join(["0"] * 6 + [f"{0.05 * math.sin(f / 3):.4f}"] * (width - 6))
+            for f in range(frames)]
+    text = text[:text.index("Frame Time: 0.04\n") + 17] + "\n".join(rows) + "\n"
+    leaf = f"J{depth - 1}"
+    deep_spec = f"""sketchimo: 1
+cameras:
+  front: {{position: [0, 55, 400], look_at: [0, 55, 0], fov_y: 40, resolution: [1920, 1080]}}
+edits:
+- camera: front
+  frame: 6
+  select: [J{depth - 3}, {leaf}]
+  target: {{joint_path: {leaf}}}
+  range: [2, 10]
+  stroke: [[960, 300], [965, 305], [970, 310], [975, 315]]
+"""
+    files = {"c.bvh": text, "s.yaml": deep_spec}
+    run_case(tmp_path, Case(["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "{o}/e.bvh",
+                             "--report", "{o}/r.json"], files, codes=(0, 3)))
+    from sketchimo_cli.motion.bvh import read_bvh
+    assert len(read_bvh(tmp_path / "out" / "e.bvh").skeleton) == depth

@@ -26,6 +26,8 @@ from .schema_errors import number_text, quoted, suggest
 from .yaml_lines import join_path, line_of, path_text
 
 ROTATION_TOL = 1e-6        # world_from_camera: |R^T R - I| and |det R - 1| bounds
+# Any number of a spec (coordinates, pixels, weights, factors): past this, figures overflow.
+MAX_SPEC_NUMBER = 1e12
 MAX_CAMERA_SCALE = 1e9     # px: focal lengths and principal points past it overflow pictures
 MAX_CAMERA_DISTANCE = 1e9  # file units (as far as BVH values may reach)
 _WEIGHT_KEYS = {"pose": "w_pose", "sketch": "w_sketch", "depth": "w_depth",
@@ -55,14 +57,15 @@ class _Builder:
                 ok = math.isfinite(float(value))
             except OverflowError:
                 ok = False
-            if ok:
+            if ok and abs(float(value)) <= MAX_SPEC_NUMBER:
                 return
+            what = "a finite number" if not ok else f"a number within +-{MAX_SPEC_NUMBER:g}"
             parent, _, last = path.rpartition("[")
             head = parent.rpartition("[")[0]
             if head.endswith(".stroke") and last.rstrip("]").isdigit():
-                self.fail(parent, f"point has a coordinate that is not a finite number "
+                self.fail(parent, f"point has a coordinate that is not {what} "
                                   f"({number_text(value)})")
-            self.fail(path, f"must be a finite number (got {number_text(value)})")
+            self.fail(path, f"must be {what} (got {number_text(value)})")
 
     def usable_camera(self, name: str, raw: dict) -> Camera:
         """`camera`, refusing one whose numbers would overflow a projection (a field of view
