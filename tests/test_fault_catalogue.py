@@ -301,9 +301,9 @@ BAD_SPECS = {
     "non_utf8_spec": spec(a=("front", "fr\udcffnt")),
     "profile_missing": spec(a=("edits:", "settings: {profile: /nonexistent/p.yaml}\nedits:")),
     "deep_yaml_nesting": SPEC + "x: " + "[" * 5000 + "]" * 5000 + "\n",
-    "yaml_alias_bomb": SPEC + "a: &a [x, x, x, x, x, x, x, x, x, x]\nb: &b [*a, *a, *a, *a, *a, *a]\n"
-                       "c: &c [*b, *b, *b, *b, *b, *b]\nd: &d [*c, *c, *c, *c, *c, *c]\n"
-                       "e: [*d, *d, *d, *d, *d, *d, *d, *d, *d]\n",
+    "yaml_alias_bomb": SPEC + "a: &a [x, x, x, x, x, x, x, x, x, x]\n"
+                       "b: &b [*a, *a, *a, *a, *a, *a]\nc: &c [*b, *b, *b, *b, *b, *b]\n"
+                       "d: &d [*c, *c, *c, *c, *c, *c]\ne: [*d, *d, *d, *d, *d, *d, *d, *d, *d]\n",
     "stroke_1e12": spec(a=("- [708.9, 221.2]", "- [1.0e+12, 221.2]")),
     "dynamic_1e11": spec(a=("space: {dynamic: 1.5}", "space: {dynamic: 1.0e+11}")),
     "sketch_weight_1e11": spec(a=("edits:", "settings: {weights: {sketch: 1.0e+11}}\nedits:")),
