@@ -270,21 +270,23 @@ def test_builtin_by_name_and_unknown(arm):
 
 @pytest.mark.parametrize("text, where, line", [
     (GOOD + "    wobble: 3\n", "joints[1].wobble: unknown key", 12),
-    (GOOD.replace("dof: hinge", "dof: hinged"), "joints[0].dof: unknown DoF type", 5),
-    (GOOD.replace("axis: [0, -2, 0]", "axis: [0, 1]"), "joints[0].axis: must be 3 numbers", 6),
-    (GOOD.replace("axis: [0, -2, 0]", "axis: [0, a, 1]"), "joints[0].axis: must be 3 numbers",
-     6),
+    (GOOD.replace("dof: hinge", "dof: hinged"), "joints[0].dof: unknown value 'hinged'", 5),
+    (GOOD.replace("axis: [0, -2, 0]", "axis: [0, 1]"), "joints[0].axis: needs exactly 3", 6),
+    (GOOD.replace("axis: [0, -2, 0]", "axis: [0, a, 1]"),
+     "joints[0].axis[1]: expected a number", 6),
     (GOOD.replace("[-150, 10]", "[10, -150]"), "joints[0].limits.y: lo > hi", 7),
-    (GOOD.replace("rigidity: 0.5", "rigidity: -1"), "joints[0].rigidity: must be a number", 8),
+    (GOOD.replace("rigidity: 0.5", "rigidity: -1"), "joints[0].rigidity: -1 is out of range", 8),
     (GOOD.replace("'(?i)^(left|right)forearm$'", "'(unclosed'"), "joints[0].match: bad regular",
      4),
     (GOOD.replace("profile: 1", "profile: 2"), "profile: must be 1", 1),
     (GOOD.replace("name: test-arm", "name: test-arm\ncolour: red"), "colour: unknown key", 3),
     (GOOD.replace("[[0, 1, 0], [0, 1, 1]]", "[[0, 1, 0], [0, 2, 0]]"),
      "joints[1].axes: the two axes are parallel", 11),
-    (GOOD.replace("  - name: ns1:LeftArm\n", "  - dof: ball\n"), "joints[1]: needs exactly one",
-     9),
-    ("profile: 1\nname: x\njoints:\n  - name: [unclosed\n", "not valid YAML", None),
+    (GOOD.replace("  - name: ns1:LeftArm\n", "  - dof: ball\n"), "joints[1]: duplicate key 'dof'",
+     10),
+    (GOOD.replace("  - name: ns1:LeftArm\n", "  - note: no name\n"),
+     "joints[1]: needs exactly one", 9),
+    ("profile: 1\nname: x\njoints:\n  - name: [unclosed\n", "invalid YAML", None),
 ])
 def test_bad_yaml_names_field_and_line(tmp_path, arm, text, where, line):
     path = _write(tmp_path, text)

@@ -21,13 +21,14 @@ recognise a skeleton family.
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass, field
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import yaml
 from scipy.spatial.transform import Rotation
 
 from ...errors import InputError
@@ -37,10 +38,7 @@ DOF_TYPES = ("ball", "hinge", "two_dof", "fixed")
 AXIS_NAMES = ("x", "y", "z")
 GENERIC = "generic"
 
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-_TOP_KEYS = {"profile", "name", "description", "detect", "joints"}
-_DETECT_KEYS = {"all_of", "any_of", "none_of"}
-_JOINT_KEYS = {"name", "match", "dof", "axis", "axes", "limits", "rigidity", "note"}
+SCHEMA_FILE = "profile_v1.schema.json"
 
 
 @dataclass(frozen=True, eq=False)
@@ -304,7 +302,7 @@ def fit_hinge_axis(rotations: np.ndarray, bone: np.ndarray | None) -> AxisFit:
 @dataclass
 class _Doc:
     data: dict
-    root: yaml.Node | None
+    lines: dict[str, int]
     source: str
 
 
@@ -317,8 +315,25 @@ def _read_yaml(path: Path) -> _Doc:
     return _parse_yaml(path, stamp.st_mtime_ns, stamp.st_size)
 
 
+@lru_cache(maxsize=1)
+def profile_schema() -> dict:
+    """The version-1 profile JSON Schema (profile_v1.schema.json beside this module)."""
+    text = resources.files(__package__).joinpath(SCHEMA_FILE).read_text(encoding="utf-8")
+    return json.loads(text)
+
+
+@lru_cache(maxsize=1)
+def _validator():
+    import jsonschema
+
+    return jsonschema.Draft202012Validator(profile_schema())
+
+
 @lru_cache(maxsize=64)
 def _parse_yaml(path: Path, mtime_ns: int | None, size: int | None) -> _Doc:
+    from ...spec.schema_errors import raise_first_error
+    from ...spec.yaml_lines import read_yaml
+
     source = str(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -327,76 +342,64 @@ def _parse_yaml(path: Path, mtime_ns: int | None, size: int | None) -> _Doc:
     except UnicodeDecodeError as exc:
         raise InputError(source, f"not UTF-8 text (byte offset {exc.start})") from None
     try:
-        root = yaml.compose(text, Loader=_LOADER)
-        data = yaml.load(text, Loader=_LOADER)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise InputError(source, f"not valid YAML: {problem}",
-                         mark.line + 1 if mark is not None else None) from None
+        data, lines, root_line = read_yaml(text, source)
+    except InputError as exc:
+        if exc.message.startswith("empty file"):
+            raise InputError(source, "empty file (a profile needs 'profile', 'name' and "
+                             "'joints')", exc.line) from None
+        raise
     if not isinstance(data, dict):
         raise InputError(source, "a profile must be a YAML mapping with 'profile', 'name' and "
                          "'joints'", 1)
-    doc = _Doc(data=data, root=root, source=source)
-    _validate_top(doc)
+    raise_first_error(_validator(), data, lines, root_line, source, _explain)
+    doc = _Doc(data=data, lines=lines, source=source)
+    if data.get("joints") is None:
+        data["joints"] = []
+    for i, entry in enumerate(data["joints"]):
+        _prepare_entry(doc, i, entry)
     return doc
 
 
+def _explain(error) -> tuple[str, str]:
+    """Schema errors worded for profiles (the spec loader's wording otherwise)."""
+    from ...spec.schema_errors import explain
+    from ...spec.yaml_lines import join_path
+
+    path = ""
+    for part in error.absolute_path:
+        path = join_path(path, part)
+    if error.validator == "const" and path == "profile":
+        return path, f"must be 1 (the profile format version), got {error.instance!r}"
+    if error.validator == "oneOf" and path.startswith("joints["):
+        return path, ("needs exactly one of 'name' (exact joint name) or 'match' (regular "
+                      "expression)")
+    if error.validator in ("required", "not") and path.startswith("joints[") and \
+            isinstance(error.instance, dict):
+        dof = error.instance.get("dof", "ball")
+        if dof == "hinge":
+            return path, ("a hinge needs 'axis': [x, y, z] in the joint's local frame (and "
+                          "takes no 'axes')")
+        if dof == "two_dof":
+            return path, ("a two_dof joint needs 'axes': [[x, y, z], [x, y, z]], the two "
+                          "allowed local axes (and takes no 'axis')")
+        return path, f"a {dof} joint takes no 'axis' or 'axes'"
+    return explain(error)
+
+
 def _line(doc: _Doc, path: tuple) -> int | None:
-    """1-based line of the YAML node at `path` (keys and list indices), or of its nearest parent."""
-    node = doc.root
-    line = node.start_mark.line + 1 if node is not None else None
-    for key in path:
-        nxt = None
-        if isinstance(node, yaml.MappingNode):
-            for k, v in node.value:
-                if k.value == key:
-                    nxt = v
-                    line = k.start_mark.line + 1
-                    break
-        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
-            nxt = node.value[key]
-            line = nxt.start_mark.line + 1
-        if nxt is None:
-            break
-        node = nxt
-    return line
+    """1-based line of the YAML value at `path` (keys and list indices), or of its parent."""
+    from ...spec.yaml_lines import join_path, line_of
+
+    text = ""
+    for part in path:
+        text = join_path(text, part)
+    return line_of(doc.lines, text)
 
 
 def _fail(doc: _Doc, path: tuple, message: str) -> InputError:
     where = "".join(f"[{p}]" if isinstance(p, int) else (f".{p}" if i else str(p))
                     for i, p in enumerate(path))
     return InputError(doc.source, f"{where}: {message}" if where else message, _line(doc, path))
-
-
-def _validate_top(doc: _Doc) -> None:
-    data = doc.data
-    for key in data:
-        if key not in _TOP_KEYS:
-            raise _fail(doc, (key,), f"unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
-    version = data.get("profile")
-    if isinstance(version, bool) or version != 1:
-        raise _fail(doc, ("profile",), f"must be 1 (the profile format version), got "
-                    f"{data.get('profile')!r}")
-    if not isinstance(data.get("name"), str) or not data["name"].strip():
-        raise _fail(doc, ("name",), "must be a non-empty string")
-    detect = data.get("detect")
-    if detect is not None:
-        if not isinstance(detect, dict):
-            raise _fail(doc, ("detect",), "must be a mapping of all_of / any_of / none_of")
-        for key, value in detect.items():
-            if key not in _DETECT_KEYS:
-                raise _fail(doc, ("detect", key),
-                            f"unknown key (allowed: {', '.join(sorted(_DETECT_KEYS))})")
-            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-                raise _fail(doc, ("detect", key), "must be a list of joint names")
-    joints = data.get("joints")
-    if joints is None:
-        data["joints"] = []
-    elif not isinstance(joints, list):
-        raise _fail(doc, ("joints",), "must be a list of joint entries")
-    for i, entry in enumerate(data["joints"]):
-        _validate_entry(doc, i, entry)
 
 
 def _number(value) -> bool:
@@ -410,8 +413,8 @@ def _number(value) -> bool:
 
 
 def _vector(doc: _Doc, path: tuple, value) -> np.ndarray:
-    if not isinstance(value, list) or len(value) != 3 or not all(_number(v) for v in value):
-        raise _fail(doc, path, f"must be 3 numbers [x, y, z], got {value!r}")
+    if not all(_number(v) for v in value):
+        raise _fail(doc, path, f"must be 3 finite numbers [x, y, z], got {value!r}")
     vec = np.array(value, dtype=float)
     n = float(np.linalg.norm(vec))
     if n < 1e-9:
@@ -419,65 +422,30 @@ def _vector(doc: _Doc, path: tuple, value) -> np.ndarray:
     return vec / n
 
 
-def _validate_entry(doc: _Doc, i: int, entry) -> None:
+def _prepare_entry(doc: _Doc, i: int, entry: dict) -> None:
+    """The checks a schema cannot make (regular expressions, vectors, limit order, finite
+    numbers), and the entry's parsed axes and limits."""
     here = ("joints", i)
-    if not isinstance(entry, dict):
-        raise _fail(doc, here, "must be a mapping with 'name' or 'match'")
-    for key in entry:
-        if key not in _JOINT_KEYS:
-            raise _fail(doc, here + (key,),
-                        f"unknown key (allowed: {', '.join(sorted(_JOINT_KEYS))})")
-    has_name, has_match = "name" in entry, "match" in entry
-    if has_name == has_match:
-        raise _fail(doc, here, "needs exactly one of 'name' (exact joint name) or 'match' "
-                    "(regular expression)")
-    if has_name and not isinstance(entry["name"], str):
-        raise _fail(doc, here + ("name",), "must be a string")
-    if has_match:
-        if not isinstance(entry["match"], str):
-            raise _fail(doc, here + ("match",), "must be a string (a regular expression)")
+    if "match" in entry:
         try:
             entry["_regex"] = re.compile(entry["match"])
         except re.error as exc:
             raise _fail(doc, here + ("match",), f"bad regular expression: {exc}") from None
     dof = entry.get("dof", "ball")
-    if dof not in DOF_TYPES:
-        raise _fail(doc, here + ("dof",), f"unknown DoF type {dof!r} (allowed: "
-                    f"{', '.join(DOF_TYPES)})")
     if dof == "hinge":
-        if "axis" not in entry:
-            raise _fail(doc, here, "a hinge needs 'axis': [x, y, z] in the joint's local frame")
-        if "axes" in entry:
-            raise _fail(doc, here + ("axes",), "a hinge takes 'axis' (one vector), not 'axes'")
         entry["_axes"] = _vector(doc, here + ("axis",), entry["axis"])[None]
     elif dof == "two_dof":
-        if "axis" in entry:
-            raise _fail(doc, here + ("axis",), "a two_dof joint takes 'axes' (two vectors)")
-        axes = entry.get("axes")
-        if not isinstance(axes, list) or len(axes) != 2:
-            raise _fail(doc, here + ("axes",) if "axes" in entry else here,
-                        "a two_dof joint needs 'axes': [[x, y, z], [x, y, z]], the two "
-                        "allowed local axes")
-        a = _vector(doc, here + ("axes", 0), axes[0])
-        b = _vector(doc, here + ("axes", 1), axes[1])
+        a = _vector(doc, here + ("axes", 0), entry["axes"][0])
+        b = _vector(doc, here + ("axes", 1), entry["axes"][1])
         b = b - (b @ a) * a
         if np.linalg.norm(b) < 1e-3:
             raise _fail(doc, here + ("axes",), "the two axes are parallel")
         entry["_axes"] = np.vstack([a, b / np.linalg.norm(b)])
     else:
-        for key in ("axis", "axes"):
-            if key in entry:
-                raise _fail(doc, here + (key,), f"a {dof} joint takes no '{key}'")
         entry["_axes"] = np.eye(3) if dof == "ball" else np.zeros((0, 3))
-    limits = entry.get("limits", {})
-    if not isinstance(limits, dict):
-        raise _fail(doc, here + ("limits",), "must be a mapping like {x: [lo, hi]}")
     parsed = {}
-    for key, value in limits.items():
-        if key not in AXIS_NAMES:
-            raise _fail(doc, here + ("limits", key), "unknown axis (allowed: x, y, z)")
-        if (not isinstance(value, list) or len(value) != 2
-                or not all(_number(v) for v in value)):
+    for key, value in (entry.get("limits") or {}).items():
+        if not all(_number(v) for v in value):
             raise _fail(doc, here + ("limits", key), f"must be [lo, hi] in degrees, got "
                         f"{value!r}")
         lo, hi = float(value[0]), float(value[1])
@@ -485,12 +453,9 @@ def _validate_entry(doc: _Doc, i: int, entry) -> None:
             raise _fail(doc, here + ("limits", key), f"lo > hi ({lo:g} > {hi:g})")
         parsed[AXIS_NAMES.index(key)] = (lo, hi)
     entry["_limits"] = parsed
-    rigidity = entry.get("rigidity", 1.0)
-    if not _number(rigidity) or rigidity < 0:
-        raise _fail(doc, here + ("rigidity",), f"must be a number >= 0, got {rigidity!r}")
-    note = entry.get("note")
-    if note is not None and not isinstance(note, str):
-        raise _fail(doc, here + ("note",), "must be a string")
+    if not _number(entry.get("rigidity", 1.0)):
+        raise _fail(doc, here + ("rigidity",), f"must be a finite number >= 0, got "
+                    f"{entry['rigidity']!r}")
 
 
 def _entry_matches(entry: dict, name: str) -> bool:
