@@ -98,7 +98,10 @@ def connect(scheduler: str):
         # Each task carries its job's input bytes (so no shared file system is needed): a
         # large clip is expected, not a mistake worth a warning on stderr.
         stack.enter_context(dask.config.set(
-            {"distributed.admin.large-graph-warning-threshold": "64GiB"}))
+            {"distributed.admin.large-graph-warning-threshold": "64GiB",
+             # the statistical profiler samples the running job's stack every 10 ms: on a
+             # busy machine that slows our jobs, and nobody reads it
+             "distributed.worker.profile.enabled": False}))
         for name in ("distributed", "tornado", "asyncio"):
             logger = logging.getLogger(name)
             stack.callback(logger.setLevel, logger.level)
