@@ -46,7 +46,11 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+# isort: off
+import sketchimo_cli  # noqa: F401  (first: the editor's BLAS threads, before numpy loads)
+# isort: on
 import numpy as np
+import targets
 import yaml
 
 from sketchimo_cli import api
@@ -69,7 +73,7 @@ EXAMPLES = ROOT / "stroke_specs" / "examples"
 RESULTS = ROOT / "bench" / "results"
 BENCH_VERSION = 1
 
-PARSE_FK_TARGET_S = 0.1                      # issue 2: cmu_01_01.bvh parse + FK
+PARSE_FK_TARGET_S = 0.070                    # issue 16 (was 0.1, issue 2): cmu parse + FK
 SOLVE_TARGET_S = {60: 0.010, 600: 0.120}     # issue 4: IK + fit, 10x the paper's figures
 PAPER_SOLVE_S = {60: 0.100, 600: 1.200}
 
@@ -544,6 +548,46 @@ def bench_dask(runs: int, tmp: Path, count: int = 32) -> tuple[list[Row], dict]:
     return rows, summary
 
 
+# --------------------------------------------------------------------------- issue 16
+
+TARGET_LABELS = {
+    "help": "sketchimo --help wall", "parse_fk": "cmu_01_01 parse + FK (fresh process)",
+    "ik_fit_60": "IK + fit, 60 frames, lafan1 hand path",
+    "ik_fit_600": "IK + fit, 600 frames, lafan1 hand path",
+    "ik_fit_75j": "IK + fit, 600 frames, 75-joint skeleton",
+    "edit_60": "sketchimo edit wall, 60 frames", "edit_600": "sketchimo edit wall, 600 frames",
+    "first_edit": "first edit on a never-seen layout (empty cache)",
+    "batch_jobs1": f"batch {targets.BATCH_JOBS} jobs --jobs 1",
+    "batch_jobs2": f"batch {targets.BATCH_JOBS} jobs --jobs 2",
+}
+BASELINE = ROOT / "bench" / "baseline_issue16.json"
+
+
+def bench_targets(runs: int) -> list[Row]:
+    """Issue 16's targets (bench/targets.py) in fresh processes, each beside the figure the
+    code before issue 16 gave (bench/baseline_issue16.json, measured with the same script)."""
+    log("issue 16 targets (bench/targets.py)")
+    now = targets.measure(sys.executable, runs, log=log)
+    before = json.loads(BASELINE.read_text())["results"] if BASELINE.is_file() else {}
+    rows = []
+    for key, label in TARGET_LABELS.items():
+        if key not in now:
+            rows.append(skipped_row("issue16", label, "needs ../shared/mocap"))
+            continue
+        old = before.get(key)
+        note = (f"before issue 16: {fmt_s(old['median'])} at load {old['load']:.1f} "
+                f"({old['median'] / now[key]['median']:.1f}x)" if old else "")
+        rows.append(Row("issue16", label, now[key]["samples"], targets.TARGETS.get(key),
+                        note=note))
+    if "batch_speedup" in now:
+        ratio = now["batch_speedup"]["median"]
+        old = before.get("batch_speedup")
+        rows.append(Row("issue16", f"batch --jobs 2 speed-up over --jobs 1 (target >= "
+                        f"{targets.BATCH_SPEEDUP_TARGET}x)", [], note=f"x{ratio:.2f}"
+                        + (f"; before issue 16: x{old['median']:.2f}" if old else "")))
+    return rows
+
+
 # --------------------------------------------------------------------------- profile
 
 def _where(func: tuple[str, int, str]) -> str:
@@ -751,6 +795,7 @@ def main(argv: list[str] | None = None) -> int:
         rows += batch_rows
         dask_rows, batch["dask"] = bench_dask(args.sub_runs, tmp)
         rows += dask_rows
+        rows += bench_targets(args.sub_runs)
     total = time.perf_counter() - start
     machine["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     over = [r for r in rows if r.ratio is not None and r.ratio > 1]

@@ -24,7 +24,6 @@ from .motion.bvh import read_bvh, write_bvh
 from .motion.frames import parse_frame_spec
 from .motion.kinematics import joint_positions
 from .motion.motion import Motion
-from .pipeline import run_spec
 from .report.job_pictures import edit_pictures, edit_svgs, html_page
 from .sketch.plan import plan_to_dict
 from .spec.model import Spec
@@ -34,6 +33,13 @@ __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_posit
            "check_output_path", "check_outputs", "load_spec", "validate", "validation_report",
            "sketch_spaces", "dry_run", "run_spec", "edit_clip", "EditOutcome", "run_job",
            "JobRequest", "JobOutcome", "html_page", "edit_svgs", "edit_pictures"]
+
+
+def run_spec(*args, **kwargs):
+    """pipeline.run_spec, imported on first use (the solver stack loads only for edits)."""
+    from .pipeline import run_spec as run
+
+    return run(*args, **kwargs)
 
 
 def load_motion(path: str | os.PathLike, lenient: bool = False) -> Motion:

@@ -9,11 +9,23 @@ import sys
 
 import click
 
-from . import __version__, api, signals
+from . import __version__, signals
 from .errors import InputError
 from .fileio import STDOUT, forget_inputs, output_set, remove_live_temps
 from .jsonout import strict_json
 from .numerics import quiet_numerics
+
+
+class _LazyAPI:
+    """sketchimo_cli.api, imported on first use: --help and --version load no solver stack."""
+
+    def __getattr__(self, name: str):
+        from . import api as module
+
+        return getattr(module, name)
+
+
+api = _LazyAPI()
 
 
 def _print_version(ctx: click.Context, param: click.Parameter, value: bool) -> None:

@@ -16,9 +16,9 @@ def quiet_numerics() -> Iterator[None]:
     if os.environ.get("SKETCHIMO_WARNINGS"):
         yield
         return
-    import numpy as np
-
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
+    # numpy reports floating-point errors as RuntimeWarnings by default, which the filter
+    # drops; numpy is not imported here, so --help and --version stay light (issue 16).
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         warnings.simplefilter("ignore", DeprecationWarning)
         yield

@@ -22,7 +22,6 @@ from .solve.edit import run_edit
 from .solve.pins import resolve_pins
 from .solve.result import EditResult
 from .solve.stretch import frame_map, remap_contacts, run_stretch
-from .solve.twist import run_twist
 from .spec.model import EditSpec, Spec
 
 
@@ -55,16 +54,19 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
     `progress(done, total)` is called after each edit.
     """
     profile = choose_profile(spec, motion)
-    contacts = detect_contacts(motion, spec.settings.contact_joints) if solve else []
+    # World FK of the whole clip once per edit: the planner, the contacts, the solver and
+    # the report share it, and each edit hands the next the FK of its result.
+    fk = forward_kinematics(motion.skeleton, motion.values)
+    contacts = detect_contacts(motion, spec.settings.contact_joints, fk[0]) if solve else []
     current = motion
     edit_contacts = contacts  # carried into a time-stretched clip's frames for later edits
     plans, reports, warnings, timings, received = [], [], [], [], []
     edits = spec.edits
     for i, edit in enumerate(edits):
         received.append(current)
-        fk = forward_kinematics(current.skeleton, current.values)
         start = time.perf_counter()
         if edit.twist is not None:  # a twist is planned and solved in one go (solve.twist)
+            from .solve.twist import run_twist  # loads scipy.spatial: only twist edits pay
             plan, twisted = run_twist(current, edit, spec.cameras[edit.camera], spec.settings,
                                       profile, edit_contacts, fk)
         else:
@@ -94,6 +96,8 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
                 result = run_edit(current, plan, profile, edit_contacts, spec.settings, fk,
                                   pins)
             current = result.motion
+            fk = result.fk if result.fk is not None else forward_kinematics(
+                current.skeleton, current.values)
             timings.append({"plan_s": plan_s, **result.timings.to_json()})
             reports.append(result.report)
             warnings.extend(result.warnings)

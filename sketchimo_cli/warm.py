@@ -29,6 +29,9 @@ def warm(pairs: Iterable[tuple[str, str]],
     kernel files it added to the cache and its seconds. Raises InputError for bad input."""
     from .api import edit_clip
 
+    # warm is the one place that waits for the C compiler: edits elsewhere run a new layout
+    # on interpreted kernels while it compiles in the background (solve/jit.py).
+    os.environ["SKETCHIMO_BACKGROUND_JIT"] = "0"
     out = []
     for clip, spec in pairs:
         before = _cached()

@@ -18,7 +18,7 @@ from click.testing import CliRunner
 
 from sketchimo_cli import fileio, job, signals
 from sketchimo_cli.cli import main
-from sketchimo_cli.solve import ik
+from sketchimo_cli.solve import ik, newton
 
 from .conftest import ROOT, SAMPLES
 
@@ -129,9 +129,38 @@ def test_signal_inside_ipopt_stops_the_edit_promptly(tmp_path, monkeypatch, sign
             return self.solver.stats()
 
     monkeypatch.setattr(ik, "batch_solver", lambda *a, **k: SlowSolver(real(*a, **k)))
+    fast = newton.least_squares
+
+    def unconverged(*args, **kwargs):  # so IPOPT, not the batched Newton, solves the level
+        result = fast(*args, **kwargs)
+        result.converged[:] = False
+        return result
+
+    monkeypatch.setattr(newton, "least_squares", unconverged)
     result = CliRunner().invoke(main, _edit_args(out))
     _assert_interrupted(result, signum)
     assert timing["elapsed"] < 1.3  # IPOPT stopped within a second of the signal
+    assert _state(out) == []
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_signal_inside_the_batched_newton_stops_the_edit(tmp_path, monkeypatch, signum):
+    """The batched Newton is a Python loop over kernel calls: a signal stops it at once."""
+    out = tmp_path / "out"
+    out.mkdir()
+    real = newton.Residuals.__call__
+    calls = {"n": 0}
+
+    def kernel(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            _raise_signal(signum)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(newton.Residuals, "__call__", kernel)
+    result = CliRunner().invoke(main, _edit_args(out))
+    _assert_interrupted(result, signum)
+    assert calls["n"] == 2  # nothing ran after the signal
     assert _state(out) == []
 
 

@@ -24,7 +24,6 @@ version scales with w too (within 2% on the wave example, against 12% at 0.15 s)
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from .base import Brush, BrushGoals, path_figures
 from .mask import check_mask, check_points
@@ -34,6 +33,8 @@ def low_pass(points: np.ndarray, sigma_frames: float) -> np.ndarray:
     """The path smoothed by a Gaussian of `sigma_frames`. The path is extended past its ends
     by point reflection (2 x_end - x), so a path moving steadily at an end is its own low-pass
     there (edge padding would bend it towards a standstill)."""
+    from scipy.ndimage import gaussian_filter1d  # only exaggerate edits load scipy
+
     pts = check_points(points)
     n = len(pts)
     if sigma_frames <= 0 or n < 2:

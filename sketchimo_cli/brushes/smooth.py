@@ -9,9 +9,9 @@ optimisation (the solver does that; this module is pure numpy / scipy.sparse).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 
 from .base import PathBrush, path_figures
 from .mask import check_mask, check_points, check_positive
@@ -25,10 +25,15 @@ outside the stretch move <= 0.16% of the path's extent. w = 1 only halves the de
 position term inside the stretch, so a large w also flattens the stretch's own large-scale
 bend towards the chord between its neighbours (~13 units off the clean sine at w = 3)."""
 
+if TYPE_CHECKING:
+    import scipy.sparse as sp
+
 
 def laplacian_matrix(n: int) -> sp.csr_matrix:
     """The (n - 2) x n uniform path Laplacian: row t - 1 gives
     L(s(t)) = s(t) - (s(t - 1) + s(t + 1)) / 2 for the interior vertices t = 1 .. n - 2."""
+    import scipy.sparse as sp  # only smoothing edits pay for loading scipy.sparse
+
     if n < 3:
         return sp.csr_matrix((0, n))
     rows = np.repeat(np.arange(n - 2), 3)
@@ -73,6 +78,9 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
     mask = check_mask(brushed, n)
     if n < 3 or not mask.any():
         return pts.copy()
+
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
 
     lap = laplacian_matrix(n)                       # (n-2) x n
     sigma = lap @ pts                               # original Laplacian coordinates

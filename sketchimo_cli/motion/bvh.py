@@ -274,6 +274,39 @@ def _parse_motion(lines: list[str], motion_line: int, skeleton: Skeleton, source
             raise BVHError(source, msg + " (--lenient reads the data lines)", frames_line)
         warnings.append(f"{source}:{frames_line}: {msg}; read the data lines")
     width = skeleton.num_channels
+    values = _fast_numbers(data_lines, width)
+    if values is None:
+        values = _checked_numbers(data_lines, numbers, width, source)
+    text = SourceText(values=values.copy(), lines=data_lines, frame_time_text=time_text,
+                      newline=newline, header=lines[:data_start],
+                      frames_index=frames_line - 1, body=lines[data_start:],
+                      data_index=[n - 1 - data_start for n in numbers],
+                      skeleton_key=_skeleton_key(skeleton))
+    return Motion(skeleton=skeleton, values=values, frame_time=frame_time, source=text,
+                  warnings=warnings)
+
+
+def _fast_numbers(data_lines: list[str], width: int) -> np.ndarray | None:
+    """The data lines' numbers (rows x width) read by numpy's C parser, or None when any
+    line is not `width` plain ASCII numbers within +-MAX_ABS_VALUE (then _checked_numbers
+    finds and names it). numpy parses tokens as Python's float() does, bit for bit."""
+    if not data_lines:
+        return np.zeros((0, width))
+    if _NOT_NUMERIC.search("".join(data_lines)) is not None:
+        return None
+    try:
+        values = np.loadtxt(data_lines, dtype=np.float64, comments=None, ndmin=2)
+    except ValueError:
+        return None
+    if values.shape != (len(data_lines), width) or \
+            not np.all(np.abs(values) <= MAX_ABS_VALUE):
+        return None
+    return values
+
+
+def _checked_numbers(data_lines: list[str], numbers: list[int], width: int,
+                     source: str) -> np.ndarray:
+    """The data lines' numbers token by token; raise BVHError naming the first bad line."""
     rows = [line.split() for line in data_lines]
     for row, lineno in zip(rows, numbers):
         if len(row) != width:
@@ -289,14 +322,7 @@ def _parse_motion(lines: list[str], motion_line: int, skeleton: Skeleton, source
         for row, lineno in zip(rows, numbers):
             for token in row:
                 _number(token, source, lineno, "motion value")
-    values = values.reshape(len(rows), width)
-    text = SourceText(values=values.copy(), lines=data_lines, frame_time_text=time_text,
-                      newline=newline, header=lines[:data_start],
-                      frames_index=frames_line - 1, body=lines[data_start:],
-                      data_index=[n - 1 - data_start for n in numbers],
-                      skeleton_key=_skeleton_key(skeleton))
-    return Motion(skeleton=skeleton, values=values, frame_time=frame_time, source=text,
-                  warnings=warnings)
+    return values.reshape(len(rows), width)
 
 
 def format_value(value: float) -> str:

@@ -7,31 +7,41 @@ the rotation channels composed in the order listed (Zrotation Xrotation Yrotatio
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from .rotations import euler_matrices
 from .skeleton import Skeleton
 
 
-def local_rotations(skeleton: Skeleton, values: np.ndarray) -> np.ndarray:
-    """Each joint's local rotation matrix per frame: F x J x 3 x 3.
+def local_rotations(skeleton: Skeleton, values: np.ndarray,
+                    joints: list[int] | None = None) -> np.ndarray:
+    """Each joint's local rotation matrix per frame: F x J x 3 x 3 (F x len(joints) x 3 x 3
+    for only some joints).
 
-    The k-th rotation channel of every joint is turned into matrices in one batched scipy call
-    (a rotation vector along that channel's axis); the per-slot matrices are then multiplied in
-    channel order, so any order, and any count from 0 to 3, is handled alike.
+    Joints are grouped by rotation order and each group's Euler angles are turned into
+    matrices in one batched operation, so any order, and any count from 0 to 3, is handled
+    alike.
     """
-    frames, count = values.shape[0], len(skeleton)
-    orders = [j.rotation_order for j in skeleton.joints]
-    out = np.broadcast_to(np.eye(3), (frames, count, 3, 3))
-    for slot in range(max((len(o) for o in orders), default=0)):
-        rotvec = np.zeros((frames, count, 3))
-        for j, order in enumerate(orders):
-            if slot < len(order):
-                col = skeleton.rotation_columns(j)[slot]
-                rotvec[:, j, "XYZ".index(order[slot])] = np.radians(values[:, col])
-        mats = Rotation.from_rotvec(rotvec.reshape(-1, 3)).as_matrix()
-        out = out @ mats.reshape(frames, count, 3, 3)
-    out = np.ascontiguousarray(out)
-    return out if out.flags.writeable else out.copy()  # no rotation channel, no frames
+    wanted = list(range(len(skeleton))) if joints is None else list(joints)
+    where = {j: k for k, j in enumerate(wanted)}
+    out = np.empty((values.shape[0], len(wanted), 3, 3))
+    out[:] = np.eye(3)
+    for order, group in _order_groups(skeleton).items():
+        group = [j for j in group if j in where]
+        if not group:
+            continue
+        cols = np.array([skeleton.rotation_columns(j) for j in group], dtype=int)
+        radians = np.radians(values[:, cols])          # F x n x len(order)
+        out[:, [where[j] for j in group]] = euler_matrices(order, np.moveaxis(radians, -1, 0))
+    return out
+
+
+def _order_groups(skeleton: Skeleton) -> dict[str, list[int]]:
+    """Joints with rotation channels, grouped by their rotation order."""
+    groups: dict[str, list[int]] = {}
+    for j, joint in enumerate(skeleton.joints):
+        if joint.rotation_order:
+            groups.setdefault(joint.rotation_order, []).append(j)
+    return groups
 
 
 def local_translations(skeleton: Skeleton, values: np.ndarray) -> np.ndarray:
@@ -44,18 +54,27 @@ def local_translations(skeleton: Skeleton, values: np.ndarray) -> np.ndarray:
 
 
 def forward_kinematics(skeleton: Skeleton, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World positions (F x J x 3) and rotations (F x J x 3 x 3) of every joint.
-
-    Joints of the same tree depth are composed together, one numpy operation per depth level.
-    """
+    """World positions (F x J x 3) and rotations (F x J x 3 x 3) of every joint."""
     values = np.atleast_2d(np.asarray(values, dtype=float))
-    rotations = local_rotations(skeleton, values)
-    positions = local_translations(skeleton, values)
-    for level in skeleton.depth_levels()[1:]:
-        parents = skeleton.parents[level]
-        positions[:, level] = positions[:, parents] + np.einsum(
-            "fjab,fjb->fja", rotations[:, parents], positions[:, level])
-        rotations[:, level] = rotations[:, parents] @ rotations[:, level]
+    return world_transforms(skeleton, local_rotations(skeleton, values),
+                            local_translations(skeleton, values), in_place=True)
+
+
+def world_transforms(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray,
+                     in_place: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """World positions and rotations from local ones (F x J x 3 x 3, F x J x 3).
+
+    Joints are composed in file order (parents come first), each one batched over frames;
+    the inputs are overwritten only `in_place`.
+    """
+    if not in_place:
+        rotations, translations = rotations.copy(), translations.copy()
+    positions = translations
+    for j, parent in enumerate(skeleton.parents):
+        if parent >= 0:
+            positions[:, j] = positions[:, parent] + np.einsum(
+                "fab,fb->fa", rotations[:, parent], positions[:, j])
+            rotations[:, j] = rotations[:, parent] @ rotations[:, j]
     return positions, rotations
 
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from .rotations import euler_from_matrix
 from .skeleton import Skeleton
 
 
@@ -54,8 +54,9 @@ class Motion:
         return Motion(self.skeleton, self.values.copy(), self.frame_time, self.source,
                       list(self.warnings))
 
-    def set_rotations(self, joint: int, frames: np.ndarray, rotations: Rotation) -> None:
-        """Write rotations for some frames into the joint's own Euler channels.
+    def set_rotations(self, joint: int, frames: np.ndarray, rotations) -> None:
+        """Write rotations (n x 3 x 3 matrices, or anything with `as_matrix()` such as a
+        scipy Rotation) for some frames into the joint's own Euler channels.
 
         Each frame gets the Euler triple, among all equivalent ones, nearest to the previous
         frame's values, so angles stay continuous (no 360-degree flips).
@@ -66,19 +67,39 @@ class Motion:
             raise ValueError(f"joint {self.skeleton.names[joint]} has {len(order)} rotation "
                              "channels; only full 3-axis rotations can be set")
         frames = np.asarray(frames, dtype=int)
-        raw = rotations.as_euler(order, degrees=True)
+        matrices = rotations.as_matrix() if hasattr(rotations, "as_matrix") else rotations
+        raw = np.degrees(euler_from_matrix(matrices, order))
         proper = order[0] == order[2]
         # Vectorised first pass: nearest to each frame's previous frame as it stood before;
         # then, in order, redo only frames that still jump from the new previous frame.
         prev = np.where(frames[:, None] > 0, self.values[np.maximum(frames - 1, 0)][:, cols],
                         self.values[frames][:, cols])
         out = nearest_equivalent_euler(raw, prev, proper)
-        index = {int(f): k for k, f in enumerate(frames)}
-        for k, f in enumerate(frames):
-            before = index.get(int(f) - 1)
-            ref = out[before] if before is not None else prev[k]
-            if np.max(np.abs(out[k] - ref)) > CONTINUITY_CHECK_DEG:
-                out[k] = nearest_equivalent_euler(raw[k][None], ref[None], proper)[0]
+        position = np.full(int(frames.max(initial=-1)) + 2, -1)
+        position[frames] = np.arange(len(frames))
+        before = position[np.maximum(frames - 1, 0)]
+        before[frames == 0] = -1
+        # Only a frame whose previous frame is also written can jump against its new value.
+        suspects = np.flatnonzero(before >= 0)
+        jumps = suspects[np.max(np.abs(out[suspects] - out[before[suspects]]), axis=1)
+                         > CONTINUITY_CHECK_DEG] if len(suspects) else suspects
+        if len(jumps):
+            after = np.full(len(frames), -1)       # position of each frame's next frame
+            has_prev = np.flatnonzero(before >= 0)
+            after[before[has_prev]] = has_prev
+            check = sorted(int(k) for k in jumps)  # frames to re-check, in order
+            seen = set(check)
+            while check:
+                k = check.pop(0)
+                ref = out[before[k]] if before[k] >= 0 else prev[k]
+                if np.max(np.abs(out[k] - ref)) > CONTINUITY_CHECK_DEG:
+                    new = nearest_equivalent_euler(raw[k][None], ref[None], proper)[0]
+                    if not np.array_equal(new, out[k]) and after[k] >= 0 \
+                            and after[k] not in seen:   # the next frame's reference moved
+                        seen.add(int(after[k]))
+                        check.append(int(after[k]))
+                        check.sort()
+                    out[k] = new
         self.values[np.ix_(frames, cols)] = out
 
 

@@ -6,8 +6,6 @@ it move up or down by the change in length and keep theirs too."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.spatial.transform import Rotation, Slerp
 
 from .kinematics import local_rotations
 from .motion import Motion, SourceText
@@ -20,6 +18,9 @@ def resample_range(motion: Motion, first: int, last: int, times: np.ndarray) -> 
     A new frame at a whole old frame is that frame's values exactly; a channel group that is
     the same on both frames around a new frame keeps that value exactly.
     """
+    from scipy.interpolate import CubicSpline  # only time stretches load scipy
+    from scipy.spatial.transform import Rotation, Slerp
+
     times = np.asarray(times, dtype=float)
     if len(times) == 0 or times[0] < first or times[-1] > last or np.any(np.diff(times) < 0):
         raise ValueError("resample times must increase within the range")

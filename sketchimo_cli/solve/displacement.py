@@ -9,7 +9,6 @@ vanish at both end frames and beyond: those frames stay untouched and there is n
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import BSpline
 
 LEVEL1_SPACING_S = 16 / 60  # knot spacing of level 1 on long ranges (level 3: 4 frames at 60 fps)
 RIDGE = 1e-8  # keeps under-determined fits (few constrained frames) well posed
@@ -34,18 +33,27 @@ def level_intervals(level: int, first: int, last: int, fps: float = 60.0) -> int
 
 
 def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> np.ndarray:
-    """Values of the interior cubic B-splines at frames (len(frames) x intervals-3)."""
+    """Values of the interior cubic B-splines at frames (len(frames) x intervals-3).
+
+    The knots are uniform with three padding knots each side, so [first, last] is the base
+    interval and the six basis functions that reach past an end are dropped. On a uniform
+    knot interval the four non-zero cubic B-splines are fixed polynomials of the fraction
+    (what scipy's BSpline.design_matrix computes by de Boor's recursion).
+    """
     step = (last - first) / intervals
-    # Three padding knots each side make [first, last] the base interval; the six basis
-    # functions that reach past an end are then dropped.
-    knots = first + step * np.arange(-3, intervals + 4)
     t = np.asarray(frames, dtype=float)
-    inside = (t > first) & (t < last)
-    out = np.zeros((len(t), intervals - 3))
-    if inside.any():
-        full = BSpline.design_matrix(t[inside], knots, 3).toarray()
-        out[inside] = full[:, 3:-3]
-    return out
+    out = np.zeros((len(t), intervals + 3))    # every basis function; the six outer dropped
+    rows = np.flatnonzero((t > first) & (t < last))
+    if len(rows):
+        u = (t[rows] - first) / step
+        span = np.minimum(np.floor(u), intervals - 1).astype(int)
+        f = u - span
+        g = 1.0 - f
+        values = (g * g * g / 6.0, ((3.0 * f - 6.0) * f * f + 4.0) / 6.0,
+                  (((-3.0 * f + 3.0) * f + 3.0) * f + 1.0) / 6.0, f * f * f / 6.0)
+        for k, value in enumerate(values):
+            out[rows, span + k] = value
+    return out[:, 3:-3]
 
 
 def fit_displacement(frames: np.ndarray, values: np.ndarray, first: int, last: int,

@@ -7,10 +7,14 @@ import time
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..brushes import brush
-from ..motion.kinematics import forward_kinematics, local_rotations, local_translations
+from ..motion.kinematics import (
+    forward_kinematics,
+    local_rotations,
+    local_translations,
+    world_transforms,
+)
 from ..motion.motion import Motion
 from ..motion.profiles import (
     bone_direction,
@@ -18,6 +22,7 @@ from ..motion.profiles import (
     limit_excess_deg,
     widened_limits,
 )
+from ..motion.rotations import matrix_from_rotvec, rotvec_from_matrix
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
@@ -37,6 +42,10 @@ CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while cont
 SWING_HOLD = 0.1         # weight factor holding a held effector between its contacts
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
 NO_LIMIT = 1e3           # radians: an axis without limits
+
+
+def _descends(skeleton, joint: int, ancestor: int) -> bool:
+    return joint == ancestor or ancestor in skeleton.ancestors(joint)
 
 
 def _contact_limbs(skeleton, effectors: list[int], moving: set[int]) -> list[int]:
@@ -142,9 +151,12 @@ class EditProblem:
                        sk.height()]
         self.held = held
         self.solve_frames = self._solve_frames()
-        input_rot = local_rotations(sk, motion.values)
-        self.input_rotvecs = {j: Rotation.from_matrix(input_rot[:, j]).as_rotvec()
-                              for j in self.moving if profile.dof(j).limits_deg}
+        limited_joints = [j for j in self.moving if profile.dof(j).limits_deg]
+        input_rot = local_rotations(sk, motion.values[first:last + 1], limited_joints)
+        # over the edit's range (nothing outside it changes): row = frame - input_rotvec_first
+        self.input_rotvecs = {j: rotvec_from_matrix(input_rot[:, k])
+                              for k, j in enumerate(limited_joints)}
+        self.input_rotvec_first = first
         self.brush = brush(plan.edit.brush.kind)
         self.goals = self.brush.goals(plan, motion.fps)
         self._prepare_original(*fk)
@@ -189,9 +201,9 @@ class EditProblem:
         sk, lay = self.skeleton, self.layout
         pl = ik.ParamLayout(lay)
         frames = self.solve_frames
-        pos, rot = forward_kinematics(sk, values[frames])
         lrot = local_rotations(sk, values[frames])
         ltr = local_translations(sk, values[frames])
+        pos, rot = world_transforms(sk, lrot, ltr)
         space, cam = self.plan.space, self.plan.camera
         out = np.zeros((len(frames), pl.size))
         out[:, pl.slice("scales")] = self.scales
@@ -217,26 +229,38 @@ class EditProblem:
         out[:, pl.slice("cam_R")] = cam.world_from_camera[:3, :3].reshape(9)
         out[:, pl.slice("cam_p")] = cam.position
         out[:, pl.slice("intrinsics")] = [cam.fx, cam.fy, cam.cx, cam.cy, float(cam.orthographic)]
-        for row, t in enumerate(frames):
-            offsets, px, depth = self.vertex_targets(int(t))
-            out[row, pl.slice("vertex_offset")] = offsets.reshape(-1)
-            out[row, pl.slice("vertex_px")] = np.asarray(px).reshape(-1)
-            out[row, pl.slice("vertex_depth")] = depth
+        offsets, px, depth = self._vertex_rows()
+        out[:, pl.slice("vertex_offset")] = offsets
+        out[:, pl.slice("vertex_px")] = px
+        out[:, pl.slice("vertex_depth")] = depth
         out[:, pl.slice("vertex_weight")] = 1.0
         self._contact_params(out, pl, frames, pos)
         self._limit_params(out, pl, lrot)
         return out
 
-    def within_limits(self, joint: int, frames: np.ndarray, rotations: Rotation) -> Rotation:
-        """Rotations clipped into the joint's limits (as a rotation vector in its local
-        frame, per axis), the limits widened to wherever the edit's input already was: the
-        solver's penalty keeps the solution inside, this makes sure of it, between solve
-        frames too."""
+    def _vertex_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per solve frame, the flattened vertex targets (offsets, px, depth): fixed for the
+        edit (goals and the input's points), so gathered once and reused by every level."""
+        if getattr(self, "_vertex_cache", None) is None:
+            rows = [self.vertex_targets(int(t)) for t in self.solve_frames]
+            self._vertex_cache = tuple(
+                np.array([np.asarray(r[i], dtype=float).reshape(-1) for r in rows])
+                for i in range(3))
+        return self._vertex_cache
+
+    def within_limits(self, joint: int, frames: np.ndarray,
+                      rotations: np.ndarray) -> np.ndarray:
+        """Rotation matrices (n x 3 x 3) clipped into the joint's limits (as a rotation vector
+        in its local frame, per axis), the limits widened to wherever the edit's input
+        already was: the solver's penalty keeps the solution inside, this makes sure of it,
+        between solve frames too."""
         dof = self.profile.dof(joint)
         if not dof.limits_deg:
             return rotations
-        lo, hi = widened_limits(dof, self.input_rotvecs[joint][frames])
-        return Rotation.from_rotvec(np.clip(rotations.as_rotvec(), lo, hi))
+        base = self.input_rotvecs[joint][np.asarray(frames)
+                                         - getattr(self, "input_rotvec_first", 0)]
+        lo, hi = widened_limits(dof, base)
+        return matrix_from_rotvec(np.clip(rotvec_from_matrix(rotations), lo, hi))
 
     def _frame_axes(self, lrot: np.ndarray) -> list[np.ndarray]:
         """Per moving joint, its allowed local axes at each solve frame (n x k x 3): a hinge's
@@ -291,7 +315,7 @@ class EditProblem:
         hi = np.full((frames, n, 3), NO_LIMIT)
         for i, mpos in enumerate(self.limited):
             j = self.moving[mpos]
-            phi = Rotation.from_matrix(lrot[:, j]).as_rotvec()
+            phi = rotvec_from_matrix(lrot[:, j])
             base[:, i] = phi
             jinv[:, i] = _inverse_right_jacobians(phi).reshape(-1, 9)
             # Never demand more than the input already satisfies.
@@ -300,6 +324,22 @@ class EditProblem:
         out[:, pl.slice("limit_jinv")] = jinv.reshape(frames, -1)
         out[:, pl.slice("limit_lo")] = lo.reshape(frames, -1)
         out[:, pl.slice("limit_hi")] = hi.reshape(frames, -1)
+
+    def axis_coordinates(self, disp: np.ndarray) -> np.ndarray:
+        """The z (n x num_vars) whose displacement_vectors come nearest to `disp` (rows at
+        the solve frames), on the axes set by the last `parameters`."""
+        z = np.zeros((disp.shape[0], self.layout.num_vars))
+        col = 0
+        for m, axes in enumerate(self.frame_axes):
+            k = axes.shape[1]
+            if k:
+                inverse = np.linalg.pinv(np.transpose(axes, (0, 2, 1)))   # n x k x 3
+                z[:, col:col + k] = np.einsum("nka,na->nk", inverse, disp[:, 3 * m:3 * m + 3])
+            col += k
+        for axis in self.root_axes:
+            z[:, col] = disp[:, len(self.moving) * 3 + axis]
+            col += 1
+        return z
 
     def displacement_vectors(self, z: np.ndarray) -> np.ndarray:
         """Rotation vectors (n x moving x 3) and root translation (n x 3), flattened per row,
@@ -322,12 +362,12 @@ def apply_displacement(motion: Motion, problem: EditProblem, disp: np.ndarray,
                        frames: np.ndarray) -> None:
     """Compose displacements (rows over `frames`) onto the motion's channels in place."""
     sk = motion.skeleton
-    lrot = local_rotations(sk, motion.values[frames])
+    lrot = local_rotations(sk, motion.values[frames], problem.moving)
     for m, j in enumerate(problem.moving):
         vec = disp[:, 3 * m:3 * m + 3]
         if not np.any(vec):
             continue
-        new = Rotation.from_matrix(lrot[:, j]) * Rotation.from_rotvec(vec)
+        new = lrot[:, m] @ matrix_from_rotvec(vec)
         motion.set_rotations(j, frames, problem.within_limits(j, frames, new))
     if problem.root_axes:
         root = problem.plan.translation_joint
@@ -356,26 +396,31 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         interior = np.array([plan.edit.frame])
         warnings.append(f"{plan.edit.path}: range [{first}, {last}] is too short for a smooth "
                         "displacement map; the frame is edited directly")
-    statuses, level_ok, iterations, success = [], [], 0, True
+    statuses, level_ok, paths, iterations, success = [], [], [], 0, True
     # A line brush follows a hand-drawn stroke: its level sets the detail and the fit damps
     # the stroke's jaggies. Timing and smoothing brushes have clean goals that may need
     # frame-level displacement (cancelling noise, a speed change): finest level, no damping.
     line = problem.brush.damped_fit
     levels = problem.brush.level(plan.edit.brush)
     level = 0
+    z0, left = None, None
     while True:
         level += 1
         params = problem.parameters(edited.values)
         start = time.perf_counter()
         if problem.layout.num_vars:
-            ik.batch_solver(problem.layout, params.shape[0])  # built once, then cached
-            ik.batch_solver(problem.layout, params.shape[0], "exact")
+            ik.batch_kernels(problem.layout, params.shape[0])  # built once, then cached
+            timings["kernel"] = "compiled" if ik.residual_kernel(problem.layout)[1] \
+                else "interpreted (compiling in the background)"
         timings["compile_s"] += time.perf_counter() - start
         start = time.perf_counter()
-        result = ik.solve_frames(problem.layout, params)
+        if left is not None:  # warm start: what the last level's fit left undone
+            z0 = problem.axis_coordinates(left)
+        result = ik.solve_frames(problem.layout, params, z0)
         timings["ik_s"] += time.perf_counter() - start
         statuses.append(result.status)
         level_ok.append(result.success)
+        paths.append(result.path)
         iterations += result.iterations
         success &= result.success
         start = time.perf_counter()
@@ -389,6 +434,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
                                 smooth=line)
         dense = evaluate_displacement(coef, interior, first, last, intervals)
         apply_displacement(edited, problem, dense, interior)
+        left = disp - dense[np.searchsorted(interior, problem.solve_frames)]
         timings["fit_s"] += time.perf_counter() - start
         if level >= levels and not _refine_for_contacts(problem, edited, positions, level):
             break
@@ -401,7 +447,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
                                                  plan, profile, contacts, settings)
         iterations += pin_iterations
         timings["ik_s"] += time.perf_counter() - start
-    report = edit_report(motion, edited, plan, problem, positions)
+    fk_after = _fk_after_edit(motion, edited, (positions, rotations))
+    report = edit_report(motion, edited, plan, problem, positions, fk_after)
     if pins:
         report["pins"] = pin_report(pins, edited, (positions, rotations), plan.camera,
                                     plan.edit.frame)
@@ -411,8 +458,23 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     report["solver"] = {"status": (failed[0] if failed else statuses[-1]) if statuses
                         else "nothing to solve",
                         "success": bool(success), "iterations": iterations,
-                        "levels": len(statuses)}
-    return EditResult(edited, report, warnings, EditTimings(**timings))
+                        "levels": len(statuses), "paths": paths}
+    return EditResult(edited, report, warnings, EditTimings(**timings), fk_after)
+
+
+def _fk_after_edit(before: Motion, edited: Motion, fk_before: tuple[np.ndarray, np.ndarray]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """World FK of the edited clip: the input's on the frames the edit left alone (all but
+    its range), recomputed on the frames it changed."""
+    if edited.values.shape != before.values.shape:
+        return forward_kinematics(edited.skeleton, edited.values)
+    positions, rotations = fk_before[0].copy(), fk_before[1].copy()
+    changed = np.flatnonzero(np.any(edited.values != before.values, axis=1))
+    if len(changed):
+        span = slice(int(changed[0]), int(changed[-1]) + 1)
+        positions[span], rotations[span] = forward_kinematics(edited.skeleton,
+                                                              edited.values[span])
+    return positions, rotations
 
 
 def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarray,
@@ -443,10 +505,13 @@ def _residuals(plan: EditPlan, candidate, goals) -> np.ndarray:
 
 
 def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProblem,
-                positions_before: np.ndarray) -> dict:
-    """The per-edit figures: residuals, depth change, displacement, contacts, limits."""
+                positions_before: np.ndarray,
+                fk_after: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
+    """The per-edit figures: residuals, depth change, displacement, contacts, limits
+    (`fk_after`: the edited clip's world FK, when the caller has it)."""
     sk = before.skeleton
-    pos_after, rot_after = forward_kinematics(sk, after.values)
+    pos_after, rot_after = fk_after if fk_after is not None else \
+        forward_kinematics(sk, after.values)
     frames = np.arange(plan.frame_range[0], plan.frame_range[1] + 1)
     target = plan.target
     placed = place_candidate(target.kind, target.joints, plan.space, pos_after, rot_after,
@@ -498,12 +563,12 @@ def limit_report(problem: EditProblem, before: Motion, after: Motion) -> dict:
     sk = before.skeleton
     count, worst = 0, 0.0
     span = slice(problem.first, problem.last + 1)  # nothing outside the range changes
-    rot_b = local_rotations(sk, before.values[span])
-    rot_a = local_rotations(sk, after.values[span])
-    for mpos in problem.limited:
-        j = problem.moving[mpos]
-        phi_b = np.degrees(Rotation.from_matrix(rot_b[:, j]).as_rotvec())
-        phi_a = np.degrees(Rotation.from_matrix(rot_a[:, j]).as_rotvec())
+    joints = [problem.moving[mpos] for mpos in problem.limited]
+    rot_b = local_rotations(sk, before.values[span], joints)
+    rot_a = local_rotations(sk, after.values[span], joints)
+    for k, j in enumerate(joints):
+        phi_b = np.degrees(rotvec_from_matrix(rot_b[:, k]))
+        phi_a = np.degrees(rotvec_from_matrix(rot_a[:, k]))
         dof = problem.profile.dof(j)
         for axis in dof.limits_deg:
             grew = limit_excess_deg(dof, phi_a)[:, axis] - limit_excess_deg(dof, phi_b)[:, axis]

@@ -17,6 +17,7 @@ The symbolic kernel is built once per layout (region, target kind, space) and ca
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -25,14 +26,15 @@ import numpy as np
 
 from .. import signals
 from ..numerics import solver_output_dropped
-from .jit import compile_function
+from . import newton
+from .jit import compile_function, compile_later, load_cached
 
 PIXEL_UNIT = 100.0          # px
 CONTACT_UNIT_OF_HEIGHT = 1e-3
 LIMIT_UNIT = np.radians(0.1)
 SMOOTH_MAX_EPS = np.radians(0.5)
-GAUSS_NEWTON_MAX_ITER = 30
 NEAR_OF_HEIGHT = 1e-3       # projections divide by at least this depth (of skeleton height)
+GAUSS_NEWTON_MAX_ITER = 30  # IPOPT fallback: Gauss-Newton iterations before the exact Hessian
 TAYLOR_BELOW = 1e-8         # theta^2 under which the exp map uses its Taylor series
 
 IPOPT_OPTIONS = {
@@ -246,46 +248,94 @@ def build_residuals(layout: Layout):
     return z, p, ca.vertcat(*res) if res else ca.SX.zeros(1)
 
 
+def layout_key(layout: Layout) -> str:
+    """The kernel cache key of a layout: its structure alone (no code generated to hash)."""
+    return repr(layout)
+
+
 @lru_cache(maxsize=64)
-def frame_kernels(layout: Layout) -> tuple[ca.Function, ...]:
-    """Per-frame SX kernels built once per layout: objective, gradient and Hessian in z,
-    compiled when a C compiler is available."""
+def residual_function(layout: Layout) -> ca.Function:
+    """The fused per-frame kernel, interpreted: (z, p) -> (residuals, dense Jacobian)."""
     z, p, res = build_residuals(layout)
-    f = ca.sumsqr(res)
-    grad, hess = ca.gradient(f, z), ca.hessian(f, z)[0]
-    jac = ca.jacobian(res, z)
-    kernels = (ca.Function("sketch_f", [z, p], [f]),
-               ca.Function("sketch_grad", [z, p], [grad]),
-               ca.Function("sketch_hess", [z, p], [hess]),
-               ca.Function("sketch_gn", [z, p], [2 * jac.T @ jac]))
-    return (compile_function(kernels[0], with_reverse=True)[0],) + tuple(
-        compile_function(k)[0] for k in kernels[1:])
+    return ca.Function("sketch_rj", [z, p], [ca.densify(res), ca.densify(ca.jacobian(res, z))])
 
 
-@lru_cache(maxsize=128)
+def _compiled(name: str, layout: Layout, build) -> tuple[ca.Function, bool]:
+    """Kernel `name` of a layout compiled (from the disk cache, or now) when a compiler is
+    there, and whether it is. With SKETCHIMO_BACKGROUND_JIT=1 (the default) a kernel not
+    in the cache is compiled in a background process instead, and this process runs it
+    interpreted (same results, bit for bit): the first edit on a new layout does not wait.
+    """
+    key = layout_key(layout)
+    cached = load_cached(name, key)
+    if cached is not None:
+        return cached, True
+    fn = build(layout)
+    if os.environ.get("SKETCHIMO_BACKGROUND_JIT", "1") == "1":
+        compile_later(fn, key)
+        return fn, False
+    compiled, _ = compile_function(fn, key)
+    return compiled, compiled is not fn
+
+
+@lru_cache(maxsize=64)
+def residual_kernel(layout: Layout) -> tuple[ca.Function, bool]:
+    """The fused residual kernel of a layout and whether it is compiled."""
+    return _compiled("sketch_rj", layout, residual_function)
+
+
+@lru_cache(maxsize=64)
+def hessian_kernel(layout: Layout) -> tuple[ca.Function, bool]:
+    """The exact Hessian kernel of a layout and whether it is compiled."""
+    return _compiled("sketch_hess", layout, hessian_function)
+
+
+@lru_cache(maxsize=64)
+def hessian_function(layout: Layout) -> ca.Function:
+    """The exact per-frame Hessian of the objective in z, interpreted (evaluated only on
+    frames where Gauss-Newton crawls, and by the IPOPT fallback)."""
+    z, p, res = build_residuals(layout)
+    return ca.Function("sketch_hess", [z, p], [ca.densify(ca.hessian(ca.sumsqr(res), z)[0])])
+
+
+@lru_cache(maxsize=32)
+def batch_kernels(layout: Layout, frames: int) -> tuple[newton.Residuals, newton.BatchKernel]:
+    """The residual and Hessian kernels mapped over `frames` frames, zero-copy buffers."""
+    return (newton.Residuals(residual_kernel(layout)[0], frames),
+            newton.BatchKernel(hessian_kernel(layout)[0], frames))
+
+
+@lru_cache(maxsize=32)
 def batch_solver(layout: Layout, frames: int, hessian: str = "gauss-newton") -> ca.Function:
-    """One IPOPT NLP over `frames` independent frames.
+    """One IPOPT NLP over `frames` independent frames (the fallback for frames the batched
+    Newton leaves unconverged).
 
     The per-frame kernels are mapped over the frames and handed to IPOPT as its objective,
-    gradient and (block-diagonal) Hessian, so casadi never differentiates the batched graph.
-    `hessian` is "gauss-newton" (2 J^T J of the residuals: positive semi-definite, so IPOPT
-    takes full Newton steps; capped in iterations) or "exact".
+    gradient and block-diagonal Hessian, so casadi never differentiates the batched graph.
+    `hessian` is "gauss-newton" (2 J^T J: positive semi-definite, so IPOPT takes full
+    Newton steps; capped in iterations) or "exact".
     """
-    f, g, h_exact, h_gn = frame_kernels(layout)
-    h = h_gn if hessian == "gauss-newton" else h_exact
-    nz, npar = layout.num_vars, f.size1_in(1)
+    rj = residual_function(layout)   # interpreted: IPOPT differentiates the objective
+    nz, npar = layout.num_vars, rj.size1_in(1)
+    zf, pf = ca.MX.sym("z", nz), ca.MX.sym("p", npar)
+    res, jac = rj(zf, pf)
+    if hessian == "gauss-newton":
+        block = 2 * jac.T @ jac
+    else:
+        block = hessian_function(layout)(zf, pf)
+    per_frame = ca.Function("sketch_fgh", [zf, pf], [ca.sumsqr(res), 2 * jac.T @ res, block])
     x = ca.MX.sym("x", nz * frames)
     p = ca.MX.sym("p", npar * frames)
-    zs, ps = ca.reshape(x, nz, frames), ca.reshape(p, npar, frames)
-    cost = ca.sum2(f.map(frames)(zs, ps))
-    grad = ca.reshape(g.map(frames)(zs, ps), -1, 1)
-    blocks = ca.horzsplit(h.map(frames)(zs, ps), nz)
+    costs, grads, blocks = per_frame.map(frames)(ca.reshape(x, nz, frames),
+                                                 ca.reshape(p, npar, frames))
+    cost = ca.sum2(costs)
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", 0)
-    hess = lam_f * ca.triu(ca.diagcat(*blocks))
-    grad_f = ca.Function("grad_f", [x, p], [cost, grad], ["x", "p"], ["f", "grad"])
-    hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g], [hess],
+    hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g],
+                           [lam_f * ca.triu(ca.diagcat(*ca.horzsplit(blocks, nz)))],
                            ["x", "p", "lam_f", "lam_g"], ["hess"])
+    grad_f = ca.Function("grad_f", [x, p], [cost, ca.reshape(grads, -1, 1)], ["x", "p"],
+                         ["f", "grad"])
     options = dict(IPOPT_OPTIONS, grad_f=grad_f, hess_lag=hess_lag, show_eval_warnings=False)
     if hessian == "gauss-newton":
         options["ipopt.max_iter"] = GAUSS_NEWTON_MAX_ITER
@@ -298,25 +348,56 @@ class SolveResult:
     success: bool
     status: str
     iterations: int
+    path: str = "newton"   # which solver solved the level: newton, newton+ipopt, ipopt, none
+    unconverged: int = 0   # frames Newton left to IPOPT
 
 
-def solve_frames(layout: Layout, params: np.ndarray) -> SolveResult:
-    """Solve every frame's IK at once; params is frames x param_size; starts from z = 0."""
+def solve_frames(layout: Layout, params: np.ndarray, z0: np.ndarray | None = None
+                 ) -> SolveResult:
+    """Solve every frame's IK at once; params is frames x param_size; starts from z0 (0).
+
+    The batched per-frame Newton (newton.py) solves the frames; IPOPT takes over where it
+    leaves any frame unconverged. The status follows IPOPT's words.
+    """
     frames = params.shape[0]
     nz = layout.num_vars
     if nz == 0 or frames == 0:
-        return SolveResult(np.zeros((frames, nz)), True, "nothing to solve", 0)
-    x0 = np.zeros(nz * frames)
-    iterations = 0
-    for hessian in ("gauss-newton", "exact"):  # exact Hessian only when Gauss-Newton stalls
+        return SolveResult(np.zeros((frames, nz)), True, "nothing to solve", 0, "none")
+    start = np.zeros((frames, nz)) if z0 is None else np.asarray(z0, dtype=float)
+    residuals, hessians = batch_kernels(layout, frames)
+    fast = newton.least_squares(residuals, params, start, hessians)
+    if fast.converged.all():
+        return SolveResult(fast.z, True, "Solve_Succeeded", fast.iterations)
+    # Newton left frames unconverged: IPOPT finishes them from where Newton stopped; if
+    # that fails too (a pathological problem: a stroke far out of reach), IPOPT solves the
+    # level over all frames from z = 0, as it always did.
+    rows = np.flatnonzero(~fast.converged)
+    z, iterations = fast.z.copy(), fast.iterations
+    for subset, x0, path in ((rows, fast.z[rows], "newton+ipopt"),
+                             (np.arange(frames), np.zeros((frames, nz)), "ipopt")):
+        x, success, status, count = _ipopt(layout, params[subset], x0)
+        iterations += count
+        if success or path == "ipopt":
+            z[subset] = x
+            return SolveResult(z, success, status, iterations, path, len(rows))
+    raise AssertionError("unreachable")
+
+
+def _ipopt(layout: Layout, params: np.ndarray, x0: np.ndarray
+           ) -> tuple[np.ndarray, bool, str, int]:
+    """IPOPT over the frames of `params` from x0: Gauss-Newton, then the exact Hessian when
+    that stalls. Returns z, success, IPOPT's status and its iterations."""
+    frames, nz = x0.shape
+    x, iterations = x0.reshape(-1), 0
+    for hessian in ("gauss-newton", "exact"):
         solver = batch_solver(layout, frames, hessian)
         with solver_output_dropped():
-            out = solver(x0=x0, p=params.reshape(-1))
+            out = solver(x0=x, p=params.reshape(-1))
         signals.raise_pending()  # casadi stops IPOPT on SIGINT/SIGTERM but swallows it
         stats = solver.stats()
         iterations += int(stats.get("iter_count", 0))
-        x0 = np.array(out["x"]).ravel()
+        x = np.array(out["x"]).ravel()
         if stats.get("success", False):
             break
-    return SolveResult(x0.reshape(frames, nz), bool(stats.get("success", False)),
-                       str(stats.get("return_status")), iterations)
+    return (x.reshape(frames, nz), bool(stats.get("success", False)),
+            str(stats.get("return_status")), iterations)

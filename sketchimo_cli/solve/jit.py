@@ -1,9 +1,14 @@
 """Compile small casadi kernels to C (-O1) once and cache the shared object on disk.
 
 Compiled kernels run 3-4x faster than casadi's virtual machine; a cached `.so` reloads in
-about a millisecond. The cache key is the sha256 of the generated C source, so a changed
-kernel never reuses a stale object. Without a C compiler (or with SKETCHIMO_JIT=0) the
-kernels run interpreted, with the same results up to floating-point rounding.
+about a millisecond. The cache key is given by the caller (the problem layout, the kernel's
+name and KERNEL_VERSION, with casadi's version and the compiler flags), so a cache hit needs
+no code generation at all; bump KERNEL_VERSION whenever the generated code changes. Without
+a C compiler (or with SKETCHIMO_JIT=0) the kernels run interpreted, with the same results.
+
+A kernel not yet in the cache can be compiled in a background process (`compile_later`)
+while the caller goes on with the interpreted kernel: the first edit on a new layout does
+not wait for the C compiler, and later edits load the `.so`.
 """
 
 from __future__ import annotations
@@ -12,12 +17,16 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
 import casadi as ca
 
 from .. import signals
+
+KERNEL_VERSION = 2     # bump when the generated kernels change (the cache is shared)
+CFLAGS = ("-O1", "-fPIC", "-shared")
 
 
 def cache_dir() -> Path:
@@ -32,42 +41,122 @@ def _compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
 
 
-def compile_function(fn: ca.Function, with_reverse: bool = False) -> tuple[ca.Function, bool]:
-    """The compiled equivalent of `fn` and whether a compiler ran now (False when cached or
-    when no compiler is available). `with_reverse` also compiles its reverse-mode derivative,
-    so casadi can differentiate the compiled function."""
+def cached_path(name: str, key: str) -> Path:
+    """Where the shared object of kernel `name` under `key` lives in the cache."""
+    digest = hashlib.sha256(f"{KERNEL_VERSION}|{ca.__version__}|{' '.join(CFLAGS)}|{name}|"
+                            f"{key}".encode()).hexdigest()[:24]
+    return cache_dir() / f"{name}_{digest}.so"
+
+
+def load_cached(name: str, key: str) -> ca.Function | None:
+    """The cached compiled kernel, or None when it is not built yet (or JIT is off)."""
+    if _compiler() is None:
+        return None
+    target = cached_path(name, key)
+    if not target.exists():
+        return None
+    try:
+        return ca.external(name, str(target))
+    except RuntimeError:     # unreadable or foreign object: rebuild it
+        return None
+
+
+def compile_function(fn: ca.Function, key: str) -> tuple[ca.Function, bool]:
+    """The compiled equivalent of `fn` (cached under `key`) and whether a compiler ran now
+    (False when cached or when no compiler is available)."""
+    cached = load_cached(fn.name(), key)
+    if cached is not None:
+        return cached, False
     cc = _compiler()
     if cc is None:
         return fn, False
-    with tempfile.TemporaryDirectory() as tmp:
-        name = fn.name()
-        source = Path(tmp) / f"{name}.c"
+    target = cached_path(fn.name(), key)
+    if not _build(fn, cc, target):
+        return fn, False
+    return ca.external(fn.name(), str(target)), True
+
+
+def _build(fn: ca.Function, cc: str, target: Path, make_dirs: bool = True) -> bool:
+    """Generate C for fn, compile it and move the object into place atomically (into a
+    cache folder that still exists unless `make_dirs`)."""
+    name = fn.name()
+    with tempfile.TemporaryDirectory(prefix="sketchimo-jit-") as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         gen.add(fn)
-        if with_reverse:
-            gen.add(fn.reverse(1))
         gen.generate(tmp + os.sep)
-        code = source.read_bytes()
-        digest = hashlib.sha256(code + b"-O1").hexdigest()[:24]
-        target = cache_dir() / f"{name}_{digest}.so"
-        built = False
-        if not target.exists():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            partial = Path(tmp) / "out.so"
-            run = subprocess.run([cc, "-O1", "-fPIC", "-shared", str(source), "-o",
-                                  str(partial), "-lm"], capture_output=True)
-            if run.returncode != 0:
-                return fn, False
-            with signals.deferred():  # a signal here would leave the staged copy behind
-                staged = None
-                try:
-                    fd, staged = tempfile.mkstemp(dir=target.parent, suffix=".so.tmp")
-                    os.close(fd)
-                    shutil.copyfile(partial, staged)
-                    os.replace(staged, target)  # atomic: workers never load a partial file
-                except OSError:  # the cache cannot take it (full disk): run uncompiled
-                    if staged:
-                        Path(staged).unlink(missing_ok=True)
-                    return fn, False
-            built = True
-    return ca.external(name, str(target)), built
+        partial = Path(tmp) / "out.so"
+        run = subprocess.run([cc, *CFLAGS, str(Path(tmp) / f"{name}.c"), "-o", str(partial),
+                              "-lm"], capture_output=True)
+        if run.returncode != 0:
+            return False
+        with signals.deferred():  # a signal here would leave the staged copy behind
+            staged = None
+            try:
+                if make_dirs:
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                fd, staged = tempfile.mkstemp(dir=target.parent, suffix=".so.tmp")
+                os.close(fd)
+                shutil.copyfile(partial, staged)
+                os.replace(staged, target)  # atomic: parallel workers never load a partial
+            except OSError:  # the cache cannot take it (full disk): run uncompiled
+                if staged:
+                    Path(staged).unlink(missing_ok=True)
+                return False
+    return True
+
+
+def compile_later(fn: ca.Function, key: str) -> bool:
+    """Start compiling `fn` into the cache in a detached background process (at most one
+    per kernel at a time); True when one was started. The caller keeps using `fn`."""
+    cc = _compiler()
+    if cc is None:
+        return False
+    target = cached_path(fn.name(), key)
+    lock = target.with_suffix(".building")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        if _stale(lock):
+            lock.unlink(missing_ok=True)
+            return compile_later(fn, key)
+        return False
+    except OSError:
+        return False
+    os.close(fd)
+    try:
+        serialized = fn.serialize()
+        proc = subprocess.Popen([sys.executable, "-m", "sketchimo_cli.solve.jit", str(target),
+                                 str(lock)], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, start_new_session=True)
+        proc.stdin.write(serialized.encode())
+        proc.stdin.close()
+    except (OSError, RuntimeError):
+        lock.unlink(missing_ok=True)
+        return False
+    return True
+
+
+def _stale(lock: Path, seconds: float = 600.0) -> bool:
+    """A build lock older than this belongs to a compiler that died."""
+    import time
+
+    try:
+        return time.time() - lock.stat().st_mtime > seconds
+    except OSError:
+        return False
+
+
+def _background_main(target: str, lock: str) -> int:
+    """Entry of the background compiler: a serialized kernel on stdin, built into target."""
+    try:
+        fn = ca.Function.deserialize(sys.stdin.read())
+        cc = _compiler()
+        ok = cc is not None and _build(fn, cc, Path(target), make_dirs=False)
+        return 0 if ok else 1
+    finally:
+        Path(lock).unlink(missing_ok=True)
+
+
+if __name__ == "__main__":
+    sys.exit(_background_main(sys.argv[1], sys.argv[2]))

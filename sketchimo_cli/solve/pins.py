@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..motion.kinematics import forward_kinematics, local_rotations, local_translations
 from ..motion.motion import Motion
@@ -27,6 +26,8 @@ from ..spec.model import PinSpec
 from . import ik
 
 if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
+
     from ..motion.contacts import Contact
     from ..motion.profiles import Profile
     from ..sketch.plan import EditPlan
@@ -140,6 +141,8 @@ class PinProblem:
                        settings.w_root, sk.height()]
         self.input_positions = input_positions
         self.input_rotations = input_rotations
+        from scipy.spatial.transform import Rotation  # only pinned edits load scipy.spatial
+
         input_rot = local_rotations(sk, edited.values)
         self.input_rotvecs = {j: Rotation.from_matrix(input_rot[:, j]).as_rotvec()
                               for j in self.moving if profile.dof(j).limits_deg}
@@ -317,6 +320,8 @@ def pin_report(pins: list[Pin], after: Motion, input_fk: tuple[np.ndarray, np.nd
                            pin.first}}
         met = entry["error"]["of_height"] <= PIN_TOLERANCE_OF_HEIGHT
         if pin.orientation:
+            from scipy.spatial.transform import Rotation
+
             turn = Rotation.from_matrix(input_fk[1][frames, pin.joint]).inv() * \
                 Rotation.from_matrix(rot[:, pin.joint])
             worst = float(np.degrees(turn.magnitude()).max(initial=0.0))

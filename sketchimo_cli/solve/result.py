@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 from ..motion.motion import Motion
 
 
@@ -15,9 +17,10 @@ class EditTimings:
     compile_s: float = 0.0
     ik_s: float = 0.0
     fit_s: float = 0.0
+    kernel: str | None = None   # compiled, or interpreted while compiling in the background
 
     def to_json(self) -> dict:
-        return asdict(self)
+        return {k: v for k, v in asdict(self).items() if v is not None}
 
 
 @dataclass
@@ -30,3 +33,4 @@ class EditResult:
     report: dict
     warnings: list[str] = field(default_factory=list)
     timings: EditTimings = field(default_factory=EditTimings)
+    fk: tuple[np.ndarray, np.ndarray] | None = None   # world FK of the edited motion

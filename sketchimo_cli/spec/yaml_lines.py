@@ -117,8 +117,8 @@ class _LineRecorder:
                         self.stack.discard(id(src))
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader whose bad timestamps (2020-13-45) are marked errors, not bare ValueErrors."""
+class _MarkedTimestamps:
+    """Bad timestamps (2020-13-45) are marked errors, not bare ValueErrors."""
 
     def construct_yaml_timestamp(self, node):
         try:
@@ -128,14 +128,41 @@ class _Loader(yaml.SafeLoader):
                 None, None, f"invalid date '{node.value}' ({exc})", node.start_mark) from None
 
 
+class _Loader(_MarkedTimestamps, yaml.SafeLoader):
+    """SafeLoader with marked timestamp errors."""
+
+
 _Loader.add_constructor("tag:yaml.org,2002:timestamp", _Loader.construct_yaml_timestamp)
 
 
+if hasattr(yaml, "CSafeLoader"):
+    class _FastLoader(_MarkedTimestamps, yaml.CSafeLoader):
+        """libyaml's C parser (about 7x faster on stroke arrays), the same constructors."""
+
+    _FastLoader.add_constructor("tag:yaml.org,2002:timestamp",
+                                _FastLoader.construct_yaml_timestamp)
+else:  # PyYAML built without libyaml
+    _FastLoader = None
+
+
 def read_yaml(text: str, source: str) -> tuple[object, dict[str, int], int]:
-    """YAML text -> (plain data, path -> line, line of the top-level node)."""
+    """YAML text -> (plain data, path -> line, line of the top-level node).
+
+    libyaml's C parser reads it when PyYAML has it (the nodes carry the same lines); any
+    problem is then reported by the pure-Python reader, so messages stay word for word.
+    """
+    if _FastLoader is not None:
+        try:
+            return _read_yaml(text, source, _FastLoader)
+        except (SpecError, yaml.YAMLError, RecursionError, ValueError, TypeError):
+            pass
+    return _read_yaml(text, source, _Loader)
+
+
+def _read_yaml(text: str, source: str, loader_class) -> tuple[object, dict[str, int], int]:
     loader = None
     try:
-        loader = _Loader(text)
+        loader = loader_class(text)
         node = loader.get_single_node()
         if node is None or (isinstance(node, yaml.ScalarNode) and node.value == ""
                             and node.tag == "tag:yaml.org,2002:null"):

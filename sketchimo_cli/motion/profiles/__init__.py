@@ -29,9 +29,16 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ...errors import InputError
+from ..rotations import (
+    matrix_from_rotvec,
+    quat_conjugate,
+    quat_from_matrix,
+    quat_multiply,
+    rotvec_from_matrix,
+    rotvec_from_quat,
+)
 
 PROFILE_DIR = Path(__file__).resolve().parent
 DOF_TYPES = ("ball", "hinge", "two_dof", "fixed")
@@ -148,7 +155,7 @@ def detect_profile(skeleton) -> Profile:
 def rotation_vectors_deg(local_rotations: np.ndarray) -> np.ndarray:
     """F x J x 3 x 3 local rotation matrices -> F x J x 3 rotation vectors in degrees."""
     mats = np.asarray(local_rotations, dtype=float)
-    flat = Rotation.from_matrix(mats.reshape(-1, 3, 3)).as_rotvec(degrees=True)
+    flat = np.degrees(rotvec_from_matrix(mats.reshape(-1, 3, 3)))
     return flat.reshape(mats.shape[:-2] + (3,))
 
 
@@ -221,14 +228,13 @@ def swing_twist(rotations: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np
     angles (N, degrees, about `axis`).
     """
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    q = Rotation.from_matrix(np.asarray(rotations).reshape(-1, 3, 3)).as_quat()  # x y z w
+    q = quat_from_matrix(np.asarray(rotations).reshape(-1, 3, 3))  # x y z w
     along = q[:, :3] @ axis
     tw = np.concatenate([along[:, None] * axis, q[:, 3:4]], axis=1)
     norm = np.linalg.norm(tw, axis=1, keepdims=True)
     tw = np.where(norm > 1e-12, tw / np.maximum(norm, 1e-12), np.array([0, 0, 0, 1.0]))
-    twist = Rotation.from_quat(tw)
-    swing = Rotation.from_quat(q) * twist.inv()
-    return swing.as_rotvec(degrees=True), twist.as_rotvec(degrees=True) @ axis
+    swing = quat_multiply(q, quat_conjugate(tw))
+    return np.degrees(rotvec_from_quat(swing)), np.degrees(rotvec_from_quat(tw)) @ axis
 
 
 def displacement_axes(dof: JointDoF, rotations: np.ndarray,
@@ -247,8 +253,8 @@ def displacement_axes(dof: JointDoF, rotations: np.ndarray,
     if dof.kind != "hinge" or bone is None:
         return axes
     _, twist = swing_twist(rotations, bone)
-    untwist = Rotation.from_rotvec(-np.radians(twist)[:, None] * bone / np.linalg.norm(bone))
-    return untwist.apply(axes[:, 0])[:, None, :]
+    untwist = matrix_from_rotvec(-np.radians(twist)[:, None] * bone / np.linalg.norm(bone))
+    return np.einsum("nab,nb->na", untwist, axes[:, 0])[:, None, :]
 
 
 @dataclass(frozen=True, eq=False)
@@ -285,7 +291,7 @@ def fit_hinge_axis(rotations: np.ndarray, bone: np.ndarray | None) -> AxisFit:
     sign is chosen so the mean rotation about the axis is positive (flexion positive).
     """
     rotations = np.asarray(rotations).reshape(-1, 3, 3)
-    full = Rotation.from_matrix(rotations).as_rotvec(degrees=True)
+    full = np.degrees(rotvec_from_matrix(rotations))
     swing = swing_twist(rotations, bone)[0] if bone is not None else full
     _, s, vt = np.linalg.svd(swing, full_matrices=False)
     axis = vt[0]

@@ -1,0 +1,242 @@
+"""Issue 16's targets, measured in fresh processes of any sketchimo install (`make bench`
+runs them on this tree and prints the figures of the code before issue 16 beside them).
+
+    .venv/bin/python bench/targets.py [--runs 7] [--python OTHER/.venv/bin/python] [-o OUT]
+
+With --python the same measurements run on another install (its interpreter and its
+`sketchimo` script next to it): that is how bench/baseline_issue16.json, the figures of
+the code before issue 16, was measured. Only APIs both have are used (read_bvh, FK,
+parse_spec, run_spec, framing_camera, synthetic_stroke, the CLI).
+
+Cases (the clips come from ../shared/mocap; rows skip without them):
+  help           `sketchimo --help` wall
+  parse_fk       read_bvh + forward_kinematics of cmu_01_01.bvh (2752 frames, 31 joints)
+  ik_fit_60/600  IK + fit of a hand-path line edit (LeftShoulder..LeftHand, 10 deg turn of
+                 LeftArm) over 60 / 600 frames of lafan1_push1_subject2.bvh (22 joints)
+  ik_fit_75j     the same kind of edit (Spine..LeftHand) over 600 frames of a 75-joint
+                 skeleton: mixamo_Walk-In-Circle.bvh (65 joints) with a 10-joint chain added
+  edit_60/600    `sketchimo edit` wall of the 60 / 600-frame edits (kernel cache warm)
+  first_edit     `sketchimo edit` wall of an elephant-trunk edit (BN_Nose_01..06) with an
+                 empty kernel cache: the first edit on a never-seen layout
+  batch          32 jobs (the example specs on their clips, repeated) with `sketchimo batch
+                 --jobs 1` and `--jobs 2`; the speed-up is jobs1 / jobs2
+Each figure is the median of --runs fresh processes (one untimed warm-up first), with the
+1-minute load average beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "mocap"
+EXAMPLES = ROOT / "stroke_specs" / "examples"
+SAMPLES = ROOT / "sample_motions"
+
+TARGETS = {"help": 0.15, "parse_fk": 0.070, "ik_fit_60": 0.010, "ik_fit_600": 0.120,
+           "ik_fit_75j": 0.300, "edit_60": 0.6, "edit_600": 0.8, "first_edit": 3.0}
+BATCH_JOBS = 32
+BATCH_SPECS = ("jump_body_line", "jump_hands_average", "walk_arm_swing", "walk_hand_retime",
+               "walk_hips_path", "wave_hand_linearize", "wave_hand_path", "wave_hand_smooth",
+               "wave_local_arc")   # the examples every version has
+BATCH_SPEEDUP_TARGET = 1.8
+
+# (clip, chain, target joint, first frame, frames, t_c, turned joint)
+EDITS = {
+    "60": ("lafan1_push1_subject2.bvh", ("LeftShoulder", "LeftHand"), "LeftHand", 1270, 60,
+           1300, "LeftArm"),
+    "600": ("lafan1_push1_subject2.bvh", ("LeftShoulder", "LeftHand"), "LeftHand", 1000, 600,
+            1300, "LeftArm"),
+    "75j": ("<75 joints>", ("mixamorig7:Spine", "mixamorig7:LeftHand"), "mixamorig7:LeftHand",
+            100, 600, 400, "mixamorig7:LeftArm"),
+    "trunk": ("truebones_elephant_idle1.bvh", ("BN_Nose_01", "BN_Nose_06"), "BN_Nose_06", 40,
+              120, 100, "BN_Nose_02"),
+}
+EXTRA_CHAIN = 10   # joints added to the 65-joint Mixamo clip
+
+
+def load1() -> float:
+    return os.getloadavg()[0]
+
+
+# --------------------------------------------------------------------------- child side
+
+def seventy_five_joint_clip(folder: Path) -> Path:
+    """mixamo_Walk-In-Circle.bvh with a 10-joint chain under its root (zero rotations): a
+    75-joint skeleton with real motion on the other 65."""
+    path = folder / "mixamo_75_joints.bvh"
+    if path.exists():
+        return path
+    lines = (SHARED / "mixamo_Walk-In-Circle.bvh").read_text().splitlines()
+    motion_at = lines.index("MOTION")
+    close = max(i for i in range(motion_at) if lines[i].strip() == "}")
+    chain = []
+    for k in range(EXTRA_CHAIN):
+        pad = "\t" * (k + 1)
+        chain += [f"{pad}JOINT Extra_{k + 1:02d}", f"{pad}{{", f"{pad}\tOFFSET 0 4 0",
+                  f"{pad}\tCHANNELS 3 Zrotation Xrotation Yrotation"]
+    pad = "\t" * (EXTRA_CHAIN + 1)
+    chain += [f"{pad}End Site", f"{pad}{{", f"{pad}\tOFFSET 0 4 0", f"{pad}}}"]
+    chain += [f"{chr(9) * (k + 1)}}}" for k in reversed(range(EXTRA_CHAIN))]
+    zeros = " 0" * (3 * EXTRA_CHAIN)
+    data = [line + zeros if line.strip() else line for line in lines[motion_at + 3:]]
+    path.write_text("\n".join(lines[:close] + chain + lines[close:motion_at + 3] + data)
+                    + "\n")
+    return path
+
+
+def spec_text(motion, edit: tuple, name: str) -> str:
+    """A reachable line-brush joint-path edit (the stroke the turned chain would draw)."""
+    import yaml
+    from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
+
+    from sketchimo_cli.pipeline import run_spec
+    from sketchimo_cli.spec.schema import parse_spec
+
+    _, chain, target, first, frames, t_c, turned = edit
+    camera = framing_camera(motion, t_c, "side", distance=2.5)
+
+    def document(stroke) -> str:
+        return yaml.safe_dump({"sketchimo": 1, "cameras": {"side": camera}, "edits": [
+            {"camera": "side", "frame": t_c, "select": list(chain),
+             "target": {"joint_path": target}, "range": [first, first + frames - 1],
+             "stroke": stroke}]})
+
+    plan = run_spec(motion, parse_spec(document([[0.0, 0.0], [1.0, 1.0]]), name),
+                    solve=False).plans[0]
+    stroke = synthetic_stroke(motion, plan, [(turned, (0.0, 0.0, 1.0), 10.0)])
+    return document([[float(x), float(y)] for x, y in stroke])
+
+
+def clip_path(edit: tuple, folder: Path) -> Path:
+    return seventy_five_joint_clip(folder) if edit[0] == "<75 joints>" else SHARED / edit[0]
+
+
+def child(case: str, folder: Path) -> dict:
+    """One measurement in this (fresh) process."""
+    import sketchimo_cli  # noqa: F401  (the editor's thread settings before numpy loads)
+    from sketchimo_cli.motion.bvh import read_bvh
+    from sketchimo_cli.motion.kinematics import forward_kinematics
+
+    if case == "parse_fk":
+        start = time.perf_counter()
+        motion = read_bvh(SHARED / "cmu_01_01.bvh")
+        forward_kinematics(motion.skeleton, motion.values)
+        return {"seconds": time.perf_counter() - start}
+    if case == "spec":  # write the spec files the CLI rows use
+        for key, edit in EDITS.items():
+            motion = read_bvh(clip_path(edit, folder))
+            (folder / f"edit_{key}.yaml").write_text(spec_text(motion, edit, key))
+        return {}
+    from sketchimo_cli.pipeline import run_spec
+    from sketchimo_cli.spec.schema import load_spec
+
+    edit = EDITS[case.removeprefix("ik_fit_")]
+    motion = read_bvh(clip_path(edit, folder))
+    spec = load_spec(folder / f"edit_{case.removeprefix('ik_fit_')}.yaml")
+    run_spec(motion, spec)        # the kernels are built (or loaded) once per process
+    out = []
+    for _ in range(5):
+        t = run_spec(motion, spec).timings[0]
+        out.append(t["ik_s"] + t["fit_s"])
+    return {"seconds": statistics.median(out)}
+
+
+# --------------------------------------------------------------------------- parent side
+
+def timed(cmd: list[str], env: dict | None = None, cwd: Path = ROOT,
+          codes: tuple[int, ...] = (0, 3)) -> tuple[float, str]:
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if proc.returncode not in codes:
+        raise RuntimeError(f"{cmd} failed ({proc.returncode}): {proc.stderr[-1500:]}")
+    return wall, proc.stdout
+
+
+def measure(python: str, runs: int, log=print) -> dict:
+    """Every case with `python` (and the sketchimo script beside it); figures in seconds."""
+    cli = [str(Path(python).with_name("sketchimo"))]
+    here = [python, str(Path(__file__).resolve())]
+    results: dict[str, dict] = {}
+
+    def record(name: str, samples: list[float]) -> None:
+        results[name] = {"median": statistics.median(samples), "min": min(samples),
+                         "runs": len(samples), "load": load1(), "samples": samples}
+        log(f"[targets] {name}: {statistics.median(samples):.4f} s (load {load1():.1f})")
+
+    with tempfile.TemporaryDirectory(prefix="sketchimo-targets-") as tmp:
+        folder = Path(tmp)
+        record("help", [timed(cli + ["--help"])[0] for _ in range(runs + 1)][1:])
+        if not SHARED.is_dir():
+            return results
+        timed(here + ["--child", "spec", str(folder)])
+        record("parse_fk", [json.loads(timed(here + ["--child", "parse_fk", str(folder)])[1])
+                            ["seconds"] for _ in range(runs + 1)][1:])
+        for case in ("ik_fit_60", "ik_fit_600", "ik_fit_75j"):
+            record(case, [json.loads(timed(here + ["--child", case, str(folder)])[1])
+                          ["seconds"] for _ in range(max(3, runs // 2) + 1)][1:])
+        for key in ("60", "600"):
+            cmd = cli + ["edit", str(clip_path(EDITS[key], folder)),
+                         str(folder / f"edit_{key}.yaml"), "-o", str(folder / "out.bvh"),
+                         "--report", str(folder / "out.json")]
+            record(f"edit_{key}", [timed(cmd)[0] for _ in range(runs + 1)][1:])
+        first = []
+        for k in range(max(3, runs // 2)):
+            cache = folder / f"cache{k}"
+            cmd = cli + ["edit", str(clip_path(EDITS["trunk"], folder)),
+                         str(folder / "edit_trunk.yaml"), "-o", str(folder / "trunk.bvh")]
+            first.append(timed(cmd, dict(os.environ, SKETCHIMO_CACHE=str(cache)))[0])
+        record("first_edit", first)
+        manifest = folder / "batch.yaml"
+        specs = [EXAMPLES / f"{name}.yaml" for name in BATCH_SPECS]
+        jobs = [{"clip": str(SAMPLES / f"{s.stem.split('_')[0]}.bvh"), "spec": str(s),
+                 "output": str(folder / f"job{i}.bvh")}
+                for i, s in enumerate(specs[i % len(specs)] for i in range(BATCH_JOBS))]
+        manifest.write_text(json.dumps({"sketchimo_batch": 1, "jobs": jobs}))
+        batch: dict[int, list[float]] = {1: [], 2: []}
+        for k in range(max(3, runs // 2) + 1):
+            for n in (1, 2):   # interleaved, so noise hits both alike
+                wall = timed(cli + ["batch", str(manifest), "--jobs", str(n), "-q"],
+                             codes=(0, 1))[0]
+                if k:
+                    batch[n].append(wall)
+        record("batch_jobs1", batch[1])
+        record("batch_jobs2", batch[2])
+        results["batch_speedup"] = {"median": statistics.median(batch[1])
+                                    / statistics.median(batch[2]), "load": load1()}
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=7)
+    parser.add_argument("--python", default=sys.executable,
+                        help="the interpreter of the install to measure (default: this one)")
+    parser.add_argument("-o", "--output", type=Path, default=None)
+    parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.child:
+        print(json.dumps(child(args.child[0], Path(args.child[1]))))
+        return 0
+    results = measure(args.python, args.runs, log=lambda m: print(m, file=sys.stderr))
+    text = json.dumps({"python": args.python, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ",
+                                                                    time.gmtime()),
+                       "runs": args.runs, "results": results}, indent=2) + "\n"
+    if args.output:
+        args.output.write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

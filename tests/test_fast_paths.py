@@ -1,0 +1,143 @@
+"""The fast paths of issue 16 give what the slow ones gave: numpy rotations against scipy's,
+the numpy B-spline basis against scipy's, numpy's number parser against float(), and the
+light start-up (no solver stack for --help, info, validate)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.interpolate import BSpline
+from scipy.spatial.transform import Rotation
+
+from sketchimo_cli.errors import BVHError
+from sketchimo_cli.motion import rotations as rot
+from sketchimo_cli.motion.bvh import parse_bvh
+from sketchimo_cli.motion.kinematics import local_rotations
+from sketchimo_cli.solve.displacement import basis_matrix
+
+ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX", "XYX", "XZX", "YXY", "YZY", "ZXZ", "ZYZ"]
+
+
+def test_rotation_helpers_match_scipy():
+    r = Rotation.random(500, random_state=3)
+    m = r.as_matrix()
+    assert np.allclose(rot.rotvec_from_matrix(m), r.as_rotvec(), atol=1e-12)
+    v = np.random.default_rng(0).normal(size=(500, 3)) * np.repeat([1e-6, 1e-2, 1, 3], 125)[:, None]
+    assert np.allclose(rot.matrix_from_rotvec(v), Rotation.from_rotvec(v).as_matrix(), atol=1e-14)
+    p, q = Rotation.random(50, random_state=4), Rotation.random(50, random_state=5)
+    prod = rot.matrix_from_quat(rot.quat_multiply(p.as_quat(), q.as_quat()))
+    assert np.allclose(prod, (p * q).as_matrix(), atol=1e-14)
+
+
+@pytest.mark.parametrize("order", ORDERS)
+def test_euler_round_trip_every_order(order):
+    r = Rotation.random(300, random_state=7)
+    angles = rot.euler_from_matrix(r.as_matrix(), order)
+    assert np.allclose(angles, r.as_euler(order), atol=1e-12)
+    assert np.allclose(rot.euler_matrices(order, angles.T), r.as_matrix(), atol=1e-14)
+    # gimbal lock: the middle angle at its singular value still gives the same rotation
+    middle = 0.0 if order[0] == order[2] else np.pi / 2
+    locked = Rotation.from_euler(order, [[0.4, middle, -0.3], [0.1, -middle, 0.7]])
+    back = rot.euler_matrices(order, rot.euler_from_matrix(locked.as_matrix(), order).T)
+    assert np.allclose(back, locked.as_matrix(), atol=1e-12)
+
+
+def test_local_rotations_match_scipy_euler():
+    text = ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition "
+            "Zrotation Xrotation Yrotation\n JOINT b\n {\n  OFFSET 0 1 0\n  CHANNELS 2 "
+            "Yrotation Xrotation\n  End Site\n  {\n   OFFSET 0 1 0\n  }\n }\n}\nMOTION\n"
+            "Frames: 2\nFrame Time: 0.1\n0 0 0 10 20 30 40 50\n1 2 3 -170 89.9 5 -5 180\n")
+    motion = parse_bvh(text)
+    mats = local_rotations(motion.skeleton, motion.values)
+    for f, row in enumerate(motion.values):
+        assert np.allclose(mats[f, 0], Rotation.from_euler("ZXY", row[3:6], degrees=True)
+                           .as_matrix(), atol=1e-14)
+        assert np.allclose(mats[f, 1], Rotation.from_euler("YX", row[6:8], degrees=True)
+                           .as_matrix(), atol=1e-14)
+
+
+def test_basis_matrix_matches_scipy_design_matrix():
+    for first, last, intervals in [(0, 59, 8), (1000, 1599, 150), (3, 10, 4), (5, 17, 12)]:
+        t = np.concatenate([np.arange(first - 2, last + 3), np.linspace(first, last, 97)])
+        step = (last - first) / intervals
+        knots = first + step * np.arange(-3, intervals + 4)
+        inside = (t > first) & (t < last)
+        ref = np.zeros((len(t), intervals - 3))
+        ref[inside] = BSpline.design_matrix(t[inside], knots, 3).toarray()[:, 3:-3]
+        assert np.allclose(basis_matrix(t, first, last, intervals), ref, atol=1e-12)
+
+
+HEADER = ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n"
+          " End Site\n {\n  OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n")
+
+
+def test_numbers_parse_as_float_does():
+    tokens = ["0.1", "-0", "1e-5", "+3.25", "123456789.123456789", "5E+2"]
+    motion = parse_bvh(HEADER + " ".join(tokens[:3]) + "\n" + "\t".join(tokens[3:]) + "\n")
+    assert motion.values.ravel().tolist() == [float(t) for t in tokens]
+
+
+@pytest.mark.parametrize("row, message, line", [
+    ("1 2\n4 5 6\n", "data line has 2 values, expected 3", 14),
+    ("1 2 3\n4 x 6\n", "motion value: 'x' is not a number", 15),
+    ("1 nan 3\n4 5 6\n", "motion value: 'nan' is not a finite number", 14),
+    ("1 2 3\n4 5 # 6\n", "data line has 4 values, expected 3", 15),
+])
+def test_bad_numbers_name_their_line(row, message, line):
+    with pytest.raises(BVHError) as err:
+        parse_bvh(HEADER + row, "clip.bvh")
+    assert message in str(err.value) and err.value.line == line
+
+
+def _modules_after(code: str) -> set[str]:
+    out = subprocess.run([sys.executable, "-c", code + "\nimport sys\nprint(' '.join("
+                          "sys.modules))"], capture_output=True, text=True, check=True)
+    return set(out.stdout.split())
+
+
+def test_cli_start_up_loads_no_solver_stack():
+    loaded = _modules_after("import sys; sys.argv = ['sketchimo', '--help']\n"
+                            "from sketchimo_cli.cli import main\n"
+                            "try:\n    main()\nexcept SystemExit:\n    pass")
+    assert not {"casadi", "numpy", "scipy", "jsonschema"} & loaded
+
+
+def test_edit_path_loads_no_scipy():
+    loaded = _modules_after("import sketchimo_cli.api, sketchimo_cli.pipeline, "
+                            "sketchimo_cli.batch")
+    assert not any(m == "scipy" or m.startswith("scipy.") for m in loaded)
+    assert "casadi" in loaded
+
+
+def test_blas_is_single_threaded_in_the_editor():
+    out = subprocess.run([sys.executable, "-c", "import os, sketchimo_cli; print(os.environ["
+                          "'OPENBLAS_NUM_THREADS'], os.environ['OMP_NUM_THREADS'])"],
+                         capture_output=True, text=True, check=True,
+                         env={k: v for k, v in __import__("os").environ.items()
+                              if not k.endswith("_NUM_THREADS")})
+    assert out.stdout.split() == ["1", "1"]
+
+
+def test_libyaml_reader_gives_the_same_data_lines_and_errors():
+    from pathlib import Path
+
+    from sketchimo_cli.errors import SpecError
+    from sketchimo_cli.spec import yaml_lines
+
+    if yaml_lines._FastLoader is None:
+        pytest.skip("PyYAML is built without libyaml here")
+    root = Path(__file__).resolve().parents[1]
+    texts = [p.read_text() for p in sorted((root / "stroke_specs").rglob("*.yaml"))]
+    texts += ["a: &x [1, 2.5, -3e2]\nb: *x\nc: |\n  two\n  lines\nd: {e: null, f: 2020-01-02}\n"]
+    for text in texts:
+        assert yaml_lines._read_yaml(text, "s", yaml_lines._FastLoader) == \
+            yaml_lines._read_yaml(text, "s", yaml_lines._Loader)
+    for bad in ("a: [1, 2\nb: 3\n", "a: 1\na: 2\n", "a:\n\t- 1\n", "a: 2020-13-45\n"):
+        with pytest.raises(SpecError) as fast:
+            yaml_lines.read_yaml(bad, "s.yaml")
+        with pytest.raises(SpecError) as slow:
+            yaml_lines._read_yaml(bad, "s.yaml", yaml_lines._Loader)
+        assert str(fast.value) == str(slow.value)
