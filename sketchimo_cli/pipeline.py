@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .brushes import brush
 from .errors import SpecError
 from .motion.contacts import Contact, detect_contacts
 from .motion.kinematics import forward_kinematics
@@ -81,7 +82,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
                 result: EditResult = twisted if not pins else run_twist(
                     current, edit, spec.cameras[edit.camera], spec.settings, profile,
                     edit_contacts, fk, pins)[1]
-            elif edit.brush.kind == "retime" and not edit.brush.keep_length:
+            elif brush(edit.brush.kind).stretches(edit.brush):
                 check_stretch(spec, edit, plan)
                 result = run_stretch(current, plan, edit_contacts, fk)
                 if pins:

@@ -51,6 +51,10 @@ class Brush:
         """Which target vertices the stroke brushes (None: the whole target follows it)."""
         return brushed_mask(target_px, stroke_px, spec.radius_px)
 
+    def stretches(self, spec: BrushSpec) -> bool:
+        """Whether the brush changes the clip's length (solved by solve.stretch)."""
+        return False
+
     def level(self, spec: BrushSpec) -> int:
         """The finest displacement-map level the solve goes to."""
         return PATH_BRUSH_LEVEL

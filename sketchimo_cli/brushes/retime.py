@@ -114,6 +114,9 @@ class RetimeBrush(PathBrush):
     def moved_points(self, points, brushed, spec):
         return sample_at(points, retime_parameters(points, brushed, spec.weight))
 
+    def stretches(self, spec):
+        return not spec.keep_length   # a time stretch (keep_length: false)
+
 
 MIN_STRETCH_STEP = 0.1
 """A time stretch never plays an old frame interval in less than this share of a new one."""

@@ -273,7 +273,7 @@ def polyline_body(kind: str, pts: list[Point | None], speed: list[float | None] 
             out.append(f'<polyline class="line" points="{pts_attr(run)}" fill="none" '
                        f'stroke="{colour}" stroke-width="{num(width)}" stroke-linecap="round" '
                        f'stroke-linejoin="round"{dash}/>')
-    if kind in ("body_line", "relational_line"):
+    if kind not in PATH_KINDS:   # a line: a dot on every joint
         r = st.dot * (1.2 if strong else 1.0)
         for p in pts:
             if p is not None:
