@@ -9,6 +9,7 @@ every later process of the same user on that machine finds them.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from collections.abc import Callable, Iterable
@@ -18,9 +19,24 @@ from .solve.jit import cache_dir
 
 def _cached() -> set[str]:
     try:
-        return set(os.listdir(cache_dir()))
+        return {name for name in os.listdir(cache_dir()) if name.endswith(".so")}
     except OSError:
         return set()
+
+
+@contextlib.contextmanager
+def _compile_now():
+    """warm is the one place that waits for the C compiler: edits elsewhere run a new layout
+    on interpreted kernels while it compiles in the background (solve/jit.py)."""
+    previous = os.environ.get("SKETCHIMO_BACKGROUND_JIT")
+    os.environ["SKETCHIMO_BACKGROUND_JIT"] = "0"
+    try:
+        yield
+    finally:
+        if previous is None:
+            os.environ.pop("SKETCHIMO_BACKGROUND_JIT", None)
+        else:
+            os.environ["SKETCHIMO_BACKGROUND_JIT"] = previous
 
 
 def warm(pairs: Iterable[tuple[str, str]],
@@ -29,14 +45,12 @@ def warm(pairs: Iterable[tuple[str, str]],
     kernel files it added to the cache and its seconds. Raises InputError for bad input."""
     from .api import edit_clip
 
-    # warm is the one place that waits for the C compiler: edits elsewhere run a new layout
-    # on interpreted kernels while it compiles in the background (solve/jit.py).
-    os.environ["SKETCHIMO_BACKGROUND_JIT"] = "0"
     out = []
     for clip, spec in pairs:
         before = _cached()
         start = time.perf_counter()
-        edit_clip(clip, spec)
+        with _compile_now():
+            edit_clip(clip, spec)
         item = {"clip": str(clip), "spec": str(spec), "new_kernels": len(_cached() - before),
                 "seconds": time.perf_counter() - start, "cache": str(cache_dir())}
         out.append(item)

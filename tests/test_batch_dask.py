@@ -164,10 +164,13 @@ def _descendants(pid: int) -> list:
 
 
 def _alive(procs: list) -> list:
+    """The processes still running, leaving out detached kernel compilers (solve/jit.py
+    starts them on purpose to finish a cache entry whatever happens to the batch)."""
     out = []
     for p in procs:
         try:
-            if p.is_running() and p.status() != psutil.STATUS_ZOMBIE:
+            if p.is_running() and p.status() != psutil.STATUS_ZOMBIE and \
+                    "sketchimo_cli.solve.jit" not in " ".join(p.cmdline()):
                 out.append(p)
         except psutil.NoSuchProcess:
             pass

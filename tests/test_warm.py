@@ -30,7 +30,8 @@ def test_warm_fills_the_kernel_cache_and_a_fresh_edit_compiles_nothing(tmp_path)
     assert warm.returncode == 0, warm.stderr
     assert warm.stdout == ""
     kernels = set(os.listdir(cache))
-    assert kernels and "new kernel file(s)" in warm.stderr
+    assert any(k.endswith(".so") for k in kernels) and "new kernel file(s)" in warm.stderr
+    assert not [k for k in kernels if not k.endswith(".so")], kernels  # nothing half-built
     edit = subprocess.run([sys.executable, "-c", "from sketchimo_cli.cli import main; main()",
                            "edit", str(CLIP), str(SPEC), "-o", str(tmp_path / "o.bvh"), "-q"],
                           env=env, capture_output=True, text=True, timeout=600)
