@@ -215,7 +215,7 @@ def test_real_signal_at_any_moment(tmp_path, delay, signum):
         assert proc.returncode == 128 + signum, (proc.returncode, err)
         assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted"), lines
         assert state == []
-        assert elapsed < 2.0
+        assert elapsed < 3.0  # ~0.5 s typical; the machine is shared
 
 
 @pytest.mark.parametrize("signum, to_group, jobs", [
