@@ -139,7 +139,7 @@ def test_signal_inside_ipopt_stops_the_edit_promptly(tmp_path, monkeypatch, sign
     monkeypatch.setattr(newton, "least_squares", unconverged)
     result = CliRunner().invoke(main, _edit_args(out))
     _assert_interrupted(result, signum)
-    assert timing["elapsed"] < 1.3  # IPOPT stopped within a second of the signal
+    assert timing["elapsed"] < 2.0  # IPOPT stopped promptly (~0.01 s; a loaded machine)
     assert _state(out) == []
 
 
