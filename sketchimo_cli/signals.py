@@ -29,10 +29,11 @@ _defer_depth = 0
 
 
 def _handler(signum: int, frame) -> None:
-    if not _pending:
-        _pending.append(signum)
+    if _pending:  # already stopping: a second Ctrl-C must not cut the clean-up short
+        return
+    _pending.append(signum)
     if _defer_depth == 0:
-        raise Interrupted(_pending[0])
+        raise Interrupted(signum)
 
 
 def install() -> dict[int, object]:

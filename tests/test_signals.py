@@ -284,3 +284,14 @@ def _session_processes(sid: int) -> list[str]:
         if session == sid and state != "Z":
             found.append(f"{entry.name}: {(entry / 'cmdline').read_bytes()[:80]!r}")
     return found
+
+
+def test_a_second_signal_while_stopping_does_not_cut_the_clean_up_short():
+    try:
+        with pytest.raises(signals.Interrupted) as first:
+            signals._handler(signal.SIGINT, None)
+        assert first.value.exit_code == 130
+        signals._handler(signal.SIGTERM, None)  # returns: the run is already stopping
+        assert signals.pending() == signal.SIGINT
+    finally:
+        signals._pending.clear()
