@@ -575,8 +575,12 @@ def bench_targets(runs: int) -> list[Row]:
             rows.append(skipped_row("issue16", label, "needs ../shared/mocap"))
             continue
         old = before.get(key)
-        note = (f"before issue 16: {fmt_s(old['median'])} at load {old['load']:.1f} "
-                f"({old['median'] / now[key]['median']:.1f}x)" if old else "")
+        cpu = now[key].get("cpu_median")
+        note = (f"CPU {fmt_s(cpu)}; " if cpu is not None else "") + (
+            f"before issue 16: {fmt_s(old['median'])} at load {old['load']:.1f} "
+            f"({old['median'] / now[key]['median']:.1f}x)"
+            + (f", CPU {fmt_s(old['cpu_median'])}" if old.get("cpu_median") else "")
+            if old else "")
         rows.append(Row("issue16", label, now[key]["samples"], targets.TARGETS.get(key),
                         note=note))
     if "batch_speedup" in now:

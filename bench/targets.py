@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -96,10 +97,15 @@ def seventy_five_joint_clip(folder: Path) -> Path:
 def spec_text(motion, edit: tuple, name: str) -> str:
     """A reachable line-brush joint-path edit (the stroke the turned chain would draw)."""
     import yaml
-    from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
 
     from sketchimo_cli.pipeline import run_spec
     from sketchimo_cli.spec.schema import parse_spec
+
+    try:   # the test helpers' home since they left the package
+        sys.path.insert(0, str(ROOT))
+        from tests.synthetic import framing_camera, synthetic_stroke
+    except ImportError:   # older installs
+        from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
 
     _, chain, target, first, frames, t_c, turned = edit
     camera = framing_camera(motion, t_c, "side", distance=2.5)
@@ -147,55 +153,90 @@ def child(case: str, folder: Path) -> dict:
     for _ in range(5):
         t = run_spec(motion, spec).timings[0]
         out.append(t["ik_s"] + t["fit_s"])
-    return {"seconds": statistics.median(out)}
+    # The same figures in CPU seconds of this process (steadier on a shared machine): the
+    # solver's own clock switched to process_time.
+    import sketchimo_cli.solve.edit as edit_module
+
+    clock = edit_module.time
+    edit_module.time = type("CPUClock", (), {"perf_counter": staticmethod(time.process_time)})
+    try:
+        cpu = []
+        for _ in range(5):
+            t = run_spec(motion, spec).timings[0]
+            cpu.append(t["ik_s"] + t["fit_s"])
+    finally:
+        edit_module.time = clock
+    return {"seconds": statistics.median(out), "cpu_seconds": statistics.median(cpu)}
 
 
 # --------------------------------------------------------------------------- parent side
 
+CPU: list[float] = []   # CPU seconds (user + system) of each timed child, in order
+
+
 def timed(cmd: list[str], env: dict | None = None, cwd: Path = ROOT,
           codes: tuple[int, ...] = (0, 3)) -> tuple[float, str]:
+    """Wall seconds and stdout of a child; its CPU seconds go to CPU (the machine is shared:
+    CPU time is the steadier figure under load)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
     if proc.returncode not in codes:
         raise RuntimeError(f"{cmd} failed ({proc.returncode}): {proc.stderr[-1500:]}")
     return wall, proc.stdout
 
 
-def measure(python: str, runs: int, log=print) -> dict:
-    """Every case with `python` (and the sketchimo script beside it); figures in seconds."""
+def measure(python: str, runs: int, log=print, only: list[str] | None = None) -> dict:
+    """Every case (or `only` these) with `python` and the sketchimo script beside it;
+    figures in seconds."""
     cli = [str(Path(python).with_name("sketchimo"))]
     here = [python, str(Path(__file__).resolve())]
     results: dict[str, dict] = {}
 
-    def record(name: str, samples: list[float]) -> None:
+    def want(name: str) -> bool:
+        return only is None or name in only
+
+    def record(name: str, samples: list[float], cpu: bool = True) -> None:
         results[name] = {"median": statistics.median(samples), "min": min(samples),
                          "runs": len(samples), "load": load1(), "samples": samples}
+        if cpu:   # the CLI rows: wall and CPU of the same runs
+            results[name]["cpu_median"] = statistics.median(CPU[-len(samples):])
         log(f"[targets] {name}: {statistics.median(samples):.4f} s (load {load1():.1f})")
 
     with tempfile.TemporaryDirectory(prefix="sketchimo-targets-") as tmp:
         folder = Path(tmp)
-        record("help", [timed(cli + ["--help"])[0] for _ in range(runs + 1)][1:])
+        if want("help"):
+            record("help", [timed(cli + ["--help"])[0] for _ in range(runs + 1)][1:])
         if not SHARED.is_dir():
             return results
         timed(here + ["--child", "spec", str(folder)])
-        record("parse_fk", [json.loads(timed(here + ["--child", "parse_fk", str(folder)])[1])
-                            ["seconds"] for _ in range(runs + 1)][1:])
-        for case in ("ik_fit_60", "ik_fit_600", "ik_fit_75j"):
-            record(case, [json.loads(timed(here + ["--child", case, str(folder)])[1])
-                          ["seconds"] for _ in range(max(3, runs // 2) + 1)][1:])
-        for key in ("60", "600"):
+        if want("parse_fk"):
+            record("parse_fk", [json.loads(timed(here + ["--child", "parse_fk",
+                                                         str(folder)])[1])["seconds"]
+                                for _ in range(runs + 1)][1:], cpu=False)
+        for case in [c for c in ("ik_fit_60", "ik_fit_600", "ik_fit_75j") if want(c)]:
+            outs = [json.loads(timed(here + ["--child", case, str(folder)])[1])
+                    for _ in range(max(3, runs // 2) + 1)][1:]
+            record(case, [o["seconds"] for o in outs], cpu=False)
+            results[case]["cpu_median"] = statistics.median(o["cpu_seconds"] for o in outs)
+        for key in [k for k in ("60", "600") if want(f"edit_{k}")]:
             cmd = cli + ["edit", str(clip_path(EDITS[key], folder)),
                          str(folder / f"edit_{key}.yaml"), "-o", str(folder / "out.bvh"),
                          "--report", str(folder / "out.json")]
             record(f"edit_{key}", [timed(cmd)[0] for _ in range(runs + 1)][1:])
         first = []
-        for k in range(max(3, runs // 2)):
+        for k in range(max(3, runs // 2) if want("first_edit") else 0):
             cache = folder / f"cache{k}"
             cmd = cli + ["edit", str(clip_path(EDITS["trunk"], folder)),
                          str(folder / "edit_trunk.yaml"), "-o", str(folder / "trunk.bvh")]
             first.append(timed(cmd, dict(os.environ, SKETCHIMO_CACHE=str(cache)))[0])
-        record("first_edit", first)
+        if first:
+            record("first_edit", first)
+        if not want("batch"):
+            return results
         manifest = folder / "batch.yaml"
         specs = [EXAMPLES / f"{name}.yaml" for name in BATCH_SPECS]
         jobs = [{"clip": str(SAMPLES / f"{s.stem.split('_')[0]}.bvh"), "spec": str(s),
@@ -209,8 +250,8 @@ def measure(python: str, runs: int, log=print) -> dict:
                              codes=(0, 1))[0]
                 if k:
                     batch[n].append(wall)
-        record("batch_jobs1", batch[1])
-        record("batch_jobs2", batch[2])
+        record("batch_jobs1", batch[1], cpu=False)
+        record("batch_jobs2", batch[2], cpu=False)
         results["batch_speedup"] = {"median": statistics.median(batch[1])
                                     / statistics.median(batch[2]), "load": load1()}
     return results
@@ -222,12 +263,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--python", default=sys.executable,
                         help="the interpreter of the install to measure (default: this one)")
     parser.add_argument("-o", "--output", type=Path, default=None)
+    parser.add_argument("--only", nargs="*", default=None,
+                        help="measure only these CLI cases: help edit_60 edit_600 first_edit")
     parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
         print(json.dumps(child(args.child[0], Path(args.child[1]))))
         return 0
-    results = measure(args.python, args.runs, log=lambda m: print(m, file=sys.stderr))
+    results = measure(args.python, args.runs, log=lambda m: print(m, file=sys.stderr),
+                      only=args.only)
     text = json.dumps({"python": args.python, "date": time.strftime("%Y-%m-%dT%H:%M:%SZ",
                                                                     time.gmtime()),
                        "runs": args.runs, "results": results}, indent=2) + "\n"
