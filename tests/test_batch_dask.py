@@ -196,7 +196,12 @@ def _interrupt(folder: Path, args: list[str]) -> tuple[int, str, list]:
     for child in _descendants(proc.pid):
         seen.setdefault(child.pid, child)
     os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    try:
+        _, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:  # hung: leave nothing running behind the failure
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        raise
     return proc.returncode, err, list(seen.values())
 
 
