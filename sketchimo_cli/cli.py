@@ -502,7 +502,8 @@ def capture_svg(drawing: str, output: str, into: str | None, edit_index: int | N
 @capture.command("blender")
 @click.argument("blend", type=click.Path(dir_okay=True))
 @click.option("-o", "--output", required=True, help="SPEC.yaml to write.")
-@click.option("--blender", "blender_path", default=None, help="Blender executable.")
+@click.option("--blender", "blender_path", default=None,
+              help="Blender executable, or a Python with the bpy module (pip install bpy).")
 @click.option("--armature", default=None, help="Only the edits recorded on this armature.")
 def capture_blender(blend: str, output: str, blender_path: str | None,
                     armature: str | None) -> None:

@@ -8,14 +8,17 @@ edits with the add-on's operator. Then: `sketchimo capture blender` exports the 
 `sketchimo edit` lands on both strokes (the edited path within 1 px of the stroke's shape),
 and the add-on's Apply edited clip gives the armature world positions equal to `sketchimo
 positions` of the edited clip to 1e-4 of the height.
-Skipped when Blender is not on PATH or ../shared/mocap is absent.
+Runs in every engine of tests/blender_engines.py: `blender` on PATH (Debian's 3.4: legacy
+Grease Pencil) and each bpy-module Python in SKETCHIMO_BPY_PYTHONS (`make blender-compat`:
+Blender 4.2 LTS, legacy Grease Pencil; 4.3+ and 4.5 LTS, Grease Pencil v3), each doing the
+whole round trip with its own Blender (record, headless export, apply).
+Skipped when an engine is absent or ../shared/mocap is absent.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import zipfile
 
@@ -29,11 +32,11 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.spec.schema import load_spec
 
+from .blender_engines import engine_params
 from .conftest import ROOT, SHARED_MOCAP
 from .test_blender_reference import assert_positions_match, sketchimo_cmd
 from .test_capture_svg import distance_to_polyline
 
-BLENDER = shutil.which("blender")
 SCENE_SCRIPT = ROOT / "tests" / "blender" / "capture_scene.py"
 CLIP_NAME = "mocapbank_test_mocapbank.bvh"
 SHAPE_PX = 1.0
@@ -76,10 +79,9 @@ def run(cmd, cwd, env=None, code=0):
     return proc
 
 
-@pytest.fixture(scope="module")
-def session(tmp_path_factory):
-    if BLENDER is None:
-        pytest.skip("blender is not on PATH (apt-get install blender)")
+@pytest.fixture(scope="module", params=engine_params())
+def session(request, tmp_path_factory):
+    engine = request.param
     clip = SHARED_MOCAP / CLIP_NAME
     if not clip.is_file():
         pytest.skip(f"real clip not available: {clip} is absent")
@@ -89,18 +91,18 @@ def session(tmp_path_factory):
     addon = tmp / "sketchimo_blender.zip"
     run(cli + ["blender-addon", "-o", addon], tmp)
     blend, truth = tmp / "scene.blend", tmp / "truth.json"
-    run([BLENDER, "-b", "--factory-startup", "--python-exit-code", "1", "-P", SCENE_SCRIPT,
-         "--", "record", addon, clip, blend, truth], tmp, env)
+    run(engine.command(SCENE_SCRIPT, ["record", addon, clip, blend, truth]), tmp, env)
     spec = tmp / "spec.yaml"
-    run(cli + ["capture", "blender", blend, "-o", spec], tmp)
+    run(cli + ["capture", "blender", blend, "-o", spec, "--blender", engine.exe], tmp)
     edited, report = tmp / "edited.bvh", tmp / "report.json"
     run(cli + ["edit", clip, spec, "-o", edited, "--report", report], tmp)
     applied = tmp / "applied.json"
-    run([BLENDER, "-b", "--factory-startup", blend, "--python-exit-code", "1", "-P",
-         SCENE_SCRIPT, "--", "apply", addon, edited, applied, CHECK_FRAMES], tmp, env)
+    run(engine.command(SCENE_SCRIPT, ["apply", addon, edited, applied, CHECK_FRAMES], blend),
+        tmp, env)
     ours = tmp / "ours.json"
     run(cli + ["positions", edited, "--frames", CHECK_FRAMES, "-o", ours], tmp)
-    return {"tmp": tmp, "clip": clip, "blend": blend, "spec": spec, "edited": edited,
+    return {"engine": engine, "tmp": tmp, "clip": clip, "blend": blend, "spec": spec,
+            "edited": edited,
             "truth": json.loads(truth.read_text()), "report": json.loads(report.read_text()),
             "applied": json.loads(applied.read_text()), "ours": json.loads(ours.read_text())}
 
@@ -133,8 +135,8 @@ def test_export_spec_in_blender_equals_the_headless_export(session):
 def test_not_a_blend_file_is_one_line(session, tmp_path):
     bogus = tmp_path / "scene.blend"
     bogus.write_bytes(b"not a blend file\n")
-    proc = run(sketchimo_cmd() + ["capture", "blender", bogus, "-o", tmp_path / "x.yaml"],
-               tmp_path, code=2)
+    proc = run(sketchimo_cmd() + ["capture", "blender", bogus, "-o", tmp_path / "x.yaml",
+                                  "--blender", session["engine"].exe], tmp_path, code=2)
     line = proc.stderr.strip()
     assert line.startswith(f"sketchimo: error: {bogus}: Blender could not ") and "\n" not in line
     assert "not supported" in line or "could not open it as a .blend" in line, line
@@ -154,8 +156,18 @@ def test_cameras_are_in_the_clips_axes_and_units(session):
         px, depth = cam.project(np.array(edit["displaced_clip"]))
         assert np.all(depth > 0)
         assert np.abs(px - np.array(edit["stroke"])).max() <= 1e-3
-    annotation = np.array(session["truth"]["annotation_stroke"])  # the same points, annotated
-    np.testing.assert_allclose(annotation, session["truth"]["edits"][1]["stroke"], atol=1e-3)
+
+
+def test_annotation_records_its_pixels(session):
+    """An annotation stroke (3D Cursor placement) records Blender's projection of its points;
+    where the points could be set exactly (before Blender 4.3), the same points annotated
+    record the same pixels as the Grease Pencil stroke."""
+    truth = session["truth"]
+    annotation = np.array(truth["annotation_stroke"])
+    np.testing.assert_allclose(annotation, truth["annotation_blender_px"], atol=1e-3)
+    assert len(annotation) >= 2
+    if truth["annotation_exact"]:
+        np.testing.assert_allclose(annotation, truth["edits"][1]["stroke"], atol=1e-3)
 
 
 def test_edit_lands_on_the_strokes(session):
@@ -200,10 +212,9 @@ def test_damaged_records_are_one_line(session, tmp_path):
     script.write_text("import bpy\n"
                       "bpy.data.texts['sketchimo_edits.json'].from_string('[{\"armature\": 1}]')\n"
                       f"bpy.ops.wm.save_as_mainfile(filepath={str(damaged)!r})\n")
-    run([BLENDER, "-b", "--factory-startup", session["blend"], "--python-exit-code", "1", "-P",
-         script], tmp_path)
-    proc = run(sketchimo_cmd() + ["capture", "blender", damaged, "-o", tmp_path / "x.yaml"],
-               tmp_path, code=2)
+    run(session["engine"].command(script, [], session["blend"]), tmp_path)
+    proc = run(sketchimo_cmd() + ["capture", "blender", damaged, "-o", tmp_path / "x.yaml",
+                                  "--blender", session["engine"].exe], tmp_path, code=2)
     line = proc.stderr.strip()
     assert "\n" not in line and "damaged edit record" in line, line
     assert not (tmp_path / "x.yaml").exists()
@@ -212,7 +223,8 @@ def test_damaged_records_are_one_line(session, tmp_path):
 def test_headless_export_refusals(session, tmp_path):
     cli = sketchimo_cmd()
     proc = run(cli + ["capture", "blender", session["blend"], "-o", tmp_path / "x.yaml",
-                      "--armature", "Nope"], tmp_path, code=2)
+                      "--armature", "Nope", "--blender", session["engine"].exe], tmp_path,
+               code=2)
     assert proc.stderr.strip() == (f"sketchimo: error: {session['blend']}: no edits recorded "
                                    "on armature 'Nope'")
     assert not (tmp_path / "x.yaml").exists()

@@ -2,7 +2,8 @@
 
 The add-on (blender_addon/sketchimo_blender, pure bpy) is shipped inside this package;
 `addon_zip` packs it as Blender installs it. `blender_spec` runs Blender in the background on
-a .blend with the add-on's exporter and returns the spec document of the recorded edits.
+a .blend with the add-on's exporter and returns the spec document of the recorded edits; "Blender"
+is the Blender executable, or a Python interpreter with PyPI's bpy module (`pip install bpy`).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -40,13 +42,28 @@ def addon_zip() -> bytes:
 
 
 def find_blender(blender: str | None) -> str:
-    """The Blender executable: --blender PATH, else `blender` on PATH."""
+    """The Blender executable (or a bpy Python): --blender PATH, else `blender` on PATH."""
     found = shutil.which(blender) if blender else shutil.which("blender")
     if found is None:
         where = f"'{blender}' is not an executable" if blender else "blender is not on PATH"
         raise InputError("--blender", f"{where} (install it: apt-get install blender, or "
                          "pass --blender PATH)")
     return found
+
+
+def is_python(exe: str) -> bool:
+    """Whether an executable is a Python interpreter (named python, python3, python3.11...),
+    to run with the bpy module rather than as Blender."""
+    return re.fullmatch(r"python[0-9.]*(\.exe)?", os.path.basename(exe).lower()) is not None
+
+
+def export_command(exe: str, blend: str, out: str, armature: str) -> list:
+    """The command running the add-on's exporter on `blend` in Blender or a bpy Python."""
+    args = ["--", out, armature, blend]
+    if is_python(exe):
+        return [exe, str(EXPORT_SCRIPT), *args, "open"]
+    return [exe, "-b", "--factory-startup", blend, "--python-exit-code", "1", "-P",
+            str(EXPORT_SCRIPT), *args]
 
 
 def blender_spec(blend: str | os.PathLike, blender: str | None = None,
@@ -59,8 +76,7 @@ def blender_spec(blend: str | os.PathLike, blender: str | None = None,
     exe = find_blender(blender)
     with tempfile.TemporaryDirectory(prefix="sketchimo-capture-") as tmp:
         out = os.path.join(tmp, "spec.json")
-        cmd = [exe, "-b", "--factory-startup", os.path.abspath(source), "--python-exit-code",
-               "1", "-P", str(EXPORT_SCRIPT), "--", out, armature or "", os.path.abspath(source)]
+        cmd = export_command(exe, os.path.abspath(source), out, armature or "")
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S,
                                   stdin=subprocess.DEVNULL)

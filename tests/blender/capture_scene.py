@@ -9,7 +9,8 @@ record: installs and enables the add-on zip (into BLENDER_USER_SCRIPTS), imports
 its Import BVH operator (forward -Z, up Y, scale 0.01: Blender's default axes, cm to m), makes
 a perspective camera (lens shift, 1.3 pixel aspect, 80% resolution) and an orthographic one,
 moves and turns the armature object with its cameras,
-draws one Grease Pencil stroke per camera over a wrist's path displaced upwards by
+draws one Grease Pencil stroke per camera (legacy Grease Pencil before Blender 4.3, v3 from
+4.3 on, with a layer transform) over a wrist's path displaced upwards by
 DISPLACE_OF_HEIGHT x height (sin^2 over the range), records both edits with the add-on's
 operator and saves the .blend. OUT.json: the displaced points in clip space and the strokes.
 apply: runs the add-on's Apply edited clip and writes the armature's joint world positions
@@ -26,12 +27,20 @@ import sys
 
 import bpy
 import io_anim_bvh.import_bvh as import_bvh
+from bpy_extras.object_utils import world_to_camera_view
+from bpy_extras.view3d_utils import location_3d_to_region_2d
 from mathutils import Euler, Matrix, Vector
 
 # (camera, selected chain, t_c, range): scene frames (BVH frame f is scene frame f + 1)
 EDITS = (("Persp", ("LeftShoulder", "LeftWrist"), 346, (331, 361)),
          ("Ortho", ("RightShoulder", "RightWrist"), 376, (361, 391)))
 DISPLACE_OF_HEIGHT = 0.04
+# Grease Pencil objects: v3 in Blender 4.3+ (bpy.data.grease_pencils_v3 in 4.3-4.5, renamed
+# grease_pencils in 5.0 with annotations apart); annotations stay legacy data.
+GP_V3 = bpy.app.version >= (4, 3, 0)
+GP_DATA = getattr(bpy.data, "grease_pencils_v3", bpy.data.grease_pencils) if GP_V3 \
+    else bpy.data.grease_pencils
+ANNOTATIONS = getattr(bpy.data, "annotations", None) or bpy.data.grease_pencils
 SCALE = 0.01
 
 
@@ -40,6 +49,53 @@ def _open_without_u(file, mode="r", *args, **kwargs):
 
 
 import_bvh.open = _open_without_u
+
+
+def draw_stroke(gp, layer, frame, world) -> None:
+    """A stroke through the world points on the layer's frame (legacy or v3 Grease Pencil)."""
+    if GP_V3:
+        frame.drawing.add_strokes([len(world)])
+        stroke = frame.drawing.strokes[len(frame.drawing.strokes) - 1]
+        local = (gp.matrix_world @ layer.matrix_local).inverted()
+        for point, p in zip(stroke.points, world):
+            point.position = local @ p
+        return
+    stroke = frame.strokes.new()
+    stroke.points.add(len(world))
+    local = gp.matrix_world.inverted()
+    for point, p in zip(stroke.points, world):
+        point.co = local @ p
+
+
+def draw_annotation(scene, layer, world) -> bool:
+    """The world points as an annotation stroke on the layer at the current frame. Before
+    Blender 4.3 the points are set exactly (True); 4.3+ has no Python API for annotation
+    strokes, so Blender's Annotate tool draws them in the 3D view (3D Cursor placement: the
+    points land on the view plane through the cursor; False)."""
+    frame = layer.frames.new(scene.frame_current)
+    if hasattr(frame.strokes, "new"):
+        note = frame.strokes.new()
+        note.display_mode = "3DSPACE"
+        note.points.add(len(world))
+        for point, p in zip(note.points, world):
+            point.co = p
+        return True
+    screen = bpy.data.screens["Layout"]
+    area = next(a for a in screen.areas if a.type == "VIEW_3D")
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    rv3d = area.spaces.active.region_3d
+    scene.tool_settings.annotation_stroke_placement_view3d = "CURSOR"
+    scene.cursor.location = world[len(world) // 2]
+    mouse = [location_3d_to_region_2d(region, rv3d, p) for p in world]
+    assert all(m is not None for m in mouse), "the stroke is behind the 3D view"
+    stroke = [{"name": "", "mouse": tuple(m), "mouse_event": tuple(m), "location": (0, 0, 0),
+               "pressure": 1.0, "size": 0, "x_tilt": 0, "y_tilt": 0, "time": 0.01 * i,
+               "is_start": i == 0} for i, m in enumerate(mouse)]
+    with bpy.context.temp_override(screen=screen, area=area, region=region,
+                                   space_data=area.spaces.active):
+        result = bpy.ops.gpencil.annotate(mode="DRAW", stroke=stroke, wait_for_input=False)
+    assert result == {"FINISHED"}, result
+    return False
 
 
 def enable_addon(zip_path):
@@ -97,11 +153,14 @@ def record(zip_path, clip, out_blend, out_json):
         obj.matrix_world = moved @ obj.matrix_world
     bpy.context.view_layer.update()
 
-    gp_data = bpy.data.grease_pencils.new("Sketch")
+    gp_data = GP_DATA.new("Sketch")
     gp = bpy.data.objects.new("Sketch", gp_data)
     gp.location, gp.rotation_euler = Vector((0.3, -0.2, 0.1)), Euler((0.1, 0.2, -0.3))
     scene.collection.objects.link(gp)
     layer = gp_data.layers.new("strokes", set_active=True)
+    if GP_V3:  # a layer transform too (Grease Pencil v3: through the layer's matrix_local)
+        layer.translation, layer.rotation = (0.05, -0.1, 0.02), (0.2, -0.1, 0.3)
+        layer.scale = (1.2, 1.2, 1.2)
     bpy.context.view_layer.objects.active = gp
     bpy.context.view_layer.update()
 
@@ -119,11 +178,7 @@ def record(zip_path, clip, out_blend, out_json):
         world = [joint_world(arm, chain[1], f) + Vector((0, 0, DISPLACE_OF_HEIGHT * height * b))
                  for f, b in zip(frames, bump)]
         scene.frame_set(t_c)
-        stroke = gp_frame.strokes.new()
-        stroke.points.add(len(world))
-        local = gp.matrix_world.inverted()
-        for point, p in zip(stroke.points, world):
-            point.co = local @ p
+        draw_stroke(gp, layer, gp_frame, world)
         scene.camera = cam
         for bone in arm.data.bones:
             bone.select = bone.name in chain
@@ -136,16 +191,19 @@ def record(zip_path, clip, out_blend, out_json):
     # The same last stroke as an annotation (world space) records the same pixels; Remove
     # last forgets it again.
     scene.frame_set(EDITS[1][2])
-    notes = bpy.data.grease_pencils.new("Annotations")
+    notes = ANNOTATIONS.new("Annotations")
     scene.grease_pencil = notes
-    note = notes.layers.new("Note", set_active=True).frames.new(EDITS[1][2]).strokes.new()
-    note.display_mode = "3DSPACE"
-    note.points.add(len(world))
-    for point, p in zip(note.points, world):
-        point.co = p
+    layer = notes.layers.new("Note", set_active=True)
+    exact = draw_annotation(scene, layer, world)
     st.stroke_source = "ANNOTATION"
     assert bpy.ops.sketchimo.record_edit() == {"FINISHED"}
     out["annotation_stroke"] = core.read_records()[-1]["edit"]["stroke"]
+    out["annotation_exact"] = exact
+    # Blender's own projection of the annotation's points (read back here) into the camera
+    stroke = layer.frames[len(layer.frames) - 1].strokes[-1]
+    w, h = core.render_size(scene)
+    views = [world_to_camera_view(scene, scene.camera, p.co) for p in stroke.points]
+    out["annotation_blender_px"] = [[v.x * w, (1.0 - v.y) * h] for v in views]
     assert bpy.ops.sketchimo.remove_last_edit() == {"FINISHED"}
     assert len(core.read_records()) == len(EDITS)
     st.stroke_source = "GPENCIL"

@@ -164,6 +164,15 @@ def _last_stroke(layer, scene_frame: int, what: str):
     return strokes[len(strokes) - 1]
 
 
+def _active_annotation_layer(gpd):
+    """The active annotation layer (Blender 4.3+ has no layers.active, only its index)."""
+    layers = gpd.layers
+    active = getattr(layers, "active", None)
+    if active is None and 0 <= getattr(layers, "active_index", -1) < len(layers):
+        active = layers[layers.active_index]
+    return active
+
+
 def grease_pencil_object(context):
     obj = context.active_object
     if obj is not None and obj.type in ("GPENCIL", "GREASEPENCIL"):
@@ -184,13 +193,19 @@ def stroke_world_points(context, source: str) -> list:
         gpd = scene.grease_pencil
         if gpd is None:
             raise CaptureError("the scene has no annotations: draw one with the Annotate tool")
-        stroke = _last_stroke(gpd.layers.active, f, "annotation")
-        if stroke.display_mode != "3DSPACE":
+        stroke = _last_stroke(_active_annotation_layer(gpd), f, "annotation")
+        # Blender 4.3+ no longer shows a stroke's display_mode: the tool's placement stands in
+        mode = getattr(stroke, "display_mode", None)
+        placement = getattr(scene.tool_settings, "annotation_stroke_placement_view3d", "")
+        if mode not in (None, "3DSPACE") or (mode is None and placement == "VIEW"):
             raise CaptureError("this annotation was drawn in view space: set the Annotate "
                                "tool's placement to 3D Cursor or Surface and draw again")
         return [p.co.copy() for p in stroke.points]
     obj = grease_pencil_object(context)
     layer = obj.data.layers.active
+    if layer is not None and getattr(layer, "parent", None) is not None:
+        raise CaptureError(f"layer '{_layer_name(layer)}' is parented to an object: "
+                           "unparent it")
     if obj.type == "GREASEPENCIL":  # Blender 4.3+: Grease Pencil v3 (layer space positions)
         stroke = _last_stroke(layer, f, "Grease Pencil")
         try:
@@ -199,9 +214,6 @@ def stroke_world_points(context, source: str) -> list:
         except AttributeError as exc:
             raise CaptureError(f"this Blender's Grease Pencil API is not supported ({exc}): "
                                "draw an annotation instead") from None
-    if layer is not None and getattr(layer, "parent", None) is not None:
-        raise CaptureError(f"layer '{_layer_name(layer)}' is parented to an object: "
-                           "unparent it")
     stroke = _last_stroke(layer, f, "Grease Pencil")
     to_world = obj.matrix_world @ layer.matrix_layer
     return [to_world @ p.co for p in stroke.points]
@@ -411,7 +423,7 @@ def apply_edited_clip(context, arm, filepath: str):
             old.use_fake_user = True
             if "sketchimo_original_action" not in arm:
                 arm["sketchimo_original_action"] = old.name
-        arm.animation_data.action = action
+        assign_action(arm, action)
         arm["sketchimo_edited_action"] = action.name
         return action
     finally:
@@ -422,6 +434,18 @@ def apply_edited_clip(context, arm, filepath: str):
                 bpy.data.armatures.remove(data)
 
 
+def assign_action(obj, action) -> None:
+    """Make the object play the action. Blender 4.4+ actions have slots: an action imported
+    onto another object keeps its slot unassigned here, so the first suitable one is given."""
+    adt = obj.animation_data
+    adt.action = action
+    if getattr(action, "slots", None) is not None and adt.action_slot is None:
+        suitable = list(adt.action_suitable_slots) or list(action.slots)
+        if not suitable:
+            raise CaptureError(f"action '{action.name}' has no slot to animate '{obj.name}'")
+        adt.action_slot = suitable[0]
+
+
 def toggle_action(arm) -> str:
     """Swap the armature between its original and its edited action; returns the one shown."""
     names = [arm.get("sketchimo_original_action"), arm.get("sketchimo_edited_action")]
@@ -430,5 +454,5 @@ def toggle_action(arm) -> str:
         raise CaptureError("apply an edited clip first")
     current = arm.animation_data.action if arm.animation_data else None
     shown = actions[0] if current == actions[1] else actions[1]
-    arm.animation_data.action = shown
+    assign_action(arm, shown)
     return shown.name
