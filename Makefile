@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test fuzz bench lint samples clean
+.PHONY: demo test fuzz bench lint samples clean blender-compat
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -30,6 +30,23 @@ test: $(STAMP)
 FUZZ_EXAMPLES ?= 2000
 fuzz: $(STAMP)
 	SKETCHIMO_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q tests/test_fuzz.py
+
+# The Blender add-on and the BVH checks in Blender 4.x: one venv per PyPI bpy module (Python
+# 3.11; each wheel is a few hundred MB, so not part of `make test`), outside the repository,
+# then the Blender tests with SKETCHIMO_BPY_PYTHONS naming them (and `blender` on PATH too).
+BPY_VERSIONS ?= 4.2.23 4.3.0 4.4.0 4.5.17
+BPY_ROOT ?= $(abspath ..)/bpyenv
+BPY_PY ?= python3.11
+BPY_PYTHONS := $(subst $(eval) ,:,$(foreach v,$(BPY_VERSIONS),$(BPY_ROOT)/$(v)/bin/python))
+blender-compat: $(STAMP)
+	for v in $(BPY_VERSIONS); do \
+		test -f $(BPY_ROOT)/$$v/.bpy-installed && continue; \
+		$(BPY_PY) -m venv $(BPY_ROOT)/$$v && \
+		$(BPY_ROOT)/$$v/bin/python -m pip install --quiet "bpy==$$v" && \
+		touch $(BPY_ROOT)/$$v/.bpy-installed || exit 1; \
+	done
+	SKETCHIMO_BPY_PYTHONS="$(BPY_PYTHONS)" $(BIN)/python -m pytest -q -rs \
+		tests/test_capture_blender.py tests/test_blender_reference.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/run.py

@@ -3,11 +3,12 @@
 For each shared clip, ``tests/blender/blender_positions.py`` runs inside headless Blender on a
 few frames spread over the clip, ``sketchimo positions`` runs on the same frames, and every joint
 position must agree within 1e-4 of the skeleton height reported by ``sketchimo info --json``.
-Skipped when Blender is not installed or the shared mocap folder is absent.
+Runs in every engine of tests/blender_engines.py: `blender` on PATH and each bpy-module Python
+in SKETCHIMO_BPY_PYTHONS (Blender 4.x importers, `make blender-compat`).
+Skipped when an engine is absent or the shared mocap folder is absent.
 """
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,10 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from .blender_engines import engine_params
+
 HERE = Path(__file__).resolve().parent
 BLENDER_SCRIPT = HERE / "blender" / "blender_positions.py"
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "mocap"
-BLENDER = shutil.which("blender")
 CLIPS = sorted(MOCAP.glob("*.bvh")) if MOCAP.is_dir() else []
 SAMPLES = 5
 REL_TOL = 1e-4
@@ -26,7 +28,6 @@ TIMEOUT = 600
 
 pytestmark = [
     pytest.mark.slow,
-    pytest.mark.skipif(BLENDER is None, reason="blender is not on PATH (apt-get install blender)"),
     pytest.mark.skipif(not MOCAP.is_dir(), reason=f"shared mocap folder {MOCAP} is absent"),
 ]
 
@@ -64,33 +65,18 @@ def run(cmd, cwd):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("engine", engine_params())
 @pytest.mark.parametrize(
     "clip", CLIPS or [pytest.param(None, id="no-clips")], ids=lambda p: getattr(p, "stem", p)
 )
-def test_positions_match_blender(clip, tmp_path):
+def test_positions_match_blender(clip, engine, tmp_path):
     if clip is None:
         pytest.skip(f"no .bvh clips in {MOCAP}")
     frames = spread_frames(frame_count(clip))
     spec = ",".join(str(f) for f in frames)
 
     ref_json = tmp_path / "blender.json"
-    run(
-        [
-            BLENDER,
-            "-b",
-            "--factory-startup",
-            "--python-exit-code",
-            "1",
-            "-P",
-            str(BLENDER_SCRIPT),
-            "--",
-            str(clip),
-            str(ref_json),
-            "--frames",
-            spec,
-        ],
-        tmp_path,
-    )
+    run(engine.command(BLENDER_SCRIPT, [clip, ref_json, "--frames", spec]), tmp_path)
     ref = json.loads(ref_json.read_text())
 
     ours_json = tmp_path / "sketchimo.json"

@@ -20,7 +20,9 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import sys
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -69,6 +71,27 @@ def test_capture_blender_without_blender_is_one_line(tmp_path):
     assert result.exit_code == 2
     assert result.output.startswith("sketchimo: error: --blender: ") and "apt-get install " \
         "blender" in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_capture_blender_with_a_python_without_bpy_is_one_line(tmp_path):
+    """--blender may name a Python with PyPI's bpy module; one without it says so."""
+    blend = tmp_path / "scene.blend"
+    blend.write_bytes(b"BLENDER")
+    python = Path(sys.executable).parent / "python"
+    proc = run(sketchimo_cmd() + ["capture", "blender", blend, "-o", tmp_path / "s.yaml",
+                                  "--blender", python], tmp_path, code=2)
+    line = proc.stderr.strip()
+    assert line == (f"sketchimo: error: {blend}: {python} has no bpy module (pip install bpy, "
+                    "or pass --blender the Blender executable)"), line
+    assert not (tmp_path / "s.yaml").exists()
+
+
+def test_export_command_runs_blender_or_a_bpy_python():
+    from sketchimo_cli.capture.blender import EXPORT_SCRIPT, export_command
+    assert export_command("/opt/venv/bin/python3.11", "/s.blend", "/o.json", "") == \
+        ["/opt/venv/bin/python3.11", str(EXPORT_SCRIPT), "--", "/o.json", "", "/s.blend", "open"]
+    assert export_command("/usr/bin/blender", "/s.blend", "/o.json", "A")[:4] == \
+        ["/usr/bin/blender", "-b", "--factory-startup", "/s.blend"]
 
 
 def run(cmd, cwd, env=None, code=0):

@@ -88,9 +88,12 @@ def draw_annotation(scene, layer, world) -> bool:
     scene.cursor.location = world[len(world) // 2]
     mouse = [location_3d_to_region_2d(region, rv3d, p) for p in world]
     assert all(m is not None for m in mouse), "the stroke is behind the 3D view"
-    stroke = [{"name": "", "mouse": tuple(m), "mouse_event": tuple(m), "location": (0, 0, 0),
-               "pressure": 1.0, "size": 0, "x_tilt": 0, "y_tilt": 0, "time": 0.01 * i,
-               "is_start": i == 0} for i, m in enumerate(mouse)]
+    keys = set(bpy.types.OperatorStrokeElement.bl_rna.properties.keys())  # 4.3: pen_flip
+    stroke = [{k: v for k, v in {
+        "name": "", "mouse": tuple(m), "mouse_event": tuple(m), "location": (0, 0, 0),
+        "pressure": 1.0, "size": 0, "pen_flip": False, "x_tilt": 0, "y_tilt": 0,
+        "time": 0.01 * i, "is_start": i == 0}.items() if k in keys}
+        for i, m in enumerate(mouse)]
     with bpy.context.temp_override(screen=screen, area=area, region=region,
                                    space_data=area.spaces.active):
         result = bpy.ops.gpencil.annotate(mode="DRAW", stroke=stroke, wait_for_input=False)
