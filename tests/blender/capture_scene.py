@@ -13,8 +13,9 @@ draws one Grease Pencil stroke per camera (legacy Grease Pencil before Blender 4
 4.3 on, with a layer transform) over a wrist's path displaced upwards by
 DISPLACE_OF_HEIGHT x height (sin^2 over the range), records both edits with the add-on's
 operator and saves the .blend. OUT.json: the displaced points in clip space and the strokes.
-apply: runs the add-on's Apply edited clip and writes the armature's joint world positions
-in clip space on FRAMES, in blender_positions.py's JSON form.
+apply: runs the add-on's Apply edited clip (and Original / edited there and back) and writes
+the armature's joint world positions in clip space on FRAMES, in blender_positions.py's JSON
+form.
 
 Debian's Blender 3.4 BVH importer opens files with mode 'rU', which Python 3.11 rejects; here
 (tests only) its module's `open` drops the 'U'.
@@ -226,6 +227,12 @@ def apply(zip_path, edited, out_json, frames):
     result = bpy.ops.sketchimo.apply_edited_clip(filepath=edited)
     assert result == {"FINISHED"}, result
     assert sorted(o.name for o in bpy.data.objects) == objects, "the import left objects"
+    # Original / edited swaps the actions (4.4+: each with a slot that animates the armature)
+    edited_action = arm.animation_data.action
+    for shown in (arm["sketchimo_original_action"], edited_action.name):
+        assert bpy.ops.sketchimo.toggle_action() == {"FINISHED"}
+        assert arm.animation_data.action.name == shown, arm.animation_data.action.name
+        assert getattr(arm.animation_data, "action_slot", True) is not None, shown
     clip_from = core.clip_from_world(arm, core.import_options(arm))
     names = core.bvh_joint_names(edited)
     frame_list = [int(f) for f in frames.split(",")]

@@ -1,6 +1,6 @@
 """sketchimo capture: record sketch edits on a BVH armature in Blender, export a stroke spec,
-bring the edited clip back (pure bpy; Blender 3.6 and 4.2 LTS; Grease Pencil v3 of 4.3+ read
-where its API allows).
+bring the edited clip back (pure bpy; Blender 3.4 to 4.5 LTS, legacy Grease Pencil and the v3
+of 4.3+; tested on 3.4.1, 4.2.23, 4.3.0, 4.4.0 and 4.5.17).
 
 Sidebar (N) > sketchimo in the 3D view. The scene camera, the current frame (t_c), the
 selected pose bones and the last stroke drawn (Grease Pencil or annotation) make one edit.
