@@ -388,6 +388,36 @@ def bench_body_line(runs: int) -> list[Row]:
     ]
 
 
+def bench_conditioning(runs: int) -> list[Row]:
+    """Issue 10: conditioning a hand-drawn stroke (hooks, jitter) against planning an edit
+    with it: the stroke of walk_arm_swing.yaml redrawn with +-2 px jitter, uneven spacing and
+    a hook at both ends (tests/handdrawn.py's recipe, seed 1)."""
+    from sketchimo_cli.sketch.conditioning import condition_stroke
+    from sketchimo_cli.sketch.plan import plan_edit
+
+    log("stroke conditioning: walk_arm_swing.yaml, hand-drawn")
+    motion = read_bvh(SAMPLES / "walk.bvh")
+    spec = load_spec(EXAMPLES / "walk_arm_swing.yaml")
+    edit = spec.edits[0]
+    rng = np.random.default_rng(1)
+    clean = np.asarray(edit.stroke, dtype=float)
+    dense = np.repeat(clean, 3, axis=0) + rng.uniform(-2.0, 2.0, (3 * len(clean), 2))
+    hook = dense[0] + np.outer(np.linspace(12, 2, 3), [0.7, 0.7])
+    drawn = np.vstack([hook, dense, dense[-1] - np.outer(np.linspace(2, 12, 3), [0.7, -0.7])])
+    edit.stroke = drawn
+    cond = repeat(lambda: condition_stroke(drawn), runs * 10)
+    planned = repeat(lambda: plan_edit(motion, edit, spec.cameras[edit.camera],
+                                       spec.settings), runs)
+    c = cond[-1][1]
+    note = (f"{len(drawn)} drawn points -> {len(c.points)}, sigma {c.sigma_px:.1f} px, hooks "
+            f"{c.hooks_px[0]:.1f}/{c.hooks_px[1]:.1f} px")
+    return [Row("stroke", "conditioning (resample, hooks, jitter)", [t for t, _ in cond],
+                note=note),
+            Row("stroke", "plan_edit with it (incl. conditioning twice)", [t for t, _ in planned],
+                note="hooks are checked against the chosen target, so plan_edit conditions "
+                     "twice")]
+
+
 def bench_cli(spec_name: str, clip_name: str, section: str, runs: int, cold_runs: int,
               tmp: Path) -> list[Row]:
     """`sketchimo edit` wall time in a fresh process (disk kernel cache warm, then empty)."""
@@ -788,6 +818,7 @@ def main(argv: list[str] | None = None) -> int:
         rows += bench_line_solve(clip, 60, args.runs, args.cold_runs)
         rows += bench_line_solve(clip, 600, args.runs, args.cold_runs, profile)
         rows += bench_body_line(args.runs)
+        rows += bench_conditioning(args.runs)
         rows.append(bench_import(args.sub_runs))
         rows += bench_cli("wave_hand_path.yaml", "wave.bvh", "solve", args.sub_runs,
                           args.cold_runs, tmp)

@@ -181,7 +181,7 @@ def _request(job: Job, data: dict[str, bytes] | None = None) -> JobRequest:
 def _edit_job(job: Job, data: dict[str, bytes]) -> _Outcome:
     outcome = run_job(_request(job, data), write=False)
     report = outcome.report
-    residuals = [e["residual_px"]["after"]["max"] for e in report["edits"]]
+    residuals = [e["gate"]["value"] for e in report["edits"]]
     result = JobResult(job.index, outcome.status, message=outcome.message,
                        edit_status=outcome.edit_status, edits=len(report["edits"]),
                        residual_px=max(residuals) if residuals else None,

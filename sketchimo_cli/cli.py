@@ -266,7 +266,8 @@ def svg_numbered(path: str, index: int) -> str:
               help="Tolerance of --check, a world-position distance in the clip's units.")
 @click.option("--max-residual-px", type=float, default=3.0, show_default=True,
               callback=lambda ctx, param, value: _non_negative(param, value),
-              help="Exit 3 when an edit's max stroke residual stays over this.")
+              help="Exit 3 when an edit's stroke residual stays over this (the Hausdorff "
+                   "distance to the conditioned stroke for a line brush on a path).")
 @click.option("--strict", is_flag=True,
               help="Any warning fails the edit (status warned, exit 4); no BVH unless ok.")
 @click.option("--dry-run", is_flag=True,
@@ -334,9 +335,12 @@ def _warn_lines(lines: list[str]) -> None:
 def _summarise(outcome, verbose: bool) -> None:
     for e in outcome.report["edits"]:
         r = e["residual_px"]["after"]
+        shape = e.get("shape_px")
+        shape_text = (f", Hausdorff {shape['hausdorff']:.3f} px (mean {shape['mean']:.3f})"
+                      if shape else "")
         click.echo(f"edit {e['edit']}: {e['target']['kind']} {','.join(e['target']['joints'])}"
                    f" frames {e['range'][0]}-{e['range'][1]}: residual mean {r['mean']:.3f} px,"
-                   f" max {r['max']:.3f} px, {e['status']}", err=True)
+                   f" max {r['max']:.3f} px{shape_text}, {e['status']}", err=True)
         if verbose:
             solver = e["solver"]
             times = outcome.report["timings"]["edits"][e["edit"]]

@@ -192,9 +192,9 @@ class JobOutcome:
             return f"edit {e['edit']}: the solver failed ({e['solver']['status']})"
         over = [e for e in edits if e["status"] == "residual_over_limit"]
         if over:
-            e = max(over, key=lambda e: e["residual_px"]["after"]["max"])
-            return (f"edit {e['edit']}: max stroke residual "
-                    f"{e['residual_px']['after']['max']:.3f} px is over "
+            e = max(over, key=lambda e: e["gate"]["value"])
+            return (f"edit {e['edit']}: max stroke residual ({e['gate']['figure']}) "
+                    f"{e['gate']['value']:.3f} px is over "
                     f"{self.report['max_residual_px']:g} px")
         missed = [(e, p) for e in edits for p in e.get("pins", []) if not p["met"]]
         if missed:

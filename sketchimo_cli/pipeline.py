@@ -14,7 +14,7 @@ import numpy as np
 
 from .brushes import brush
 from .errors import SpecError
-from .motion.contacts import Contact, detect_contacts
+from .motion.contacts import Contact, contact_params, detect_contacts
 from .motion.kinematics import forward_kinematics
 from .motion.motion import Motion
 from .motion.profiles import Profile, detect_profile, load_profile
@@ -58,7 +58,9 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
     # World FK of the whole clip once per edit: the planner, the contacts, the solver and
     # the report share it, and each edit hands the next the FK of its result.
     fk = forward_kinematics(motion.skeleton, motion.values)
-    contacts = detect_contacts(motion, spec.settings.contact_joints, fk[0]) if solve else []
+    contacts = detect_contacts(motion, spec.settings.contact_joints, fk[0],
+                               params=contact_params(spec.settings.contact_params)) \
+        if solve else []
     current = motion
     edit_contacts = contacts  # carried into a time-stretched clip's frames for later edits
     plans, reports, warnings, timings, received = [], [], [], [], []

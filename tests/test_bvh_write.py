@@ -70,7 +70,10 @@ def test_reencoded_rotations_agree_and_stay_continuous(clip):
     for j in range(len(motion.skeleton)):
         cols = motion.skeleton.rotation_columns(j)
         if len(cols) == 3 and back.num_frames > 1:
-            assert np.max(np.abs(np.diff(back.values[:, cols], axis=0))) < 180.0
+            # No step over 180 degrees that the input did not have.
+            had = np.abs(np.diff(motion.values[:, cols], axis=0)) > 180.0
+            steps = np.abs(np.diff(back.values[:, cols], axis=0))
+            assert not np.any((steps >= 180.0) & ~had), j
 
 
 def test_unchanged_values_keep_their_text_and_changed_ones_are_fixed_notation():

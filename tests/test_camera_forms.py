@@ -112,6 +112,6 @@ def test_orthographic_edit_lands_on_its_stroke():
     result = run_spec(motion, parse_spec(yaml.safe_dump(draft)))
     report = result.reports[0]
     assert report["solver"]["success"], report["solver"]
-    after, before = report["residual_px"]["after"], report["residual_px"]["before"]
-    assert after["mean"] <= 1.0 and after["max"] <= 3.0, after
-    assert before["max"] > 3 * after["max"]
+    shape, before = report["shape_px"], report["residual_px"]["before"]
+    assert shape["mean"] <= 1.0 and shape["hausdorff"] <= 3.0, shape
+    assert before["max"] > 3 * shape["hausdorff"]

@@ -239,7 +239,10 @@ def test_cmu_01_01_jumps_land_on_both_feet():
 
 def test_elephant_idle_stands_still():
     motion, _, contacts = _shared("truebones_elephant_idle1.bvh")
-    assert len(contacts) == 4
+    # Hind feet and toes by name, front feet (named hands) as leaf joints on the floor.
+    names = {motion.skeleton.names[c.joint] for c in contacts}
+    assert {"Bip01_L_Hand", "Bip01_R_Hand", "Bip01_L_Foot", "Bip01_R_Foot"} <= names
+    assert len(contacts) == 6
     assert all((c.first, c.last) == (0, motion.num_frames - 1) for c in contacts)
 
 

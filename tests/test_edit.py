@@ -68,8 +68,12 @@ def test_reachable_stroke_is_met(spec):
         if "twist" in edit or stretches(edit):  # no stroke to meet: test_twist/test_stretch
             continue
         after = edit["residual_px"]["after"]
-        assert after["mean"] <= 1.0 and after["max"] <= 3.0, after
-        assert edit["residual_px"]["before"]["max"] > 3 * after["max"]
+        assert edit["residual_px"]["before"]["max"] > 3 * edit["gate"]["value"]
+        if edit["gate"]["figure"] == "shape_px.hausdorff":  # a path's shape vs the stroke
+            shape = edit["shape_px"]
+            assert shape["hausdorff"] <= 3.0 and shape["mean"] <= 1.0, shape
+        else:
+            assert after["mean"] <= 1.0 and after["max"] <= 3.0, after
     assert out.status == "ok"
 
 
@@ -116,7 +120,8 @@ def test_no_seam_contacts_hold_limits_hold(spec):
             acc0 = np.linalg.norm(np.diff(pos0[span], 2, axis=0), axis=2).max()
             acc1 = np.linalg.norm(np.diff(pos1[span], 2, axis=0), axis=2).max()
             assert acc1 <= 1.5 * acc0 + 1e-9 * height, (lo, hi, acc0, acc1)
-        assert edit["contact_drift"]["of_height"] <= 0.005
+        held = [c["drift_of_height"] for c in edit.get("contacts", []) if c["held"]]
+        assert max(held, default=0.0) <= 0.005, edit.get("contacts")
         assert edit["limit_violations"]["count"] == 0
     rot0 = local_rotations(sk, original.values)
     rot1 = local_rotations(sk, edited.values)

@@ -430,8 +430,10 @@ def test_hyperextension_stroke_with_a_free_shoulder_keeps_limits(tmp_path):
     """A body line [LeftArm, LeftHand] drawn with the elbow bent 80 deg backwards: the shoulder
     (a ball joint) turns so the elbow bends forwards instead; the stroke is met and no limit
     is exceeded (report and profile helpers agree)."""
-    run = run_edit(tmp_path, "walk", hinge_spec(["LeftArm", "LeftHand"], (0, 1, 0), 80.0,
-                                                "side"))
+    spec = hinge_spec(["LeftArm", "LeftHand"], (0, 1, 0), 80.0, "side")
+    # Bending the elbow forwards instead moves it in depth: the spec frees depth for that.
+    spec["settings"] = {"weights": {"depth": 1e-4}}
+    run = run_edit(tmp_path, "walk", spec)
     assert_sound(run)
     assert run.code == 0
     assert run.edits[0]["limit_violations"]["count"] == 0
@@ -463,8 +465,10 @@ def test_hinge_asked_to_bend_sideways(tmp_path):
     """[LeftForeArm, LeftHand] with a stroke bent 40 deg out of the elbow's plane (front view):
     only the forearm's hinge moves (every other channel is byte-identical and the forearm
     turns about its hinge axis alone), the residual is reported and the exit code is 3."""
-    run = run_edit(tmp_path, "walk", hinge_spec(["LeftForeArm", "LeftHand"], (0, 0, 1), 40.0,
-                                                "front"))
+    spec = hinge_spec(["LeftForeArm", "LeftHand"], (0, 0, 1), 40.0, "front")
+    # A loose depth term: the hinge may then trade depth for the sideways stroke.
+    spec["settings"] = {"weights": {"depth": 1e-4}}
+    run = run_edit(tmp_path, "walk", spec)
     assert_sound(run)
     assert run.code == 3
     (e,) = run.edits

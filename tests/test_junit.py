@@ -44,8 +44,9 @@ def test_junit_of_a_batch_with_a_regression_a_residual_failure_and_bad_input(wor
     assert error.get("type") == "bad_input" and "NoSuchJoint" in error.get("message")
     props = [{p.get("name"): p.get("value") for p in c.find("properties")} for c in cases]
     assert float(props[2]["residual_px"]) > 0.0001
-    assert float(props[2]["edit0.residual_px.max"]) == pytest.approx(
+    assert float(props[2]["edit0.gate.value"]) == pytest.approx(
         float(props[2]["residual_px"]), rel=1e-5)
+    assert props[2]["edit0.gate.figure"] == "shape_px.hausdorff"
     assert float(props[1]["golden.max"]) > float(props[1]["golden.tol"])
     for p, case in zip(props, cases):
         assert float(p["time.job_s"]) == float(case.get("time")) >= 0

@@ -80,6 +80,8 @@ def test_pinned_hand_example_on_sample_motion():
 def test_without_the_pin_the_same_stroke_moves_the_hand():
     motion = read_bvh(SAMPLES / "wave.bvh")
     doc = swivel_spec(motion, 120, (100, 140), 30.0, [])
+    # Depth freed: without the pin the stroke is met by moving the hand (in depth too).
+    doc["settings"] = {**doc.get("settings", {}), "weights": {"depth": 1e-4}}
     run = solved(motion, doc)
     sk = motion.skeleton
     hand = sk.index["RightHand"]

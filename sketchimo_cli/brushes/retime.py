@@ -16,12 +16,15 @@ import numpy as np
 
 from ..sketch.matching import arc_parameters, sample_at
 from ..solve.displacement import ease_in_out
-from .base import PathBrush
+from .base import BrushGoals, PathBrush
 from .mask import check_mask, check_points, check_positive
 
 RETIME_EASE_SHARE = 0.2
 """Share of the range at each end over which a re-timing eases in (speed unchanged at the
 range's end frames, so the edit meets the untouched frames without a velocity seam)."""
+
+RETIME_EDGE_S = 0.25
+"""Seconds over which the speed change ramps in outside each brushed run (no seam there)."""
 
 MIN_REST_SCALE = 0.1
 """Speeding up a brushed stretch steals arc length from the unbrushed rest of the range (the
@@ -40,7 +43,24 @@ def brushed_segments(brushed: np.ndarray) -> np.ndarray:
     return m[:-1] & m[1:]
 
 
-def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.ndarray:
+def edge_ramps(seg: np.ndarray, edge: int) -> np.ndarray:
+    """How much of the brushed speed change each segment takes: 1 on brushed segments,
+    falling off (cos^2) over `edge` segments outside each brushed run, else 0."""
+    g = seg.astype(float)
+    if edge <= 0:
+        return g
+    ramp = 0.5 * (1.0 + np.cos(np.pi * np.arange(1, edge + 1) / (edge + 1)))
+    n = len(g)
+    for k in np.flatnonzero(seg):
+        lo, hi = max(k - edge, 0), min(k + edge, n - 1)
+        left = ramp[: k - lo][::-1]
+        g[lo:k] = np.maximum(g[lo:k], left)
+        g[k + 1:hi + 1] = np.maximum(g[k + 1:hi + 1], ramp[: hi - k])
+    return g
+
+
+def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float,
+                      edge: int = 0) -> np.ndarray:
     """New arc-length parameters p (length n, p_0 = 0, p_{n-1} = 1) after a re-timing brush.
 
     What: brushed segments (`brushed_segments`: both vertices brushed) travel w times their
@@ -76,6 +96,11 @@ def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float) ->
     into a slow-down). Slow-downs (w < 1) need no cap. With nothing brushed, or nothing left
     to compensate with, the original parameters are returned.
 
+    Edges: with `edge` > 0 the speed change also ramps in over that many segments outside
+    each brushed run (`edge_ramps`, g_i from 1 to 0): d_i = sigma_i (1 + ((w - 1) g_i +
+    mu (1 - g_i)) h_i), mu again from the sum. The joint then speeds up or slows down
+    gradually where it enters and leaves the brushed run (no velocity seam there).
+
     Raises ValueError for weight <= 0 or mismatched shapes.
     """
     pts = check_points(points)
@@ -94,13 +119,14 @@ def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float) ->
     # Both the change and its compensation ease in from the range's ends, so the speed there
     # stays what it was (no seam where the edit meets the untouched frames).
     hat = ease_in_out(np.arange(n - 1) + 0.5, 0, n - 1, RETIME_EASE_SHARE)
-    brushed_eased = float((sigma * hat)[seg].sum())
-    absorb = float((sigma * hat)[~seg].sum())
+    g = edge_ramps(seg, edge)
+    brushed_eased = float((sigma * hat * g).sum())
+    absorb = float((sigma * hat * (1.0 - g)).sum())
     if absorb <= 1e-12 or brushed_eased <= 1e-12:
         return base
     w_eff = min(w, 1.0 + (1.0 - MIN_REST_SCALE) * absorb / brushed_eased)
     mu = -(w_eff - 1.0) * brushed_eased / absorb
-    d = sigma * (1.0 + np.where(seg, w_eff - 1.0, mu) * hat)
+    d = sigma * (1.0 + ((w_eff - 1.0) * g + mu * (1.0 - g)) * hat)
     cum = np.concatenate(([0.0], np.cumsum(d)))
     return cum / cum[-1]  # exactly 0 and 1 at the ends; held frames at the end stay held
 
@@ -110,6 +136,19 @@ class RetimeBrush(PathBrush):
 
     name = "retime"
     speed_range = True
+
+    def goals(self, plan, fps):
+        # As PathBrush.goals, with the speed change ramped in over RETIME_EDGE_S at fps,
+        # and over at most a third of the shortest brushed run.
+        seg = brushed_segments(plan.brushed)
+        runs = np.diff(np.flatnonzero(np.diff(np.concatenate([[0], seg.astype(int), [0]]))))
+        shortest = int(runs[::2].min()) if len(runs) else 0
+        edge = max(1, min(int(round(RETIME_EDGE_S * fps)), shortest // 3))
+        points = plan.target.points
+        moved = sample_at(points, retime_parameters(points, plan.brushed,
+                                                    plan.edit.brush.weight, edge))
+        px, depth = plan.camera.project(moved)
+        return BrushGoals(px, depth, moved)
 
     def moved_points(self, points, brushed, spec):
         return sample_at(points, retime_parameters(points, brushed, spec.weight))

@@ -132,10 +132,18 @@ class SmoothBrush(PathBrush):
     def figures(self, plan, goals, after_points, frame_time):
         out = path_figures(plan, after_points, frame_time)
         before, mask = plan.target.points, plan.brushed
+        # Outside: unbrushed frames whose second difference involves no brushed frame; edge:
+        # the unbrushed frames next to a brushed one (where the smoothed stretch joins).
+        near = mask.copy()
+        near[1:] |= mask[:-1]
+        near[:-1] |= mask[1:]
+        edge = near & ~mask
         out["energy"] = {
             "brushed_before": second_difference_energy(before, mask),
             "brushed_after": second_difference_energy(after_points, mask),
-            "outside_before": second_difference_energy(before, ~mask),
-            "outside_after": second_difference_energy(after_points, ~mask),
+            "outside_before": second_difference_energy(before, ~near),
+            "outside_after": second_difference_energy(after_points, ~near),
+            "edge_before": second_difference_energy(before, edge),
+            "edge_after": second_difference_energy(after_points, edge),
         }
         return out

@@ -16,10 +16,18 @@ on its feet, whatever its rest pose. The world axis (+-X, +-Y, +-Z) with the lar
 of that vector is taken as up. (The rest-pose extent is not used: LaFAN1 and Bandai-Namco
 rest poses lie along X.) All the shared clips come out +Y; Z-up data works the same way.
 
-The floor is a low percentile of all effector heights over the clip. Each effector's own
-ground level is a low percentile of its own height, but at most a few percent of the skeleton
-height above the floor: an ankle joint rests some centimetres above the sole, a toe joint on
-it, and a foot that never comes down does not get a ground level of its own.
+The floor is local: at each frame, a low percentile of all effector heights over a window
+of `floor_window` seconds around it (a clip whose floor rises some centimetres over a long
+walk, or a capture volume that is not level, keeps its contacts). Each effector's own ground
+level is a low percentile of its height above that floor, but at most a few percent of the
+skeleton height: an ankle joint rests some centimetres above the sole, a toe joint on it,
+and a foot that never comes down does not get a ground level of its own.
+
+Feet (`default_effectors`) come from the names (foot/toe/ankle/heel chains) and from the
+skeleton and its motion: every leaf joint, and its parent, that comes down to the floor
+(within `foot_reach` of the skeleton height over the clip): the four feet of a quadruped
+whose front feet are named hands, the six of a crab. Every threshold is a field of
+`ContactParams`, overridable under the spec's `settings.contacts`.
 """
 
 from __future__ import annotations
@@ -73,6 +81,8 @@ class ContactParams:
     min_frames: int = 3
     max_gap: float = 0.07       # gaps up to this long are filled (at least 1; 2 frames at 30 fps)
     floor_percentile: float = 2.0
+    floor_window: float = 4.0   # seconds around each frame the floor is estimated over (0: all)
+    foot_reach: float = 0.1     # a leaf that comes this close to the floor is a foot
     ground_percentile: float = 5.0
     ground_cap: float = 0.08    # an effector's ground level is at most this far above the floor
     smooth_time: float = 0.03   # half-width of the speed moving average (0 frames at 30 fps)
@@ -92,9 +102,51 @@ def _short(name: str) -> str:
     return name.rsplit(":", 1)[-1]
 
 
-def default_effectors(skeleton) -> list[int]:
+def default_effectors(skeleton, positions: np.ndarray | None = None,
+                      params: ContactParams | None = None) -> list[int]:
     """Foot joints to test: in each chain of joints named like foot/toe/ankle/heel, its top
-    joint (the ankle) and its leaf-most joint(s) (the toe tip, e.g. ``LeftToe_End``)."""
+    joint (the ankle) and its leaf-most joint(s) (the toe tip, e.g. ``LeftToe_End``); and,
+    given the clip's world positions (F x J x 3), every leaf joint and its parent that come
+    down to the floor (`leg_ends`), whatever their names."""
+    named = named_effectors(skeleton)
+    if positions is None:
+        return named
+    return sorted(set(named) | set(leg_ends(skeleton, positions, named, params
+                                            or DEFAULT_PARAMS)))
+
+
+def leg_ends(skeleton, positions: np.ndarray, named: list[int],
+             params: ContactParams) -> list[int]:
+    """Leaf joints (and their parents) whose median height comes within foot_reach of the
+    skeleton height of the floor: the ends of the legs, for any number of legs."""
+    leaves = [j for j in range(len(skeleton)) if not skeleton.children[j]
+              and skeleton.parents[j] >= 0]
+    if not leaves or positions.shape[0] == 0:
+        return []
+    up = estimate_up(positions, named or leaves)
+    height = positions @ up                                   # F x J
+    floor = float(np.percentile(height[:, leaves], params.floor_percentile))
+    # The median: a leg end is near the floor most of the time (a hand that touches the
+    # floor once is not a foot).
+    low = np.median(height[:, leaves], axis=0) - floor
+    size = skeleton.height()
+    parents = [int(skeleton.parents[j]) for j in leaves]
+    low_parent = np.percentile(height[:, parents], params.ground_percentile, axis=0) - floor
+    out = []
+    for j, parent, h, hp in zip(leaves, parents, low, low_parent):
+        if j in named or h > params.foot_reach * size:
+            continue
+        out.append(j)
+        # The joint above a toe tip (the ankle) rests near the floor too; above an ankle
+        # leaf is a knee, which does not.
+        if skeleton.parents[parent] >= 0 and len(skeleton.children[parent]) == 1 \
+                and hp <= params.ground_cap * size and parent not in named:
+            out.append(parent)
+    return out
+
+
+def named_effectors(skeleton) -> list[int]:
+    """The joints of foot/toe/ankle/heel chains: each chain's top joint and its leaf-most."""
     cand = [i for i, n in enumerate(skeleton.names) if FOOT_NAME.search(_short(n))]
     in_set = set(cand)
     out = []
@@ -115,10 +167,13 @@ def _descendants(skeleton, joint: int) -> list[int]:
     return out
 
 
-def resolve_effectors(skeleton, effectors: list[str] | None) -> list[int]:
-    """Joint indices for effector names (exact, or without a ``namespace:``); None -> default."""
+def resolve_effectors(skeleton, effectors: list[str] | None,
+                      positions: np.ndarray | None = None,
+                      params: ContactParams | None = None) -> list[int]:
+    """Joint indices for effector names (exact, or without a ``namespace:``); None -> default
+    (from the names, and from the motion when its positions are given)."""
     if effectors is None:
-        return default_effectors(skeleton)
+        return default_effectors(skeleton, positions, params)
     short = {}
     for i, n in enumerate(skeleton.names):
         short.setdefault(_short(n), i)
@@ -195,23 +250,26 @@ def detect_contacts(motion: Motion, effectors: list[str] | None = None,
     `up` (a world vector) overrides the estimated up axis.
     """
     skeleton = motion.skeleton
-    idx = resolve_effectors(skeleton, effectors)
-    if not idx or motion.num_frames == 0:
+    if motion.num_frames == 0:
         return []
     if positions is None:
         positions = joint_positions(skeleton, motion.values)
     positions = np.asarray(positions, dtype=float)
+    idx = resolve_effectors(skeleton, effectors, positions, params)
+    if not idx:
+        return []
     if up is None:
-        up = estimate_up(positions, idx)
+        named = named_effectors(skeleton) if effectors is None else idx
+        up = estimate_up(positions, named or idx)
     up = np.asarray(up, dtype=float) / np.linalg.norm(up)
     size = skeleton.height()
     dt = motion.frame_time if motion.frame_time > 0 else 1.0 / 30.0
 
     eff = positions[:, idx]                                   # F x E x 3
     height = eff @ up                                         # F x E
-    floor = float(np.percentile(height, params.floor_percentile))
-    own = np.percentile(height, params.ground_percentile, axis=0)
-    ground = floor + np.clip(own - floor, 0.0, params.ground_cap * size)
+    floor = local_floor(height, dt, params)                    # F
+    own = np.percentile(height - floor[:, None], params.ground_percentile, axis=0)
+    ground = floor[:, None] + np.clip(own, 0.0, params.ground_cap * size)
     above = (height - ground) / size
     speed = effector_speeds(eff, dt, params.smooth_time) / size
 
@@ -226,6 +284,38 @@ def detect_contacts(motion: Motion, effectors: list[str] | None = None,
                                position=positions[a:b + 1, j].mean(axis=0)))
     out.sort(key=lambda c: (c.joint, c.first))
     return out
+
+
+def local_floor(height: np.ndarray, frame_time: float, params: ContactParams) -> np.ndarray:
+    """Floor height per frame (F) from effector heights (F x E): a low percentile of all of
+    them over floor_window seconds around the frame (the whole clip when that is 0 or
+    longer than the clip)."""
+    frames = height.shape[0]
+    size = int(round(params.floor_window / frame_time)) | 1 if params.floor_window > 0 else 0
+    if size <= 1 or size >= frames:
+        return np.full(frames, float(np.percentile(height, params.floor_percentile)))
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    half = size // 2
+    padded = np.pad(height, ((half, half), (0, 0)), mode="edge")
+    windows = sliding_window_view(padded, size, axis=0)       # F x E x size
+    # A coarse grid of frames is enough (the floor changes slowly); interpolate between.
+    step = max(1, half // 8)
+    grid = np.arange(0, frames, step)
+    if grid[-1] != frames - 1:
+        grid = np.append(grid, frames - 1)
+    values = np.percentile(windows[grid].reshape(len(grid), -1), params.floor_percentile,
+                           axis=1)
+    return np.interp(np.arange(frames), grid, values)
+
+
+def contact_params(overrides: dict | None) -> ContactParams:
+    """The default detection parameters with the spec's settings.contacts overrides."""
+    if not overrides:
+        return DEFAULT_PARAMS
+    from dataclasses import replace
+
+    return replace(DEFAULT_PARAMS, **overrides)
 
 
 def contact_drift(contacts: list[Contact], positions: np.ndarray) -> float:

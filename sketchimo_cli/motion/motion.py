@@ -58,8 +58,12 @@ class Motion:
         """Write rotations (n x 3 x 3 matrices, or anything with `as_matrix()` such as a
         scipy Rotation) for some frames into the joint's own Euler channels.
 
-        Each frame gets the Euler triple, among all equivalent ones, nearest to the previous
-        frame's values, so angles stay continuous (no 360-degree flips).
+        Each frame gets the Euler triple, among all equivalent ones, nearest to the frame's
+        own current values (the input's, for an edit), so a wrap the input has stays on its
+        frame and an edit (a smooth change of rotation) adds no Euler step over 180 degrees
+        that the input did not have, inside the frames or at their first and last. (Picking
+        the triple nearest the previous frame instead would carry a wrap of the input along
+        to the end of the frames set, where it meets the untouched frame as a new step.)
         """
         cols = self.skeleton.rotation_columns(joint)
         order = self.skeleton.joints[joint].rotation_order
@@ -70,41 +74,9 @@ class Motion:
         matrices = rotations.as_matrix() if hasattr(rotations, "as_matrix") else rotations
         raw = np.degrees(euler_from_matrix(matrices, order))
         proper = order[0] == order[2]
-        # Vectorised first pass: nearest to each frame's previous frame as it stood before;
-        # then, in order, redo only frames that still jump from the new previous frame.
-        prev = np.where(frames[:, None] > 0, self.values[np.maximum(frames - 1, 0)][:, cols],
-                        self.values[frames][:, cols])
-        out = nearest_equivalent_euler(raw, prev, proper)
-        position = np.full(int(frames.max(initial=-1)) + 2, -1)
-        position[frames] = np.arange(len(frames))
-        before = position[np.maximum(frames - 1, 0)]
-        before[frames == 0] = -1
-        # Only a frame whose previous frame is also written can jump against its new value.
-        suspects = np.flatnonzero(before >= 0)
-        jumps = suspects[np.max(np.abs(out[suspects] - out[before[suspects]]), axis=1)
-                         > CONTINUITY_CHECK_DEG] if len(suspects) else suspects
-        if len(jumps):
-            after = np.full(len(frames), -1)       # position of each frame's next frame
-            has_prev = np.flatnonzero(before >= 0)
-            after[before[has_prev]] = has_prev
-            check = sorted(int(k) for k in jumps)  # frames to re-check, in order
-            seen = set(check)
-            while check:
-                k = check.pop(0)
-                ref = out[before[k]] if before[k] >= 0 else prev[k]
-                if np.max(np.abs(out[k] - ref)) > CONTINUITY_CHECK_DEG:
-                    new = nearest_equivalent_euler(raw[k][None], ref[None], proper)[0]
-                    if not np.array_equal(new, out[k]) and after[k] >= 0 \
-                            and after[k] not in seen:   # the next frame's reference moved
-                        seen.add(int(after[k]))
-                        check.append(int(after[k]))
-                        check.sort()
-                    out[k] = new
-        self.values[np.ix_(frames, cols)] = out
+        current = self.values[np.ix_(frames, cols)]
+        self.values[np.ix_(frames, cols)] = nearest_equivalent_euler(raw, current, proper)
 
-
-CONTINUITY_CHECK_DEG = 90.0  # a frame-to-frame change this large is re-checked against the
-# frame just written (an edit that turns a joint this much between frames is unheard of)
 
 
 def nearest_equivalent_euler(angles: np.ndarray, reference: np.ndarray,

@@ -99,6 +99,9 @@ def _job_properties(job, r) -> list[tuple[str, str]]:
         out += [(f"edit{edit['edit']}.residual_px.max", _number(after["max"])),
                 (f"edit{edit['edit']}.residual_px.mean", _number(after["mean"])),
                 (f"edit{edit['edit']}.status", edit["status"])]
+        if "gate" in edit:  # the figure --max-residual-px gates (issue 10)
+            out += [(f"edit{edit['edit']}.gate.figure", edit["gate"]["figure"]),
+                    (f"edit{edit['edit']}.gate.value", _number(edit["gate"]["value"]))]
     if r.golden is not None:
         out += [("golden.max", _number(r.golden["max"])), ("golden.tol", _number(r.golden["tol"]))]
     out.append(("time.job_s", _seconds(r.seconds)))

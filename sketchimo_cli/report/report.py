@@ -18,17 +18,33 @@ from ..fileio import input_sha256
 from ..jsonout import strict_json
 
 REPORT_SCHEMA_VERSION = 1
+PATH_KINDS = ("joint_path", "average_path")
+SHAPE_MIN_FRAMES = 8
 
 
 def file_sha256(path: str | os.PathLike) -> str:
     return input_sha256(path)
 
 
+def gated_residual(edit_report: dict) -> tuple[str, float]:
+    """The figure `--max-residual-px` gates and its value: for a line brush on a path, the
+    symmetric Hausdorff distance to the conditioned stroke (eased range ends apart); for a
+    body or relational line (rigid bones matched joint by joint at the stroke's arc-length
+    points), for paths of fewer than SHAPE_MIN_FRAMES full-weight frames (too few to show
+    the stroke's shape between them) and for the path brushes, the largest per-vertex
+    distance to the goals."""
+    shape = edit_report.get("shape_px")
+    if shape and edit_report["target"]["kind"] in PATH_KINDS \
+            and shape["frames"][1] - shape["frames"][0] + 1 >= SHAPE_MIN_FRAMES:
+        return "shape_px.hausdorff", float(shape["hausdorff"])
+    return "residual_px.after.max", float(edit_report["residual_px"]["after"]["max"])
+
+
 def edit_status(edit_report: dict, max_residual_px: float) -> str:
     """`ok`, `solver_failed` or `residual_over_limit` for one edit."""
     if not edit_report["solver"]["success"]:
         return "solver_failed"
-    if edit_report["residual_px"]["after"]["max"] > max_residual_px:
+    if gated_residual(edit_report)[1] > max_residual_px:
         return "residual_over_limit"
     if not all(p["met"] for p in edit_report.get("pins", [])):
         return "pin_missed"
@@ -126,6 +142,8 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
                                  if plan.space.frame_joint is not None else None),
                  "dynamic": plan.space.alpha}
         figures = {k: v for k, v in rep.items() if k != "brush"}
+        figure, value = gated_residual(rep)
+        figures["gate"] = {"figure": figure, "value": value, "limit": limit}
         edits.append(EditReport(plan.edit.index, plan.edit.frame, plan.camera.name, space,
                                 status, brush_entry(plan.edit.brush, rep.get("brush")),
                                 figures))
@@ -152,8 +170,9 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
 def _failure_warnings(path: str, status: str, rep: dict, limit: float) -> list[str]:
     """The warning lines of an edit that failed."""
     if status == "residual_over_limit":
-        return [f"{path}: stroke not reached: max residual "
-                f"{rep['residual_px']['after']['max']:.1f} px > {limit:g} px"]
+        figure, value = gated_residual(rep)
+        what = "Hausdorff distance" if figure.startswith("shape") else "max residual"
+        return [f"{path}: stroke not reached: {what} {value:.1f} px > {limit:g} px"]
     if status == "solver_failed":
         return [f"{path}: IPOPT failed ({rep['solver']['status']})"]
     if status == "pin_missed":

@@ -15,7 +15,14 @@ from ..spec.camera import Camera
 from ..spec.model import EditSpec, Settings
 from ..targets import TargetKind, offered_targets, target_kind
 from .bounds import speed_based_range, view_dependent_range
-from .matching import choose_target, correspond, match_cost
+from .conditioning import HOOK_ANGLE_DEG, Conditioned, condition_stroke, end_turn
+from .matching import (
+    TIMING_SLACK,
+    choose_target,
+    correspondence_parameters,
+    match_cost,
+    sample_at,
+)
 from .selection import chain_top, drawn_joints, moving_joints, translation_joint
 from .spaces import SketchSpace, build_space
 
@@ -53,6 +60,9 @@ class EditPlan:
     warnings: list[str] = field(default_factory=list)
     brushed: np.ndarray | None = None   # target vertices under a non-line brush
     translation_joint: int | None = None  # a root-path edit moves this joint's translation
+    stroke: Conditioned | None = None   # the stroke as conditioned for matching
+    stroke_params: np.ndarray | None = None  # each vertex's parameter along the stroke
+    correspondence: str = "timing"
 
     @property
     def target(self) -> Candidate:
@@ -77,24 +87,50 @@ def place_candidate(kind: str, joints: tuple[int, ...], space: SketchSpace,
     return Candidate(kind, joints, vertex_frames, pts, px, depth, speed=speed)
 
 
+MIN_BRUSH_FRAMES = 3  # a speed-based range shorter than this has nothing to re-time
+
+
 def edit_range(edit: EditSpec, motion: Motion, positions: np.ndarray, space: SketchSpace,
-               settings: Settings) -> tuple[int, int]:
-    """The explicit range, the speed-based one for timing brushes (Eq. 24), or Eq. 9-10."""
+               settings: Settings, warnings: list[str] | None = None) -> tuple[int, int]:
+    """The explicit range, the speed-based one for timing brushes (Eq. 24), or Eq. 9-10.
+
+    A speed-based range that collapses (the joint is slower than the threshold at t_c:
+    fewer than MIN_BRUSH_FRAMES frames) falls back to the view-dependent range, with a
+    warning appended to `warnings`."""
     if edit.frame_range is not None:
         return edit.frame_range
     height = motion.skeleton.height()
     if brush(edit.brush.kind).speed_range:
-        name = edit.target.joint or motion.skeleton.names[
-            drawn_joints(motion.skeleton, edit.select)[-1]]
-        joint = motion.skeleton.index[name]
-        step = np.linalg.norm(np.diff(positions[:, joint], axis=0), axis=1)
-        speed = np.concatenate([[step[0] if len(step) else 0.0], step])
-        speed = speed / motion.frame_time / height
-        return speed_based_range(speed, edit.frame, settings.speed_threshold,
-                                 settings.max_frames)
+        first, last = _speed_range(edit, motion, positions, settings, height)
+        if last - first + 1 >= MIN_BRUSH_FRAMES:
+            return first, last
+        centroids = positions.mean(axis=1) + space.warp
+        fallback = view_dependent_range(centroids, space.camera, edit.frame, height,
+                                        settings.eta_px, settings.frames_per_height,
+                                        settings.max_frames)
+        if warnings is not None:
+            warnings.append(
+                f"{edit.path}: the speed-based range (Eq. 24) collapses to [{first}, {last}] "
+                f"(the joint is slower than range.speed_threshold "
+                f"{settings.speed_threshold:g} heights/s at frame {edit.frame}); using the "
+                f"view-dependent range [{fallback[0]}, {fallback[1]}] instead (give `range` "
+                "to choose)")
+        return fallback
     centroids = positions.mean(axis=1) + space.warp
     return view_dependent_range(centroids, space.camera, edit.frame, height, settings.eta_px,
                                 settings.frames_per_height, settings.max_frames)
+
+
+def _speed_range(edit: EditSpec, motion: Motion, positions: np.ndarray, settings: Settings,
+                 height: float) -> tuple[int, int]:
+    """Eq. 24 for the edit's drawn joint."""
+    name = edit.target.joint or motion.skeleton.names[
+        drawn_joints(motion.skeleton, edit.select)[-1]]
+    joint = motion.skeleton.index[name]
+    step = np.linalg.norm(np.diff(positions[:, joint], axis=0), axis=1)
+    speed = np.concatenate([[step[0] if len(step) else 0.0], step])
+    speed = speed / motion.frame_time / height
+    return speed_based_range(speed, edit.frame, settings.speed_threshold, settings.max_frames)
 
 
 def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings,
@@ -105,9 +141,13 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     frame_joint = sk.index[edit.space.local] if edit.space.local else None
     space = build_space(sk, positions, rotations, camera, edit.frame, frame_joint,
                         edit.space.dynamic)
-    first, last = edit_range(edit, motion, positions, space, settings)
+    warnings: list[str] = []
+    first, last = edit_range(edit, motion, positions, space, settings, warnings)
     frames = np.arange(first, last + 1)
-    stroke = np.asarray(edit.stroke, dtype=float)
+    # Targets are matched against the stroke smoothed but with its ends as drawn; hooks are
+    # then dropped where the chosen target does not turn as sharply itself.
+    conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px, hooks=False)
+    stroke = conditioned.points
     candidates = []
     for defn in offered_targets(sk, edit.select):
         cand = place_candidate(defn.kind, defn.joints, space, positions, rotations, frames)
@@ -115,7 +155,10 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         candidates.append(cand)
     chosen = _chosen_index(edit, candidates, sk)
     target = candidates[chosen]
-    warnings = []
+    if settings.stroke_hooks:
+        conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px, True,
+                                       _target_turns(target))
+        stroke = conditioned.points
     if np.any(target.depths <= 0):
         warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
     brushed = brush(edit.brush.kind).brushed(target.px, stroke, edit.brush)
@@ -127,9 +170,24 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     moved = translation_joint(sk, motion.values, edit.select)
     top = moved if moved is not None else chain_top(sk, edit.select)
     rotating = [] if moved is not None else moving_joints(sk, edit.select)
+    method = edit.correspondence or settings.correspondence
+    # Line targets are rigid chains of bones: they take the paper's arc-length parameters.
+    params = correspondence_parameters(
+        target.px, stroke, target.reverse,
+        method if target_kind(target.kind).is_path else "arc_length",
+        TIMING_SLACK if conditioned.sigma_px > 0 else 0.0)
+    oriented = stroke[::-1] if target.reverse else stroke
     return EditPlan(edit, camera, space, (first, last), candidates, chosen,
-                    correspond(target.px, stroke, target.reverse), top, rotating, warnings,
-                    brushed, moved)
+                    sample_at(oriented, params), top, rotating, warnings, brushed, moved,
+                    conditioned, params, method)
+
+
+def _target_turns(target: Candidate) -> tuple[bool, bool]:
+    """Whether the target turns sharply near the stroke's start and end (then a stroke's
+    hook there is kept: see sketch.conditioning)."""
+    px = target.px[::-1] if target.reverse else target.px
+    start, end = end_turn(px)[1], end_turn(px[::-1])[1]
+    return start > HOOK_ANGLE_DEG, end > HOOK_ANGLE_DEG
 
 
 def _chosen_index(edit: EditSpec, candidates: list[Candidate], skeleton) -> int:
@@ -180,6 +238,9 @@ def plan_to_dict(plan: EditPlan, skeleton, frame_time: float) -> dict:
             **({"speed": (c.speed / frame_time).tolist()} if c.speed is not None else {}),
         } for c in plan.candidates],
         "stroke_px": np.asarray(plan.edit.stroke, dtype=float).tolist(),
+        **({"conditioned_stroke_px": plan.stroke.points.tolist()} if plan.stroke is not None
+           else {}),
+        "correspondence_method": plan.correspondence,
         "chosen": plan.chosen,
         "correspondence": [{
             "vertex": i,

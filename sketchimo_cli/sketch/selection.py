@@ -46,15 +46,39 @@ def drawn_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
 def moving_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
     """Joints whose rotations the edit may change: the chains from the top-most joint down to
     each drawn or selected joint, excluding the end joints themselves (their own rotation
-    does not move their position)."""
+    does not move their position). The top joint itself turns only when every branch below
+    it leads to the selection (`top_is_free`): turning a branch point would swing the
+    unselected parts hanging from it (the head on a hands edit, the other leg on a
+    head-to-foot line)."""
     top = chain_top(skeleton, selection)
     ends = selection_joints(skeleton, selection)
+    free = top_is_free(skeleton, selection)
     moving: dict[int, None] = {}
     for end in ends:
         for j in reversed(skeleton.ancestors(end)):
-            if j == top or top in skeleton.ancestors(j):
+            if (j == top and free) or top in skeleton.ancestors(j):
                 moving[j] = None
     return sorted(moving)
+
+
+def top_is_free(skeleton: Skeleton, selection: Selection) -> bool:
+    """Whether the selection's top joint may turn: always for a one-joint selection (the
+    paper's FK control from its parent), otherwise when no child branch of it is free of
+    selected joints."""
+    if selection.kind == "single":
+        return True
+    top = chain_top(skeleton, selection)
+    selected = set(selection_joints(skeleton, selection))
+    for child in skeleton.children[top]:
+        below = {child}
+        stack = [child]
+        while stack:
+            for c in skeleton.children[stack.pop()]:
+                below.add(c)
+                stack.append(c)
+        if not below & selected:
+            return False
+    return True
 
 
 def translation_joint(skeleton: Skeleton, values: np.ndarray, selection: Selection) -> int | None:

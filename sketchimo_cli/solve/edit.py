@@ -23,10 +23,13 @@ from ..motion.profiles import (
     widened_limits,
 )
 from ..motion.rotations import matrix_from_rotvec, rotvec_from_matrix
+from ..sketch.matching import arc_parameters, curve_distances, sample_at, shape_distances
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
 from .displacement import (
+    EASE_MAX_S,
+    ease_in_out,
     evaluate_displacement,
     fit_displacement,
     level_intervals,
@@ -39,6 +42,8 @@ if TYPE_CHECKING:
     from ..motion.profiles import Profile
 
 CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while contacts slip more
+STROKE_REFINE_PX = 1.5   # a path frame missing its stroke goal by more gets a finer level ...
+STROKE_EXTRA_LEVELS = 2  # ... at most this many past the brush's level
 SWING_HOLD = 0.1         # weight factor holding a held effector between its contacts
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
 NO_LIMIT = 1e3           # radians: an axis without limits
@@ -97,7 +102,9 @@ class EditProblem:
         root = plan.translation_joint  # a root-path edit moves this joint's translation
         self.root_axes = tuple(sorted(sk.position_columns(root))) if root is not None else ()
         moving = {j for j in plan.moving if len(sk.joints[j].rotation_order) == 3}
-        drawn = {j for j in target.joints if j != root}  # a root path holds the feet
+        # A contact is held unless the foot is on the selected chain: below a target joint
+        # other than the top one (a root path and a body line through the root hold feet).
+        drawn = {j for j in target.joints if j != root and j != top}
         affected = [j for j in range(len(sk))
                     if any(sk.descends(j, m) and j != m for m in moving)
                     or (root is not None and sk.descends(j, root))]
@@ -162,16 +169,16 @@ class EditProblem:
         self._prepare_original(*fk)
 
     def _depth_weight(self) -> float:
-        """w_D for this edit. A line brush only keeps depth (the paper's w_D); the goals of
-        re-timing and smoothing brushes are 3D positions, so their depth is weighted like
-        their screen position: a depth error costs what the same distance across the view
-        would cost in pixels (focal length x height / mean depth, per PIXEL_UNIT)."""
+        """w_D for this edit, in units of the sketch term: a depth error costs w_depth times
+        what the same distance across the view would cost in pixels (focal length x height
+        / mean depth, per PIXEL_UNIT). The goals of re-timing and smoothing brushes are 3D
+        points, weighted so at w_depth = 1; a line brush keeps the target's depth (E_D,
+        Eq. 17) at the spec's w_depth (default 1: as firmly as its screen position)."""
         w = self.settings
-        if not brush(self.plan.edit.brush.kind).goals_in_3d:
-            return w.w_depth
         depth = float(np.mean(np.abs(self.plan.target.depths))) or 1.0
         px_per_height = self.plan.camera.pixels_per_unit(depth) * self.skeleton.height()
-        return w.w_sketch * (px_per_height / ik.PIXEL_UNIT) ** 2
+        factor = 1.0 if brush(self.plan.edit.brush.kind).goals_in_3d else w.w_depth
+        return factor * w.w_sketch * (px_per_height / ik.PIXEL_UNIT) ** 2
 
     def _vertex_joints(self) -> list[int]:
         return list(self.plan.target.joints)
@@ -436,7 +443,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         apply_displacement(edited, problem, dense, interior)
         left = disp - dense[np.searchsorted(interior, problem.solve_frames)]
         timings["fit_s"] += time.perf_counter() - start
-        if level >= levels and not _refine_for_contacts(problem, edited, positions, level):
+        if level >= levels and not _refine_for_contacts(problem, edited, positions, level) \
+                and not _refine_for_stroke(problem, edited, level, levels):
             break
     if pins:
         start = time.perf_counter()
@@ -448,7 +456,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         iterations += pin_iterations
         timings["ik_s"] += time.perf_counter() - start
     fk_after = _fk_after_edit(motion, edited, (positions, rotations))
-    report = edit_report(motion, edited, plan, problem, positions, fk_after)
+    report = edit_report(motion, edited, plan, problem, positions, fk_after, contacts)
     if pins:
         report["pins"] = pin_report(pins, edited, (positions, rotations), plan.camera,
                                     plan.edit.frame)
@@ -458,7 +466,9 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     report["solver"] = {"status": (failed[0] if failed else statuses[-1]) if statuses
                         else "nothing to solve",
                         "success": bool(success), "iterations": iterations,
-                        "levels": len(statuses), "paths": paths}
+                        "levels": len(statuses), "paths": paths,
+                        "stroke_refinement_levels": max(0, len(statuses) - levels)
+                        if not direct else 0}
     return EditResult(edited, report, warnings, EditTimings(**timings), fk_after)
 
 
@@ -498,17 +508,116 @@ def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarra
     return False
 
 
+def _refine_for_stroke(problem: EditProblem, edited: Motion, level: int, levels: int) -> bool:
+    """Whether a finer level is needed for the stroke (issue 10, fast motion): a line brush
+    on a path still misses its goals by more than STROKE_REFINE_PX on a frame the stroke
+    asks for in full, at most STROKE_EXTRA_LEVELS past the brush's level, while the level
+    can still get finer."""
+    plan = problem.plan
+    first, last = problem.first, problem.last
+    if not problem.brush.damped_fit or plan.target_kind.static or level >= levels + \
+            STROKE_EXTRA_LEVELS or level_intervals(level, first, last, edited.fps) >= last - first:
+        return False
+    pos, rot = forward_kinematics(problem.skeleton, edited.values)
+    target = plan.target
+    placed = place_candidate(target.kind, target.joints, plan.space, pos, rot, target.frames)
+    full = full_weight(plan, edited.fps)
+    miss = np.linalg.norm(placed.px - problem.goals.px, axis=1)[full]
+    return bool(miss.size and miss.max() > STROKE_REFINE_PX)
+
+
 def _residuals(plan: EditPlan, candidate, goals) -> np.ndarray:
     """Pixel distance of each vertex to the stroke (line brush) or to the brush's goal."""
     wanted = brush(plan.edit.brush.kind).residual_goal(plan, goals)
     return np.linalg.norm(candidate.px - wanted, axis=1)
 
 
+def full_weight(plan: EditPlan, fps: float) -> np.ndarray:
+    """Which target vertices the stroke asks for in full: all of a line target or a directly
+    edited frame, else the path frames past the eased range ends."""
+    target = plan.target
+    first, last = plan.frame_range
+    if plan.target_kind.static or last - first < 2:
+        return np.ones(len(target.px), dtype=bool)
+    ease = ease_in_out(target.frames, first, last, longest=EASE_MAX_S * fps)
+    full = ease >= 1.0 - 1e-9
+    if full.sum() < 2:  # very short ranges: the frames asked for at least half
+        full = ease >= 0.5
+    return full if full.sum() >= 2 else np.ones(len(target.px), dtype=bool)
+
+
+def _stroke_between(stroke: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The part of a polyline between arc-length parameters lo and hi."""
+    u = arc_parameters(stroke)
+    inner = stroke[(u > lo) & (u < hi)]
+    ends = sample_at(stroke, np.array([lo, hi]))
+    return np.vstack([ends[:1], inner, ends[1:]])
+
+
+def _through_frames(px: np.ndarray, per_frame: int = 8) -> np.ndarray:
+    """A path as the motion may draw it between its frames: a cubic spline through the frame
+    points (by frame), sampled `per_frame` times per frame (a fast path's chords would cut
+    the curve the stroke draws; a stroke point counts as met by the chord or the spline,
+    whichever is nearer)."""
+    from scipy.interpolate import CubicSpline
+
+    t = np.arange(len(px), dtype=float)
+    return CubicSpline(t, px, axis=0)(np.linspace(0.0, t[-1], per_frame * (len(px) - 1) + 1))
+
+
+def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> dict | None:
+    """How well the edited target's shape matches the conditioned stroke (line brush):
+    symmetric Hausdorff and mean point-to-curve distances in pixels over the frames asked
+    for in full, and apart the eased range ends' distances to the stroke."""
+    if brush(plan.edit.brush.kind).goals_in_3d or plan.stroke is None \
+            or len(plan.stroke.points) < 2:
+        return None
+    stroke = plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
+    full = full_weight(plan, fps)
+    idx = np.flatnonzero(full)
+    lo, hi = int(idx[0]), int(idx[-1])
+    part = _stroke_between(stroke, float(plan.stroke_params[lo]), float(plan.stroke_params[hi]))
+    edited = edited_px[lo:hi + 1]
+    curves = [edited]
+    if not plan.target_kind.static and len(edited) >= 3:
+        curves.append(_through_frames(edited))
+    out = shape_distances(curves, part)
+    eased = np.flatnonzero(~full)
+    dist = curve_distances(edited_px[eased], stroke) if len(eased) else np.zeros(0)
+    frames = plan.target.frames
+    return {"hausdorff": out["hausdorff"], "mean": out["mean"],
+            "frames": [int(frames[lo]), int(frames[hi])],
+            "eased_ends": {"vertices": int(len(eased)),
+                           "max": float(dist.max(initial=0.0)),
+                           "mean": float(dist.mean()) if len(dist) else 0.0}}
+
+
+def contact_report(plan: EditPlan, problem: EditProblem, contacts: list[Contact],
+                   moved: np.ndarray, height: float) -> tuple[list[dict], float]:
+    """Every contact overlapping the range (held or not) and how far its joint moved from
+    its input position over its frames; the largest such drift."""
+    first, last = plan.frame_range
+    held = {(c.joint, c.first) for c in problem.contacts}
+    names = problem.skeleton.names
+    out, worst = [], 0.0
+    for c in contacts:
+        if c.last < first or c.first > last:
+            continue
+        drift = float(moved[c.first:c.last + 1, c.joint].max(initial=0.0))
+        worst = max(worst, drift)
+        out.append({"joint": names[c.joint], "first": int(c.first), "last": int(c.last),
+                    "held": (c.joint, c.first) in held, "drift": drift,
+                    "drift_of_height": drift / height})
+    return out, worst
+
+
 def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProblem,
                 positions_before: np.ndarray,
-                fk_after: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
+                fk_after: tuple[np.ndarray, np.ndarray] | None = None,
+                contacts: list[Contact] | None = None) -> dict:
     """The per-edit figures: residuals, depth change, displacement, contacts, limits
-    (`fk_after`: the edited clip's world FK, when the caller has it)."""
+    (`fk_after`: the edited clip's world FK, when the caller has it; `contacts`: every
+    contact of the clip, to report those overlapping the range)."""
     sk = before.skeleton
     pos_after, rot_after = fk_after if fk_after is not None else \
         forward_kinematics(sk, after.values)
@@ -525,10 +634,11 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
                  "residual_px": res_after.tolist() if path_kind else [],
                  "displacement": moved[frames].max(axis=1).tolist()}
     figures = problem.brush.figures(plan, problem.goals, placed.points, before.frame_time)
-    drift = 0.0
-    for c in problem.contacts:
-        span = slice(c.first, c.last + 1)
-        drift = max(drift, float(moved[span, c.joint].max(initial=0.0)))
+    overlapping, drift = contact_report(plan, problem,
+                                        problem.contacts if contacts is None else contacts,
+                                        moved, height)
+    shape = shape_report(plan, placed.px, before.fps)
+    depth_change = np.abs(placed.depths - target.depths)
     return {
         "target": {"kind": target.kind, "joints": [sk.names[j] for j in target.joints]},
         "candidates": [{"kind": c.kind, "joints": [sk.names[j] for j in c.joints],
@@ -540,16 +650,20 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
             "after": {"mean": float(res_after.mean()), "max": float(res_after.max())},
             "per_vertex_after": res_after.tolist(),
         },
-        "depth_change": {"max": float(np.max(np.abs(placed.depths - target.depths))),
-                         "of_height": float(np.max(np.abs(placed.depths - target.depths))
-                                            / height)},
+        **({"shape_px": shape} if shape is not None else {}),
+        "stroke": {**plan.stroke.to_dict(), "correspondence": plan.correspondence}
+        if plan.stroke is not None else None,
+        "depth_change": {"max": float(depth_change.max()),
+                         "of_height": float(depth_change.max() / height),
+                         "mean_of_height": float(depth_change.mean() / height)},
         "max_joint_displacement": {"max": float(moved.max()),
                                    "of_height": float(moved.max() / height)},
         "moving_joints": [sk.names[j] for j in problem.moving],
         "translated_joint": (sk.names[plan.translation_joint]
                              if plan.translation_joint is not None else None),
-        "held_contacts": [{"joint": sk.names[c.joint], "first": c.first, "last": c.last}
-                          for c in problem.contacts],
+        "held_contacts": [{"joint": c["joint"], "first": c["first"], "last": c["last"]}
+                          for c in overlapping if c["held"]],
+        "contacts": overlapping,
         "contact_drift": {"max": drift, "of_height": drift / height},
         "limit_violations": limit_report(problem, before, after),
         "edited_px": placed.px.tolist(),

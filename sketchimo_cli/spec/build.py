@@ -173,7 +173,8 @@ class _Builder:
         return EditSpec(index=i, camera=cam, frame=frame, select=select, space=space,
                         target=target, frame_range=frame_range, brush=brush, stroke=stroke,
                         path=path, line=line_of(self.lines, path),
-                        pins=self.pins(raw.get("pins", []), join_path(path, "pins")), twist=twist)
+                        pins=self.pins(raw.get("pins", []), join_path(path, "pins")), twist=twist,
+                        correspondence=raw.get("correspondence"))
 
     def pins(self, raw: list, path: str) -> tuple[PinSpec, ...]:
         out = []
@@ -255,6 +256,15 @@ class _Builder:
             out["profile"] = raw["profile"]
         if "contact_joints" in raw:
             out["contact_joints"] = list(raw["contact_joints"])
+        stroke = raw.get("stroke", {})
+        if "smooth_px" in stroke:
+            out["stroke_smooth_px"] = float(stroke["smooth_px"])
+        if "hooks" in stroke:
+            out["stroke_hooks"] = bool(stroke["hooks"])
+        if "correspondence" in stroke:
+            out["correspondence"] = stroke["correspondence"]
+        if "contacts" in raw:
+            out["contact_params"] = {k: float(v) for k, v in raw["contacts"].items()}
         return Settings(**out)
 
 

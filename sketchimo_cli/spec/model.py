@@ -88,7 +88,7 @@ class Settings:
 
     w_pose: float = 0.01
     w_sketch: float = 100.0
-    w_depth: float = 1.0
+    w_depth: float = 0.1
     w_constraint: float = 1.0
     w_root: float = 1.0
     eta_px: float = 400.0
@@ -97,6 +97,10 @@ class Settings:
     speed_threshold: float = 0.5
     profile: str | None = None
     contact_joints: list[str] | None = None
+    stroke_smooth_px: float = 4.0       # settings.stroke.smooth_px (0 = no smoothing)
+    stroke_hooks: bool = True           # settings.stroke.hooks (drop end hooks)
+    correspondence: str = "timing"      # settings.stroke.correspondence
+    contact_params: dict = field(default_factory=dict)  # settings.contacts overrides
 
 
 @dataclass
@@ -116,6 +120,7 @@ class EditSpec:
     line: int | None = None
     pins: tuple[PinSpec, ...] = ()
     twist: TwistSpec | None = None
+    correspondence: str | None = None   # None: the settings' choice
 
 
 @dataclass

@@ -1,0 +1,193 @@
+"""Stroke conditioning: a hand-drawn stroke made fit for matching (before Eq. 11).
+
+Three steps, all in pixels of the edit's camera:
+
+1. Repeated points are dropped.
+2. A *hook* at either end is dropped: where the pen lands or lifts it often flicks a few
+   pixels in another direction. A start (end) hook is the stretch before (after) the sharpest
+   corner within the first (last) HOOK_SHARE of the stroke's length, when that corner turns
+   by more than HOOK_ANGLE_DEG (`end_turn`), unless the target the stroke is matched to
+   turns that sharply itself within the same share of its own length at that end (a hand
+   path that reverses near its end is drawn so on purpose). Hooks shorter than HOOK_MIN_PX
+   are jitter, not hooks.
+3. Jitter is removed by a Gaussian-weighted local-linear fit along the arc length (a
+   LOESS of degree 1: no shrinkage on straight runs, the end points are fitted too) after
+   resampling by arc length to RESAMPLE_PX spacing. Its scale sigma is
+   max(smooth_px, median spacing of the drawn points), at most a twentieth of the length.
+   A stroke whose estimated jitter is under CLEAN_PX (an exported or synthetic polyline) is
+   kept as drawn, corners included: smoothing it could only cut them.
+
+`settings.stroke.smooth_px = 0` turns step 3 off, `settings.stroke.hooks: false` step 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+HOOK_SHARE = 0.03        # of the stroke's length: a hook is at most this long ...
+HOOK_MIN_PX = 2.0        # ... and at least this long (pixels)
+HOOK_ANGLE_DEG = 75.0    # the turn at a hook's corner is sharper than this
+CLEAN_PX = 0.1          # estimated jitter (pixels) under which a stroke is not smoothed
+RESAMPLE_PX = 1.0        # spacing of the resampled stroke (pixels) ...
+MAX_POINTS = 4000        # ... but at most this many points
+DEFAULT_SMOOTH_PX = 4.0
+
+
+@dataclass
+class Conditioned:
+    """A conditioned stroke and what was done to it."""
+
+    points: np.ndarray           # n x 2 pixels
+    raw: np.ndarray              # the stroke as given
+    sigma_px: float              # smoothing scale used (0: not smoothed)
+    jitter_px: float             # estimated jitter of the drawn points
+    hooks_px: tuple[float, float]  # length dropped at the start and at the end (0: none)
+
+    def to_dict(self) -> dict:
+        return {"raw_px": self.raw.tolist(), "conditioned_px": self.points.tolist(),
+                "smooth_sigma_px": self.sigma_px, "jitter_px": self.jitter_px,
+                "hook_removed_px": {"start": self.hooks_px[0], "end": self.hooks_px[1]}}
+
+
+def _dedupe(points: np.ndarray) -> np.ndarray:
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
+    return points[keep]
+
+
+def _cumulative(points: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+
+
+def _at(points: np.ndarray, arc: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Points at arc-length positions s (clipped to the stroke)."""
+    s = np.clip(s, 0.0, arc[-1])
+    return np.stack([np.interp(s, arc, points[:, d]) for d in range(2)], axis=-1)
+
+
+def estimate_jitter(points: np.ndarray) -> float:
+    """Robust jitter estimate (pixels): each interior drawn point's distance from the
+    quadratic (in arc length) through its two neighbours on either side, median-based and
+    scaled to a per-point standard deviation. A smooth curve, however sparsely sampled,
+    reads about 0 (its curvature is in the quadratic); hand jitter does not."""
+    pts = np.asarray(points, dtype=float)
+    n = len(pts)
+    if n < 5:
+        return 0.0
+    arc = _cumulative(pts)
+    idx = np.arange(2, n - 2)
+    offsets = np.array([-2, -1, 1, 2])
+    s = arc[idx[:, None] + offsets] - arc[idx][:, None]          # m x 4, centred at s_i
+    scale = np.maximum(np.abs(s).max(axis=1, keepdims=True), 1e-9)
+    u = s / scale
+    basis = np.stack([np.ones_like(u), u, u * u], axis=2)       # m x 4 x 3
+    gram = np.einsum("mka,mkb->mab", basis, basis) + 1e-9 * np.eye(3)
+    near = pts[idx[:, None] + offsets]                          # m x 4 x 2
+    coef = np.linalg.solve(gram, np.einsum("mka,mkd->mad", basis, near))
+    residual = np.linalg.norm(pts[idx] - coef[:, 0, :], axis=1)  # prediction at u = 0
+    # Leave-one-out prediction from 4 jittered neighbours has about 1.6 x the point's
+    # deviation; 1.4826 x median of a 2D distance ~ 1.18 sigma for Gaussian jitter.
+    return float(np.median(residual) / 1.6 / 1.18)
+
+
+def end_turn(points: np.ndarray) -> tuple[float, float]:
+    """The sharpest corner within the first HOOK_SHARE of a polyline's length: its arc
+    length from the start and its turn in degrees ((0, 0) when there is no candidate). The
+    turn is that between the chord from the start to the corner (a fairly straight flick,
+    at least HOOK_MIN_PX long) and the chord from the corner over the next 2 x HOOK_SHARE
+    of the length (at least 3 x the flick)."""
+    pts = _dedupe(np.asarray(points, dtype=float))
+    if len(pts) < 3:
+        return 0.0, 0.0
+    arc = _cumulative(pts)
+    longest = HOOK_SHARE * arc[-1]
+    cuts = arc[(arc >= HOOK_MIN_PX) & (arc <= longest)]
+    if not len(cuts):
+        return 0.0, 0.0
+    reach = np.maximum(2 * longest, 3 * cuts)
+    corner = _at(pts, arc, cuts)
+    ahead = _at(pts, arc, cuts + reach)
+    inc, out = corner - pts[0], ahead - corner
+    norms = np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1)
+    cosine = np.einsum("ij,ij->i", inc, out) / np.maximum(norms, 1e-12)
+    valid = (np.linalg.norm(inc, axis=1) >= 0.5 * cuts) & (norms > 0)
+    if not valid.any():
+        return 0.0, 0.0
+    best = int(np.argmin(np.where(valid, cosine, np.inf)))
+    return float(cuts[best]), float(np.degrees(np.arccos(np.clip(cosine[best], -1.0, 1.0))))
+
+
+def hook_lengths(points: np.ndarray) -> tuple[float, float]:
+    """Arc length of a hook at the start and at the end of a stroke (0: none)."""
+    out = []
+    for pts in (points, points[::-1]):
+        cut, angle = end_turn(pts)
+        out.append(cut if angle > HOOK_ANGLE_DEG else 0.0)
+    return out[0], out[1]
+
+
+def drop_hooks(points: np.ndarray, keep: tuple[bool, bool] = (False, False)
+               ) -> tuple[np.ndarray, tuple[float, float]]:
+    """The stroke without a hook at either end (unless `keep` says to keep that end's), and
+    the lengths dropped."""
+    start, end = hook_lengths(points)
+    start, end = (0.0 if keep[0] else start), (0.0 if keep[1] else end)
+    if not start and not end:
+        return points, (0.0, 0.0)
+    arc = _cumulative(points)
+    lo, hi = start, arc[-1] - end
+    inner = points[(arc > lo) & (arc < hi)]
+    ends = _at(points, arc, np.array([lo, hi]))
+    return np.vstack([ends[:1], inner, ends[1:]]), (start, end)
+
+
+def _local_linear(values: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian-weighted local-linear smoothing of uniformly spaced samples (n x d); sigma in
+    samples. Near the ends the window is cut and the line fit keeps the ends unbiased."""
+    n = len(values)
+    half = int(np.ceil(3 * sigma))
+    if half < 1 or n < 3:
+        return values.copy()
+    m = np.arange(-half, half + 1, dtype=float)
+    w = np.exp(-0.5 * (m / sigma) ** 2)
+    ones = np.ones(n)
+
+    def conv(x, kernel):  # sum_j kernel(j - i) x_j, zero outside the stroke
+        return np.convolve(x, kernel[::-1])[half:half + n]
+
+    s0, s1, s2 = conv(ones, w), conv(ones, w * m), conv(ones, w * m * m)
+    det = s0 * s2 - s1 * s1
+    out = np.empty_like(values)
+    for d in range(values.shape[1]):
+        t0, t1 = conv(values[:, d], w), conv(values[:, d], w * m)
+        out[:, d] = np.where(det > 1e-12, (s2 * t0 - s1 * t1) / np.where(det > 1e-12, det, 1),
+                             t0 / s0)
+    return out
+
+
+def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
+                     hooks: bool = True, keep: tuple[bool, bool] = (False, False)
+                     ) -> Conditioned:
+    """Condition a drawn stroke (n x 2 pixels): drop repeats and hooks (not at an end
+    `keep` names: where the matched target turns as sharply itself), remove jitter."""
+    raw = np.asarray(stroke, dtype=float).reshape(-1, 2)
+    pts = _dedupe(raw)
+    if len(pts) < 2:
+        return Conditioned(pts.copy(), raw, 0.0, 0.0, (0.0, 0.0))
+    jitter = estimate_jitter(pts)
+    hook = (0.0, 0.0)
+    if hooks:
+        pts, hook = drop_hooks(pts, keep)
+    arc = _cumulative(pts)
+    total = float(arc[-1])
+    sigma = 0.0
+    if smooth_px > 0 and jitter >= CLEAN_PX and total > 0:
+        spacing = float(np.median(np.diff(arc)))
+        sigma = min(max(smooth_px, spacing), total / 20.0)
+        step = max(RESAMPLE_PX, total / MAX_POINTS)
+        count = max(int(np.ceil(total / step)) + 1, 16)
+        samples = _at(pts, arc, np.linspace(0.0, total, count))
+        pts = _local_linear(samples, sigma / (total / (count - 1)))
+        pts = _dedupe(pts)
+    return Conditioned(pts, raw, float(sigma), jitter, hook)

@@ -1,0 +1,381 @@
+"""Issue 10: strokes as a hand draws them. Seeded jittered, unevenly sampled, hooked,
+too-short/too-long strokes, drawn both ways, over joint paths, body lines, root paths, average
+paths and relational lines (tests/handdrawn.py), on the sample motions and ../shared clips."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from sketchimo_cli import api
+from sketchimo_cli.motion.contacts import DEFAULT_PARAMS, detect_contacts, local_floor
+from sketchimo_cli.motion.kinematics import forward_kinematics
+from sketchimo_cli.motion.motion import Motion
+from sketchimo_cli.sketch.conditioning import condition_stroke, estimate_jitter
+from sketchimo_cli.sketch.matching import (
+    arc_parameters,
+    correspondence_parameters,
+    curve_distances,
+    sample_at,
+)
+
+from .handdrawn import CASES, available, clean_spec, figures, hand_drawn, variant_spec
+
+VARIANTS = {
+    "both_hooks": dict(seed=1, hooks="both"),
+    "long_reversed": dict(seed=2, hooks="start", length_change=0.04, reverse=True),
+    "short": dict(seed=3, hooks="end", length_change=-0.04),
+}
+SAMPLE_CASES = ["walk_hips_root", "wave_hand_dynamic", "walk_arm_path", "jump_hands_average"]
+REAL_CASES = ["cmu_hand_long", "mixamo_hips", "bandai_foot", "mocapbank_wrist",
+              "elephant_trunk"]
+
+
+def _arc(n=200, radius=300.0):
+    t = np.linspace(0.2, 2.6, n)
+    return np.column_stack([960 + radius * np.cos(t), 540 - radius * np.sin(t)])
+
+
+# --------------------------------------------------------------------------- conditioning
+
+
+def test_conditioning_removes_jitter_and_keeps_the_shape():
+    clean = _arc()
+    drawn = hand_drawn(clean, seed=7, hooks="none")
+    cond = condition_stroke(drawn)
+    assert cond.sigma_px >= 4.0 and cond.jitter_px > 0.3
+    # The conditioned stroke lies close to the clean one; the drawn one does not.
+    near = curve_distances(cond.points, clean)
+    assert near.max() < 1.6 and np.median(near) < 0.5, (near.max(), np.median(near))
+    assert curve_distances(drawn, clean).max() > 1.5
+    # Its length is the clean length (jitter no longer adds to it).
+    length = lambda p: np.linalg.norm(np.diff(p, axis=0), axis=1).sum()  # noqa: E731
+    assert abs(length(cond.points) / length(clean) - 1) < 0.01
+    assert length(drawn) / length(clean) > 1.01
+
+
+@pytest.mark.parametrize("where", ["start", "end", "both"])
+def test_hooks_are_dropped_at_either_end(where):
+    clean = _arc()
+    drawn = hand_drawn(clean, seed=11, hooks=where)
+    cond = condition_stroke(drawn)
+    start, end = cond.hooks_px
+    assert (start > 0) == (where in ("start", "both"))
+    assert (end > 0) == (where in ("end", "both"))
+    # The ends of the conditioned stroke are the clean ends (within the jitter).
+    assert np.linalg.norm(cond.points[0] - clean[0]) < 4.0
+    assert np.linalg.norm(cond.points[-1] - clean[-1]) < 4.0
+    kept = condition_stroke(drawn, hooks=False)
+    assert kept.hooks_px == (0.0, 0.0)
+
+
+def test_clean_polylines_are_kept_as_drawn():
+    """Exported or synthetic strokes (no jitter) keep every corner: no smoothing."""
+    corner = np.array([[0, 0], [100, 0], [100, 100], [200, 100]], dtype=float)
+    dense = sample_at(corner, np.linspace(0, 1, 61))
+    cond = condition_stroke(dense)
+    assert cond.sigma_px == 0.0 and estimate_jitter(dense) < 0.25
+    np.testing.assert_allclose(cond.points, dense)
+    assert condition_stroke(dense, smooth_px=0).sigma_px == 0.0
+
+
+def test_timing_correspondence_keeps_frames_in_place_along_the_path():
+    """A path redrawn a little lower: with `timing`, each frame's stroke point stays at its
+    place along the path (within 1.5%), even where the frames bunch up."""
+    t = np.concatenate([np.linspace(0, 0.2, 40), np.linspace(0.2, 1.0, 40)[1:]])
+    path = np.column_stack([100 + 600 * t, 400 + 40 * np.sin(6 * t)])
+    stroke = condition_stroke(hand_drawn(path + [0, 20], seed=5, hooks="none")).points
+    params = correspondence_parameters(path, stroke, False, "timing")
+    assert np.all(np.diff(params) >= 0)
+    assert params[0] == pytest.approx(0.0) and params[-1] == pytest.approx(1.0)
+    assert np.abs(params - arc_parameters(path)).max() <= 0.015 + 1e-12
+    plain = correspondence_parameters(path, stroke, False, "arc_length")
+    np.testing.assert_allclose(plain, arc_parameters(path))
+
+
+# --------------------------------------------------------------------------- hand-drawn edits
+
+
+def _run(name: str, variant: str, tmp_path, **extra):
+    text, motion = variant_spec(name, **VARIANTS[variant])
+    if extra:
+        doc = yaml.safe_load(text)
+        doc["edits"][0].update(extra)
+        text = yaml.safe_dump(doc, default_flow_style=None, width=100)
+    spec = tmp_path / f"{name}_{variant}.yaml"
+    spec.write_text(text)
+    return api.edit_clip(CASES[name].path, spec), motion
+
+
+def _check_path_edit(outcome, motion):
+    f = figures(outcome, motion)
+    e = outcome.report["edits"][0]
+    assert f["status"] == "ok", (f, outcome.report["warnings"])
+    assert e["gate"]["figure"] == "shape_px.hausdorff"
+    assert f["hausdorff_px"] <= 3.0 and f["mean_px"] <= 1.0, f
+    assert f["depth_mean_pct"] <= 1.0, f
+    assert f["held_drift_pct"] <= 1.0, f
+    assert f["new_euler_steps"] == 0 and f["outside_identical"], f
+    raw, cond = e["stroke"]["raw_px"], e["stroke"]["conditioned_px"]
+    assert len(raw) and len(cond) and e["stroke"]["smooth_sigma_px"] > 0
+    return f
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+@pytest.mark.parametrize("name", SAMPLE_CASES)
+def test_hand_drawn_path_edits_on_sample_motions(name, variant, tmp_path):
+    _check_path_edit(*_run(name, variant, tmp_path))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", ["both_hooks", "long_reversed"])
+@pytest.mark.parametrize("name", REAL_CASES)
+def test_hand_drawn_path_edits_on_real_clips(name, variant, tmp_path):
+    if not available(name):
+        pytest.skip(f"real clip not available: {CASES[name].path} is absent")
+    _check_path_edit(*_run(name, variant, tmp_path))
+
+
+def test_hand_drawn_root_path_keeps_timing_and_feet(tmp_path):
+    """A hips path redrawn lower on the walk: frames keep their place along the path in the
+    frames the stroke asks for in full, the feet stay planted, depth is held."""
+    outcome, motion = _run("walk_hips_root", "both_hooks", tmp_path)
+    e = outcome.report["edits"][0]
+    f = _check_path_edit(outcome, motion)
+    held = [c for c in e["contacts"] if c["held"]]
+    assert held and e["contact_drift"]["of_height"] <= 0.01
+    plan = outcome.run.plans[0]
+    lo, hi = e["shape_px"]["frames"]
+    k = slice(lo - plan.frame_range[0], hi - plan.frame_range[0] + 1)
+    after = np.asarray(e["edited_px"])[k]
+    drift = np.abs(arc_parameters(after) - arc_parameters(plan.target.px[k])).max()
+    assert drift <= 0.02, drift
+    assert f["timing_pct"] <= 2.5
+
+
+def test_body_line_through_the_root_keeps_the_other_leg_planted(tmp_path):
+    """Head-to-foot on the walk: the top joint (the hips) keeps its world pose, so the other
+    leg and its planted foot stay; the report lists every contact overlapping the range."""
+    outcome, motion = _run("walk_head_foot_line", "both_hooks", tmp_path)
+    e = outcome.report["edits"][0]
+    assert e["target"]["kind"] == "body_line"
+    assert "Hips" not in e["moving_joints"]
+    sk = motion.skeleton
+    pos0 = forward_kinematics(sk, motion.values)[0]
+    pos1 = forward_kinematics(sk, outcome.run.motion.values)[0]
+    height = sk.height()
+    for name in ("Hips", "RightUpLeg", "RightFoot", "RightToeBase"):
+        j = sk.index[name]
+        assert np.abs(pos1[:, j] - pos0[:, j]).max() <= 0.01 * height, name
+    overlapping = {c["joint"]: c for c in e["contacts"]}
+    assert overlapping, "contacts overlapping the range are listed"
+    for c in e["contacts"]:
+        if c["joint"].startswith("Left"):  # on the chain: the stroke moves it, not held
+            assert not c["held"], c
+        else:  # off the chain: stays planted (held, or untouched by the edit)
+            assert c["drift_of_height"] <= 0.01, c
+    assert e["contact_drift"]["of_height"] >= max(c["drift_of_height"] for c in e["contacts"])
+
+
+def test_arc_length_correspondence_is_still_available(tmp_path):
+    outcome, _ = _run("walk_arm_path", "both_hooks", tmp_path, correspondence="arc_length")
+    e = outcome.report["edits"][0]
+    assert e["stroke"]["correspondence"] == "arc_length"
+    plan = outcome.run.plans[0]
+    np.testing.assert_allclose(plan.stroke_params, arc_parameters(plan.target.px))
+
+
+def test_body_and_relational_lines_from_hand_drawn_strokes(tmp_path):
+    for name in ("jump_spine_line", "wave_hands_relational"):
+        outcome, motion = _run(name, "both_hooks", tmp_path)
+        e = outcome.report["edits"][0]
+        f = figures(outcome, motion)
+        assert e["gate"]["figure"] == "residual_px.after.max"
+        assert f["status"] == "ok", (name, e["residual_px"]["after"])
+        assert e["residual_px"]["after"]["mean"] <= 1.0
+        assert f["depth_mean_pct"] <= 1.0 and f["outside_identical"], f
+
+
+def test_gate_names_its_figure_and_fails_a_far_stroke(tmp_path):
+    draft, _ = clean_spec("walk_arm_path")
+    stroke = np.asarray(draft["edits"][0]["stroke"])
+    mid = len(stroke) // 2
+    stroke[mid - 5:mid + 5] += [0.0, 120.0]          # a bump the arm cannot make
+    draft["edits"][0]["stroke"] = stroke.tolist()
+    spec = tmp_path / "far.yaml"
+    spec.write_text(yaml.safe_dump(draft))
+    out = api.edit_clip(CASES["walk_arm_path"].path, spec)
+    e = out.report["edits"][0]
+    assert e["gate"] == {"figure": "shape_px.hausdorff", "value": e["shape_px"]["hausdorff"],
+                         "limit": 3.0}
+    assert e["status"] == "residual_over_limit"
+    assert any("Hausdorff" in w for w in out.report["warnings"])
+
+
+# --------------------------------------------------------------------------- contacts
+
+
+def test_local_floor_follows_a_rising_floor():
+    """Feet on a floor that rises 6 cm over 20 s: a local floor keeps every stance phase."""
+    rng = np.random.default_rng(0)
+    frames, dt = 2400, 1 / 120
+    t = np.arange(frames) * dt
+    rise = 0.06 * t / t[-1]
+    heights = np.column_stack([rise + 0.1 * np.clip(np.sin(2 * np.pi * t + p), 0, None)
+                               for p in (0.0, np.pi)]) + rng.normal(0, 1e-4, (frames, 2))
+    floor = local_floor(heights, dt, DEFAULT_PARAMS)
+    assert np.abs(floor - rise).max() < 0.01
+    whole = local_floor(heights, dt, type(DEFAULT_PARAMS)(floor_window=0.0))
+    assert np.ptp(whole) == 0.0
+
+
+def _legged_motion(legs: int, fps: float = 60.0, seconds: float = 3.0) -> Motion:
+    """A body with `legs` legs (unhelpful names), each foot stepping in turn."""
+    from sketchimo_cli.motion.bvh import parse_bvh
+
+    lines = ["HIERARCHY", "ROOT body", "{", "OFFSET 0 0 0",
+             "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for k in range(legs):
+        angle = 2 * np.pi * k / legs
+        x, z = 20 * np.cos(angle), 20 * np.sin(angle)
+        lines += [f"JOINT seg{k}a", "{", f"OFFSET {x:.3f} 0 {z:.3f}",
+                  "CHANNELS 3 Zrotation Xrotation Yrotation",
+                  f"JOINT seg{k}b", "{", "OFFSET 0 -15 0",
+                  "CHANNELS 3 Zrotation Xrotation Yrotation",
+                  "End Site", "{", "OFFSET 0 -15 0", "}", "}", "}"]
+    lines += ["JOINT top", "{", "OFFSET 0 10 0", "CHANNELS 3 Zrotation Xrotation Yrotation",
+              "End Site", "{", "OFFSET 0 10 0", "}", "}", "}"]
+    frames = int(seconds * fps)
+    rows = []
+    for f in range(frames):
+        t = f / fps
+        row = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
+        for k in range(legs):
+            lift = max(0.0, np.sin(2 * np.pi * (t - k / legs)))
+            row += [0.0, 40.0 * lift, 0.0, 0.0, -60.0 * lift, 0.0]
+        row += [0.0, 0.0, 0.0]
+        rows.append(" ".join(f"{v:.4f}" for v in row))
+    text = "\n".join(lines + ["MOTION", f"Frames: {frames}", f"Frame Time: {1 / fps:.6f}"]
+                     + rows) + "\n"
+    return parse_bvh(text.encode())
+
+
+@pytest.mark.parametrize("legs", [2, 4, 6])
+def test_feet_are_found_for_any_number_of_legs(legs):
+    motion = _legged_motion(legs)
+    contacts = detect_contacts(motion)
+    feet = {motion.skeleton.names[c.joint] for c in contacts}
+    assert {f"seg{k}b" for k in range(legs)} <= feet, feet
+    assert "top" not in feet
+
+
+def test_contact_thresholds_come_from_settings(tmp_path):
+    draft, _ = clean_spec("walk_hips_root")
+    draft["settings"] = {"contacts": {"min_duration": 100.0}}
+    spec = tmp_path / "no_contacts.yaml"
+    spec.write_text(yaml.safe_dump(draft))
+    out = api.edit_clip(CASES["walk_hips_root"].path, spec)
+    assert out.report["contacts"] == [] and out.report["edits"][0]["contacts"] == []
+
+
+# --------------------------------------------------------------------------- Euler wraps
+
+
+def test_an_input_wrap_inside_the_range_stays_where_it_is():
+    """The left arm's channels wrap by a whole turn at frame 150, inside the edit's range
+    (the same pose, written 360 degrees lower from there on, as exporters do): the edit keeps
+    the wrap on its frame and adds no other step over 180 degrees."""
+    from sketchimo_cli.motion.bvh import format_bvh, parse_bvh
+    from sketchimo_cli.spec.schema import parse_spec
+
+    motion = api.load_motion(CASES["walk_arm_path"].path)
+    sk = motion.skeleton
+    j = sk.index["LeftArm"]
+    col = sk.rotation_columns(j)[-1]
+    values = motion.values.copy()
+    values[150:, col] -= 360.0
+    wrapped = parse_bvh(format_bvh(Motion(sk, values, motion.frame_time)).encode())
+    had = np.abs(np.diff(wrapped.values, axis=0)) > 180.0
+    assert had[149, col] and had.sum() == 1
+    draft, _ = clean_spec("walk_arm_path")
+    draft["edits"][0]["stroke"] = hand_drawn(np.asarray(draft["edits"][0]["stroke"]), 4,
+                                             hooks="none").tolist()
+    run = api.run_spec(wrapped, parse_spec(yaml.safe_dump(draft)))
+    steps = np.abs(np.diff(run.motion.values, axis=0)) > 180.0
+    assert not np.any(steps & ~had)
+    assert steps[149, col]
+    assert not np.array_equal(run.motion.values[:, col], wrapped.values[:, col])
+
+
+# --------------------------------------------------------------------------- brushes
+
+
+def _without_range(example: str, tmp_path):
+    from .conftest import ROOT
+
+    text = (ROOT / "stroke_specs" / "examples" / example).read_text()
+    doc = yaml.safe_load(text)
+    doc["edits"][0].pop("range")
+    spec = tmp_path / example
+    spec.write_text(yaml.safe_dump(doc))
+    return spec
+
+
+@pytest.mark.parametrize("example,clip,collapses", [("walk_hand_retime.yaml", "walk.bvh", True),
+                                                    ("wave_hand_linearize.yaml", "wave.bvh",
+                                                     True),
+                                                    ("wave_hand_smooth.yaml", "wave.bvh",
+                                                     False)])
+def test_collapsed_speed_range_falls_back_with_a_warning(example, clip, collapses, tmp_path):
+    """The joint is slow at t_c, so Eq. 24's range collapses: a warning names the fallback
+    (the view-dependent range), `--dry-run` says the same, the edit runs (exit 0). The
+    smoothing brush takes the view-dependent range anyway."""
+    from click.testing import CliRunner
+
+    from sketchimo_cli.cli import main
+
+    from .conftest import SAMPLES
+
+    spec = _without_range(example, tmp_path)
+    runner = CliRunner()
+    dry = runner.invoke(main, ["edit", str(SAMPLES / clip), str(spec), "-o",
+                               str(tmp_path / "o.bvh"), "--dry-run"])
+    run = runner.invoke(main, ["edit", str(SAMPLES / clip), str(spec), "-o",
+                               str(tmp_path / "o.bvh"), "-q"])
+    for result in (dry, run):
+        assert result.exit_code == 0, result.output
+        assert "Traceback" not in result.output
+        assert ("speed-based range (Eq. 24) collapses" in result.output) == collapses
+    assert (tmp_path / "o.bvh").is_file()
+
+
+def test_retime_eases_speed_at_the_brushed_run_edges():
+    """walk_hand_retime: around the brushed run's edges the hand's acceleration stays
+    within 2.5x the input's peak over the range (no velocity seam: 7.7x without the ramps)."""
+    from .conftest import ROOT, SAMPLES
+
+    out = api.edit_clip(SAMPLES / "walk.bvh",
+                        ROOT / "stroke_specs" / "examples" / "walk_hand_retime.yaml")
+    e = out.report["edits"][0]
+    motion = api.load_motion(SAMPLES / "walk.bvh")
+    sk = motion.skeleton
+    j = sk.index["LeftHand"]
+    first, last = e["range"]
+    acc = lambda m: np.linalg.norm(  # noqa: E731
+        np.diff(forward_kinematics(sk, m.values)[0][:, j], 2, axis=0), axis=1)
+    a0, a1 = acc(motion), acc(out.run.motion)
+    frames = e["brush"]["brushed_frames"]
+    near = [f - 1 for x in (frames[0], frames[-1]) for f in range(x - 4, x + 5)]
+    assert a1[near].max() <= 2.5 * a0[first - 1:last].max()
+
+
+def test_smoothing_keeps_the_roughness_away_from_the_brush():
+    from .conftest import ROOT, SAMPLES
+
+    out = api.edit_clip(SAMPLES / "wave.bvh",
+                        ROOT / "stroke_specs" / "examples" / "wave_hand_smooth.yaml")
+    energy = out.report["edits"][0]["brush"]["energy"]
+    assert abs(energy["outside_after"] / energy["outside_before"] - 1) <= 0.10
+    assert energy["brushed_after"] <= 0.25 * energy["brushed_before"]
+    assert {"edge_before", "edge_after"} <= set(energy)
