@@ -6,7 +6,7 @@ clear report (residuals, warnings, one error line) and the right exit code (0 ok
 failed or a residual stays over --max-residual-px, 2 on bad input with no output written).
 Strokes are built programmatically: a framing camera, the target's projected path from a
 planning-only run, then a stroke derived from it (shifted, pushed off-screen, or the
-projection of a deformed motion from `sketchimo_cli.sketch.synthetic`).
+projection of a deformed motion from `tests/synthetic.py`).
 
 The bugs this catalogue found first (no warning for an unreached stroke, limits exceeded, a
 one- or two-frame joint path not edited, short ranges over-damped, casadi noise at depth 0,

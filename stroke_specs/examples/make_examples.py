@@ -1,7 +1,7 @@
 """Write the example specs in this folder from the sample motions.
 
 Each stroke is one a user could have drawn and the skeleton can reach (see
-sketchimo_cli.sketch.synthetic): some joints are turned by a smooth bump over the range and
+tests/synthetic.py): some joints are turned by a smooth bump over the range and
 the target is projected on that deformed motion.
 Run: .venv/bin/python stroke_specs/examples/make_examples.py
 """
