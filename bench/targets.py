@@ -103,11 +103,11 @@ def spec_text(motion, edit: tuple, name: str) -> str:
     from sketchimo_cli.spec.schema import parse_spec
     from tests.synthetic import framing_camera, synthetic_stroke
 
-    try:   # the test helpers' home since they left the package
+    try:   # older installs keep the helpers in the package, matching their API
+        from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
+    except ImportError:   # the test helpers' home since they left the package
         sys.path.insert(0, str(ROOT))
         from tests.synthetic import framing_camera, synthetic_stroke
-    except ImportError:   # older installs
-        from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
 
     _, chain, target, first, frames, t_c, turned = edit
     camera = framing_camera(motion, t_c, "side", distance=2.5)
