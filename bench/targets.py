@@ -96,17 +96,15 @@ def seventy_five_joint_clip(folder: Path) -> Path:
 
 def spec_text(motion, edit: tuple, name: str) -> str:
     """A reachable line-brush joint-path edit (the stroke the turned chain would draw)."""
-    sys.path.insert(0, str(ROOT))  # the test helpers are not part of the package
     import yaml
 
     from sketchimo_cli.pipeline import run_spec
     from sketchimo_cli.spec.schema import parse_spec
-    from tests.synthetic import framing_camera, synthetic_stroke
 
     try:   # older installs keep the helpers in the package, matching their API
         from sketchimo_cli.sketch.synthetic import framing_camera, synthetic_stroke
     except ImportError:   # the test helpers' home since they left the package
-        sys.path.insert(0, str(ROOT))
+        sys.path.insert(0, str(ROOT))  # (not part of the package)
         from tests.synthetic import framing_camera, synthetic_stroke
 
     _, chain, target, first, frames, t_c, turned = edit
