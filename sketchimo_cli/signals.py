@@ -40,6 +40,7 @@ def install() -> dict[int, object]:
     """Turn SIGINT and SIGTERM into `Interrupted` in this process; returns the previous
     handlers for `restore` (nothing is changed outside the main thread)."""
     previous: dict[int, object] = {}
+    _pending.clear()
     with contextlib.suppress(ValueError):  # not the main thread: leave signals alone
         for signum in HANDLED:
             previous[signum] = signal.signal(signum, _handler)
