@@ -755,3 +755,27 @@ edits:
                              "--report", "{o}/r.json"], files, codes=(0, 3)))
     from sketchimo_cli.motion.bvh import read_bvh
     assert len(read_bvh(tmp_path / "out" / "e.bvh").skeleton) == depth
+
+
+# ------------------------------------------------------------- strict JSON, quiet means quiet
+
+JSON_RUNS = {
+    "info": ["info", "--json", "{i}/c.bvh"],
+    "positions": ["positions", "{i}/c.bvh", "--frames", "0-3"],
+    "space": ["space", "{i}/c.bvh", "{i}/s.yaml", "-o", "-"],
+    "edit_report": ["edit", "{i}/c.bvh", "{i}/s.yaml", "-q", "-o", "{o}/e.bvh", "--report", "-"],
+    "diff": ["diff", "--json", "{i}/c.bvh", "{i}/c.bvh"],
+    "validate": ["validate", "--json", "{i}/s.yaml", "--motion", "{i}/c.bvh"],
+    "batch": ["batch", "-q", "{i}/m.yaml"],
+}
+
+
+@pytest.mark.parametrize("name", list(JSON_RUNS))
+def test_every_json_output_is_strict_and_quiet_is_quiet(tmp_path, name):
+    """Every JSON a command prints parses with a strict parser; -q (or a JSON-only command)
+    leaves stderr empty on a clean run."""
+    manifest = _manifest(JOB).format(i=tmp_path / "in", o=tmp_path / "out")
+    result = run_case(tmp_path, Case(JSON_RUNS[name], {"c.bvh": WAVE, "s.yaml": SPEC,
+                                                        "m.yaml": manifest}, codes=(0,)))
+    strict_loads(result.stdout)
+    assert result.stderr == ""
