@@ -34,7 +34,7 @@ fuzz: $(STAMP)
 # The Blender add-on and the BVH checks in Blender 4.x: one venv per PyPI bpy module (Python
 # 3.11; each wheel is a few hundred MB, so not part of `make test`), outside the repository,
 # then the Blender tests with SKETCHIMO_BPY_PYTHONS naming them (and `blender` on PATH too).
-BPY_VERSIONS ?= 4.2.23 4.3.0 4.4.0 4.5.17
+BPY_VERSIONS ?= 4.2.23 4.3.0 4.4.0 4.5.17 5.0.1
 BPY_ROOT ?= $(abspath ..)/bpyenv
 BPY_PY ?= python3.11
 BPY_PYTHONS := $(subst $(eval) ,:,$(foreach v,$(BPY_VERSIONS),$(BPY_ROOT)/$(v)/bin/python))

@@ -1,6 +1,6 @@
 """The Blenders the headless tests run in: `blender` on PATH (Debian's 3.4 here) and the
 Python interpreters with PyPI's bpy module listed in SKETCHIMO_BPY_PYTHONS (colon-separated,
-`make blender-compat` makes them: Blender 4.2 LTS, 4.3+ Grease Pencil v3, 4.5 LTS).
+`make blender-compat` makes them: Blender 4.2 LTS, 4.3+ Grease Pencil v3, 4.5 LTS, 5.0).
 
 Each engine runs a test script the same way: `blender -b --factory-startup [SCENE.blend]
 --python-exit-code 1 -P SCRIPT -- ARGS`, or `PYTHON tests/blender/bpy_run.py [--open

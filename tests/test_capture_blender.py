@@ -133,7 +133,7 @@ def session(request, tmp_path_factory):
 def test_spec_records_where_it_came_from(session):
     doc = yaml.safe_load(session["spec"].read_text())
     cap = doc["capture"]
-    assert cap["tool"] == "blender" and cap["version"].startswith(("3.", "4."))
+    assert cap["tool"] == "blender" and cap["version"].startswith(("3.", "4.", "5."))
     assert cap["source"] == str(session["blend"]) and cap["armature"] == "mocapbank_test_mocapbank"
     assert cap["import"] == {"axis_forward": "-Z", "axis_up": "Y", "global_scale": 0.01}
     assert cap["frame_offset"] == 1 and cap["clip"] == str(session["clip"])

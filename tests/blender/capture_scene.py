@@ -41,7 +41,8 @@ DISPLACE_OF_HEIGHT = 0.04
 GP_V3 = bpy.app.version >= (4, 3, 0)
 GP_DATA = getattr(bpy.data, "grease_pencils_v3", bpy.data.grease_pencils) if GP_V3 \
     else bpy.data.grease_pencils
-ANNOTATIONS = getattr(bpy.data, "annotations", None) or bpy.data.grease_pencils
+ANNOTATIONS = bpy.data.annotations if hasattr(bpy.data, "annotations") \
+    else bpy.data.grease_pencils
 SCALE = 0.01
 
 
@@ -184,8 +185,9 @@ def record(zip_path, clip, out_blend, out_json):
         scene.frame_set(t_c)
         draw_stroke(gp, layer, gp_frame, world)
         scene.camera = cam
-        for bone in arm.data.bones:
-            bone.select = bone.name in chain
+        for bone in arm.data.bones:  # Blender 5.0: selection is the pose bone's
+            owner = bone if hasattr(bone, "select") else arm.pose.bones[bone.name]
+            owner.select = bone.name in chain
         result = bpy.ops.sketchimo.record_edit()
         assert result == {"FINISHED"}, result
         rec = core.read_records()[-1]
@@ -196,7 +198,7 @@ def record(zip_path, clip, out_blend, out_json):
     # last forgets it again.
     scene.frame_set(EDITS[1][2])
     notes = ANNOTATIONS.new("Annotations")
-    scene.grease_pencil = notes
+    setattr(scene, "annotation" if hasattr(scene, "annotation") else "grease_pencil", notes)
     layer = notes.layers.new("Note", set_active=True)
     exact = draw_annotation(scene, layer, world)
     st.stroke_source = "ANNOTATION"

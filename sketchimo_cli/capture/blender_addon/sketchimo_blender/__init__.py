@@ -1,6 +1,6 @@
 """sketchimo capture: record sketch edits on a BVH armature in Blender, export a stroke spec,
-bring the edited clip back (pure bpy; Blender 3.4 to 4.5 LTS, legacy Grease Pencil and the v3
-of 4.3+; tested on 3.4.1, 4.2.23, 4.3.0, 4.4.0 and 4.5.17).
+bring the edited clip back (pure bpy; Blender 3.4 to 5.0, legacy Grease Pencil and the v3
+of 4.3+; tested on 3.4.1, 4.2.23, 4.3.0, 4.4.0, 4.5.17 and 5.0.1).
 
 Sidebar (N) > sketchimo in the 3D view. The scene camera, the current frame (t_c), the
 selected pose bones and the last stroke drawn (Grease Pencil or annotation) make one edit.
@@ -253,7 +253,7 @@ class SKETCHIMO_PT_panel(bpy.types.Panel):
         col.label(text=f"Camera: {cam.name if cam else 'none'}", icon="CAMERA_DATA")
         col.label(text=f"t_c: scene frame {context.scene.frame_current}", icon="TIME")
         if arm is not None:
-            chosen = [b.name for b in arm.data.bones if b.select]
+            chosen = [b.name for b in arm.data.bones if core.bone_selected(arm, b)]
             col.label(text=f"Selected: {', '.join(chosen) or 'none'}", icon="BONE_DATA")
         layout.use_property_split = True
         layout.use_property_decorate = False

@@ -164,6 +164,13 @@ def _last_stroke(layer, scene_frame: int, what: str):
     return strokes[len(strokes) - 1]
 
 
+def scene_annotations(scene):
+    """The scene's annotation data (scene.annotation in Blender 5.0, grease_pencil before)."""
+    if hasattr(scene, "annotation"):
+        return scene.annotation
+    return scene.grease_pencil
+
+
 def _active_annotation_layer(gpd):
     """The active annotation layer (Blender 4.3+ has no layers.active, only its index)."""
     layers = gpd.layers
@@ -190,7 +197,7 @@ def stroke_world_points(context, source: str) -> list:
     scene = context.scene
     f = scene.frame_current
     if source == "ANNOTATION":
-        gpd = scene.grease_pencil
+        gpd = scene_annotations(scene)
         if gpd is None:
             raise CaptureError("the scene has no annotations: draw one with the Annotate tool")
         stroke = _last_stroke(_active_annotation_layer(gpd), f, "annotation")
@@ -221,10 +228,18 @@ def stroke_world_points(context, source: str) -> list:
 
 # ------------------------------------------------------------------ records
 
+def bone_selected(arm, bone) -> bool:
+    """Whether a bone is selected (Blender 5.0 keeps selection on the pose bone)."""
+    if hasattr(bone, "select"):
+        return bool(bone.select)
+    pose_bone = arm.pose.bones.get(bone.name)
+    return bool(pose_bone is not None and pose_bone.select)
+
+
 def selected_joints(arm, names: dict) -> list:
     """Selected bones as joint names, shallowest first (file order among equals)."""
     bones = list(arm.data.bones)
-    chosen = [b for b in bones if b.select]
+    chosen = [b for b in bones if bone_selected(arm, b)]
     if not chosen:
         raise CaptureError(f"select the bones to edit on armature '{arm.name}' (pose mode)")
     order = {b.name: i for i, b in enumerate(bones)}
