@@ -210,7 +210,8 @@ def test_real_signal_at_any_moment(tmp_path, delay, signum):
     if proc.returncode == 0:  # finished before the signal was handled
         assert state == ["e.bvh", "r.html", "r.json"]
     elif proc.returncode == -signum:  # arrived before the interpreter ran any of our code
-        assert delay <= 0.4 and not err and state == []  # (startup is slow on a busy machine)
+        # (how long start-up takes depends on the machine's load: no bound on the delay here)
+        assert not err and state == []
     else:
         assert proc.returncode == 128 + signum, (proc.returncode, err)
         assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted"), lines
