@@ -141,3 +141,38 @@ def test_libyaml_reader_gives_the_same_data_lines_and_errors():
         with pytest.raises(SpecError) as slow:
             yaml_lines._read_yaml(bad, "s.yaml", yaml_lines._Loader)
         assert str(fast.value) == str(slow.value)
+
+
+@pytest.mark.parametrize("bad, where", [
+    ("[[1, 2], [3, 4], [5, 'x'], [7, 8]]", "edits[0].stroke[2][1]"),
+    ("[[1, 2], [3, 4], [5], [7, 8]]", "edits[0].stroke[2]"),
+    ("[[1, 2], [3, 4], [5, 6, 7]]", "edits[0].stroke[2]"),
+    ("[[1, 2], [3, 4], true]", "edits[0].stroke[2]"),
+])
+def test_stroke_checked_without_the_schema_reports_as_the_schema_did(bad, where):
+    """Well-formed strokes skip jsonschema's point-by-point walk; a bad point is still the
+    schema's one line, with its path and line."""
+    from pathlib import Path
+
+    import yaml
+
+    from sketchimo_cli.errors import SpecError
+    from sketchimo_cli.spec import schema
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "stroke_specs" / "examples" / "wave_hand_path.yaml").read_text()
+    good = schema.parse_spec(text, "s.yaml")
+    assert len(good.edits[0].stroke) > 2   # the whole stroke is kept in the model
+    doc = yaml.safe_load(text)
+    doc["edits"][0]["stroke"] = yaml.safe_load(bad)
+    bad_text = yaml.safe_dump(doc, sort_keys=False)
+    with pytest.raises(SpecError) as fast:
+        schema.parse_spec(bad_text, "s.yaml")
+    original = schema.strokes_checked
+    schema.strokes_checked = lambda data: data
+    try:
+        with pytest.raises(SpecError) as slow:
+            schema.parse_spec(bad_text, "s.yaml")
+    finally:
+        schema.strokes_checked = original
+    assert str(fast.value) == str(slow.value) and "edits[0].stroke" in str(fast.value)

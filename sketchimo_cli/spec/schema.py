@@ -79,4 +79,21 @@ def _validator() -> jsonschema.Draft202012Validator:
 
 
 def _validate(data, lines: dict[str, int], root_line: int, source: str) -> None:
-    raise_first_error(_validator(), data, lines, root_line, source, explain)
+    raise_first_error(_validator(), strokes_checked(data), lines, root_line, source, explain)
+
+
+def strokes_checked(data):
+    """The document with each well-formed stroke cut to its first two points, for the schema:
+    a stroke of plain [x, y] number pairs is checked here in one pass (jsonschema would
+    descend into every point); any other stroke is left whole for the schema to report."""
+    if not isinstance(data, dict) or not isinstance(data.get("edits"), list):
+        return data
+    edits = []
+    for edit in data["edits"]:
+        stroke = edit.get("stroke") if isinstance(edit, dict) else None
+        if isinstance(stroke, list) and len(stroke) > 2 and all(
+                type(p) is list and len(p) == 2 and type(p[0]) in (int, float)
+                and type(p[1]) in (int, float) for p in stroke):
+            edit = dict(edit, stroke=stroke[:2])
+        edits.append(edit)
+    return dict(data, edits=edits)
