@@ -137,6 +137,26 @@ def test_hand_drawn_path_edits_on_real_clips(name, variant, tmp_path):
     _check_path_edit(*_run(name, variant, tmp_path))
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", ["both_hooks", "long_reversed", "short"])
+def test_a_stroke_longer_or_shorter_than_a_long_root_path(variant, tmp_path):
+    """601 frames of hips path, the stroke 4% longer (drawn backwards) or shorter: the ends
+    meet where the stroke and the path meet (no frame pushed 4% along the walk against its
+    planted feet); frames past a short stroke follow its end and are not gated."""
+    name = "lafan1_hips_long"
+    if not available(name):
+        pytest.skip(f"real clip not available: {CASES[name].path} is absent")
+    outcome, motion = _run(name, variant, tmp_path)
+    f = _check_path_edit(outcome, motion)
+    assert f["timing_pct"] <= 2.0, f
+    plan = outcome.run.plans[0]
+    covered = plan.stroke_covered
+    if variant == "short":
+        assert not covered[-1] and covered[:-30].all(), np.flatnonzero(~covered)
+    elif variant == "long_reversed":
+        assert covered.all() and plan.stroke_params[-1] < 0.99, plan.stroke_params[-1]
+
+
 def test_hand_drawn_root_path_keeps_timing_and_feet(tmp_path):
     """A hips path redrawn lower on the walk: frames keep their place along the path in the
     frames the stroke asks for in full, the feet stay planted, depth is held."""

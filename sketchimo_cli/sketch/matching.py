@@ -18,6 +18,9 @@ import numpy as np
 CORRESPONDENCES = ("timing", "arc_length")
 TIMING_SLACK = 0.015     # of the stroke's length: how far a vertex may slide along it
 SLIDE_SAMPLES = 31       # candidate stroke points searched per vertex
+CORNER_DEG = 90.0        # a stroke turn this sharp gets the nearest frame on its tip
+END_GAP = 0.02           # of the length: a shorter gap at an end is left to the slide
+END_SHARE = 0.1          # of the length: how far a stroke may run past or stop short of an end
 
 
 def arc_parameters(points: np.ndarray) -> np.ndarray:
@@ -81,17 +84,109 @@ def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reve
     stroke = np.asarray(stroke_px, dtype=float)
     if reverse:
         stroke = stroke[::-1]
+    u_b, u_e, s_b, s_e = register_ends(target_px, stroke)
+    # Frames the stroke covers keep their place along the part of the stroke that meets
+    # the target; frames past a stroke that stops short sit at its end (see covered_frames).
+    base = s_b + (s_e - s_b) * np.clip((u - u_b) / max(u_e - u_b, 1e-9), 0.0, 1.0)
     offsets = np.linspace(-slack, slack, SLIDE_SAMPLES)
-    cand = np.clip(u[:, None] + offsets[None, :], 0.0, 1.0)
+    cand = np.clip(base[:, None] + offsets[None, :], s_b, s_e)
     pts = sample_at(stroke, cand.ravel()).reshape(len(u), SLIDE_SAMPLES, 2)
     dist = np.linalg.norm(pts - np.asarray(target_px, dtype=float)[:, None, :], axis=2)
     # Ties (a straight stretch) go to the smallest slide.
     dist += 1e-9 * np.abs(offsets)[None, :]
-    slide = cand[np.arange(len(u)), np.argmin(dist, axis=1)] - u
+    slide = cand[np.arange(len(u)), np.argmin(dist, axis=1)] - base
     slide = whittaker(slide, max(4.0, 0.1 * len(u)), pinned=True)
-    s = np.clip(u + np.clip(slide, -slack, slack), 0.0, 1.0)
-    s[0], s[-1] = u[0], u[-1]
-    return np.maximum.accumulate(s)
+    s = np.clip(base + np.clip(slide, -slack, slack), s_b, s_e)
+    s[0], s[-1] = base[0], base[-1]
+    return snap_to_corners(np.maximum.accumulate(s), stroke)
+
+
+def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CORNER_DEG
+                    ) -> np.ndarray:
+    """Monotone parameters with the one nearest each sharp turn of the stroke moved onto it
+    (by under half a vertex's spacing), so that a fast path meets the stroke's turn with a
+    frame instead of cutting it. A turn: over +- twice the median vertex spacing along the
+    stroke, the direction changes by more than `turn_deg`, at its local maximum."""
+    out = params.copy()
+    total = float(np.sum(np.linalg.norm(np.diff(stroke, axis=0), axis=1)))
+    step = float(np.median(np.diff(params))) if len(params) > 1 else 0.0
+    if total <= 0 or step <= 0 or len(params) < 3:
+        return out
+    reach = 2.0 * step
+    grid = np.linspace(0.0, 1.0, max(int(total), 16) + 1)
+    mid = grid[(grid > params[0] + reach) & (grid < params[-1] - reach)]
+    if not len(mid):
+        return out
+    a, b, c = (sample_at(stroke, x) for x in (mid - reach, mid, mid + reach))
+    inc, away = b - a, c - b
+    norms = np.linalg.norm(inc, axis=1) * np.linalg.norm(away, axis=1)
+    turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", inc, away)
+                                        / np.maximum(norms, 1e-12), -1.0, 1.0)))
+    sharp = (turn > turn_deg) & (turn >= _local_max(turn))
+    for corner in mid[sharp]:
+        i = int(np.argmin(np.abs(out - corner)))
+        if 0 < i < len(out) - 1 and out[i - 1] <= corner <= out[i + 1]:
+            out[i] = corner
+    return out
+
+
+def _local_max(values: np.ndarray, half: int = 8) -> np.ndarray:
+    """Each sample's largest value within +-half samples."""
+    padded = np.pad(values, half, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
+    return windows.max(axis=1)
+
+
+def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = END_SHARE,
+                  least: float = END_GAP) -> tuple[float, float, float, float]:
+    """Where a hand-drawn stroke and a target meet at their ends: (u_b, u_e) on the target
+    and (s_b, s_e) on the stroke (arc-length parameters, stroke in the target's direction).
+    A stroke that runs past the target's end ends there at s_e, the stroke point within the
+    last `share` of the stroke nearest the target's end; one that stops short ends at u_e,
+    the target point within the last `share` of the target nearest the stroke's end (the
+    same at the start). Gaps under `least` of the length are no gap: a stroke drawn offset
+    from a sloped end reads as a gap of about 1-1.5%, and 2% is the timing the issue keeps."""
+    target = np.asarray(target_px, dtype=float)
+    stroke = np.asarray(stroke_px, dtype=float)
+    cand = np.linspace(0.0, share, 201)
+    out = []
+    for flip in (False, True):
+        tgt, stk = (target[::-1], stroke[::-1]) if flip else (target, stroke)
+        s = cand[np.argmin(np.linalg.norm(sample_at(stk, cand) - tgt[0], axis=1))]
+        u = cand[np.argmin(np.linalg.norm(sample_at(tgt, cand) - stk[0], axis=1))]
+        s, u = (s, 0.0) if s >= u else (0.0, u)   # the stroke runs past, or stops short
+        s, u = (s if s > least else 0.0), (u if u > least else 0.0)
+        out.append((s, u))
+    (s_b, u_b), (s_e, u_e) = out
+    return u_b, 1.0 - u_e, s_b, 1.0 - s_e
+
+
+def covered_vertices(target_px: np.ndarray, stroke_px: np.ndarray, reverse: bool,
+                     method: str = "timing", slack: float = TIMING_SLACK) -> np.ndarray:
+    """Which target vertices the stroke reaches (all, but with `timing` on a hand-drawn
+    stroke that stops short of an end: not the vertices past its end; see register_ends)."""
+    u = arc_parameters(target_px)
+    if method == "arc_length" or len(u) < 3 or slack <= 0:
+        return np.ones(len(u), dtype=bool)
+    stroke = np.asarray(stroke_px, dtype=float)
+    u_b, u_e, _, _ = register_ends(target_px, stroke[::-1] if reverse else stroke)
+    return (u >= u_b - 1e-12) & (u <= u_e + 1e-12)
+
+
+def stroke_points(target_px: np.ndarray, oriented_stroke: np.ndarray, params: np.ndarray,
+                  covered: np.ndarray) -> np.ndarray:
+    """Each vertex's stroke point: on the stroke at its parameter where covered; past a
+    stroke that stops short, the vertex moved as the last covered vertex moved (the path
+    beyond keeps its shape and joins the stroke's end)."""
+    target = np.asarray(target_px, dtype=float)
+    points = sample_at(oriented_stroke, params)
+    idx = np.flatnonzero(covered)
+    if len(idx) == 0 or len(idx) == len(target):
+        return points
+    first, last = int(idx[0]), int(idx[-1])
+    points[:first] = target[:first] + (points[first] - target[first])
+    points[last + 1:] = target[last + 1:] + (points[last] - target[last])
+    return points
 
 
 def whittaker(values: np.ndarray, period: float, pinned: bool = False) -> np.ndarray:

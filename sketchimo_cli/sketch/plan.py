@@ -20,8 +20,9 @@ from .matching import (
     TIMING_SLACK,
     choose_target,
     correspondence_parameters,
+    covered_vertices,
     match_cost,
-    sample_at,
+    stroke_points,
 )
 from .selection import chain_top, drawn_joints, moving_joints, translation_joint
 from .spaces import SketchSpace, build_space
@@ -63,6 +64,7 @@ class EditPlan:
     stroke: Conditioned | None = None   # the stroke as conditioned for matching
     stroke_params: np.ndarray | None = None  # each vertex's parameter along the stroke
     correspondence: str = "timing"
+    stroke_covered: np.ndarray | None = None  # vertices the stroke reaches (None: all)
 
     @property
     def target(self) -> Candidate:
@@ -177,9 +179,13 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         method if target_kind(target.kind).is_path else "arc_length",
         TIMING_SLACK if conditioned.sigma_px > 0 else 0.0)
     oriented = stroke[::-1] if target.reverse else stroke
+    covered = covered_vertices(
+        target.px, stroke, target.reverse,
+        method if target_kind(target.kind).is_path else "arc_length",
+        TIMING_SLACK if conditioned.sigma_px > 0 else 0.0)
     return EditPlan(edit, camera, space, (first, last), candidates, chosen,
-                    sample_at(oriented, params), top, rotating, warnings, brushed, moved,
-                    conditioned, params, method)
+                    stroke_points(target.px, oriented, params, covered), top, rotating,
+                    warnings, brushed, moved, conditioned, params, method, covered)
 
 
 def _target_turns(target: Candidate) -> tuple[bool, bool]:

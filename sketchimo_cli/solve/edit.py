@@ -574,7 +574,9 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> dict | No
         return None
     stroke = plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
     full = full_weight(plan, fps)
-    idx = np.flatnonzero(full)
+    # Frames past a stroke that stops short follow its end: not the stroke's shape.
+    reached = full if plan.stroke_covered is None else full & plan.stroke_covered
+    idx = np.flatnonzero(reached if reached.sum() >= 2 else full)
     lo, hi = int(idx[0]), int(idx[-1])
     part = _stroke_between(stroke, float(plan.stroke_params[lo]), float(plan.stroke_params[hi]))
     edited = edited_px[lo:hi + 1]
