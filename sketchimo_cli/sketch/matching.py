@@ -20,6 +20,7 @@ TIMING_SLACK = 0.015     # of the stroke's length: how far a vertex may slide al
 SLIDE_SAMPLES = 31       # candidate stroke points searched per vertex
 CORNER_DEG = 90.0        # a stroke turn this sharp gets the nearest frame on its tip
 END_GAP = 0.02           # of the length: a shorter gap at an end is left to the slide
+MEET_SHARE = 0.2         # ... and meets it nearer than this share of the ends' distance
 END_SHARE = 0.1          # of the length: how far a stroke may run past or stop short of an end
 
 
@@ -144,18 +145,26 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
     A stroke that runs past the target's end ends there at s_e, the stroke point within the
     last `share` of the stroke nearest the target's end; one that stops short ends at u_e,
     the target point within the last `share` of the target nearest the stroke's end (the
-    same at the start). Gaps under `least` of the length are no gap: a stroke drawn offset
-    from a sloped end reads as a gap of about 1-1.5%, and 2% is the timing the issue keeps."""
+    same at the start), where they meet: nearer than MEET_SHARE of the distance between
+    the two ends, inside the window. Gaps under `least` of the length are no gap: a stroke
+    drawn offset from a sloped end reads as a gap of about 1-1.5%, and 2% is the timing
+    the issue keeps."""
     target = np.asarray(target_px, dtype=float)
     stroke = np.asarray(stroke_px, dtype=float)
     cand = np.linspace(0.0, share, 201)
     out = []
     for flip in (False, True):
         tgt, stk = (target[::-1], stroke[::-1]) if flip else (target, stroke)
-        s = cand[np.argmin(np.linalg.norm(sample_at(stk, cand) - tgt[0], axis=1))]
-        u = cand[np.argmin(np.linalg.norm(sample_at(tgt, cand) - stk[0], axis=1))]
+        apart = float(np.linalg.norm(stk[0] - tgt[0]))
+        gaps = []
+        for curve, point in ((stk, tgt[0]), (tgt, stk[0])):
+            dist = np.linalg.norm(sample_at(curve, cand) - point, axis=1)
+            k = int(np.argmin(dist))
+            # They meet there: much nearer than the ends are apart, inside the window.
+            met = 0 < k < len(cand) - 1 and dist[k] <= MEET_SHARE * apart
+            gaps.append(float(cand[k]) if met and cand[k] > least else 0.0)
+        s, u = gaps
         s, u = (s, 0.0) if s >= u else (0.0, u)   # the stroke runs past, or stops short
-        s, u = (s if s > least else 0.0), (u if u > least else 0.0)
         out.append((s, u))
     (s_b, u_b), (s_e, u_e) = out
     return u_b, 1.0 - u_e, s_b, 1.0 - s_e
