@@ -209,9 +209,10 @@ def test_real_signal_at_any_moment(tmp_path, delay, signum):
     state = _state(out)
     if proc.returncode == 0:  # finished before the signal was handled
         assert state == ["e.bvh", "r.html", "r.json"]
-    elif proc.returncode == -signum:  # arrived before the interpreter ran any of our code
-        # (how long start-up takes depends on the machine's load: no bound on the delay here)
-        assert not err and state == []
+    elif proc.returncode == -signum:
+        # before the interpreter ran any of our code (nothing written; how long start-up takes
+        # depends on the machine's load), or after the run was over (the set is complete)
+        assert not err and state in ([], ["e.bvh", "r.html", "r.json"])
     else:
         assert proc.returncode == 128 + signum, (proc.returncode, err)
         assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted"), lines
