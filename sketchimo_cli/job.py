@@ -13,18 +13,28 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import InputError
 from .fileio import STDOUT, atomic_write_text, output_set
 from .motion.bvh import format_bvh, parse_bvh, read_bvh
 from .motion.motion import Motion
-from .pipeline import RunResult, run_spec
 from .report.job_pictures import edit_svgs, html_page, html_page_and_thumbnail
 from .report.report import ReportContext, RunReport, report_json, run_report
 from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec, parse_spec
 
+if TYPE_CHECKING:
+    from .pipeline import RunResult
+
 WARNED_EXIT = 4   # --strict and a warning, as `sketchimo validate --strict`
+
+
+def run_spec(*args, **kwargs) -> RunResult:
+    """pipeline.run_spec, imported on first use: info and validate load no solver stack."""
+    from .pipeline import run_spec as run
+
+    return run(*args, **kwargs)
 
 
 def read_inputs(clip, spec_path, lenient: bool = False, data: dict[str, bytes] | None = None

@@ -105,6 +105,19 @@ def test_cli_start_up_loads_no_solver_stack():
     assert not {"casadi", "numpy", "scipy", "jsonschema"} & loaded
 
 
+@pytest.mark.parametrize("command", ["info sample_motions/wave.bvh",
+                                     "validate stroke_specs/examples/wave_hand_path.yaml"])
+def test_info_and_validate_load_no_solver_stack(command):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    args = [str(root / a) if "/" in a else a for a in command.split()]
+    loaded = _modules_after(f"import sys; sys.argv = ['sketchimo'] + {args!r}\n"
+                            "from sketchimo_cli.cli import main\n"
+                            "try:\n    main()\nexcept SystemExit:\n    pass")
+    assert "casadi" not in loaded and not any(m.startswith("scipy") for m in loaded)
+
+
 def test_edit_path_loads_no_scipy():
     loaded = _modules_after("import sketchimo_cli.api, sketchimo_cli.pipeline, "
                             "sketchimo_cli.batch")
