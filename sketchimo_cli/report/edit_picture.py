@@ -14,6 +14,7 @@ from .space_picture import (
     MARGIN,
     brushed_band,
     candidates,
+    chosen_candidate,
     chosen_index,
     compose,
     conditioned_stroke,
@@ -146,7 +147,7 @@ def edit_plots(edit: dict) -> list[Plot]:
                   [Series("displacement", frames, disp, DISPLACEMENT)], t_c, shaded,
                   shade_label, x_range)]
     if brush.get("kind") in TIMING_BRUSHES:
-        cand = candidates(edit)[chosen_index(edit)] if chosen_index(edit) is not None else {}
+        cand = chosen_candidate(edit)
         vframes = frames_of(cand, edit, len(as_list(cand.get("points_px"))))
         vframes = [float(f) if f is not None else None for f in vframes or []]
         before = floats(brush.get("speed_before"), len(vframes)) or []
@@ -188,9 +189,7 @@ def edit_svg(edit: dict) -> str:
     thicker where faster on one speed scale, a dot per frame, t_c ringed), the side view, a
     legend and the plots (`edit_plots`)."""
     fig = as_dict(edit.get("figure"))
-    cands = candidates(edit)
-    chosen = chosen_index(edit)
-    cand = cands[chosen] if chosen is not None else {}
+    cand = chosen_candidate(edit)
     kind = str(cand.get("kind", ""))
     original = points(cand.get("points_px"))
     edited = points(edit.get("edited_px"))
@@ -235,9 +234,7 @@ def thumbnail_svg(edit: dict, width: float = 240.0, height: float = 160.0,
     from .svg import svg_open
 
     fig = as_dict(edit.get("figure"))
-    cands = candidates(edit)
-    chosen = chosen_index(edit)
-    cand = cands[chosen] if chosen is not None else {}
+    cand = chosen_candidate(edit)
     focus = [points(cand.get("points_px")), points(edit.get("edited_px")),
              points(edit.get("stroke_px"))]
     w, h = resolution(edit)

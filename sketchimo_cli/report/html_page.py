@@ -13,8 +13,7 @@ import math
 from .edit_picture import edit_svg
 from .player import PLAYER_JS, player_html
 from .space_picture import (
-    candidates,
-    chosen_index,
+    chosen_candidate,
     contact_words,
     is_warped,
     range_label,
@@ -173,9 +172,7 @@ def _edit_player(picture: dict, i: int) -> str:
     fig = as_dict(picture.get("figure"))
     if not fig:
         return ""
-    cands = candidates(picture)
-    chosen = chosen_index(picture)
-    cand = cands[chosen] if chosen is not None else {}
+    cand = chosen_candidate(picture)
     before, after = cand.get("points_px"), picture.get("edited_px")
     where = ""
     if is_warped(picture):  # the figure moves in the world: show the target's world path

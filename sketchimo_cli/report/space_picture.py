@@ -69,6 +69,12 @@ def chosen_index(data: dict) -> int | None:
     return chosen if chosen is not None and 0 <= chosen < len(candidates(data)) else None
 
 
+def chosen_candidate(data: dict) -> dict:
+    """The chosen candidate, or an empty dict when there is none."""
+    chosen = chosen_index(data)
+    return candidates(data)[chosen] if chosen is not None else {}
+
+
 def frames_of(cand: dict, data: dict, n: int) -> list[int | None] | None:
     """The frame of each vertex: the candidate's `frames`, or for a path whose vertex count
     equals the range length, the range's frames."""
