@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import socket
+import threading
 from pathlib import Path
 
 import pytest
@@ -36,3 +38,32 @@ def shared_clip(name: str) -> Path:
     if not path.is_file():
         pytest.skip(f"real clip not available: {path} is absent")
     return path
+
+
+@pytest.fixture
+def socket_sink(tmp_path):
+    """A listening Unix socket in tmp_path: yields (path, received), where received gets the
+    bytes of the one connection once the test has written and the fixture has joined."""
+    path = str(tmp_path / "sink.sock")
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    server.bind(path)
+    server.listen(1)
+    received: list[bytes] = []
+
+    def serve():
+        conn, _ = server.accept()
+        with conn:
+            chunks = []
+            while chunk := conn.recv(65536):
+                chunks.append(chunk)
+            received.append(b"".join(chunks))
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+
+    def finish() -> list[bytes]:
+        thread.join(10)
+        return received
+
+    yield path, finish
+    server.close()

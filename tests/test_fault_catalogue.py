@@ -640,29 +640,11 @@ def test_stream_input_over_the_size_bound_is_one_line(tmp_path, monkeypatch):
     assert result.exit_code == 2 and len(lines) == 1 and "more than 1 MiB" in lines[0], lines
 
 
-def test_socket_output_is_written_in_place(tmp_path):
-    import socket
-
-    path = str(tmp_path / "out.sock")
-    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    server.bind(path)
-    server.listen(1)
-    got = []
-
-    def serve():
-        conn, _ = server.accept()
-        with conn:
-            chunks = []
-            while chunk := conn.recv(65536):
-                chunks.append(chunk)
-            got.append(b"".join(chunks))
-
-    thread = threading.Thread(target=serve)
-    thread.start()
+def test_socket_output_is_written_in_place(socket_sink):
+    path, finish = socket_sink
     result = CliRunner().invoke(main, ["positions", str(SAMPLES / "wave.bvh"), "-o", path,
                                        "--frames", "0"])
-    thread.join(10)
-    server.close()
+    got = finish()
     assert result.exit_code == 0, result.stderr
     assert strict_loads(got[0].decode())["frames"] == [0]
     assert stat.S_ISSOCK(os.stat(path).st_mode)

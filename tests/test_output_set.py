@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import errno
 import os
-import socket
 import stat
 import threading
 
@@ -189,27 +188,10 @@ def test_full_device_is_one_error_and_no_file_is_renamed(tmp_path):
     assert _listing(tmp_path) == {}
 
 
-def test_socket_is_written_in_place(tmp_path):
-    path = str(tmp_path / "s.sock")
-    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    server.bind(path)
-    server.listen(1)
-    got = []
-
-    def serve():
-        conn, _ = server.accept()
-        with conn:
-            chunks = []
-            while chunk := conn.recv(65536):
-                chunks.append(chunk)
-            got.append(b"".join(chunks))
-
-    thread = threading.Thread(target=serve)
-    thread.start()
+def test_socket_is_written_in_place(socket_sink):
+    path, finish = socket_sink
     fileio.atomic_write_text(path, "to the socket")
-    thread.join(5)
-    server.close()
-    assert got == [b"to the socket"]
+    assert finish() == [b"to the socket"]
     assert stat.S_ISSOCK(os.stat(path).st_mode)
 
 
