@@ -151,7 +151,7 @@ class PinProblem:
 
     def parameters(self, values: np.ndarray) -> np.ndarray:
         """Per-frame parameter rows for the pass's frames, from the edited motion."""
-        from .edit import EditProblem
+        from .problem import EditProblem
 
         sk, lay = self.skeleton, self.layout
         pl = ik.ParamLayout(lay)
@@ -214,12 +214,12 @@ class PinProblem:
         return out
 
     def within_limits(self, joint: int, frames: np.ndarray, rotations: Rotation) -> Rotation:
-        from .edit import EditProblem
+        from .problem import EditProblem
 
         return EditProblem.within_limits(self, joint, frames, rotations)
 
     def displacement_vectors(self, z: np.ndarray) -> np.ndarray:
-        from .edit import EditProblem
+        from .problem import EditProblem
 
         return EditProblem.displacement_vectors(self, z)
 
@@ -265,7 +265,7 @@ def hold_pins(edited: Motion, pins: list[Pin], span: tuple[int, int],
     """Hold the pins on `edited` in place, one pass per skeleton tree (pins on the same tree
     are solved together, so one never undoes another); returns (IPOPT iterations, success,
     status, the joints the passes turned)."""
-    from .edit import apply_displacement
+    from .problem import apply_displacement
 
     sk = edited.skeleton
     margin = max(1, int(round(PIN_EASE_S * edited.fps)))

@@ -14,7 +14,7 @@ import numpy as np
 if TYPE_CHECKING:
     from ..motion.skeleton import Skeleton
     from ..sketch.spaces import SketchSpace
-    from ..solve.edit import EditProblem
+    from ..solve.problem import EditProblem
     from ..spec.model import Selection
 
 

@@ -1,0 +1,189 @@
+"""The figures of one solved edit: residuals to the stroke or the brush's goals, the shape
+match, depth change, displacement, contacts and limits."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..brushes import brush
+from ..motion.kinematics import forward_kinematics, local_rotations
+from ..motion.motion import Motion
+from ..motion.profiles import limit_excess_deg
+from ..motion.rotations import rotvec_from_matrix
+from ..sketch.matching import arc_parameters, curve_distances, sample_at, shape_distances
+from ..sketch.plan import EditPlan, place_candidate
+from .displacement import EASE_MAX_S, ease_in_out
+
+if TYPE_CHECKING:
+    from ..motion.contacts import Contact
+    from .problem import EditProblem
+
+
+def _residuals(plan: EditPlan, candidate, goals) -> np.ndarray:
+    """Pixel distance of each vertex to the stroke (line brush) or to the brush's goal."""
+    wanted = brush(plan.edit.brush.kind).residual_goal(plan, goals)
+    return np.linalg.norm(candidate.px - wanted, axis=1)
+
+
+def full_weight(plan: EditPlan, fps: float) -> np.ndarray:
+    """Which target vertices the stroke asks for in full: all of a line target or a directly
+    edited frame, else the path frames past the eased range ends."""
+    target = plan.target
+    first, last = plan.frame_range
+    if plan.target_kind.static or last - first < 2:
+        return np.ones(len(target.px), dtype=bool)
+    ease = ease_in_out(target.frames, first, last, longest=EASE_MAX_S * fps)
+    full = ease >= 1.0 - 1e-9
+    if full.sum() < 2:  # very short ranges: the frames asked for at least half
+        full = ease >= 0.5
+    return full if full.sum() >= 2 else np.ones(len(target.px), dtype=bool)
+
+
+def _stroke_between(stroke: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The part of a polyline between arc-length parameters lo and hi."""
+    u = arc_parameters(stroke)
+    inner = stroke[(u > lo) & (u < hi)]
+    ends = sample_at(stroke, np.array([lo, hi]))
+    return np.vstack([ends[:1], inner, ends[1:]])
+
+
+def _through_frames(px: np.ndarray, per_frame: int = 8) -> np.ndarray:
+    """A path as the motion may draw it between its frames: a cubic spline through the frame
+    points (by frame), sampled `per_frame` times per frame (a fast path's chords would cut
+    the curve the stroke draws; a stroke point counts as met by the chord or the spline,
+    whichever is nearer)."""
+    from scipy.interpolate import CubicSpline
+
+    t = np.arange(len(px), dtype=float)
+    return CubicSpline(t, px, axis=0)(np.linspace(0.0, t[-1], per_frame * (len(px) - 1) + 1))
+
+
+def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> dict | None:
+    """How well the edited target's shape matches the conditioned stroke (line brush):
+    symmetric Hausdorff and mean point-to-curve distances in pixels over the frames asked
+    for in full, and apart the eased range ends' distances to the stroke."""
+    if brush(plan.edit.brush.kind).goals_in_3d or plan.stroke is None \
+            or len(plan.stroke.points) < 2:
+        return None
+    stroke = plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
+    full = full_weight(plan, fps)
+    # Frames past a stroke that stops short follow its end: not the stroke's shape.
+    reached = full if plan.stroke_covered is None else full & plan.stroke_covered
+    idx = np.flatnonzero(reached if reached.sum() >= 2 else full)
+    lo, hi = int(idx[0]), int(idx[-1])
+    part = _stroke_between(stroke, float(plan.stroke_params[lo]), float(plan.stroke_params[hi]))
+    edited = edited_px[lo:hi + 1]
+    curves = [edited]
+    if not plan.target_kind.static and len(edited) >= 3:
+        curves.append(_through_frames(edited))
+    out = shape_distances(curves, part)
+    eased = np.flatnonzero(~full)
+    dist = curve_distances(edited_px[eased], stroke) if len(eased) else np.zeros(0)
+    frames = plan.target.frames
+    return {"hausdorff": out["hausdorff"], "mean": out["mean"],
+            "frames": [int(frames[lo]), int(frames[hi])],
+            "eased_ends": {"vertices": int(len(eased)),
+                           "max": float(dist.max(initial=0.0)),
+                           "mean": float(dist.mean()) if len(dist) else 0.0}}
+
+
+def contact_report(plan: EditPlan, problem: EditProblem, contacts: list[Contact],
+                   moved: np.ndarray, height: float) -> tuple[list[dict], float]:
+    """Every contact overlapping the range (held or not) and how far its joint moved from
+    its input position over its frames; the largest such drift."""
+    first, last = plan.frame_range
+    held = {(c.joint, c.first) for c in problem.contacts}
+    names = problem.skeleton.names
+    out, worst = [], 0.0
+    for c in contacts:
+        if c.last < first or c.first > last:
+            continue
+        drift = float(moved[c.first:c.last + 1, c.joint].max(initial=0.0))
+        worst = max(worst, drift)
+        out.append({"joint": names[c.joint], "first": int(c.first), "last": int(c.last),
+                    "held": (c.joint, c.first) in held, "drift": drift,
+                    "drift_of_height": drift / height})
+    return out, worst
+
+
+def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProblem,
+                positions_before: np.ndarray,
+                fk_after: tuple[np.ndarray, np.ndarray] | None = None,
+                contacts: list[Contact] | None = None) -> dict:
+    """The per-edit figures: residuals, depth change, displacement, contacts, limits
+    (`fk_after`: the edited clip's world FK, when the caller has it; `contacts`: every
+    contact of the clip, to report those overlapping the range)."""
+    sk = before.skeleton
+    pos_after, rot_after = fk_after if fk_after is not None else \
+        forward_kinematics(sk, after.values)
+    frames = np.arange(plan.frame_range[0], plan.frame_range[1] + 1)
+    target = plan.target
+    placed = place_candidate(target.kind, target.joints, plan.space, pos_after, rot_after,
+                             frames)
+    res_before = _residuals(plan, target, problem.goals)
+    res_after = _residuals(plan, placed, problem.goals)
+    height = sk.height()
+    moved = np.linalg.norm(pos_after - positions_before, axis=2)
+    path_kind = plan.target_kind.is_path
+    per_frame = {"frames": [int(f) for f in frames],
+                 "residual_px": res_after.tolist() if path_kind else [],
+                 "displacement": moved[frames].max(axis=1).tolist()}
+    figures = problem.brush.figures(plan, problem.goals, placed.points, before.frame_time)
+    overlapping, drift = contact_report(plan, problem,
+                                        problem.contacts if contacts is None else contacts,
+                                        moved, height)
+    shape = shape_report(plan, placed.px, before.fps)
+    depth_change = np.abs(placed.depths - target.depths)
+    return {
+        "target": {"kind": target.kind, "joints": [sk.names[j] for j in target.joints]},
+        "candidates": [{"kind": c.kind, "joints": [sk.names[j] for j in c.joints],
+                        "cost": c.cost} for c in plan.candidates],
+        "chosen": plan.chosen,
+        "range": [int(plan.frame_range[0]), int(plan.frame_range[1])],
+        "residual_px": {
+            "before": {"mean": float(res_before.mean()), "max": float(res_before.max())},
+            "after": {"mean": float(res_after.mean()), "max": float(res_after.max())},
+            "per_vertex_after": res_after.tolist(),
+        },
+        **({"shape_px": shape} if shape is not None else {}),
+        "stroke": {**plan.stroke.to_dict(), "correspondence": plan.correspondence}
+        if plan.stroke is not None else None,
+        "depth_change": {"max": float(depth_change.max()),
+                         "of_height": float(depth_change.max() / height),
+                         "mean_of_height": float(depth_change.mean() / height)},
+        "max_joint_displacement": {"max": float(moved.max()),
+                                   "of_height": float(moved.max() / height)},
+        "moving_joints": [sk.names[j] for j in problem.moving],
+        "translated_joint": (sk.names[plan.translation_joint]
+                             if plan.translation_joint is not None else None),
+        "held_contacts": [{"joint": c["joint"], "first": c["first"], "last": c["last"]}
+                          for c in overlapping if c["held"]],
+        "contacts": overlapping,
+        "contact_drift": {"max": drift, "of_height": drift / height},
+        "limit_violations": limit_report(problem, before, after),
+        "edited_px": placed.px.tolist(),
+        "per_frame": per_frame,
+        **({"brush": figures} if figures is not None else {}),
+    }
+
+
+def limit_report(problem: EditProblem, before: Motion, after: Motion) -> dict:
+    """Frames where the edit pushed a limited joint past its limits (beyond the input's)."""
+    sk = before.skeleton
+    count, worst = 0, 0.0
+    span = slice(problem.first, problem.last + 1)  # nothing outside the range changes
+    joints = [problem.moving[mpos] for mpos in problem.limited]
+    rot_b = local_rotations(sk, before.values[span], joints)
+    rot_a = local_rotations(sk, after.values[span], joints)
+    for k, j in enumerate(joints):
+        phi_b = np.degrees(rotvec_from_matrix(rot_b[:, k]))
+        phi_a = np.degrees(rotvec_from_matrix(rot_a[:, k]))
+        dof = problem.profile.dof(j)
+        for axis in dof.limits_deg:
+            grew = limit_excess_deg(dof, phi_a)[:, axis] - limit_excess_deg(dof, phi_b)[:, axis]
+            bad = grew > 1e-3
+            count += int(bad.sum())
+            worst = max(worst, float(grew.max(initial=0.0)))
+    return {"count": count, "max_excess_deg": worst}
