@@ -5,6 +5,7 @@ end to end with no change anywhere else."""
 from __future__ import annotations
 
 import json
+import xml.etree.ElementTree as ET
 from dataclasses import replace
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from sketchimo_cli import api
 from sketchimo_cli.brushes import BRUSHES, brush
 from sketchimo_cli.brushes.base import PathBrush
 from sketchimo_cli.pipeline import run_spec
+from sketchimo_cli.report.edit_picture import edit_svg, plots_speed
 from sketchimo_cli.report.report import ReportContext, run_report
 from sketchimo_cli.targets import TARGET_KINDS, target_kind
 
@@ -108,6 +110,10 @@ def test_a_brush_registered_in_a_test_edits_end_to_end(monkeypatch):
     outside = [k for k in range(len(before)) if k + first not in brushed]
     assert outside, "the whole range was brushed"
     assert entry["residual_px"]["after"]["mean"] < 1.5
+    # the edit picture plots its speed, as for every registered path brush (no list to edit)
+    speed = [g for g in ET.fromstring(edit_svg(entry)).iter("{http://www.w3.org/2000/svg}g")
+             if "speed" in (g.get("class") or "")]
+    assert speed and not plots_speed("line") and not plots_speed("paint")
 
 
 def test_api_all_is_what_the_readme_lists():

@@ -53,7 +53,14 @@ from .svg import (
     tc_marker,
 )
 
-TIMING_BRUSHES = ("retime", "linearize", "smooth", "exaggerate")
+
+def plots_speed(kind: object) -> bool:
+    """Whether a brush's edit plots the target's speed before and after: a registered brush
+    that brushes paths (its report figures carry the path's speeds)."""
+    from ..brushes import BRUSHES
+
+    brush = BRUSHES.get(kind) if isinstance(kind, str) else None
+    return brush is not None and brush.paths_only
 
 
 def residual_caption(edit: dict) -> str:
@@ -146,7 +153,7 @@ def edit_plots(edit: dict) -> list[Plot]:
              Plot("max joint displacement (file units)", "file units",
                   [Series("displacement", frames, disp, DISPLACEMENT)], t_c, shaded,
                   shade_label, x_range)]
-    if brush.get("kind") in TIMING_BRUSHES:
+    if plots_speed(brush.get("kind")):
         cand = chosen_candidate(edit)
         vframes = frames_of(cand, edit, len(as_list(cand.get("points_px"))))
         vframes = [float(f) if f is not None else None for f in vframes or []]
