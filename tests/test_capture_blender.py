@@ -17,6 +17,7 @@ Skipped when an engine is absent or ../shared/mocap is absent.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import subprocess
@@ -29,6 +30,7 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
+from sketchimo_cli.capture.blender import ADDON_DIR as ADDON_SOURCE
 from sketchimo_cli.cli import main
 from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
@@ -62,6 +64,24 @@ def test_addon_zip_is_installable_and_reproducible(tmp_path):
     compile(init, "__init__.py", "exec")
 
 
+def test_addon_brushes_are_the_registry(tmp_path):
+    """The zip's brushes.py is generated from the brush registry (with each brush's options
+    from the spec schema), so a registered brush is offered in Blender with no add-on edit."""
+    from sketchimo_cli.brushes import BRUSHES
+    from sketchimo_cli.capture.blender import addon_zip
+
+    with zipfile.ZipFile(io.BytesIO(addon_zip())) as zf:
+        source = zf.read("sketchimo_blender/brushes.py").decode()
+    listed: dict = {}
+    exec(compile(source, "brushes.py", "exec"), listed)
+    rows = listed["BRUSHES"]
+    assert [name for name, _, _ in rows] == list(BRUSHES)
+    options = {name: opts for name, _, opts in rows}
+    assert options["line"] == ("level",) and options["linearize"] == ("radius_px",)
+    assert options["exaggerate"] == ("weight", "radius_px", "sigma_s")
+    assert not (ADDON_SOURCE / "brushes.py").exists()  # generated, never a second copy
+
+
 def test_capture_blender_without_blender_is_one_line(tmp_path):
     blend = tmp_path / "scene.blend"
     blend.write_bytes(b"BLENDER")
@@ -87,10 +107,11 @@ def test_capture_blender_with_a_python_without_bpy_is_one_line(tmp_path):
 
 
 def test_export_command_runs_blender_or_a_bpy_python():
-    from sketchimo_cli.capture.blender import EXPORT_SCRIPT, export_command
-    assert export_command("/opt/venv/bin/python3.11", "/s.blend", "/o.json", "") == \
-        ["/opt/venv/bin/python3.11", str(EXPORT_SCRIPT), "--", "/o.json", "", "/s.blend", "open"]
-    assert export_command("/usr/bin/blender", "/s.blend", "/o.json", "A")[:4] == \
+    from sketchimo_cli.capture.blender import export_command
+    script = Path("/t/sketchimo_blender/headless_export.py")
+    assert export_command("/opt/venv/bin/python3.11", "/s.blend", "/o.json", "", script) == \
+        ["/opt/venv/bin/python3.11", str(script), "--", "/o.json", "", "/s.blend", "open"]
+    assert export_command("/usr/bin/blender", "/s.blend", "/o.json", "A", script)[:4] == \
         ["/usr/bin/blender", "-b", "--factory-startup", "/s.blend"]
 
 
@@ -191,6 +212,24 @@ def test_annotation_records_its_pixels(session):
     assert len(annotation) >= 2
     if truth["annotation_exact"]:
         np.testing.assert_allclose(annotation, truth["edits"][1]["stroke"], atol=1e-3)
+
+
+def test_every_registered_brush_records_a_valid_brush(session):
+    """The panel offers each registered brush and records it in the spec's own brush form."""
+    import jsonschema
+
+    from sketchimo_cli.brushes import BRUSHES
+    from sketchimo_cli.spec.schema import spec_schema
+
+    forms = session["truth"]["brush_forms"]
+    assert list(forms) == list(BRUSHES)
+    schema = spec_schema()
+    brush_schema = {"$defs": schema["$defs"], "$ref": "#/$defs/brush"}
+    for name, form in forms.items():
+        jsonschema.validate(form, brush_schema)
+        assert list(form) == [name]
+    assert forms["line"] == {"line": {"level": 3}}
+    assert forms["exaggerate"] == {"exaggerate": {"weight": 2.0, "sigma_s": 0.25}}
 
 
 def test_edit_lands_on_the_strokes(session):

@@ -213,6 +213,15 @@ def record(zip_path, clip, out_blend, out_json):
     assert bpy.ops.sketchimo.remove_last_edit() == {"FINISHED"}
     assert len(core.read_records()) == len(EDITS)
     st.stroke_source = "GPENCIL"
+    # every brush the add-on lists (generated from the registry) records its own form
+    from sketchimo_blender import brushes
+    out["brush_forms"] = {}
+    for name, _, _ in brushes.BRUSHES:
+        st.brush = name.upper()
+        assert bpy.ops.sketchimo.record_edit() == {"FINISHED"}
+        out["brush_forms"][name] = core.read_records()[-1]["edit"]["brush"]
+        assert bpy.ops.sketchimo.remove_last_edit() == {"FINISHED"}
+    st.brush = "LINE"
     bpy.ops.wm.save_as_mainfile(filepath=out_blend)
     # Export spec from inside Blender (the add-on's own YAML writer)
     exported = os.path.join(os.path.dirname(out_json), "exported_in_blender.yaml")

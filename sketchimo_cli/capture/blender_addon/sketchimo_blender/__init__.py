@@ -26,7 +26,7 @@ from bpy.props import (  # noqa: E402
 )
 from bpy_extras.io_utils import ExportHelper, ImportHelper  # noqa: E402
 
-from . import core, yamlout  # noqa: E402
+from . import brushes, core, yamlout  # noqa: E402
 
 _AXES = [(a, a, f"{a} axis") for a in core.AXES]
 
@@ -73,12 +73,13 @@ class SketchimoSettings(bpy.types.PropertyGroup):
     range_first: IntProperty(name="First", default=1)
     range_last: IntProperty(name="Last", default=2)
     brush: EnumProperty(name="Brush", items=[
-        ("LINE", "Line", ""), ("RETIME", "Re-time", ""), ("LINEARIZE", "Linearize", ""),
-        ("SMOOTH", "Smooth", "")])
+        (name.upper(), label, "") for name, label, _ in brushes.BRUSHES])
     level: IntProperty(name="Level", default=3, min=1, max=6)
     weight: FloatProperty(name="Weight", default=2.0, min=1e-3)
     radius_px: FloatProperty(name="Radius px", default=0.0, min=0.0,
                              description="Brush radius in pixels (0: the default)")
+    sigma_s: FloatProperty(name="Sigma s", default=0.25, min=1e-3,
+                           description="Seconds of the low-pass the exaggeration scales from")
     stroke_source: EnumProperty(name="Stroke", items=[
         ("GPENCIL", "Grease Pencil", "The last stroke of the active Grease Pencil layer"),
         ("ANNOTATION", "Annotation", "The last stroke of the scene's active annotation layer")])
@@ -271,12 +272,8 @@ class SKETCHIMO_PT_panel(bpy.types.Panel):
             row.prop(st, "range_first")
             row.prop(st, "range_last")
         layout.prop(st, "brush")
-        if st.brush == "LINE":
-            layout.prop(st, "level")
-        else:
-            if st.brush in ("RETIME", "SMOOTH"):
-                layout.prop(st, "weight")
-            layout.prop(st, "radius_px")
+        for option in core.brush_options(st.brush):
+            layout.prop(st, option)
         layout.prop(st, "stroke_source")
         layout.use_property_split = False
         try:

@@ -18,6 +18,8 @@ from bpy_extras.io_utils import axis_conversion
 from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Matrix, Vector
 
+from . import brushes
+
 RECORDS_TEXT = "sketchimo_edits.json"
 AXES = ("X", "Y", "Z", "-X", "-Y", "-Z")
 ROTATE_MODES = ("QUATERNION", "XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
@@ -281,14 +283,21 @@ def edit_fields(st, joints: list, frame_start: int, names: dict) -> dict:
         fields["range"] = [first, last]
     else:
         fields["range"] = "auto"
-    radius = {"radius_px": float(st.radius_px)} if st.radius_px > 0 else {}
-    fields["brush"] = {
-        "LINE": {"line": {"level": int(st.level)}},
-        "RETIME": {"retime": {"weight": float(st.weight), **radius}},
-        "LINEARIZE": {"linearize": radius},
-        "SMOOTH": {"smooth": {"weight": float(st.weight), **radius}},
-    }[st.brush]
+    options = {"level": int(st.level), "weight": float(st.weight),
+               "radius_px": float(st.radius_px), "sigma_s": float(st.sigma_s)}
+    if st.radius_px <= 0:  # 0: the brush's default radius
+        del options["radius_px"]
+    fields["brush"] = {st.brush.lower(): {o: options[o] for o in brush_options(st.brush)
+                                          if o in options}}
     return fields
+
+
+def brush_options(brush: str) -> tuple:
+    """The options the panel sets for a brush (its enum identifier), as brushes.py lists."""
+    for name, _, options in brushes.BRUSHES:
+        if name.upper() == brush:
+            return options
+    raise CaptureError(f"brush '{brush}' is not one this add-on knows (re-install it)")
 
 
 def armature_of(context):
