@@ -60,6 +60,7 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.motion.motion import Motion
 from sketchimo_cli.pipeline import run_spec
+from sketchimo_cli.report.report import figures_json
 from sketchimo_cli.spec.model import Spec
 from sketchimo_cli.spec.schema import load_spec, parse_spec
 
@@ -231,7 +232,7 @@ def solve_once(motion: Motion, spec: Spec) -> dict[str, Any]:
     start = time.perf_counter()
     run = run_spec(motion, spec)
     wall = time.perf_counter() - start
-    report = run.reports[0]
+    report = figures_json(run.figures[0])
     return {"wall_s": wall, **run.timings[0], "residual_px": {
         k: report["residual_px"][k] for k in ("before", "after")},
         "solver": report["solver"]}
@@ -464,7 +465,7 @@ def bench_brush(spec_name: str, clip_name: str, runs: int) -> list[Row]:
     label = Path(spec_name).stem
     extra = {"clip": clip_name, "spec": spec_name, "status": outcome.status,
              "residual_px": {k: residual[k] for k in ("before", "after")},
-             "solver": outcome.run.reports[0]["solver"], "brush": brush}
+             "solver": outcome.report["edits"][0]["solver"], "brush": brush}
     return [
         Row("brushes", f"{label}: edit_clip wall (warm)", [w for w, _ in results],
             note=f"{clip_name}; parse + plan + solve + report + BVH text; "

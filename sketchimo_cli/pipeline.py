@@ -21,18 +21,18 @@ from .motion.profiles import Profile, detect_profile, load_profile
 from .sketch.plan import EditPlan, plan_edit
 from .solve.edit import run_edit
 from .solve.pins import resolve_pins
-from .solve.result import EditResult
+from .solve.result import EditFigures, EditResult
 from .solve.stretch import frame_map, remap_contacts, run_stretch
 from .spec.model import EditSpec, Spec
 
 
 @dataclass
 class RunResult:
-    """The edited motion, each edit's plan and report, and everything worth a warning."""
+    """The edited motion, each edit's plan and figures, and everything worth a warning."""
 
     motion: Motion
     plans: list[EditPlan]
-    reports: list[dict]
+    figures: list[EditFigures]
     profile: Profile
     contacts: list[Contact]
     warnings: list[str] = field(default_factory=list)
@@ -63,7 +63,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
         if solve else []
     current = motion
     edit_contacts = contacts  # carried into a time-stretched clip's frames for later edits
-    plans, reports, warnings, timings, received = [], [], [], [], []
+    plans, figures, warnings, timings, received = [], [], [], [], []
     edits = spec.edits
     for i, edit in enumerate(edits):
         received.append(current)
@@ -90,10 +90,10 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
                 if pins:
                     result.warnings.append(f"{edit.path}: pins do not act on a time stretch "
                                            "(it resamples the whole pose)")
-                stretch = result.report["brush"]["stretch"]
-                first, last = stretch["range_before"]
+                stretch = result.figures.stretch
+                first, last = stretch.range_before
                 edit_contacts = remap_contacts(edit_contacts, frame_map(
-                    first, last, np.asarray(stretch["new_to_old"]) - first,
+                    first, last, np.asarray(stretch.new_to_old) - first,
                     current.num_frames))
             else:
                 result = run_edit(current, plan, profile, edit_contacts, spec.settings, fk,
@@ -102,11 +102,11 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
             fk = result.fk if result.fk is not None else forward_kinematics(
                 current.skeleton, current.values)
             timings.append({"plan_s": plan_s, **result.timings.to_json()})
-            reports.append(result.report)
+            figures.append(result.figures)
             warnings.extend(result.warnings)
         if progress:
             progress(i + 1, len(edits))
-    return RunResult(current, plans, reports, profile, contacts, warnings, timings,
+    return RunResult(current, plans, figures, profile, contacts, warnings, timings,
                      motion.num_frames, received)
 
 

@@ -104,7 +104,7 @@ def test_retime_changes_speed_and_keeps_the_path(name, weight):
         assert ratio <= 1 / 1.5, ratio
     off_path = _distance_to_polyline(after, before).max()
     assert off_path <= 0.01 * motion.skeleton.height(), off_path
-    report = run.reports[0]["brush"]
+    report = run.figures[0].brush
     assert len(report["speed_before"]) == len(report["speed_after"]) == last - first + 1
     # Frames outside the range are byte-identical in the output.
     text_in = clip.read_text() if hasattr(clip, "read_text") else ""
@@ -160,7 +160,7 @@ def test_smoothing_removes_noise_and_leaves_the_rest():
     assert e0 >= 4 * e1, (e0, e1)
     outside = np.linalg.norm(after - before, axis=1)[~mask]
     assert outside.max() <= 0.01 * sk.height(), outside.max()
-    energy = run.reports[0]["brush"]["energy"]
+    energy = run.figures[0].brush["energy"]
     assert energy["brushed_after"] < energy["brushed_before"]
 
 

@@ -110,8 +110,8 @@ def test_orthographic_edit_lands_on_its_stroke():
     stroke = synthetic_stroke(motion, plan, [("RightArm", (0, 0, 1), -12.0)])
     draft["edits"][0]["stroke"] = stroke.tolist()
     result = run_spec(motion, parse_spec(yaml.safe_dump(draft)))
-    report = result.reports[0]
-    assert report["solver"]["success"], report["solver"]
-    shape, before = report["shape_px"], report["residual_px"]["before"]
-    assert shape["mean"] <= 1.0 and shape["hausdorff"] <= 3.0, shape
-    assert before["max"] > 3 * shape["hausdorff"]
+    figures = result.figures[0]
+    assert figures.solver.success, figures.solver
+    shape, before = figures.shape_px, figures.residual_px.before
+    assert shape.mean <= 1.0 and shape.hausdorff <= 3.0, shape
+    assert before.max > 3 * shape.hausdorff

@@ -55,12 +55,12 @@ def check_pinned_hand(motion, doc):
     hand, elbow = sk.index["RightHand"], sk.index["RightForeArm"]
     slip = np.linalg.norm(after[span, hand] - before[span, hand], axis=1).max() / height
     bent = np.linalg.norm(after[span, elbow] - before[span, elbow], axis=1).max() / height
-    report = run.reports[0]
+    report = run.figures[0]
     assert slip <= PIN_TOL, f"pinned hand slipped {100 * slip:.4f}% of height"
     assert bent > 0.01, "the stroke should bend the arm (move the elbow)"
-    (pin,) = report["pins"]
-    assert pin["met"] and pin["error"]["of_height"] == pytest.approx(slip, abs=1e-9)
-    assert report["solver"]["success"]
+    (pin,) = report.pins
+    assert pin.met and pin.error.of_height == pytest.approx(slip, abs=1e-9)
+    assert report.solver.success
     # frames outside the range are untouched
     assert np.array_equal(run.motion.values[:first], motion.values[:first])
     assert np.array_equal(run.motion.values[last + 1:], motion.values[last + 1:])
@@ -88,7 +88,7 @@ def test_without_the_pin_the_same_stroke_moves_the_hand():
     moved = np.linalg.norm(forward_kinematics(sk, run.motion.values)[0][100:141, hand]
                            - forward_kinematics(sk, motion.values)[0][100:141, hand], axis=1)
     assert moved.max() / sk.height() > 10 * PIN_TOL
-    assert "pins" not in run.reports[0]
+    assert run.figures[0].pins is None
 
 
 @pytest.mark.parametrize("name,frame", [("cmu_01_01.bvh", 600),
@@ -110,14 +110,14 @@ def test_rotation_pin_and_point_pin():
                        {"joint": "RightHand", "at": point, "frames": [118, 124]}])
     run = solved(motion, doc)
     after_pos, after_rot = forward_kinematics(sk, run.motion.values)
-    rotation_pin, point_pin = run.reports[0]["pins"]
-    assert rotation_pin["met"] and point_pin["met"], run.reports[0]["pins"]
+    rotation_pin, point_pin = run.figures[0].pins
+    assert rotation_pin.met and point_pin.met, run.figures[0].pins
     turn = np.einsum("fij,fik->fjk", rot[100:115, hand], after_rot[100:115, hand])
     angle = np.degrees(np.arccos(np.clip((np.trace(turn, axis1=1, axis2=2) - 1) / 2, -1, 1)))
     assert angle.max() <= 0.5
     gap = np.linalg.norm(after_pos[118:125, hand] - point, axis=1).max() / sk.height()
     assert gap <= PIN_TOL
-    assert gap == pytest.approx(point_pin["error"]["of_height"], abs=1e-9)
+    assert gap == pytest.approx(point_pin.error.of_height, abs=1e-9)
 
 
 def test_unreachable_pin_is_reported_as_missed():
@@ -127,9 +127,9 @@ def test_unreachable_pin_is_reported_as_missed():
            + [0.0, 3 * sk.height(), 0.0]).tolist()
     doc = swivel_spec(motion, 120, (100, 140), 30.0,
                       [{"joint": "RightHand", "at": far, "frames": [118, 122]}])
-    report = solved(motion, doc).reports[0]
-    (pin,) = report["pins"]
-    assert not pin["met"] and pin["error"]["of_height"] > 1.0
+    report = solved(motion, doc).figures[0]
+    (pin,) = report.pins
+    assert not pin.met and pin.error.of_height > 1.0
     assert edit_status(report, 1e9) == "pin_missed"
 
 
@@ -155,8 +155,8 @@ def test_spec_wide_pins_hold_in_every_edit():
     doc = swivel_spec(motion, 120, (100, 140), 30.0, [])
     doc["pins"] = [{"joint": "RightHand", "frames": [90, 150]}]
     run = solved(motion, doc)
-    (pin,) = run.reports[0]["pins"]
-    assert pin["frames"] == [90, 150] and pin["met"]
+    (pin,) = run.figures[0].pins
+    assert pin.frames == [90, 150] and pin.met
     check_pinned_hand(motion, doc)
 
 
@@ -171,13 +171,13 @@ def test_a_weak_pin_yields_to_the_stroke():
 
     def report(weight):
         pin = {"joint": "RightHand", "at": above, "frames": [119, 121], "weight": weight}
-        return solved(motion, swivel_spec(motion, 120, (100, 140), 30.0, [pin])).reports[0]
+        return solved(motion, swivel_spec(motion, 120, (100, 140), 30.0, [pin])).figures[0]
 
     strong, weak = report(10.0), report(1e-4)
-    assert strong["pins"][0]["met"]
-    assert weak["pins"][0]["error"]["of_height"] > 0.01
+    assert strong.pins[0].met
+    assert weak.pins[0].error.of_height > 0.01
     assert edit_status(weak, 3.0) == "pin_missed"
-    assert weak["residual_px"]["after"]["max"] < strong["residual_px"]["after"]["max"]
+    assert weak.residual_px.after.max < strong.residual_px.after.max
 
 
 def test_pictures_mark_pins_and_twists():
@@ -206,7 +206,7 @@ def test_pinned_feet_hold_where_no_contact_is_detected():
     doc["settings"] = {"contact_joints": []}
     doc["edits"][0]["pins"] = [{"joint": "LeftFoot", "frames": [145, 165]},
                                {"joint": "RightToeBase"}]
-    report = solved(motion, doc).reports[0]
-    assert all(p["met"] for p in report["pins"]), report["pins"]
-    assert report["residual_px"]["after"]["max"] < 1.0
+    report = solved(motion, doc).figures[0]
+    assert all(p.met for p in report.pins), report.pins
+    assert report.residual_px.after.max < 1.0
     assert edit_status(report, 3.0) == "ok"

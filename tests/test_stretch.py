@@ -192,8 +192,8 @@ def test_a_later_edit_works_on_the_stretched_clip():
     doc["edits"].append(hips)
     run = run_spec(motion, parse_spec(yaml.safe_dump(doc)))
     assert run.motion.num_frames == motion.num_frames + 40
-    held = run.reports[1]["held_contacts"]
+    held = run.figures[1].held_contacts
     shifted = {(c.joint, c.first + 40, c.last + 40) for c in run.contacts if c.first > 159}
-    assert held and all((motion.skeleton.index[h["joint"]], h["first"], h["last"]) in shifted
-                        for h in held if h["first"] > 200)
-    assert run.reports[1]["solver"]["success"]
+    assert held and all((motion.skeleton.index[h.joint], h.first, h.last) in shifted
+                        for h in held if h.first > 200)
+    assert run.figures[1].solver.success

@@ -107,10 +107,10 @@ def test_thirty_degree_twist_on_real_clips(tmp_path, name, joint, frame):
 def test_twist_is_cut_back_at_the_joint_limits():
     motion = read_bvh(SAMPLES / "wave.bvh")
     doc = twist_doc(motion, "RightShoulder", 120, 80.0)   # limits: x (its bone) +-25 degrees
-    rep = run_spec(motion, parse_spec(yaml.safe_dump(doc))).reports[0]
-    assert rep["twist"]["limited_frames"] > 0
-    assert abs(rep["twist"]["measured_deg"]) < 80.0
-    assert rep["limit_violations"]["count"] == 0
+    figures = run_spec(motion, parse_spec(yaml.safe_dump(doc))).figures[0]
+    assert figures.twist.limited_frames > 0
+    assert abs(figures.twist.measured_deg) < 80.0
+    assert figures.limit_violations.count == 0
 
 
 def test_twist_joint_is_checked(tmp_path):
@@ -153,5 +153,5 @@ def test_hooked_twist_stroke_reads_near_its_angle():
     e = st[-1] - st[-2]
     tail = [st[-1] + 0.5 * e + [1.5, 2.0], st[-1] + 0.8 * e + [3.0, 3.5]]
     doc["edits"][0]["stroke"] = np.round(np.vstack([head, st, tail]), 1).tolist()
-    twist = run_spec(motion, parse_spec(yaml.safe_dump(doc))).reports[0]["twist"]
-    assert twist["requested_deg"] == pytest.approx(30.0, rel=0.25)
+    twist = run_spec(motion, parse_spec(yaml.safe_dump(doc))).figures[0].twist
+    assert twist.requested_deg == pytest.approx(30.0, rel=0.25)

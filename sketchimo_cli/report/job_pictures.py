@@ -1,6 +1,7 @@
 """Pictures of a finished job: per edit the dict the edit picture draws (its sketch space as
 planned, the stroke, the edited polyline, the character before and after), the whole run's
-figure, and the HTML page and SVGs built from them (report/pictures.py draws them)."""
+figure, and the HTML page and SVGs built from them (report/pictures.py draws them). The edits'
+figures are read from the typed report (`EditOutcome.summary`)."""
 
 from __future__ import annotations
 
@@ -11,10 +12,11 @@ import numpy as np
 from ..motion.kinematics import joint_positions
 from ..motion.motion import Motion
 from ..sketch.plan import plan_to_dict
-from .svg import as_dict
+from .report import figures_json
 
 if TYPE_CHECKING:
     from ..job import EditOutcome
+    from ..solve.result import EditFigures
 
 
 def edit_pictures(outcome: EditOutcome) -> list[dict]:
@@ -30,35 +32,41 @@ def edit_pictures(outcome: EditOutcome) -> list[dict]:
     fk = [joint_positions(skeleton, m.values) for m in _distinct(stages)]
     positions = {id(m): p for m, p in zip(_distinct(stages), fk)}
     out = []
-    for k, (plan, edit) in enumerate(zip(run.plans, outcome.report["edits"])):
+    for k, (plan, edit) in enumerate(zip(run.plans, outcome.summary.edits)):
+        figures = edit.figures
         picture = plan_to_dict(plan, skeleton, frame_time)
-        picture.update({key: edit[key] for key in ("edited_px", "per_frame", "residual_px")})
-        picture.update({key: edit[key] for key in ("pins", "twist") if key in edit})
-        picture["brush"] = edit.get("brush", picture.get("brush"))
+        picture.update({"edited_px": figures.edited_px,
+                        "per_frame": figures_json(figures.per_frame),
+                        "residual_px": figures_json(figures.residual_px)})
+        if figures.pins is not None:
+            picture["pins"] = figures_json(figures.pins)
+        if figures.twist is not None:
+            picture["twist"] = figures_json(figures.twist)
+        picture["brush"] = edit.brush
         picture["solved_on"] = "the input clip" if k == 0 else f"the result of edit {k - 1}"
         if k + 1 < len(stages):
             picture["figure"] = edit_figure(
                 skeleton, positions[id(stages[k])],
-                _on_input_frames(positions[id(stages[k + 1])], edit, len(stages[k].values)),
+                _on_input_frames(positions[id(stages[k + 1])], figures,
+                                 len(stages[k].values)),
                 plan.camera,
                 plan.edit.frame, plan.frame_range, list(plan.target.joints),
-                _contact_dicts(outcome, edit), list(plan.edit.select.joints),
-                list(edit.get("moving_joints", [])), edit.get("translated_joint"),
-                1.0 / frame_time)
+                _contact_dicts(outcome, figures), list(plan.edit.select.joints),
+                list(figures.moving_joints), figures.translated_joint, 1.0 / frame_time)
         out.append(picture)
     return out
 
 
-def _on_input_frames(after: np.ndarray, edit: dict, frames: int) -> np.ndarray:
+def _on_input_frames(after: np.ndarray, figures: EditFigures, frames: int) -> np.ndarray:
     """An edit's result on the frames of the clip it received: as is, except after a time
     stretch, where each received frame shows the stretched clip's nearest frame."""
-    stretch = as_dict(as_dict(edit.get("brush")).get("stretch"))
-    if not stretch:
+    stretch = figures.stretch
+    if stretch is None:
         return after
-    first, last = stretch["range_before"]
-    inside = np.rint(np.asarray(stretch["old_to_new"], dtype=float)).astype(int)
+    first, last = stretch.range_before
+    inside = np.rint(np.asarray(stretch.old_to_new, dtype=float)).astype(int)
     index = np.concatenate([np.arange(first), inside,
-                            np.arange(last + 1, frames) + int(stretch["shift"])])
+                            np.arange(last + 1, frames) + int(stretch.shift)])
     return after[np.clip(index, 0, len(after) - 1)]
 
 
@@ -69,15 +77,14 @@ def _distinct(motions: list[Motion]) -> list[Motion]:
     return list(seen.values())
 
 
-def _contact_dicts(outcome: EditOutcome, edit: dict | None) -> list[dict]:
+def _contact_dicts(outcome: EditOutcome, figures: EditFigures | None) -> list[dict]:
     """The clip's contact runs, each marked `held` when the edit (any edit, without one)
     held it, and `state`: held, free (its limb moves with the edit) or untouched."""
     sk = outcome.run.motion.skeleton
-    edits = [edit] if edit is not None else outcome.report["edits"]
-    held = {(c["joint"], c["first"], c["last"]) for e in edits
-            for c in e.get("held_contacts", [])}
-    moved = {sk.index[n] for e in edits for n in [*e.get("moving_joints", []),
-                                                   e.get("translated_joint")] if n in sk.index}
+    edits = [figures] if figures is not None else [e.figures for e in outcome.summary.edits]
+    held = {(c.joint, c.first, c.last) for e in edits for c in e.held_contacts}
+    moved = {sk.index[n] for e in edits for n in [*e.moving_joints, e.translated_joint]
+             if n in sk.index}
     out = []
     for c in outcome.run.contacts:
         key = (sk.names[c.joint], int(c.first), int(c.last))

@@ -1,7 +1,8 @@
-"""The versioned JSON report of an edit run, typed (`RunReport`, `EditReport`) and built once
-by `run_report`; `RunReport.to_json()` is its one JSON form and `report_json` its text.
-Everything but `timings` is deterministic, so a CI job can drop that one key and compare
-reports byte for byte."""
+"""The versioned JSON report of an edit run, typed (`RunReport`, `EditReport`, each edit's
+`solve.result.EditFigures`) and built once by `run_report`; `RunReport.to_json()` is its one
+JSON form (`figures_json` that of the typed figures) and `report_json` its text. Everything
+but `timings` is deterministic, so a CI job can drop that one key and compare reports byte
+for byte."""
 
 from __future__ import annotations
 
@@ -9,13 +10,14 @@ import functools
 import hashlib
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
 from importlib import resources
 
 from .. import __version__
 from ..brushes import brush
 from ..fileio import input_sha256
 from ..jsonout import strict_json
+from ..solve.result import EditFigures
 
 REPORT_SCHEMA_VERSION = 1
 PATH_KINDS = ("joint_path", "average_path")
@@ -26,29 +28,46 @@ def file_sha256(path: str | os.PathLike) -> str:
     return input_sha256(path)
 
 
-def gated_residual(edit_report: dict) -> tuple[str, float]:
+def gated_residual(figures: EditFigures) -> tuple[str, float]:
     """The figure `--max-residual-px` gates and its value: for a line brush on a path, the
     symmetric Hausdorff distance to the conditioned stroke (eased range ends apart); for a
     body or relational line (rigid bones matched joint by joint at the stroke's arc-length
     points), for paths of fewer than SHAPE_MIN_FRAMES full-weight frames (too few to show
     the stroke's shape between them) and for the path brushes, the largest per-vertex
     distance to the goals."""
-    shape = edit_report.get("shape_px")
-    if shape and edit_report["target"]["kind"] in PATH_KINDS \
-            and shape["frames"][1] - shape["frames"][0] + 1 >= SHAPE_MIN_FRAMES:
-        return "shape_px.hausdorff", float(shape["hausdorff"])
-    return "residual_px.after.max", float(edit_report["residual_px"]["after"]["max"])
+    shape = figures.shape_px
+    if shape and figures.target.kind in PATH_KINDS \
+            and shape.frames[1] - shape.frames[0] + 1 >= SHAPE_MIN_FRAMES:
+        return "shape_px.hausdorff", float(shape.hausdorff)
+    return "residual_px.after.max", float(figures.residual_px.after.max)
 
 
-def edit_status(edit_report: dict, max_residual_px: float) -> str:
-    """`ok`, `solver_failed` or `residual_over_limit` for one edit."""
-    if not edit_report["solver"]["success"]:
+def edit_status(figures: EditFigures, max_residual_px: float) -> str:
+    """`ok`, `solver_failed`, `residual_over_limit` or `pin_missed` for one edit."""
+    if not figures.solver.success:
         return "solver_failed"
-    if gated_residual(edit_report)[1] > max_residual_px:
+    if gated_residual(figures)[1] > max_residual_px:
         return "residual_over_limit"
-    if not all(p["met"] for p in edit_report.get("pins", [])):
+    if not all(p.met for p in figures.pins or []):
         return "pin_missed"
     return "ok"
+
+
+def figures_json(value):
+    """The JSON form of typed figures: a dataclass as an object of its fields in order (an
+    OPTIONAL field left out while None, a NOT_JSON one always), lists and tuples as lists."""
+    if is_dataclass(value):
+        out = {}
+        for f in fields(value):
+            item = getattr(value, f.name)
+            if f.metadata.get("json", True) and not (item is None and f.metadata.get("optional")):
+                out[f.name] = figures_json(item)
+        return out
+    if isinstance(value, (list, tuple)):
+        return [figures_json(v) for v in value]
+    if isinstance(value, dict):
+        return {k: figures_json(v) for k, v in value.items()}
+    return value
 
 
 CHECK_KEYS = ("tol", "within_tolerance", "max", "rms", "worst")
@@ -71,8 +90,18 @@ class ReportContext:
 
 
 @dataclass
+class Gate:
+    """The figure `--max-residual-px` gates (`gated_residual`), its value and the limit."""
+
+    figure: str
+    value: float
+    limit: float
+
+
+@dataclass
 class EditReport:
-    """One edit's entry: where it was drawn, its status, its brush and the solve's figures."""
+    """One edit's entry: where it was drawn, its status, its brush entry (the brush's
+    parameters and figures), the solve's figures and the residual gate."""
 
     edit: int
     frame: int
@@ -80,12 +109,13 @@ class EditReport:
     space: dict
     status: str
     brush: dict
-    figures: dict
+    figures: EditFigures
+    gate: Gate
 
     def to_json(self) -> dict:
         return {"edit": self.edit, "frame": self.frame, "camera": self.camera,
-                "space": self.space, **self.figures, "brush": self.brush,
-                "status": self.status}
+                "space": self.space, **figures_json(self.figures),
+                "gate": figures_json(self.gate), "brush": self.brush, "status": self.status}
 
 
 @dataclass
@@ -135,18 +165,15 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
 
     limit = context.max_residual_px
     edits, warnings = [], list(context.input_warnings) + list(run.warnings)
-    for plan, rep in zip(run.plans, run.reports):
-        status = edit_status(rep, limit)
-        warnings += _failure_warnings(plan.edit.path, status, rep, limit)
+    for plan, figures in zip(run.plans, run.figures):
+        status = edit_status(figures, limit)
+        warnings += _failure_warnings(plan.edit.path, status, figures, limit)
         space = {"frame_joint": (skeleton.names[plan.space.frame_joint]
                                  if plan.space.frame_joint is not None else None),
                  "dynamic": plan.space.alpha}
-        figures = {k: v for k, v in rep.items() if k != "brush"}
-        figure, value = gated_residual(rep)
-        figures["gate"] = {"figure": figure, "value": value, "limit": limit}
+        gate = Gate(*gated_residual(figures), limit)
         edits.append(EditReport(plan.edit.index, plan.edit.frame, plan.camera.name, space,
-                                status, brush_entry(plan.edit.brush, rep.get("brush")),
-                                figures))
+                                status, brush_entry(plan.edit.brush, figures), figures, gate))
     statuses = [e.status for e in edits]
     overall = next((s for s in ("solver_failed", "residual_over_limit", "pin_missed")
                     if s in statuses), "ok")
@@ -167,24 +194,27 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
                      edits, warnings, check, {"total_s": total_s, "edits": run.timings})
 
 
-def _failure_warnings(path: str, status: str, rep: dict, limit: float) -> list[str]:
+def _failure_warnings(path: str, status: str, figures: EditFigures, limit: float) -> list[str]:
     """The warning lines of an edit that failed."""
     if status == "residual_over_limit":
-        figure, value = gated_residual(rep)
+        figure, value = gated_residual(figures)
         what = "Hausdorff distance" if figure.startswith("shape") else "max residual"
         return [f"{path}: stroke not reached: {what} {value:.1f} px > {limit:g} px"]
     if status == "solver_failed":
-        return [f"{path}: IPOPT failed ({rep['solver']['status']})"]
+        return [f"{path}: IPOPT failed ({figures.solver.status})"]
     if status == "pin_missed":
-        return [f"{path}: pin on {pin['joint']} missed by "
-                f"{100 * pin['error']['of_height']:.3f}% of height (frame "
-                f"{pin['error']['worst_frame']})" for pin in rep["pins"] if not pin["met"]]
+        return [f"{path}: pin on {pin.joint} missed by {100 * pin.error.of_height:.3f}% of "
+                f"height (frame {pin.error.worst_frame})" for pin in figures.pins if not pin.met]
     return []
 
 
-def brush_entry(spec, figures: dict | None) -> dict:
-    """The brush of an edit as the report shows it (brushes.base.Brush.report_entry)."""
-    return brush(spec.kind).report_entry(spec, figures)
+def brush_entry(spec, figures: EditFigures) -> dict:
+    """The brush of an edit as the report shows it (brushes.base.Brush.report_entry): the
+    brush's own figures, with a time stretch's (keep_length false) among them."""
+    block = figures.brush
+    if figures.stretch is not None:
+        block = {**(block or {}), "keep_length": False, "stretch": figures_json(figures.stretch)}
+    return brush(spec.kind).report_entry(spec, block)
 
 
 SCHEMA_FILE = "report_v1.schema.json"

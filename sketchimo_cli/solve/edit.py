@@ -17,7 +17,7 @@ from .displacement import evaluate_displacement, fit_displacement, level_interva
 from .figures import edit_report, full_weight
 from .pins import Pin, hold_pins, pin_report
 from .problem import EditProblem, apply_displacement
-from .result import EditResult, EditTimings
+from .result import EditResult, EditTimings, SolverFigures
 
 if TYPE_CHECKING:
     from ..motion.contacts import Contact
@@ -32,7 +32,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
              settings: Settings, fk: tuple[np.ndarray, np.ndarray] | None = None,
              pins: list[Pin] | None = None) -> EditResult:
     """Solve one edit on `motion` (left unchanged; `fk` its world FK if already computed)
-    and return the edited copy and its report; `pins` are held afterwards (solve.pins)."""
+    and return the edited copy and its figures; `pins` are held afterwards (solve.pins)."""
     timings = {"compile_s": 0.0, "ik_s": 0.0, "fit_s": 0.0}
     sk = motion.skeleton
     positions, rotations = fk if fk is not None else forward_kinematics(sk, motion.values)
@@ -100,20 +100,17 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         iterations += pin_iterations
         timings["ik_s"] += time.perf_counter() - start
     fk_after = _fk_after_edit(motion, edited, (positions, rotations))
-    report = edit_report(motion, edited, plan, problem, positions, fk_after, contacts)
-    if pins:
-        report["pins"] = pin_report(pins, edited, (positions, rotations), plan.camera,
-                                    plan.edit.frame)
-        moved = {sk.index[n] for n in report["moving_joints"]} | set(turned)
-        report["moving_joints"] = [sk.names[j] for j in sorted(moved)]
     failed = [st for st, ok in zip(statuses, level_ok) if not ok]
-    report["solver"] = {"status": (failed[0] if failed else statuses[-1]) if statuses
-                        else "nothing to solve",
-                        "success": bool(success), "iterations": iterations,
-                        "levels": len(statuses), "paths": paths,
-                        "stroke_refinement_levels": max(0, len(statuses) - levels)
-                        if not direct else 0}
-    return EditResult(edited, report, warnings, EditTimings(**timings), fk_after)
+    solver = SolverFigures((failed[0] if failed else statuses[-1]) if statuses
+                           else "nothing to solve", bool(success), iterations, len(statuses),
+                           paths, max(0, len(statuses) - levels) if not direct else 0)
+    figures = edit_report(motion, edited, plan, problem, positions, solver, fk_after, contacts)
+    if pins:
+        figures.pins = pin_report(pins, edited, (positions, rotations), plan.camera,
+                                  plan.edit.frame)
+        moved = {sk.index[n] for n in figures.moving_joints} | set(turned)
+        figures.moving_joints = [sk.names[j] for j in sorted(moved)]
+    return EditResult(edited, figures, warnings, EditTimings(**timings), fk_after)
 
 
 def _fk_after_edit(before: Motion, edited: Motion, fk_before: tuple[np.ndarray, np.ndarray]

@@ -15,6 +15,23 @@ from ..motion.rotations import rotvec_from_matrix
 from ..sketch.matching import arc_parameters, curve_distances, sample_at, shape_distances
 from ..sketch.plan import EditPlan, place_candidate
 from .displacement import EASE_MAX_S, ease_in_out
+from .result import (
+    CandidateFigure,
+    ContactFigure,
+    ContactRun,
+    DepthChange,
+    EasedEnds,
+    EditFigures,
+    LimitFigures,
+    MeanMax,
+    OfHeight,
+    PerFrame,
+    Residuals,
+    ShapeMatch,
+    SolverFigures,
+    StrokeFigures,
+    TargetFigure,
+)
 
 if TYPE_CHECKING:
     from ..motion.contacts import Contact
@@ -60,7 +77,7 @@ def _through_frames(px: np.ndarray, per_frame: int = 8) -> np.ndarray:
     return CubicSpline(t, px, axis=0)(np.linspace(0.0, t[-1], per_frame * (len(px) - 1) + 1))
 
 
-def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> dict | None:
+def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatch | None:
     """How well the edited target's shape matches the conditioned stroke (line brush):
     symmetric Hausdorff and mean point-to-curve distances in pixels over the frames asked
     for in full, and apart the eased range ends' distances to the stroke."""
@@ -82,15 +99,13 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> dict | No
     eased = np.flatnonzero(~full)
     dist = curve_distances(edited_px[eased], stroke) if len(eased) else np.zeros(0)
     frames = plan.target.frames
-    return {"hausdorff": out["hausdorff"], "mean": out["mean"],
-            "frames": [int(frames[lo]), int(frames[hi])],
-            "eased_ends": {"vertices": int(len(eased)),
-                           "max": float(dist.max(initial=0.0)),
-                           "mean": float(dist.mean()) if len(dist) else 0.0}}
+    return ShapeMatch(out["hausdorff"], out["mean"], [int(frames[lo]), int(frames[hi])],
+                      EasedEnds(int(len(eased)), float(dist.max(initial=0.0)),
+                                float(dist.mean()) if len(dist) else 0.0))
 
 
 def contact_report(plan: EditPlan, problem: EditProblem, contacts: list[Contact],
-                   moved: np.ndarray, height: float) -> tuple[list[dict], float]:
+                   moved: np.ndarray, height: float) -> tuple[list[ContactFigure], float]:
     """Every contact overlapping the range (held or not) and how far its joint moved from
     its input position over its frames; the largest such drift."""
     first, last = plan.frame_range
@@ -102,19 +117,18 @@ def contact_report(plan: EditPlan, problem: EditProblem, contacts: list[Contact]
             continue
         drift = float(moved[c.first:c.last + 1, c.joint].max(initial=0.0))
         worst = max(worst, drift)
-        out.append({"joint": names[c.joint], "first": int(c.first), "last": int(c.last),
-                    "held": (c.joint, c.first) in held, "drift": drift,
-                    "drift_of_height": drift / height})
+        out.append(ContactFigure(names[c.joint], int(c.first), int(c.last),
+                                 (c.joint, c.first) in held, drift, drift / height))
     return out, worst
 
 
 def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProblem,
-                positions_before: np.ndarray,
+                positions_before: np.ndarray, solver: SolverFigures,
                 fk_after: tuple[np.ndarray, np.ndarray] | None = None,
-                contacts: list[Contact] | None = None) -> dict:
-    """The per-edit figures: residuals, depth change, displacement, contacts, limits
-    (`fk_after`: the edited clip's world FK, when the caller has it; `contacts`: every
-    contact of the clip, to report those overlapping the range)."""
+                contacts: list[Contact] | None = None) -> EditFigures:
+    """The per-edit figures: residuals, depth change, displacement, contacts, limits, and
+    `solver`, how the solve went (`fk_after`: the edited clip's world FK, when the caller has
+    it; `contacts`: every contact of the clip, to report those overlapping the range)."""
     sk = before.skeleton
     pos_after, rot_after = fk_after if fk_after is not None else \
         forward_kinematics(sk, after.values)
@@ -127,49 +141,45 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
     height = sk.height()
     moved = np.linalg.norm(pos_after - positions_before, axis=2)
     path_kind = plan.target_kind.is_path
-    per_frame = {"frames": [int(f) for f in frames],
-                 "residual_px": res_after.tolist() if path_kind else [],
-                 "displacement": moved[frames].max(axis=1).tolist()}
+    per_frame = PerFrame([int(f) for f in frames], res_after.tolist() if path_kind else [],
+                         moved[frames].max(axis=1).tolist())
     figures = problem.brush.figures(plan, problem.goals, placed.points, before.frame_time)
     overlapping, drift = contact_report(plan, problem,
                                         problem.contacts if contacts is None else contacts,
                                         moved, height)
     shape = shape_report(plan, placed.px, before.fps)
     depth_change = np.abs(placed.depths - target.depths)
-    return {
-        "target": {"kind": target.kind, "joints": [sk.names[j] for j in target.joints]},
-        "candidates": [{"kind": c.kind, "joints": [sk.names[j] for j in c.joints],
-                        "cost": c.cost} for c in plan.candidates],
-        "chosen": plan.chosen,
-        "range": [int(plan.frame_range[0]), int(plan.frame_range[1])],
-        "residual_px": {
-            "before": {"mean": float(res_before.mean()), "max": float(res_before.max())},
-            "after": {"mean": float(res_after.mean()), "max": float(res_after.max())},
-            "per_vertex_after": res_after.tolist(),
-        },
-        **({"shape_px": shape} if shape is not None else {}),
-        "stroke": {**plan.stroke.to_dict(), "correspondence": plan.correspondence}
+    return EditFigures(
+        target=TargetFigure(target.kind, [sk.names[j] for j in target.joints]),
+        candidates=[CandidateFigure(c.kind, [sk.names[j] for j in c.joints], c.cost)
+                    for c in plan.candidates],
+        chosen=plan.chosen,
+        range=[int(plan.frame_range[0]), int(plan.frame_range[1])],
+        residual_px=Residuals(MeanMax(float(res_before.mean()), float(res_before.max())),
+                              MeanMax(float(res_after.mean()), float(res_after.max())),
+                              res_after.tolist()),
+        shape_px=shape,
+        stroke=StrokeFigures.of(plan.stroke, plan.correspondence)
         if plan.stroke is not None else None,
-        "depth_change": {"max": float(depth_change.max()),
-                         "of_height": float(depth_change.max() / height),
-                         "mean_of_height": float(depth_change.mean() / height)},
-        "max_joint_displacement": {"max": float(moved.max()),
-                                   "of_height": float(moved.max() / height)},
-        "moving_joints": [sk.names[j] for j in problem.moving],
-        "translated_joint": (sk.names[plan.translation_joint]
-                             if plan.translation_joint is not None else None),
-        "held_contacts": [{"joint": c["joint"], "first": c["first"], "last": c["last"]}
-                          for c in overlapping if c["held"]],
-        "contacts": overlapping,
-        "contact_drift": {"max": drift, "of_height": drift / height},
-        "limit_violations": limit_report(problem, before, after),
-        "edited_px": placed.px.tolist(),
-        "per_frame": per_frame,
-        **({"brush": figures} if figures is not None else {}),
-    }
+        depth_change=DepthChange(float(depth_change.max()),
+                                 float(depth_change.max() / height),
+                                 float(depth_change.mean() / height)),
+        max_joint_displacement=OfHeight(float(moved.max()), float(moved.max() / height)),
+        moving_joints=[sk.names[j] for j in problem.moving],
+        translated_joint=(sk.names[plan.translation_joint]
+                          if plan.translation_joint is not None else None),
+        held_contacts=[ContactRun(c.joint, c.first, c.last) for c in overlapping if c.held],
+        contacts=overlapping,
+        contact_drift=OfHeight(drift, drift / height),
+        limit_violations=limit_report(problem, before, after),
+        edited_px=placed.px.tolist(),
+        per_frame=per_frame,
+        solver=solver,
+        brush=figures,
+    )
 
 
-def limit_report(problem: EditProblem, before: Motion, after: Motion) -> dict:
+def limit_report(problem: EditProblem, before: Motion, after: Motion) -> LimitFigures:
     """Frames where the edit pushed a limited joint past its limits (beyond the input's)."""
     sk = before.skeleton
     count, worst = 0, 0.0
@@ -186,4 +196,4 @@ def limit_report(problem: EditProblem, before: Motion, after: Motion) -> dict:
             bad = grew > 1e-3
             count += int(bad.sum())
             worst = max(worst, float(grew.max(initial=0.0)))
-    return {"count": count, "max_excess_deg": worst}
+    return LimitFigures(count, worst)

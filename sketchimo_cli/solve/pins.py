@@ -24,6 +24,7 @@ from ..motion.motion import Motion
 from ..motion.profiles import bone_direction, displacement_axes
 from ..spec.model import PinSpec
 from . import ik
+from .result import PinError, PinFigure
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -299,7 +300,7 @@ def hold_pins(edited: Motion, pins: list[Pin], span: tuple[int, int],
 
 
 def pin_report(pins: list[Pin], after: Motion, input_fk: tuple[np.ndarray, np.ndarray],
-               camera=None, t_c: int | None = None) -> list[dict]:
+               camera=None, t_c: int | None = None) -> list[PinFigure]:
     """Each pin's largest slip (file units and share of height) and, for a rotation pin, its
     largest turn, over its frames; `met` when within PIN_TOLERANCE_OF_HEIGHT (and
     PIN_ORIENT_TOLERANCE_DEG). With a camera, `px`: where the pin holds its joint, projected,
@@ -311,26 +312,24 @@ def pin_report(pins: list[Pin], after: Motion, input_fk: tuple[np.ndarray, np.nd
         frames = np.arange(pin.first, pin.last + 1)
         pos, rot = forward_kinematics(sk, after.values[frames])
         slip = np.linalg.norm(pos[:, pin.joint] - pin.targets(frames, input_fk[0]), axis=1)
-        entry = {"joint": sk.names[pin.joint], "frames": [pin.first, pin.last],
-                 "at": pin.at.tolist() if pin.at is not None else None,
-                 "orientation": pin.orientation, "weight": pin.weight,
-                 "error": {"max": float(slip.max(initial=0.0)),
-                           "of_height": float(slip.max(initial=0.0) / height),
-                           "worst_frame": int(frames[np.argmax(slip)]) if len(slip) else
-                           pin.first}}
-        met = entry["error"]["of_height"] <= PIN_TOLERANCE_OF_HEIGHT
+        error = PinError(float(slip.max(initial=0.0)), float(slip.max(initial=0.0) / height),
+                         int(frames[np.argmax(slip)]) if len(slip) else pin.first)
+        met = error.of_height <= PIN_TOLERANCE_OF_HEIGHT
+        turned = None
         if pin.orientation:
             from scipy.spatial.transform import Rotation
 
             turn = Rotation.from_matrix(input_fk[1][frames, pin.joint]).inv() * \
                 Rotation.from_matrix(rot[:, pin.joint])
-            worst = float(np.degrees(turn.magnitude()).max(initial=0.0))
-            entry["orientation_error_deg"] = worst
-            met &= worst <= PIN_ORIENT_TOLERANCE_DEG
-        entry["met"] = bool(met)
+            turned = float(np.degrees(turn.magnitude()).max(initial=0.0))
+            met &= turned <= PIN_ORIENT_TOLERANCE_DEG
+        px = None
         if camera is not None:
             mark = int(np.clip(t_c if t_c is not None else pin.first, pin.first, pin.last))
-            px, _ = camera.project(pin.targets(np.array([mark]), input_fk[0]).reshape(1, 3))
-            entry["px"] = [float(v) for v in px[0]]
-        out.append(entry)
+            at, _ = camera.project(pin.targets(np.array([mark]), input_fk[0]).reshape(1, 3))
+            px = [float(v) for v in at[0]]
+        out.append(PinFigure(joint=sk.names[pin.joint], frames=[pin.first, pin.last],
+                             at=pin.at.tolist() if pin.at is not None else None,
+                             orientation=pin.orientation, weight=pin.weight, error=error,
+                             orientation_error_deg=turned, met=bool(met), px=px))
     return out

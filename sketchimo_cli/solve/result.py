@@ -1,5 +1,7 @@
-"""What solving one edit returns: the edited motion, its figures for the report, its warnings
-and where the time went (kept apart, so nothing downstream pops it out of the figures)."""
+"""What solving one edit returns: the edited motion, its typed figures (`EditFigures`, one
+class per concept), its warnings and where the time went. The figures' field names are the
+report's keys (report_v1.schema.json's `edit` entries); `report.report` turns them into JSON
+once. A field marked OPTIONAL is left out of the JSON while it is None."""
 
 from __future__ import annotations
 
@@ -8,6 +10,9 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..motion.motion import Motion
+
+OPTIONAL = {"optional": True}   # left out of the report while None
+NOT_JSON = {"json": False}      # not a key of the edit's entry (the report places it)
 
 
 @dataclass
@@ -24,13 +29,239 @@ class EditTimings:
 
 
 @dataclass
+class MeanMax:
+    """A mean and a largest value (pixels)."""
+
+    mean: float
+    max: float
+
+
+@dataclass
+class Residuals:
+    """Pixel distances of the target's vertices to the stroke or the brush's goals."""
+
+    before: MeanMax
+    after: MeanMax
+    per_vertex_after: list[float]
+
+
+@dataclass
+class EasedEnds:
+    """Distances to the stroke of the vertices in the eased range ends (pixels)."""
+
+    vertices: int
+    max: float
+    mean: float
+
+
+@dataclass
+class ShapeMatch:
+    """How well the edited path's shape matches the conditioned stroke (line brush, px)."""
+
+    hausdorff: float
+    mean: float
+    frames: list[int]        # [first, last] of the frames compared
+    eased_ends: EasedEnds
+
+
+@dataclass
+class HookLengths:
+    """Length dropped from the stroke's start and end as a hook (pixels)."""
+
+    start: float
+    end: float
+
+
+@dataclass
+class StrokeFigures:
+    """The stroke as drawn and as conditioned, and how vertices were matched along it."""
+
+    raw_px: list
+    conditioned_px: list
+    smooth_sigma_px: float
+    jitter_px: float
+    hook_removed_px: HookLengths
+    correspondence: str
+
+    @classmethod
+    def of(cls, conditioned, correspondence: str) -> StrokeFigures:
+        """From a `sketch.conditioning.Conditioned` stroke and the plan's method."""
+        return cls(conditioned.raw.tolist(), conditioned.points.tolist(), conditioned.sigma_px,
+                   conditioned.jitter_px, HookLengths(*conditioned.hooks_px), correspondence)
+
+
+@dataclass
+class DepthChange:
+    """How far the target's depth moved: largest, and of the skeleton height."""
+
+    max: float
+    of_height: float
+    mean_of_height: float | None = field(default=None, metadata=OPTIONAL)
+
+
+@dataclass
+class OfHeight:
+    """A largest distance (file units) and its share of the skeleton height."""
+
+    max: float
+    of_height: float
+
+
+@dataclass
+class ContactRun:
+    """A contact's joint and frames (inclusive)."""
+
+    joint: str
+    first: int
+    last: int
+
+
+@dataclass
+class ContactFigure:
+    """A contact overlapping the range: whether the edit held it, how far its joint drifted."""
+
+    joint: str
+    first: int
+    last: int
+    held: bool
+    drift: float
+    drift_of_height: float
+
+
+@dataclass
+class LimitFigures:
+    """Frames where the edit pushed a limited joint past its limits, and the worst excess."""
+
+    count: int
+    max_excess_deg: float
+
+
+@dataclass
+class PerFrame:
+    """Per frame of the range: the residual (paths) and the largest joint displacement."""
+
+    frames: list[int]
+    residual_px: list[float]
+    displacement: list[float]
+
+
+@dataclass
+class SolverFigures:
+    """How the solve went: status, success, iterations, levels, each level's path."""
+
+    status: str
+    success: bool
+    iterations: int
+    levels: int
+    paths: list | None = field(default=None, metadata=OPTIONAL)
+    stroke_refinement_levels: int | None = field(default=None, metadata=OPTIONAL)
+
+
+@dataclass
+class TargetFigure:
+    """A target or candidate kind and its joints (by name)."""
+
+    kind: str
+    joints: list[str]
+
+
+@dataclass
+class CandidateFigure:
+    """A candidate target and its matching cost (Eq. 11)."""
+
+    kind: str
+    joints: list[str]
+    cost: float
+
+
+@dataclass
+class PinError:
+    """A pin's largest slip (file units, of height) and the frame where it is largest."""
+
+    max: float
+    of_height: float
+    worst_frame: int
+
+
+@dataclass(kw_only=True)
+class PinFigure:
+    """A pin of the edit and how well it held over its frames."""
+
+    joint: str
+    frames: list[int]
+    at: list[float] | None
+    orientation: bool
+    weight: float
+    error: PinError
+    orientation_error_deg: float | None = field(default=None, metadata=OPTIONAL)
+    met: bool
+    px: list[float] | None = field(default=None, metadata=OPTIONAL)
+
+
+@dataclass
+class TwistFigures:
+    """A twist edit: requested and measured angles, bone direction change, outside moves."""
+
+    joint: str
+    requested_deg: float
+    from_stroke: bool
+    measured_deg: float
+    limited_frames: int
+    bone_direction_change_deg: float
+    outside_displacement: OfHeight
+    px: list
+
+
+@dataclass
+class StretchFigures:
+    """A time stretch: the clip's and the range's frames before and after, and the maps."""
+
+    frames_before: int
+    frames_after: int
+    range_before: list[int]
+    range_after: list[int]
+    shift: int
+    old_to_new: list[float]
+    new_to_old: list[float]
+
+
+@dataclass(kw_only=True)
+class EditFigures:
+    """One solved edit's figures (without the header the run report adds: edit, frame,
+    camera, space, status, gate), in the report's key order. `brush` is the brush's own
+    block (`Brush.figures`, None: nothing to add) and `stretch` a time stretch's; the report
+    places both in the edit's brush entry."""
+
+    target: TargetFigure
+    candidates: list[CandidateFigure]
+    chosen: int
+    range: list[int]
+    residual_px: Residuals
+    shape_px: ShapeMatch | None = field(default=None, metadata=OPTIONAL)
+    stroke: StrokeFigures | None = field(default=None, metadata=OPTIONAL)
+    depth_change: DepthChange
+    max_joint_displacement: OfHeight
+    moving_joints: list[str]
+    translated_joint: str | None
+    held_contacts: list[ContactRun]
+    contacts: list[ContactFigure] | None = field(default=None, metadata=OPTIONAL)
+    contact_drift: OfHeight
+    limit_violations: LimitFigures
+    edited_px: list
+    per_frame: PerFrame
+    twist: TwistFigures | None = field(default=None, metadata=OPTIONAL)
+    pins: list[PinFigure] | None = field(default=None, metadata=OPTIONAL)
+    solver: SolverFigures
+    brush: dict | None = field(default=None, metadata=NOT_JSON)
+    stretch: StretchFigures | None = field(default=None, metadata=NOT_JSON)
+
+
+@dataclass
 class EditResult:
-    """One solved edit. `report` holds the edit's figures as report_v1.schema.json's `edit`
-    entries name them (without the header fields the run report adds: edit, frame, camera,
-    space, status); `timings` is not part of them."""
+    """One solved edit: the edited motion, its figures, its warnings and timings."""
 
     motion: Motion
-    report: dict
+    figures: EditFigures
     warnings: list[str] = field(default_factory=list)
     timings: EditTimings = field(default_factory=EditTimings)
     fk: tuple[np.ndarray, np.ndarray] | None = None   # world FK of the edited motion

@@ -16,7 +16,21 @@ from ..motion.kinematics import forward_kinematics
 from ..motion.motion import Motion
 from ..motion.resample import resample_range
 from ..sketch.plan import EditPlan, place_candidate
-from .result import EditResult, EditTimings
+from .result import (
+    CandidateFigure,
+    DepthChange,
+    EditFigures,
+    EditResult,
+    EditTimings,
+    LimitFigures,
+    MeanMax,
+    OfHeight,
+    PerFrame,
+    Residuals,
+    SolverFigures,
+    StretchFigures,
+    TargetFigure,
+)
 
 
 def frame_map(first: int, last: int, times: np.ndarray, num_frames: int) -> np.ndarray:
@@ -55,41 +69,36 @@ def run_stretch(motion: Motion, plan: EditPlan, contacts, fk) -> EditResult:
     frac = (times - first - lo)[:, None, None]
     moved = np.linalg.norm(pos[new_frames] - ((1 - frac) * before[lo] + frac * before[hi]),
                            axis=2)
-    figures = path_figures(plan, target.points, motion.frame_time)
-    figures.update(_after_figures(plan, placed.points, motion.frame_time))
-    figures["keep_length"] = False
-    figures["stretch"] = {
-        "frames_before": motion.num_frames, "frames_after": edited.num_frames,
-        "range_before": [int(first), int(last)], "range_after": [int(first), int(new_last)],
-        "shift": int(n_new - (last - first + 1)),
-        "old_to_new": [float(v) for v in mapping[first:last + 1]],
-        "new_to_old": [float(v) for v in times],
-    }
-    report = {
-        "target": {"kind": target.kind, "joints": [sk.names[j] for j in target.joints]},
-        "candidates": [{"kind": c.kind, "joints": [sk.names[j] for j in c.joints],
-                        "cost": c.cost} for c in plan.candidates],
-        "chosen": plan.chosen,
-        "range": [int(first), int(last)],
-        "residual_px": {"before": {"mean": 0.0, "max": 0.0},
-                        "after": {"mean": float(res.mean()), "max": float(res.max())},
-                        "per_vertex_after": res.tolist()},
-        "depth_change": {"max": 0.0, "of_height": 0.0},
-        "max_joint_displacement": {"max": float(moved.max()),
-                                   "of_height": float(moved.max() / height)},
-        "moving_joints": [sk.names[j] for j in range(len(sk))
-                          if sk.joints[j].rotation_order or sk.position_columns(j)],
-        "translated_joint": None,
-        "held_contacts": [],
-        "contact_drift": {"max": 0.0, "of_height": 0.0},
-        "limit_violations": {"count": 0, "max_excess_deg": 0.0},
-        "edited_px": placed.px.tolist(),
-        "per_frame": {"frames": [int(f) for f in new_frames], "residual_px": res.tolist(),
-                      "displacement": moved.max(axis=1).tolist()},
-        "brush": figures,
-        "solver": {"status": "resampled", "success": True, "iterations": 0, "levels": 0},
-    }
-    return EditResult(edited, report, [], EditTimings(fit_s=time.perf_counter() - start))
+    brush_figures = path_figures(plan, target.points, motion.frame_time)
+    brush_figures.update(_after_figures(plan, placed.points, motion.frame_time))
+    stretch = StretchFigures(motion.num_frames, edited.num_frames, [int(first), int(last)],
+                             [int(first), int(new_last)], int(n_new - (last - first + 1)),
+                             [float(v) for v in mapping[first:last + 1]],
+                             [float(v) for v in times])
+    figures = EditFigures(
+        target=TargetFigure(target.kind, [sk.names[j] for j in target.joints]),
+        candidates=[CandidateFigure(c.kind, [sk.names[j] for j in c.joints], c.cost)
+                    for c in plan.candidates],
+        chosen=plan.chosen,
+        range=[int(first), int(last)],
+        residual_px=Residuals(MeanMax(0.0, 0.0), MeanMax(float(res.mean()), float(res.max())),
+                              res.tolist()),
+        depth_change=DepthChange(0.0, 0.0),
+        max_joint_displacement=OfHeight(float(moved.max()), float(moved.max() / height)),
+        moving_joints=[sk.names[j] for j in range(len(sk))
+                       if sk.joints[j].rotation_order or sk.position_columns(j)],
+        translated_joint=None,
+        held_contacts=[],
+        contact_drift=OfHeight(0.0, 0.0),
+        limit_violations=LimitFigures(0, 0.0),
+        edited_px=placed.px.tolist(),
+        per_frame=PerFrame([int(f) for f in new_frames], res.tolist(),
+                           moved.max(axis=1).tolist()),
+        solver=SolverFigures("resampled", True, 0, 0),
+        brush=brush_figures,
+        stretch=stretch,
+    )
+    return EditResult(edited, figures, [], EditTimings(fit_s=time.perf_counter() - start))
 
 
 def _after_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float) -> dict:

@@ -28,6 +28,22 @@ from ..sketch.plan import EditPlan, place_candidate
 from ..sketch.spaces import build_space
 from ..spec.camera import Camera
 from .displacement import evaluate_displacement, fit_displacement, level_intervals
+from .result import (
+    CandidateFigure,
+    ContactRun,
+    DepthChange,
+    EditFigures,
+    EditResult,
+    EditTimings,
+    LimitFigures,
+    MeanMax,
+    OfHeight,
+    PerFrame,
+    Residuals,
+    SolverFigures,
+    TargetFigure,
+    TwistFigures,
+)
 
 LIMIT_BISECTIONS = 30
 
@@ -190,7 +206,7 @@ def measured_twist_deg(before: Motion, after: Motion, joint: int, frame: int) ->
 
 
 def twist_figures(before: Motion, after: Motion, joint: int, plan: EditPlan,
-                  requested: float, from_stroke: bool, limited: int) -> dict:
+                  requested: float, from_stroke: bool, limited: int) -> TwistFigures:
     """The report's `twist` block: requested and measured angles, bone direction change,
     largest move of a joint outside the twisted joint's subtree."""
     sk = before.skeleton
@@ -208,13 +224,10 @@ def twist_figures(before: Motion, after: Motion, joint: int, plan: EditPlan,
     k = plan.edit.frame - first
     end = pos1[k, joint] + d1[k] * float(np.linalg.norm(_bone_offset(sk, joint)))
     px, _ = plan.camera.project(np.stack([pos1[k, joint], end]))
-    return {"joint": sk.names[joint], "requested_deg": float(requested),
-            "from_stroke": from_stroke,
-            "measured_deg": measured_twist_deg(before, after, joint, plan.edit.frame),
-            "limited_frames": limited,
-            "bone_direction_change_deg": float(bone_change.max()),
-            "outside_displacement": {"max": outside, "of_height": outside / sk.height()},
-            "px": [[float(v) for v in p] for p in px]}
+    return TwistFigures(sk.names[joint], float(requested), from_stroke,
+                        measured_twist_deg(before, after, joint, plan.edit.frame), limited,
+                        float(bone_change.max()), OfHeight(outside, outside / sk.height()),
+                        [[float(v) for v in p] for p in px])
 
 
 def _bone_offset(sk, joint: int) -> np.ndarray:
@@ -231,7 +244,6 @@ def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts,
 
     from ..sketch.plan import edit_range
     from .pins import hold_pins, pin_report
-    from .result import EditResult, EditTimings
 
     start = time.perf_counter()
     sk = motion.skeleton
@@ -258,22 +270,20 @@ def run_twist(motion: Motion, edit, camera: Camera, settings, profile, contacts,
         span = (first + 1, last - 1) if last - first >= 2 else (edit.frame, edit.frame)
         iterations, _, _, turned = hold_pins(edited, pins, span, fk, plan, profile, contacts,
                                              settings)
-    report = twist_report(motion, edited, plan, joint, contacts, profile, fk[0])
-    report["moving_joints"] = [sk.names[j] for j in sorted({joint, *turned})]
-    report["twist"] = twist_figures(motion, edited, joint, plan, requested, from_stroke,
-                                    limited)
+    figures = twist_report(motion, edited, plan, joint, contacts, profile, fk[0],
+                           SolverFigures("analytic twist", True, iterations, 1))
+    figures.moving_joints = [sk.names[j] for j in sorted({joint, *turned})]
+    figures.twist = twist_figures(motion, edited, joint, plan, requested, from_stroke, limited)
     if pins:
-        report["pins"] = pin_report(pins, edited, fk, camera, edit.frame)
-    report["solver"] = {"status": "analytic twist", "success": True, "iterations": iterations,
-                        "levels": 1}
-    return plan, EditResult(edited, report, warnings,
+        figures.pins = pin_report(pins, edited, fk, camera, edit.frame)
+    return plan, EditResult(edited, figures, warnings,
                             EditTimings(ik_s=time.perf_counter() - start))
 
 
 def twist_report(before: Motion, after: Motion, plan: EditPlan, joint: int, contacts,
-                 profile, positions_before: np.ndarray) -> dict:
-    """The common per-edit report fields for a twist edit (its target is the joint's path,
-    which the twist leaves in place)."""
+                 profile, positions_before: np.ndarray, solver: SolverFigures) -> EditFigures:
+    """The common per-edit figures of a twist edit (its target is the joint's path, which
+    the twist leaves in place) and how it was solved."""
     sk = before.skeleton
     first, last = plan.frame_range
     frames = np.arange(first, last + 1)
@@ -289,7 +299,7 @@ def twist_report(before: Motion, after: Motion, plan: EditPlan, joint: int, cont
     subtree = {j for j in range(len(sk)) if joint in sk.ancestors(j)}
     for c in contacts:
         if c.joint in subtree and c.last >= first and c.first <= last:
-            held.append({"joint": sk.names[c.joint], "first": c.first, "last": c.last})
+            held.append(ContactRun(sk.names[c.joint], c.first, c.last))
             drift = max(drift, float(moved[c.first:c.last + 1, c.joint].max(initial=0.0)))
     exc_b = _excess(profile, joint, np.degrees(Rotation.from_matrix(
         local_rotations(sk, before.values[frames])[:, joint]).as_rotvec()))
@@ -297,25 +307,23 @@ def twist_report(before: Motion, after: Motion, plan: EditPlan, joint: int, cont
         local_rotations(sk, after.values[frames])[:, joint]).as_rotvec()))
     grew = exc_a - exc_b
     depth = float(np.max(np.abs(placed.depths - target.depths)))
-    zero = {"mean": 0.0, "max": 0.0}
-    return {
-        "target": {"kind": "joint_path", "joints": [sk.names[joint]]},
-        "candidates": [{"kind": "joint_path", "joints": [sk.names[joint]], "cost": 0.0}],
-        "chosen": 0,
-        "range": [int(first), int(last)],
-        "residual_px": {"before": zero, "after": {"mean": float(res.mean()),
-                                                  "max": float(res.max())},
-                        "per_vertex_after": res.tolist()},
-        "depth_change": {"max": depth, "of_height": depth / height},
-        "max_joint_displacement": {"max": float(moved.max()),
-                                   "of_height": float(moved.max() / height)},
-        "moving_joints": [sk.names[joint]],
-        "translated_joint": None,
-        "held_contacts": held,
-        "contact_drift": {"max": drift, "of_height": drift / height},
-        "limit_violations": {"count": int((grew > 1e-3).sum()),
-                             "max_excess_deg": float(grew.max(initial=0.0).clip(0))},
-        "edited_px": placed.px.tolist(),
-        "per_frame": {"frames": [int(f) for f in frames], "residual_px": res.tolist(),
-                      "displacement": moved[frames].max(axis=1).tolist()},
-    }
+    return EditFigures(
+        target=TargetFigure("joint_path", [sk.names[joint]]),
+        candidates=[CandidateFigure("joint_path", [sk.names[joint]], 0.0)],
+        chosen=0,
+        range=[int(first), int(last)],
+        residual_px=Residuals(MeanMax(0.0, 0.0), MeanMax(float(res.mean()), float(res.max())),
+                              res.tolist()),
+        depth_change=DepthChange(depth, depth / height),
+        max_joint_displacement=OfHeight(float(moved.max()), float(moved.max() / height)),
+        moving_joints=[sk.names[joint]],
+        translated_joint=None,
+        held_contacts=held,
+        contact_drift=OfHeight(drift, drift / height),
+        limit_violations=LimitFigures(int((grew > 1e-3).sum()),
+                                      float(grew.max(initial=0.0).clip(0))),
+        edited_px=placed.px.tolist(),
+        per_frame=PerFrame([int(f) for f in frames], res.tolist(),
+                           moved[frames].max(axis=1).tolist()),
+        solver=solver,
+    )
