@@ -20,7 +20,9 @@ from sketchimo_cli import api
 from sketchimo_cli.report.labels import LabelPlacer
 from sketchimo_cli.report.pictures import edit_svg, html_report, index_page, space_svg
 from sketchimo_cli.report.player import player_html, quantise
+from sketchimo_cli.report.report import EditReport, Gate, RunReport
 from sketchimo_cli.report.svg import Style, nice_step, tick_text
+from sketchimo_cli.solve import result as figs
 
 ROOT = Path(__file__).resolve().parents[1]
 NS = "{http://www.w3.org/2000/svg}"
@@ -74,23 +76,36 @@ def _edit(width: int = 1920, height: int = 1080) -> dict:
     return edit
 
 
-def _report(after_max: tuple[float, ...] = (2.6, 5.5), threshold: float | None = None) -> dict:
-    edits = []
-    for i, mx in enumerate(after_max):
-        edits.append({"target": {"kind": "joint_path", "joints": [ODD_NAME]},
-                      "range": [116, 124],
-                      "residual_px": {"before": {"mean": 40.0, "max": 41.25},
-                                      "after": {"mean": mx / 2, "max": mx},
-                                      "per_vertex_after": [mx] * 9},
-                      "solver": {"status": f"converged-{i}"},
-                      "moving_joints": ["LeftArm", "LeftForeArm"]})
-    report = {"tool": {"version": "9.8.7"},
-              "inputs": {"clip": "walk.bvh", "clip_sha256": "a" * 64,
-                         "spec": "edits.yaml", "spec_sha256": "b" * 64},
-              "edits": edits}
-    if threshold is not None:
-        report["max_residual_px"] = threshold
-    return report
+def _figures(i: int, after_max: float, kind: str = "joint_path", joints=(ODD_NAME,),
+             frames: tuple[int, int] = (116, 124),
+             held: list[figs.ContactRun] | None = None) -> figs.EditFigures:
+    """Typed figures of an edit with the given residual (the rest zero or empty)."""
+    zero = figs.OfHeight(0.0, 0.0)
+    return figs.EditFigures(
+        target=figs.TargetFigure(kind, list(joints)), candidates=[], chosen=0,
+        range=list(frames),
+        residual_px=figs.Residuals(figs.MeanMax(40.0, 41.25),
+                                   figs.MeanMax(after_max / 2, after_max), [after_max] * 9),
+        depth_change=figs.DepthChange(0.0, 0.0), max_joint_displacement=zero,
+        moving_joints=["LeftArm", "LeftForeArm"], translated_joint=None,
+        held_contacts=held or [], contact_drift=zero, limit_violations=figs.LimitFigures(0, 0.0),
+        edited_px=[], per_frame=figs.PerFrame([], [], []),
+        solver=figs.SolverFigures(f"converged-{i}", True, 3, 1))
+
+
+def _typed_report(figures: list[figs.EditFigures], threshold: float = 3.0,
+                  inputs: dict | None = None) -> RunReport:
+    edits = [EditReport(i, 120, "side", {"frame_joint": None, "dynamic": 0.0}, "ok",
+                        {"kind": "line", "level": 3}, f,
+                        Gate("residual_px.after.max", f.residual_px.after.max, threshold))
+             for i, f in enumerate(figures)]
+    inputs = {"clip": "walk.bvh", "clip_sha256": "a" * 64, "spec": "edits.yaml",
+              "spec_sha256": "b" * 64} if inputs is None else inputs
+    return RunReport(inputs, None, "default", [], threshold, "ok", "ok", edits, [], None, {})
+
+
+def _report(after_max: tuple[float, ...] = (2.6, 5.5), threshold: float = 3.0) -> RunReport:
+    return _typed_report([_figures(i, mx) for i, mx in enumerate(after_max)], threshold)
 
 
 def _root(svg: str) -> ET.Element:
@@ -252,11 +267,13 @@ def test_brushed_part_of_the_chosen_path_is_banded():
 
 
 def test_html_report_is_self_contained():
+    from sketchimo_cli import __version__
+
     page = html_report(_report(), [_edit(), _edit()])
     links = re.findall(r"https?://[^\s\"'<>]*", page)
     assert set(links) == {"http://www.w3.org/2000/svg"}
     assert "<link" not in page and "src=" not in page
-    assert "9.8.7" in page and "walk.bvh" in page and "a" * 64 in page
+    assert f"<dd>{__version__}</dd>" in page and "walk.bvh" in page and "a" * 64 in page
     assert ODD_NAME not in page
     root = ET.fromstring(page.split("\n", 1)[1])
     assert root.tag == "html"
@@ -280,9 +297,9 @@ def test_html_summary_marks_fails_and_says_what_each_edit_was_solved_on():
 
 
 def test_html_report_without_inputs_or_figures():
-    page = html_report({"edits": [{"target": {"kind": "body_line", "joints": ["A"]},
-                                   "range": [1, 2], "residual_px": {}, "solver": {}}]}, [])
-    assert "no figure" in page
+    page = html_report(_typed_report([_figures(0, float("nan"), "body_line", ["A"], (1, 2))],
+                                     inputs={}), [])
+    assert "no figure" in page and "sha256" not in page
     assert _summary_rows(page)[0].get("class") == "fail"
 
 
@@ -425,10 +442,8 @@ def test_a_small_target_gets_a_detail_panel_marked_on_the_view(raised):
 
 
 def test_held_contacts_row_lists_only_those_overlapping_the_range():
-    report = _report()
-    report["edits"][0]["held_contacts"] = [{"joint": "LeftFoot", "first": f, "last": f + 10}
-                                           for f in range(0, 400, 20)]
-    page = html_report(report, [])
+    held = [figs.ContactRun("LeftFoot", f, f + 10) for f in range(0, 400, 20)]
+    page = html_report(_typed_report([_figures(0, 2.6, held=held)]), [])
     row = re.search(r"<td>held_contacts</td><td>([^<]*)</td>", page).group(1)
     assert row.startswith("1 overlap the range (of 20 held over the clip): LeftFoot 120-130")
 

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import html as _html
 import math
+from typing import TYPE_CHECKING
 
+from .. import __version__
 from .edit_picture import edit_svg
 from .player import PLAYER_JS, player_html
 from .space_picture import (
@@ -22,6 +24,10 @@ from .space_picture import (
     space_name,
 )
 from .svg import as_dict, as_list, finite, joints_label, num
+
+if TYPE_CHECKING:
+    from ..solve.result import EditFigures
+    from .report import EditReport, RunReport
 
 CSS = """
 body { font-family: DejaVu Sans, Helvetica, Arial, sans-serif; margin: 24px; color: #1e1e1e;
@@ -53,13 +59,10 @@ img.thumb { width: 240px; border: 1px solid #d0d0d0; }
 SKIP_FIGURES = ("per_vertex_after", "edited_px", "per_frame")
 
 
-def residual_figures(edit: dict) -> tuple[list[float | None], float | None]:
+def residual_figures(edit: EditReport) -> tuple[list[float | None], float | None]:
     """[before mean, before max, after mean, after max] and the after max (for pass/fail)."""
-    res = as_dict(edit.get("residual_px"))
-    vals: list[float | None] = []
-    for key in ("before", "after"):
-        part = as_dict(res.get(key))
-        vals += [finite(part.get("mean")), finite(part.get("max"))]
+    res = edit.figures.residual_px
+    vals = [finite(v) for v in (res.before.mean, res.before.max, res.after.mean, res.after.max)]
     return vals, vals[3]
 
 
@@ -96,21 +99,24 @@ def compact(value: object, depth: int = 0) -> str:
     return str(value)
 
 
-def held_in_range(edit: dict) -> str:
+def held_in_range(figures: EditFigures) -> str:
     """The held contacts that overlap the edit's range (of how many held over the clip)."""
-    held = [as_dict(c) for c in as_list(edit.get("held_contacts"))]
-    rng = as_list(edit.get("range"))
-    if len(rng) != 2:
-        return compact(held)
-    inside = [c for c in held if isinstance(c.get("first"), int) and isinstance(c.get("last"), int)
-              and c["first"] <= rng[1] and c["last"] >= rng[0]]
-    runs = "; ".join(f"{c.get('joint')} {c['first']}-{c['last']}" for c in inside) or "none"
+    held, (first, last) = figures.held_contacts, figures.range
+    inside = [c for c in held if c.first <= last and c.last >= first]
+    runs = "; ".join(f"{c.joint} {c.first}-{c.last}" for c in inside) or "none"
     return f"{len(inside)} overlap the range (of {len(held)} held over the clip): {runs}"
 
 
-def target_text(edit: dict) -> str:
-    target = as_dict(edit.get("target"))
-    return f"{target.get('kind', '?')} {joints_label(target.get('joints'))}"
+def target_text(edit: EditReport | None) -> str:
+    if edit is None:
+        return f"? {joints_label(None)}"
+    target = edit.figures.target
+    return f"{target.kind} {joints_label(target.joints)}"
+
+
+def _space(edit: EditReport | None) -> dict:
+    """The edit's space and range, as the space picture's helpers read them."""
+    return {"space": edit.space, "range": edit.figures.range} if edit is not None else {}
 
 
 def _head(title: str) -> list[str]:
@@ -119,7 +125,7 @@ def _head(title: str) -> list[str]:
             f"<h1>{esc(title)}</h1>"]
 
 
-def _summary(edits: list[dict], pictures: list[dict],
+def _summary(edits: list[EditReport], pictures: list[dict],
              threshold: float) -> tuple[list[str], int]:
     n_fail = 0
     table = ['<table class="summary">', "<thead><tr><th>edit</th><th>target</th>"
@@ -130,18 +136,16 @@ def _summary(edits: list[dict], pictures: list[dict],
         vals, after_max = residual_figures(edit)
         ok = after_max is not None and after_max <= threshold
         n_fail += 0 if ok else 1
-        solver = as_dict(edit.get("solver"))
-        rng = edit.get("range")
-        rng_text = (f"{rng[0]}-{rng[1]}" if isinstance(rng, (list, tuple)) and len(rng) == 2
-                    else "?")
+        rng = edit.figures.range
+        rng_text = f"{rng[0]}-{rng[1]}"
         cells = "".join(f'<td class="num">{num(v) if v is not None else "-"}</td>'
                         for v in vals)
         verdict = "pass" if ok else "fail"
         table.append(f'<tr class="{verdict}"><td><a href="#edit-{i}">'
-                     f'{esc(edit.get("edit", i))}</a></td><td>{esc(target_text(edit))}</td>'
-                     f"<td>{esc(rng_text)}</td><td>{esc(space_name(edit))}</td>"
+                     f'{esc(edit.edit)}</a></td><td>{esc(target_text(edit))}</td>'
+                     f"<td>{esc(rng_text)}</td><td>{esc(space_name(_space(edit)))}</td>"
                      f"<td>{esc(_solved_on(pictures, i))}</td>{cells}"
-                     f"<td>{esc(solver.get('status', '?'))}</td>"
+                     f"<td>{esc(edit.figures.solver.status)}</td>"
                      f'<td class="{verdict}">{verdict.upper()}</td></tr>')
     return table + ["</tbody>", "</table>"], n_fail
 
@@ -186,25 +190,25 @@ def _edit_player(picture: dict, i: int) -> str:
                        f"(blue){where}")
 
 
-def html_report(report: dict, pictures: list[dict], result: dict | None = None) -> str:
+def html_report(report: RunReport, pictures: list[dict], result: dict | None = None) -> str:
     """One self-contained HTML page for a run: inputs with their sha256, a summary table
     (one row per edit: target, range, space, what it was solved on, residuals, solver status,
     pass/fail against `max_residual_px`), for several edits the final result against the
     input played back, then per edit what it was solved on, its space explained, the contacts
     that touch its range, a player, its still picture and a table of its figures.
 
-    `pictures[i]` is the dict `edit_svg` draws for `report["edits"][i]` (with its `figure`
-    when the character is known); `result` the figure of the whole run (input vs final).
+    `report` is the typed report (`report.report.RunReport`); `pictures[i]` is the dict
+    `edit_svg` draws for `report.edits[i]` (with its `figure` when the character is known);
+    `result` the figure of the whole run (input vs final).
     """
-    threshold = finite(report.get("max_residual_px"))
+    threshold = finite(report.max_residual_px)
     threshold = 3.0 if threshold is None else threshold
-    tool = as_dict(report.get("tool"))
-    inputs = as_dict(report.get("inputs"))
-    edits = [e for e in as_list(report.get("edits")) if isinstance(e, dict)]
+    inputs = report.inputs
+    edits = report.edits
     clip = inputs.get("clip")
     out = _head(f"SketchiMo edit report{': ' + str(clip) if clip else ''}")
     out.append('<dl class="inputs">')
-    rows = [("tool version", tool.get("version")), ("clip", clip),
+    rows = [("tool version", __version__), ("clip", clip),
             ("clip sha256", inputs.get("clip_sha256")), ("spec", inputs.get("spec")),
             ("spec sha256", inputs.get("spec_sha256")),
             ("max residual", f"{num(threshold)} px")]
@@ -221,34 +225,34 @@ def html_report(report: dict, pictures: list[dict], result: dict | None = None) 
         out.append('<section id="result"><h2>Result: the final clip against the input</h2>')
         out.append('<p class="note">The edits were applied in order, each solved on the '
                    "result of the one before: "
-                   + "; ".join(f"edit {e.get('edit', k)} on {_solved_on(pictures, k)}"
+                   + "; ".join(f"edit {e.edit} on {_solved_on(pictures, k)}"
                                for k, e in enumerate(edits)) + ".</p>")
         player = player_html(result, "result", title="The whole run played back: input clip "
                              "(grey) and final result (blue)")
         players.append(player)
         out += [player, "</section>"]
     for i in range(max(len(edits), len(pictures))):
-        edit = edits[i] if i < len(edits) else {}
+        edit = edits[i] if i < len(edits) else None
         picture = pictures[i] if i < len(pictures) else {}
-        index = edit.get("edit", i)
+        index = edit.edit if edit is not None else i
         out.append(f'<section id="edit-{i}">')
         out.append(f"<h2>Edit {esc(index)}: {esc(target_text(edit))}, "
-                   f"{esc(range_label(edit))}</h2>")
+                   f"{esc(range_label(_space(edit)))}</h2>")
         out.append(f'<p class="note"><b>Solved on</b> '
                    f"{esc(_solved_on(pictures, i))}"
-                   f". <b>{esc(space_name(picture or edit))}</b>: "
-                   f"{esc(space_explanation(picture or edit))}</p>")
+                   f". <b>{esc(space_name(picture or _space(edit)))}</b>: "
+                   f"{esc(space_explanation(picture or _space(edit)))}</p>")
         out += _contacts_table(as_dict(picture.get("figure")))
         player = _edit_player(picture, i) if picture else ""
         players.append(player)
         out.append(player)
         svg = edit_svg(picture) if picture else ""
         out.append(f'<div class="figure">{svg.strip()}</div>' if svg else "<p>no figure</p>")
-        if edit:
+        if edit is not None:
             out.append('<table class="figures"><tbody>')
-            for key, value in edit.items():
+            for key, value in edit.to_json().items():
                 if key == "held_contacts":
-                    value = held_in_range(edit)
+                    value = held_in_range(edit.figures)
                 if key not in SKIP_FIGURES:
                     out.append(f"<tr><td>{esc(key)}</td><td>{esc(compact(value))}</td></tr>")
             out.append("</tbody></table>")

@@ -116,7 +116,7 @@ def html_page(outcome: EditOutcome) -> str:
     """The self-contained HTML report of an edit run (pictures and players of each edit)."""
     from .pictures import html_report
 
-    return html_report(outcome.report, edit_pictures(outcome), result_picture(outcome))
+    return html_report(outcome.summary, edit_pictures(outcome), result_picture(outcome))
 
 
 def html_page_and_thumbnail(outcome: EditOutcome,
@@ -126,7 +126,7 @@ def html_page_and_thumbnail(outcome: EditOutcome,
     from .pictures import html_report, thumbnail_svg
 
     pictures = edit_pictures(outcome)
-    page = html_report(outcome.report, pictures, result_picture(outcome))
+    page = html_report(outcome.summary, pictures, result_picture(outcome))
     return page, thumbnail_svg(pictures[0], uid=uid) if pictures else None
 
 
