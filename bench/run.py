@@ -545,7 +545,7 @@ def bench_dask(runs: int, tmp: Path, count: int = 32) -> tuple[list[Row], dict]:
         import distributed  # noqa: F401
     except ImportError:
         return [skipped_row("dask", f"{count} jobs", "dask is not installed")], {}
-    from sketchimo_cli.dask_backend import local_cluster
+    from sketchimo_cli.backends.dask import local_cluster
 
     folder = tmp / "dask"
     folder.mkdir()

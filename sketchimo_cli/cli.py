@@ -4,28 +4,16 @@ from __future__ import annotations
 
 import contextlib
 import os
-import signal
 import sys
 
 import click
 
 from . import __version__, signals
+from .cli_common import api, error_line, interrupted_line, non_negative, warn_lines
 from .errors import InputError
 from .fileio import STDOUT, forget_inputs, output_set, remove_live_temps
 from .jsonout import strict_json
 from .numerics import quiet_numerics
-
-
-class _LazyAPI:
-    """sketchimo_cli.api, imported on first use: --help and --version load no solver stack."""
-
-    def __getattr__(self, name: str):
-        from . import api as module
-
-        return getattr(module, name)
-
-
-api = _LazyAPI()
 
 
 def _print_version(ctx: click.Context, param: click.Parameter, value: bool) -> None:
@@ -67,7 +55,7 @@ class SketchimoGroup(click.Group):
         try:
             return super().invoke(ctx)
         except InputError as exc:
-            _error_line(exc.one_line())
+            error_line(exc.one_line())
             ctx.exit(2)
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
@@ -83,30 +71,30 @@ class SketchimoGroup(click.Group):
                                     standalone_mode=False, **extra)
         except click.ClickException as exc:  # usage errors, bad option values
             ctx = getattr(exc, "ctx", None)
-            _error_line(f"{ctx.command_path}: {exc.format_message()}" if ctx
+            error_line(f"{ctx.command_path}: {exc.format_message()}" if ctx
                         else exc.format_message())
             code = 2
         except InputError as exc:  # raised while parsing, before a command runs
-            _error_line(exc.one_line())
+            error_line(exc.one_line())
             code = 2
         except OSError as exc:  # an input that cannot be read (outputs raise OutputError)
             remove_live_temps()
             where = f"{exc.filename}: " if exc.filename else ""
-            _error_line(f"{where}{exc.strerror or exc}")
+            error_line(f"{where}{exc.strerror or exc}")
             code = 2
         except MemoryError:
             remove_live_temps()
-            _error_line("out of memory (an input is far too large)")
+            error_line("out of memory (an input is far too large)")
             code = 2
         except (signals.Interrupted, click.Abort, KeyboardInterrupt, EOFError) as exc:
             remove_live_temps()
             code = getattr(exc, "exit_code", 130)
             name = exc.args[0] if isinstance(exc, signals.Interrupted) else "SIGINT"
-            _interrupted_line(name)
+            interrupted_line(name)
         except Exception as exc:  # a bug: still one line (the traceback on request)
             remove_live_temps()
             if isinstance(exc, ValueError) and "null byte" in str(exc):  # os.stat("a\0b")
-                _error_line("a file name cannot hold a NUL byte")
+                error_line("a file name cannot hold a NUL byte")
                 sys.exit(2)
             if os.environ.get("SKETCHIMO_TRACEBACK"):
                 raise
@@ -117,19 +105,6 @@ class SketchimoGroup(click.Group):
         finally:
             signals.restore(previous)
         sys.exit(code if isinstance(code, int) else 0)
-
-
-def _error_line(message: str) -> None:
-    """One `sketchimo: error:` line (a multi-line message is joined)."""
-    text = " ".join(part.strip() for part in str(message).splitlines() if part.strip())
-    click.echo(f"sketchimo: error: {text}", err=True)
-
-
-def _interrupted_line(name: str, what: str = "outputs not completed were not written") -> None:
-    try:
-        click.echo(f"sketchimo: interrupted ({name}): {what}", err=True)
-    except OSError:
-        pass
 
 
 @click.group(cls=SketchimoGroup, context_settings={"help_option_names": ["-h", "--help"],
@@ -144,7 +119,7 @@ def main() -> None:
 
 
 def _warn(motion) -> None:
-    _warn_lines(motion.warnings)
+    warn_lines(motion.warnings)
 
 
 @main.command()
@@ -205,12 +180,12 @@ def validate(spec: str, clip: str | None, as_json: bool, strict: bool) -> None:
     if as_json:
         click.echo(strict_json(result, indent=2))
     for error in result["errors"]:
-        _error_line(error["text"])
-    _warn_lines(result["warnings"])
+        error_line(error["text"])
+    warn_lines(result["warnings"])
     if result["errors"]:
         sys.exit(2)
     if strict and result["warnings"]:
-        _error_line(f"{spec}: {len(result['warnings'])} warning(s), a failure under --strict")
+        error_line(f"{spec}: {len(result['warnings'])} warning(s), a failure under --strict")
         sys.exit(4)
     if not as_json:
         click.echo(f"{spec}: valid (sketchimo spec {result['version']}, {result['cameras']} "
@@ -265,7 +240,7 @@ def svg_numbered(path: str, index: int) -> str:
 @click.option("--tol", type=float, default=None,
               help="Tolerance of --check, a world-position distance in the clip's units.")
 @click.option("--max-residual-px", type=float, default=3.0, show_default=True,
-              callback=lambda ctx, param, value: _non_negative(param, value),
+              callback=lambda ctx, param, value: non_negative(param, value),
               help="Exit 3 when an edit's stroke residual stays over this (the Hausdorff "
                    "distance to the conditioned stroke for a line brush on a path).")
 @click.option("--strict", is_flag=True,
@@ -290,7 +265,7 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         raise InputError("--check", "needs --tol (a distance in the clip's units)")
     if dry_run:
         spaces, warnings = api.dry_run(clip, spec, lenient)
-        _warn_lines(warnings)
+        warn_lines(warnings)
         if not quiet:
             click.echo(f"{spec}: valid against {clip}; {len(spaces)} sketch spaces built "
                        "(dry run: nothing written)", err=True)
@@ -307,7 +282,7 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
             bar.update(1)
 
         outcome = api.run_job(request, progress=progress)
-    _warn_lines(outcome.warnings)
+    warn_lines(outcome.warnings)
     if not quiet:
         _summarise(outcome, verbose)
         if outcome.check is not None:
@@ -317,19 +292,6 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         click.echo(f"sketchimo: {outcome.status.replace('_', ' ')}"
                    + (" (no BVH written: --strict)" if strict else ""), err=True)
     sys.exit(outcome.exit_code)
-
-
-def _non_negative(param, value: float) -> float:
-    """A finite, non-negative number (NaN would silently turn the check off)."""
-    if value is None or not (value >= 0.0) or value == float("inf"):
-        raise click.BadParameter(f"must be a finite number >= 0, got {value}")
-    return value
-
-
-def _warn_lines(lines: list[str]) -> None:
-    """Warnings always reach stderr, even with -q."""
-    for line in lines:
-        click.echo(f"sketchimo: warning: {line}", err=True)
 
 
 def _summarise(outcome, verbose: bool) -> None:
@@ -378,107 +340,11 @@ def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> Non
     sys.exit(exit_code(result))
 
 
-@main.command("batch")
-@click.argument("manifest_path", metavar="MANIFEST", type=click.Path(dir_okay=True))
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Worker processes (1: run the jobs in this process, one after another).")
-@click.option("--keep-going", is_flag=True, help="Run every job even after one fails.")
-@click.option("--dry-run", is_flag=True,
-              help="Check every job and build its sketch spaces; write nothing.")
-@click.option("--scheduler", default=None, metavar="local[:N]|tcp://HOST:PORT|FILE",
-              help="Run the jobs on Dask: a local cluster of N worker processes, a running "
-                   "scheduler, or its scheduler file (needs sketchimo-cli[dask]; --jobs is "
-                   "then unused).")
-@click.option("--junit", "junit_path", default=None,
-              help="JUNIT.xml: one testcase per job, for CI test reports.")
-@click.option("--strict", is_flag=True,
-              help="A job with any warning fails (status warned); a failed job writes no BVH.")
-@click.option("--html", "html_dir", default=None, type=click.Path(file_okay=False),
-              help="DIR: each job's HTML report and an index.html linking them all.")
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar or table on stderr.")
-def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool,
-                  scheduler: str | None, junit_path: str | None, strict: bool,
-                  html_dir: str | None, quiet: bool) -> None:
-    """Run the edit jobs of a YAML manifest (stroke_specs/BATCH.md); print a JSON summary
-    (exit 1: a job failed; 2: a bad manifest, nothing run)."""
-    from . import batch as batch_mod
+from .cli_batch import batch_command, warm  # noqa: E402  (the commands of other modules)
+from .cli_capture import blender_addon, capture_blender, capture_svg  # noqa: E402
 
-    try:
-        manifest = batch_mod.load_manifest(manifest_path)
-    except batch_mod.ManifestError as exc:
-        for line in exc.lines():
-            click.echo(f"sketchimo: error: {line}", err=True)
-        sys.exit(2)
-    if junit_path is not None:
-        if junit_path == STDOUT:
-            raise InputError("--junit", "give a file: stdout carries the JSON summary")
-        api.check_output_path(junit_path, [manifest_path])
-    if html_dir is not None and not os.path.isdir(html_dir):
-        raise InputError(html_dir, "--html folder does not exist")
-    with click.progressbar(length=len(manifest.jobs), label="batch", file=sys.stderr,
-                           hidden=quiet or not sys.stderr.isatty()) as bar:
-        def progress(done: int, total: int, result) -> None:
-            bar.update(1)
-
-        result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress, strict,
-                                     scheduler, html=html_dir)
-    if result.interrupted is not None:  # one line; the summary says which jobs completed
-        done = sum(job.status != "skipped" for job in result.jobs)
-        _interrupted_line(signal.Signals(result.interrupted).name,
-                          f"{done} of {len(result.jobs)} jobs completed, the rest not run")
-        sys.stdout.write(batch_mod.summary_json_text(result))
-        sys.exit(result.exit_code)
-    for job in result.jobs:
-        for line in job.warnings:
-            click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)
-    if not quiet:
-        click.echo(batch_mod.summary_table(result), err=True, nl=False)
-    if junit_path is not None:
-        from .report.junit import junit_xml
-
-        with output_set() as out:
-            out.add(junit_path, junit_xml(result))
-    sys.stdout.write(batch_mod.summary_json_text(result))
-    sys.exit(result.exit_code)
-
-
-@main.command()
-@click.argument("clips", nargs=-1, metavar="CLIP...")
-@click.option("--spec", "specs", multiple=True,
-              help="A spec the clips will be edited with (repeatable): each clip with each.")
-@click.option("--manifest", "manifest_path", default=None,
-              help="MANIFEST.yaml: every job's clip and spec (besides any CLIP --spec).")
-@click.option("-q", "--quiet", is_flag=True, help="No line per clip on stderr.")
-def warm(clips: tuple[str, ...], specs: tuple[str, ...], manifest_path: str | None,
-         quiet: bool) -> None:
-    """Compile ahead of time the solver kernels that editing CLIPs with the specs needs
-    (each edit is run once and discarded; the kernels stay in the cache, see the README)."""
-    from . import batch as batch_mod
-    from .warm import warm as warm_pairs
-
-    if clips and not specs:
-        raise InputError("--spec", "warm needs the spec(s) the clips will be edited with "
-                         "(--spec SPEC, or --manifest MANIFEST)")
-    if specs and not clips:
-        raise InputError("CLIP", "--spec needs at least one CLIP")
-    if not clips and manifest_path is None:
-        raise InputError("warm", "nothing to warm: give CLIP... --spec SPEC or --manifest")
-    pairs = [(c, s) for c in clips for s in specs]
-    if manifest_path is not None:
-        try:
-            manifest = batch_mod.load_manifest(manifest_path)
-        except batch_mod.ManifestError as exc:
-            for line in exc.lines():
-                click.echo(f"sketchimo: error: {line}", err=True)
-            sys.exit(2)
-        pairs += list(dict.fromkeys((j.clip, j.spec) for j in manifest.jobs))
-
-    def report(item: dict) -> None:
-        if not quiet:
-            click.echo(f"warm: {item['clip']} + {item['spec']}: {item['new_kernels']} new "
-                       f"kernel file(s) in {item['cache']} ({item['seconds']:.2f} s)", err=True)
-
-    warm_pairs(pairs, report)
+for _command in (batch_command, warm, blender_addon):
+    main.add_command(_command)
 
 
 @main.group()
@@ -486,50 +352,8 @@ def capture() -> None:
     """Turn strokes drawn elsewhere (an SVG, a Blender scene) into a stroke spec."""
 
 
-@capture.command("svg")
-@click.argument("drawing", type=click.Path(dir_okay=True))
-@click.option("-o", "--output", required=True, help="SPEC.yaml to write.")
-@click.option("--into", default=None, help="BASE.yaml: replace one of its edits' stroke.")
-@click.option("--edit", "edit_index", type=int, default=None, help="With --into: that edit.")
-@click.option("--camera", default=None, help="With --into: the base's camera the SVG shows.")
-def capture_svg(drawing: str, output: str, into: str | None, edit_index: int | None,
-                camera: str | None) -> None:
-    """Read the stroke of DRAWING.svg (a `space --svg` template, or a plain SVG over a
-    rendered frame with --into/--camera) and write the spec."""
-    from .capture.specdoc import write_spec
-    from .capture.svg import svg_spec
-
-    api.check_output_path(output, [drawing] + ([into] if into else []))
-    write_spec(svg_spec(drawing, into, edit_index, camera), output)
-
-
-@capture.command("blender")
-@click.argument("blend", type=click.Path(dir_okay=True))
-@click.option("-o", "--output", required=True, help="SPEC.yaml to write.")
-@click.option("--blender", "blender_path", default=None,
-              help="Blender executable, or a Python with the bpy module (pip install bpy).")
-@click.option("--armature", default=None, help="Only the edits recorded on this armature.")
-def capture_blender(blend: str, output: str, blender_path: str | None,
-                    armature: str | None) -> None:
-    """Export the edits recorded in SCENE.blend by the add-on (headless Blender)."""
-    from .capture.blender import blender_spec
-    from .capture.specdoc import write_spec
-
-    api.check_output_path(output, [blend])
-    write_spec(blender_spec(blend, blender_path, armature), output)
-
-
-@main.command("blender-addon")
-@click.option("-o", "--output", default="sketchimo_blender.zip", show_default=True,
-              help="The add-on zip to write (install it in Blender > Preferences > Add-ons).")
-def blender_addon(output: str) -> None:
-    """Write the Blender add-on that records sketch edits (a zip Blender installs)."""
-    from .capture.blender import addon_zip
-    from .fileio import atomic_write_bytes
-
-    api.check_output_path(output, [])
-    atomic_write_bytes(output, addon_zip())
-
+for _command in (capture_svg, capture_blender):
+    capture.add_command(_command)
 
 if __name__ == "__main__":
     main()

@@ -15,4 +15,4 @@ def dask_setup(worker) -> None:
     with contextlib.suppress(ValueError):  # only possible in the main thread
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     import sketchimo_cli.api  # noqa: F401
-    import sketchimo_cli.batch  # noqa: F401
+    import sketchimo_cli.batch_jobs  # noqa: F401

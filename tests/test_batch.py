@@ -12,9 +12,11 @@ from pathlib import Path
 
 import jsonschema
 import pytest
+from click.testing import CliRunner
 
 from sketchimo_cli import api, batch
 from sketchimo_cli.batch import ManifestError, load_manifest, run_batch
+from sketchimo_cli.cli import main
 from sketchimo_cli.errors import InputError, SpecError
 
 from .conftest import ROOT, SAMPLES
@@ -307,7 +309,7 @@ def test_jobs_1_and_2_give_byte_identical_outputs_and_reports(work: Path):
     (work / "out").mkdir()
 
     second = run_batch(load_manifest(path), jobs=2)
-    assert second.workers == 2
+    assert second.workers == 2 and (first.backend, second.backend) == ("inprocess", "pool")
     two = _outputs(work)
     assert sorted(two) == sorted(one)
     for name in one:
@@ -325,6 +327,27 @@ def test_jobs_1_and_2_give_byte_identical_outputs_and_reports(work: Path):
     assert report["output"] == "out/job0.bvh"
     direct = api.edit_clip(work / "wave.bvh", work / "wave_hand_path.yaml")
     assert direct.bvh_text.encode() == one["job0.bvh"]  # the same edit as `sketchimo edit`
+
+
+def test_backend_choices_are_the_registry():
+    """`--backend` offers exactly the registered backends (a new one is a module and a line)."""
+    from sketchimo_cli.backends import BACKENDS
+
+    option = next(p for p in main.commands["batch"].params if p.name == "backend")
+    assert list(option.type.choices) == list(BACKENDS) == ["inprocess", "pool", "dask"]
+
+
+def test_a_backend_by_name_and_a_scheduler_only_for_dask(work: Path):
+    path = _manifest(work, _good_jobs()[:2])
+    result = run_batch(load_manifest(path), jobs=2, backend="inprocess")
+    assert result.ok and result.workers == 1 and result.backend == "inprocess"
+    out = CliRunner().invoke(main, ["batch", str(path), "--backend", "pool", "--scheduler",
+                                    "local:2", "-q"])
+    assert out.exit_code == 2
+    assert out.stderr.strip() == "sketchimo: error: --scheduler: is for the dask backend, " \
+                                 "not 'pool'"
+    with pytest.raises(InputError, match="unknown backend 'ray'"):
+        run_batch(load_manifest(path), backend="ray")
 
 
 def test_keep_going_runs_the_others_and_the_broken_job_writes_nothing(work: Path):

@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 
 from sketchimo_cli import api, batch
+from sketchimo_cli.backends.dask import local_cluster, parse_scheduler
 from sketchimo_cli.batch import load_manifest, run_batch
-from sketchimo_cli.dask_backend import local_cluster, parse_scheduler
 from sketchimo_cli.errors import InputError
 
 from .conftest import ROOT, SAMPLES

@@ -98,6 +98,13 @@ def builtin_profiles() -> list[str]:
     return sorted(names)
 
 
+def preload() -> None:
+    """Read and check every built-in profile now (cached), as a batch's fork server does
+    before it forks workers."""
+    for path in _builtin_files().values():
+        _read_yaml(path)
+
+
 def generic_profile() -> Profile:
     """Every joint a ball joint with no limits and rigidity 1."""
     return Profile(name=GENERIC, joints={}, source="<built-in generic>")

@@ -1,14 +1,15 @@
-"""Batch backend on Dask's distributed scheduler (`sketchimo batch --scheduler ...`).
+"""Batch backend `dask`: Dask's distributed scheduler (`sketchimo batch --scheduler ...`).
 
 `--scheduler local[:N]` starts a cluster of N single-threaded worker processes on this
 machine (listening on 127.0.0.1 only); `tcp://HOST:PORT` or the path of a scheduler file
-(`dask scheduler --scheduler-file F`) uses a running cluster. Each job is one task running
-`batch.execute_job`, the job runner of the local pool: its inputs are read here and sent as
-bytes, its outputs come back as text and are written here, one all-or-nothing set per job,
-so the workers need no shared file system, and the files are byte-identical to the local
-pool's. A worker lost mid-job is the scheduler's business: the task runs again elsewhere
-(up to `distributed.scheduler.allowed-failures` times, then the job is an error). Solver
-kernels are cached per worker process (and on its disk, see `sketchimo warm`).
+(`dask scheduler --scheduler-file F`) uses a running cluster; `--backend dask` alone is
+`local:JOBS`. Each job is one task running `batch_jobs.execute_job`, the job runner of every
+backend: its inputs are read here and sent as bytes, its outputs come back as text and are
+written here, one all-or-nothing set per job, so the workers need no shared file system, and
+the files are byte-identical to the local pool's. A worker lost mid-job is the scheduler's
+business: the task runs again elsewhere (up to `distributed.scheduler.allowed-failures`
+times, then the job is an error). Solver kernels are cached per worker process (and on its
+disk, see `sketchimo warm`).
 """
 
 from __future__ import annotations
@@ -17,9 +18,9 @@ import contextlib
 import logging
 import os
 import secrets
-from collections.abc import Callable
 
-from .errors import InputError
+from ..errors import InputError
+from . import BatchRun, Finish
 
 LOOPBACK = "127.0.0.1"
 CONNECT_TIMEOUT_S = 20
@@ -43,7 +44,7 @@ def parse_scheduler(text: str) -> tuple[str, object]:
 
 
 FORKSERVER_PRELOAD = ["distributed", "sketchimo_cli.dask_worker", "sketchimo_cli.api",
-                      "sketchimo_cli.batch"]
+                      "sketchimo_cli.batch_jobs"]
 
 
 @contextlib.contextmanager
@@ -127,14 +128,15 @@ def worker_count(client) -> int:
     return max(1, len(client.scheduler_info().get("workers", {})))
 
 
-def run_jobs(jobs: list, scheduler: str, dry_run: bool, stop_on_failure: bool,
-             finish: Callable) -> int:
+def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
     """Run the jobs on the cluster; `finish(job, outcome)` is called here as each one ends
     (returns True when the job failed). Jobs are submitted in manifest order, a few per
     worker thread ahead, none after a failure when stop_on_failure (those running then are
     finished). Returns the number of workers."""
-    from .batch import _Outcome, crashed, execute_job, prepare_job
+    from ..batch_jobs import Outcome, crashed, execute_job, prepare_job
 
+    scheduler = run.scheduler if run.scheduler is not None else f"local:{run.jobs}"
+    dry_run, stop_on_failure = run.dry_run, run.stop_on_failure
     with connect(scheduler) as client:
         distributed = _import_distributed()
         workers = worker_count(client)
@@ -151,7 +153,7 @@ def run_jobs(jobs: list, scheduler: str, dry_run: bool, stop_on_failure: bool,
             while not stopped and queue and len(running) < ahead:
                 job = queue.pop(0)
                 data = prepare_job(job)
-                if isinstance(data, _Outcome):  # unreadable input: failed before it ran
+                if isinstance(data, Outcome):  # unreadable input: failed before it ran
                     stopped = finish(job, data) and stop_on_failure
                     continue
                 future = client.submit(execute_job, job, dry_run, data, pure=False,

@@ -1,0 +1,111 @@
+"""`sketchimo batch` and `sketchimo warm`: the commands over a manifest of jobs."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+import click
+
+from .backends import BACKENDS
+from .cli_common import api, interrupted_line, manifest_or_exit
+from .errors import InputError
+from .fileio import STDOUT, output_set
+
+_BACKEND_HELP = "; ".join(f"{b.name}: {b.summary}" for b in BACKENDS.values())
+
+
+@click.command("batch")
+@click.argument("manifest_path", metavar="MANIFEST", type=click.Path(dir_okay=True))
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Jobs at a time (1: in this process, one after another).")
+@click.option("--keep-going", is_flag=True, help="Run every job even after one fails.")
+@click.option("--dry-run", is_flag=True,
+              help="Check every job and build its sketch spaces; write nothing.")
+@click.option("--scheduler", default=None, metavar="local[:N]|tcp://HOST:PORT|FILE",
+              help="Run the jobs on Dask: a local cluster of N worker processes, a running "
+                   "scheduler, or its scheduler file (needs sketchimo-cli[dask]; --jobs is "
+                   "then unused).")
+@click.option("--backend", type=click.Choice(list(BACKENDS)), default=None,
+              help=f"Where the jobs run: {_BACKEND_HELP} (default: dask with --scheduler, "
+                   "pool with --jobs > 1, else inprocess).")
+@click.option("--junit", "junit_path", default=None,
+              help="JUNIT.xml: one testcase per job, for CI test reports.")
+@click.option("--strict", is_flag=True,
+              help="A job with any warning fails (status warned); a failed job writes no BVH.")
+@click.option("--html", "html_dir", default=None, type=click.Path(file_okay=False),
+              help="DIR: each job's HTML report and an index.html linking them all.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar or table on stderr.")
+def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool,
+                  scheduler: str | None, backend: str | None, junit_path: str | None,
+                  strict: bool, html_dir: str | None, quiet: bool) -> None:
+    """Run the edit jobs of a YAML manifest (stroke_specs/BATCH.md); print a JSON summary
+    (exit 1: a job failed; 2: a bad manifest, nothing run)."""
+    from . import batch as batch_mod
+
+    manifest = manifest_or_exit(manifest_path)
+    if junit_path is not None:
+        if junit_path == STDOUT:
+            raise InputError("--junit", "give a file: stdout carries the JSON summary")
+        api.check_output_path(junit_path, [manifest_path])
+    if html_dir is not None and not os.path.isdir(html_dir):
+        raise InputError(html_dir, "--html folder does not exist")
+    with click.progressbar(length=len(manifest.jobs), label="batch", file=sys.stderr,
+                           hidden=quiet or not sys.stderr.isatty()) as bar:
+        def progress(done: int, total: int, result) -> None:
+            bar.update(1)
+
+        result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress, strict,
+                                     scheduler, html=html_dir, backend=backend)
+    if result.interrupted is not None:  # one line; the summary says which jobs completed
+        done = sum(job.status != "skipped" for job in result.jobs)
+        interrupted_line(signal.Signals(result.interrupted).name,
+                         f"{done} of {len(result.jobs)} jobs completed, the rest not run")
+        sys.stdout.write(batch_mod.summary_json_text(result))
+        sys.exit(result.exit_code)
+    for job in result.jobs:
+        for line in job.warnings:
+            click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)
+    if not quiet:
+        click.echo(batch_mod.summary_table(result), err=True, nl=False)
+    if junit_path is not None:
+        from .report.junit import junit_xml
+
+        with output_set() as out:
+            out.add(junit_path, junit_xml(result))
+    sys.stdout.write(batch_mod.summary_json_text(result))
+    sys.exit(result.exit_code)
+
+
+@click.command()
+@click.argument("clips", nargs=-1, metavar="CLIP...")
+@click.option("--spec", "specs", multiple=True,
+              help="A spec the clips will be edited with (repeatable): each clip with each.")
+@click.option("--manifest", "manifest_path", default=None,
+              help="MANIFEST.yaml: every job's clip and spec (besides any CLIP --spec).")
+@click.option("-q", "--quiet", is_flag=True, help="No line per clip on stderr.")
+def warm(clips: tuple[str, ...], specs: tuple[str, ...], manifest_path: str | None,
+         quiet: bool) -> None:
+    """Compile ahead of time the solver kernels that editing CLIPs with the specs needs
+    (each edit is run once and discarded; the kernels stay in the cache, see the README)."""
+    from .warm import warm as warm_pairs
+
+    if clips and not specs:
+        raise InputError("--spec", "warm needs the spec(s) the clips will be edited with "
+                         "(--spec SPEC, or --manifest MANIFEST)")
+    if specs and not clips:
+        raise InputError("CLIP", "--spec needs at least one CLIP")
+    if not clips and manifest_path is None:
+        raise InputError("warm", "nothing to warm: give CLIP... --spec SPEC or --manifest")
+    pairs = [(c, s) for c in clips for s in specs]
+    if manifest_path is not None:
+        manifest = manifest_or_exit(manifest_path)
+        pairs += list(dict.fromkeys((j.clip, j.spec) for j in manifest.jobs))
+
+    def report(item: dict) -> None:
+        if not quiet:
+            click.echo(f"warm: {item['clip']} + {item['spec']}: {item['new_kernels']} new "
+                       f"kernel file(s) in {item['cache']} ({item['seconds']:.2f} s)", err=True)
+
+    warm_pairs(pairs, report)

@@ -1,0 +1,58 @@
+"""What the command modules share: the API (imported on first use), one-line errors and
+warnings, option checks and reading a manifest."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+
+class _LazyAPI:
+    """sketchimo_cli.api, imported on first use: --help and --version load no solver stack."""
+
+    def __getattr__(self, name: str):
+        from . import api as module
+
+        return getattr(module, name)
+
+
+api = _LazyAPI()
+
+
+def error_line(message: str) -> None:
+    """One `sketchimo: error:` line (a multi-line message is joined)."""
+    text = " ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    click.echo(f"sketchimo: error: {text}", err=True)
+
+
+def interrupted_line(name: str, what: str = "outputs not completed were not written") -> None:
+    try:
+        click.echo(f"sketchimo: interrupted ({name}): {what}", err=True)
+    except OSError:
+        pass
+
+
+def non_negative(param, value: float) -> float:
+    """A finite, non-negative number (NaN would silently turn the check off)."""
+    if value is None or not (value >= 0.0) or value == float("inf"):
+        raise click.BadParameter(f"must be a finite number >= 0, got {value}")
+    return value
+
+
+def warn_lines(lines: list[str]) -> None:
+    """Warnings always reach stderr, even with -q."""
+    for line in lines:
+        click.echo(f"sketchimo: warning: {line}", err=True)
+
+
+def manifest_or_exit(path: str):
+    """The batch manifest at `path`; every problem one `sketchimo: error:` line, exit 2."""
+    from .spec.manifest import ManifestError, load_manifest
+
+    try:
+        return load_manifest(path)
+    except ManifestError as exc:
+        for line in exc.lines():
+            click.echo(f"sketchimo: error: {line}", err=True)
+        sys.exit(2)
