@@ -38,7 +38,7 @@ from .spec.manifest import (
     batch_schema,
     load_manifest,
     parse_manifest,
-    with_html,
+    with_html_dir,
 )
 
 __all__ = ["BATCH_VERSION", "STATUSES", "FAILED_STATUSES", "Job", "Manifest", "ManifestError",
@@ -80,7 +80,7 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
               dry_run: bool = False,
               progress: Callable[[int, int, JobResult], None] | None = None,
               strict: bool = False, scheduler: str | None = None,
-              html: str | os.PathLike | None = None,
+              html_dir: str | os.PathLike | None = None,
               backend: str | None = None) -> BatchResult:
     """Run a manifest's jobs and write their outputs; return every job's result.
 
@@ -95,13 +95,13 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     Dask cluster (`local[:N]`, `tcp://HOST:PORT` or a scheduler file; see backends.dask).
     The outputs are the same on every backend.
 
-    `html` (or the manifest's `html`) is a folder for each job's HTML report and an
+    `html_dir` (or the manifest's `html_dir`) is a folder for each job's HTML report and an
     `index.html` linking them all. The pool's workers come from a fork server (not forked
     from this process), so a script calling this with jobs > 1 needs the usual
     `if __name__ == "__main__":` guard.
     """
-    if html is not None:
-        manifest = with_html(manifest, html)
+    if html_dir is not None:
+        manifest = with_html_dir(manifest, html_dir)
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError("--jobs", f"must be a whole number >= 1 (got {jobs})")
     start = time.perf_counter()
@@ -145,7 +145,7 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
         ordered.append(JobResult(job.index, "skipped", message=message))
     result = BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start,
                          chosen.name, interrupted)
-    if manifest.html is not None and not dry_run and interrupted is None:
-        atomic_write_text(os.path.join(manifest.html, "index.html"), index_html(result))
+    if manifest.html_dir is not None and not dry_run and interrupted is None:
+        atomic_write_text(os.path.join(manifest.html_dir, "index.html"), index_html(result))
     return result
 

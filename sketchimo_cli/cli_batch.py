@@ -34,8 +34,10 @@ _BACKEND_HELP = "; ".join(f"{b.name}: {b.summary}" for b in BACKENDS.values())
               help="JUNIT.xml: one testcase per job, for CI test reports.")
 @click.option("--strict", is_flag=True,
               help="A job with any warning fails (status warned); a failed job writes no BVH.")
-@click.option("--html", "html_dir", default=None, type=click.Path(file_okay=False),
-              help="DIR: each job's HTML report and an index.html linking them all.")
+@click.option("--html-dir", "--html", "html_dir", default=None,
+              type=click.Path(file_okay=False),
+              help="DIR: each job's HTML report and an index.html linking them all (the "
+                   "manifest's html_dir; --html is the older spelling).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar or table on stderr.")
 def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool,
                   scheduler: str | None, backend: str | None, junit_path: str | None,
@@ -50,14 +52,14 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
             raise InputError("--junit", "give a file: stdout carries the JSON summary")
         api.check_output_path(junit_path, [manifest_path])
     if html_dir is not None and not os.path.isdir(html_dir):
-        raise InputError(html_dir, "--html folder does not exist")
+        raise InputError(html_dir, "--html-dir folder does not exist")
     with click.progressbar(length=len(manifest.jobs), label="batch", file=sys.stderr,
                            hidden=quiet or not sys.stderr.isatty()) as bar:
         def progress(done: int, total: int, result) -> None:
             bar.update(1)
 
         result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress, strict,
-                                     scheduler, html=html_dir, backend=backend)
+                                     scheduler, html_dir=html_dir, backend=backend)
     if result.interrupted is not None:  # one line; the summary says which jobs completed
         done = sum(job.status != "skipped" for job in result.jobs)
         interrupted_line(signal.Signals(result.interrupted).name,

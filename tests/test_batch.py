@@ -214,6 +214,11 @@ J1 = "  - {clip: walk.bvh, spec: walk_arm_swing.yaml, output: out/b.bvh}\n"
                  "and 'jobs')", id="empty"),
     pytest.param("sketchimo: 1\ncameras: {}\nedits: []\n", 1, "top level: this is a stroke "
                  "spec, not a batch manifest", id="a-stroke-spec"),
+    pytest.param("sketchimo_batch: 1\nhtml: out\njobs:\n" + J0, 2, "html: the top-level HTML "
+                 "folder is now 'html_dir' (a job's 'html' is its page file); rename the key",
+                 id="old-html-folder-key"),
+    pytest.param("sketchimo_batch: 1\nhtml_dir: nowhere\njobs:\n" + J0, 2,
+                 "html_dir: folder 'nowhere' does not exist", id="no-html-dir"),
 ])
 def test_bad_manifest_is_one_line_with_its_line(work: Path, body: str, line: int,
                                                 expected: str):
@@ -348,6 +353,29 @@ def test_a_backend_by_name_and_a_scheduler_only_for_dask(work: Path):
                                  "not 'pool'"
     with pytest.raises(InputError, match="unknown backend 'ray'"):
         run_batch(load_manifest(path), backend="ray")
+
+
+def test_html_dir_gets_each_job_s_page_and_the_index_beside_a_job_s_own_html(work: Path):
+    """The manifest's `html_dir` is a folder (pages + index); a job's `html` is one file."""
+    (work / "pages").mkdir()
+    jobs = [_job("wave_hand_path.yaml", "job0", html="out/own.html"),
+            _job("walk_arm_swing.yaml", "job1")]
+    path = _manifest(work, jobs, head="html_dir: pages\n")
+    manifest = load_manifest(path)
+    assert manifest.html_dir == str(work / "pages")
+    result = run_batch(manifest)
+    assert result.ok, batch.summary_table(result)
+    assert sorted(p.name for p in (work / "pages").iterdir()) == [
+        "index.html", "job-000-job0.html", "job-001-job1.html"]
+    assert (work / "out" / "own.html").read_text().startswith("<!DOCTYPE html>")
+    assert {"out/own.html", "job-000-job0.html"} <= set(result.jobs[0].written)
+    for option in ("--html-dir", "--html"):  # the command line's folder, old name too
+        other = work / option.strip("-")
+        other.mkdir()
+        out = CliRunner().invoke(main, ["batch", str(_manifest(work, jobs[1:])), option,
+                                        str(other), "-q"])
+        assert out.exit_code == 0, out.output
+        assert sorted(p.name for p in other.iterdir()) == ["index.html", "job-000-job1.html"]
 
 
 def test_keep_going_runs_the_others_and_the_broken_job_writes_nothing(work: Path):

@@ -143,7 +143,7 @@ def test_batch_index_links_resolve(browser, tmp_path):
             {"clip": str(SAMPLES / "walk.bvh"), "spec": str(EXAMPLES / "walk_hips_path.yaml"),
              "output": "b.bvh"}]
     (tmp_path / "html").mkdir()
-    (tmp_path / "m.yaml").write_text(json.dumps({"sketchimo_batch": 1, "html": "html",
+    (tmp_path / "m.yaml").write_text(json.dumps({"sketchimo_batch": 1, "html_dir": "html",
                                                  "jobs": jobs}))
     done = _cli("batch", tmp_path / "m.yaml", "-q")
     assert done.returncode == 0, done.stderr

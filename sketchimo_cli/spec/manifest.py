@@ -81,7 +81,7 @@ class Manifest:
     max_residual_px: float
     jobs: list[Job]
     lines: dict[str, int] = field(default_factory=dict)
-    html: str | None = None   # absolute: the folder of the HTML index and job reports
+    html_dir: str | None = None  # absolute: the folder of the HTML index and job pages
 
     def line_of(self, path: str) -> int | None:
         return line_of(self.lines, path)
@@ -124,6 +124,10 @@ def parse_manifest(data: bytes | str, source: str = "<manifest>",
     overwrite."""
     try:
         tree, lines, root_line = _read_manifest_yaml(data, source)
+        if isinstance(tree, dict) and "html" in tree:
+            raise SpecError(source, "html: the top-level HTML folder is now 'html_dir' (a "
+                            "job's 'html' is its page file); rename the key",
+                            line_of(lines, "html"))
         raise_first_error(_validator(), tree, lines, root_line, source, _explain_batch)
         _check_finite(tree, lines, source)
     except SpecError as exc:
@@ -145,12 +149,12 @@ def parse_manifest(data: bytes | str, source: str = "<manifest>",
             html=paths.get("html"), svg_dir=paths.get("svg_dir"),
             strict=bool(raw.get("strict", default_strict))))
     manifest = Manifest(source, base, int(tree["sketchimo_batch"]), default_limit, jobs, lines)
-    if "html" in tree:
-        manifest = with_html(manifest, os.path.join(base, tree["html"]))
+    if "html_dir" in tree:
+        manifest = with_html_dir(manifest, os.path.join(base, tree["html_dir"]))
     problems = _check_files(manifest, manifest_file)
-    if manifest.html is not None and not os.path.isdir(manifest.html):
-        problems.append(SpecError(source, f"html: folder '{tree['html']}' does not exist",
-                                  manifest.line_of("html")))
+    if manifest.html_dir is not None and not os.path.isdir(manifest.html_dir):
+        problems.append(SpecError(source, f"html_dir: folder '{tree['html_dir']}' does not "
+                                  "exist", manifest.line_of("html_dir")))
     if problems:
         raise ManifestError(problems)
     return manifest
@@ -251,12 +255,12 @@ def _output_problem(abs_path: str, text: str) -> str | None:
     return name_too_long(abs_path)
 
 
-def with_html(manifest: Manifest, folder: str | os.PathLike) -> Manifest:
+def with_html_dir(manifest: Manifest, folder: str | os.PathLike) -> Manifest:
     """The manifest with an HTML folder: each job writes its report page there
     (`job-003-name.html`) and the batch an `index.html` linking them."""
-    html = os.path.abspath(folder)
-    jobs = [replace(job, page=os.path.join(html, page_name(job))) for job in manifest.jobs]
-    return replace(manifest, jobs=jobs, html=html)
+    html_dir = os.path.abspath(folder)
+    jobs = [replace(job, page=os.path.join(html_dir, page_name(job))) for job in manifest.jobs]
+    return replace(manifest, jobs=jobs, html_dir=html_dir)
 
 
 def page_name(job: Job) -> str:
