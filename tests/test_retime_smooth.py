@@ -7,7 +7,7 @@ import pytest
 from scipy.linalg import solve_banded
 
 from sketchimo_cli.brushes.linearize import linearize_parameters
-from sketchimo_cli.brushes.mask import brushed_mask, path_speed
+from sketchimo_cli.brushes.mask import brushed_mask
 from sketchimo_cli.brushes.retime import (
     MIN_REST_SCALE,
     RETIME_EASE_SHARE,
@@ -20,6 +20,7 @@ from sketchimo_cli.brushes.smooth import (
     smooth_path,
 )
 from sketchimo_cli.motion.frames import true_runs
+from sketchimo_cli.motion.speed import joint_speed as path_speed
 from sketchimo_cli.sketch.matching import arc_parameters, sample_at
 from sketchimo_cli.solve.displacement import ease_in_out
 

@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .mask import brushed_mask, path_speed
+from ..motion.speed import joint_speed
+from .mask import brushed_mask
 
 if TYPE_CHECKING:
     from ..sketch.plan import EditPlan
@@ -103,8 +104,8 @@ def path_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float) ->
     """Per-frame speeds before/after and the brushed steps of a path brush's edit."""
     before = plan.target.points
     mask = plan.brushed
-    speed_before = path_speed(before, frame_time)
-    speed_after = path_speed(after_points, frame_time)
+    speed_before = joint_speed(before, frame_time)
+    speed_after = joint_speed(after_points, frame_time)
     seg = mask[:-1] & mask[1:]
     steps_before = np.linalg.norm(np.diff(before, axis=0), axis=1)
     steps_after = np.linalg.norm(np.diff(after_points, axis=0), axis=1)

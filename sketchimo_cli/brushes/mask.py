@@ -1,5 +1,5 @@
-"""Which part of a target a brush stroke covers, a path's speed, and shared argument checks
-for the brushes."""
+"""Which part of a target a brush stroke covers, and shared argument checks for the brushes
+(a path's speed is motion.speed.joint_speed)."""
 
 from __future__ import annotations
 
@@ -66,22 +66,3 @@ def brushed_mask(path_px: np.ndarray, stroke_px: np.ndarray, radius_px: float) -
         a, b = stroke[:-1], stroke[1:]
     dist = _point_segment_distances(path, a, b).min(axis=1)
     return dist <= radius
-
-
-def path_speed(points: np.ndarray, frame_time: float) -> np.ndarray:
-    """Per-frame speed |s'(t)| of a path, in file units per second (n values).
-
-    Central differences |s(t+1) - s(t-1)| / (2 dt) inside, one-sided differences at the two
-    ends (np.gradient's rule). The one path speed of the brush figures, the time stretch and
-    the candidates' speeds in a sketch space (frame_time 1: file units per frame).
-    """
-    pts = check_points(points)
-    dt = check_positive(frame_time, "frame_time")
-    n = len(pts)
-    if n < 2:
-        return np.zeros(n)
-    vel = np.empty_like(pts)
-    vel[1:-1] = (pts[2:] - pts[:-2]) / (2.0 * dt)
-    vel[0] = (pts[1] - pts[0]) / dt
-    vel[-1] = (pts[-1] - pts[-2]) / dt
-    return np.linalg.norm(vel, axis=1)

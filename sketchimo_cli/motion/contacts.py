@@ -40,6 +40,7 @@ import numpy as np
 from .frames import true_runs
 from .kinematics import joint_positions
 from .motion import Motion
+from .speed import joint_speed
 
 FOOT_NAME = re.compile(r"(?i)(foot|toe|ankle|heel)")
 
@@ -204,21 +205,6 @@ def estimate_up(positions: np.ndarray, effectors: list[int]) -> np.ndarray:
     return up
 
 
-def effector_speeds(positions: np.ndarray, frame_time: float, smooth_time: float) -> np.ndarray:
-    """F x E speeds (file units per second): central differences, then a short moving average."""
-    if positions.shape[0] < 2:
-        return np.zeros(positions.shape[:2])
-    vel = np.gradient(positions, frame_time, axis=0)
-    speed = np.linalg.norm(vel, axis=-1)
-    half = int(np.floor(smooth_time / frame_time + 1e-9))
-    if half > 0:
-        kernel = np.ones(2 * half + 1) / (2 * half + 1)
-        padded = np.pad(speed, ((half, half), (0, 0)), mode="edge")
-        speed = np.stack([np.convolve(padded[:, e], kernel, mode="valid")
-                          for e in range(speed.shape[1])], axis=1)
-    return speed
-
-
 def hysteresis(enter: np.ndarray, stay: np.ndarray) -> np.ndarray:
     """Boolean state per frame: switches on where `enter` holds, stays on while `stay` holds."""
     state = np.zeros(enter.shape[0], dtype=bool)
@@ -271,7 +257,7 @@ def detect_contacts(motion: Motion, effectors: list[str] | None = None,
     own = np.percentile(height - floor[:, None], params.ground_percentile, axis=0)
     ground = floor[:, None] + np.clip(own, 0.0, params.ground_cap * size)
     above = (height - ground) / size
-    speed = effector_speeds(eff, dt, params.smooth_time) / size
+    speed = joint_speed(eff, dt, params.smooth_time) / size
 
     min_len = params.frames_min(dt)
     max_gap = params.frames_gap(dt)

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..brushes import brush
-from ..brushes.mask import path_speed
 from ..motion.kinematics import forward_kinematics
 from ..motion.motion import Motion
+from ..motion.speed import joint_speed
 from ..spec.camera import Camera
 from ..spec.model import EditSpec, Settings
 from ..targets import TargetKind, offered_targets, target_kind
@@ -85,7 +85,7 @@ def place_candidate(kind: str, joints: tuple[int, ...], space: SketchSpace,
     speed = None
     if placer.is_path:
         world = positions[:, list(joints)].mean(axis=1)
-        speed = path_speed(world, 1.0)[frames]   # file units per frame
+        speed = joint_speed(world, 1.0)[frames]   # file units per frame
     return Candidate(kind, joints, vertex_frames, pts, px, depth, speed=speed)
 
 

@@ -103,12 +103,12 @@ def run_stretch(motion: Motion, plan: EditPlan, contacts, fk) -> EditResult:
 
 def _after_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float) -> dict:
     """Speeds and brushed steps of the stretched path (its own frames)."""
-    from ..brushes.mask import path_speed
+    from ..motion.speed import joint_speed
 
     new_mask = _stretched_mask(plan, len(after_points))
     seg = new_mask[:-1] & new_mask[1:]
     steps = np.linalg.norm(np.diff(after_points, axis=0), axis=1)
-    return {"speed_after": path_speed(after_points, frame_time).tolist(),
+    return {"speed_after": joint_speed(after_points, frame_time).tolist(),
             "mean_brushed_step_after": float(steps[seg].mean()) if seg.any() else 0.0,
             "max_distance_from_path": float(_distance_to_polyline(after_points,
                                                                   plan.target.points).max())}
