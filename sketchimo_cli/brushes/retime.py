@@ -16,20 +16,40 @@ import numpy as np
 
 from ..sketch.matching import arc_parameters, sample_at
 from ..solve.displacement import ease_in_out
-from .base import BrushGoals, PathBrush
+from .base import BrushGoals, PathBrush, path_figures
 from .mask import check_mask, check_points, check_positive
 
 RETIME_EASE_SHARE = 0.2
-"""Share of the range at each end over which a re-timing eases in (speed unchanged at the
-range's end frames, so the edit meets the untouched frames without a velocity seam)."""
+"""Share of the range at each end over which a time stretch (`stretch_times`) eases in (speed
+unchanged at the range's end frames, so the edit meets the untouched frames without a seam)."""
+
+RETIME_ACCEL_RATIO = 1.25
+"""Design bound of the re-timing warp: the re-timed path's peak acceleration (its second
+difference per frame) is at most this many times the input path's peak over the range. The
+edit's promise, measured on every moving joint of the output, is 1.5x; the margin is for the
+solve and for the joints the path drags along."""
+
+CURVE_SHARE = 0.7
+"""Share of that bound left to the path's own curvature at the new speed (|x''| r^2); the rest
+is for changing the speed (|x'| r'), so a speed change ramps in as fast as the bound allows."""
 
 RETIME_EDGE_S = 0.25
-"""Seconds over which the speed change ramps in outside each brushed run (no seam there)."""
+"""Floor of the bound for nearly straight paths (whose input acceleration is ~0): the speed may
+change by the path's top speed over this many seconds."""
+
+CURVE_SMOOTH_S = 0.02
+"""The curvature that caps a speed-up is read off the path smoothed over this many seconds
+(a Gaussian): capture noise at 120 fps would otherwise cap it everywhere."""
 
 MIN_REST_SCALE = 0.1
-"""Speeding up a brushed stretch steals arc length from the unbrushed rest of the range (the
-range's ends are fixed). The rest is never scaled below this fraction of its original length,
-i.e. it never moves slower than 10% of its original speed; the brushed weight is capped so."""
+"""Speeding up a brushed stretch steals time from the unbrushed rest of the range (the range's
+ends and length are fixed): the rest never plays slower than this share of its speed."""
+
+MAX_REST_SCALE = 10.0
+"""A slow-down's rest never plays faster than this many times its speed."""
+
+WARP_ITERATIONS = 40
+"""Bisection steps for the rest's speed and, when the bound needs it, the brush's weight."""
 
 
 # --------------------------------------------------------------------------- arc length
@@ -43,115 +63,229 @@ def brushed_segments(brushed: np.ndarray) -> np.ndarray:
     return m[:-1] & m[1:]
 
 
-def edge_ramps(seg: np.ndarray, edge: int) -> np.ndarray:
-    """How much of the brushed speed change each segment takes: 1 on brushed segments,
-    falling off (cos^2) over `edge` segments outside each brushed run, else 0."""
-    g = seg.astype(float)
-    if edge <= 0:
-        return g
-    ramp = 0.5 * (1.0 + np.cos(np.pi * np.arange(1, edge + 1) / (edge + 1)))
-    n = len(g)
-    for k in np.flatnonzero(seg):
-        lo, hi = max(k - edge, 0), min(k + edge, n - 1)
-        left = ramp[: k - lo][::-1]
-        g[lo:k] = np.maximum(g[lo:k], left)
-        g[k + 1:hi + 1] = np.maximum(g[k + 1:hi + 1], ramp[: hi - k])
-    return g
+def _lipschitz(q: np.ndarray, slope: np.ndarray, below: bool) -> np.ndarray:
+    """The largest function under q (below=True; else the smallest above it) that changes by at
+    most slope[i] between vertices i and i + 1 (a min-plus / max-plus envelope in two passes)."""
+    cum = np.concatenate(([0.0], np.cumsum(slope)))
+    if below:
+        fwd = np.minimum.accumulate(q - cum) + cum
+        return np.minimum.accumulate((fwd + cum)[::-1])[::-1] - cum
+    fwd = np.maximum.accumulate(q + cum) - cum
+    return np.maximum.accumulate((fwd - cum)[::-1])[::-1] + cum
 
 
-def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float,
-                      edge: int = 0) -> np.ndarray:
-    """New arc-length parameters p (length n, p_0 = 0, p_{n-1} = 1) after a re-timing brush.
+class _WarpLimits:
+    """Where a path may run faster and how fast its speed may change (a phase-plane bound).
 
-    What: brushed segments (`brushed_segments`: both vertices brushed) travel w times their
-    original arc length per frame, i.e. the joint moves w times faster there (w > 1 speeds
-    up, w < 1 slows down); the unbrushed rest of the range absorbs the difference, so the
-    range's end frames keep their positions.
+    In original frames u, a warp playing the path at rate r(u) = sqrt(q(u)) has acceleration
+    x'' q + x' q' / 2. The bound A = max(RETIME_ACCEL_RATIO * input peak, floor) is split:
+    q <= CURVE_SHARE * A / |x''| (never under 1: the input's own speed is always allowed) and
+    |q'| <= 2 (A - |x''| q_cap) / |x'|, |x'| and |x''| taken over each vertex's neighbours.
+    """
 
-    How, and why not Eq. 23 verbatim: Eq. 23 minimises, over the parameter differences
-    d_i = p_i - p_{i-1} (with p_0, p_{n-1} fixed), sum_i |sigma_i - d_i|^2 +
-    sum_{brushed} |w sigma_i - d_i|^2. Taken literally the brushed segments aim at the mean
-    (1 + w) sigma_i / 2 -- only 1.5x faster for w = 2 -- and the compensation is an equal
-    *absolute* amount per unbrushed segment, which makes stationary frames (sigma ~ 0, a
-    planted foot or a held pose) creep, or run backwards (d < 0, non-monotone time) once the
-    brushed excess is large. We keep Eq. 23's form -- a weighted 1D Laplacian least squares
-    on the differences with both ends fixed -- but weight it so it does what the brush means:
+    def __init__(self, pts: np.ndarray, fps: float):
+        from scipy.ndimage import gaussian_filter1d
 
-    * brushed segments: the target (1 + (w - 1) h_i) sigma_i replaces the original term and
-      carries a weight -> infinity (a hard target): exactly w times faster, except that the
-      change eases in over the range's first and last RETIME_EASE_SHARE
-      (h_i = displacement.ease_in_out at the segment's middle: 1 inside, 0 at the ends);
-    * unbrushed segments: error relative to sigma_i h_i, sum |sigma_i - d_i|^2 /
-      (sigma_i h_i).
+        step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        self.peak = float(np.linalg.norm(pts[2:] - 2.0 * pts[1:-1] + pts[:-2], axis=1).max())
+        smooth = gaussian_filter1d(pts, CURVE_SMOOTH_S * fps, axis=0, mode="nearest")
+        acc = np.zeros(len(pts))
+        acc[1:-1] = np.linalg.norm(smooth[2:] - 2.0 * smooth[1:-1] + smooth[:-2], axis=1)
+        acc[0], acc[-1] = acc[1], acc[-2]
+        edge_frames = RETIME_EDGE_S * fps
+        near = np.maximum(acc, np.maximum(np.roll(acc, 1), np.roll(acc, -1)))
+        near[0], near[-1] = acc[:2].max(), acc[-2:].max()
+        bound = max(RETIME_ACCEL_RATIO * self.peak, float(step.max()) / max(edge_frames, 1.0))
+        self.bound = bound
+        with np.errstate(divide="ignore"):
+            cap = np.where(near > 0, CURVE_SHARE * bound / np.maximum(near, 1e-300), np.inf)
+        self.cap = np.maximum(cap, 1.0)
+        vel = np.maximum(step, np.concatenate(([0.0], step[:-1])))
+        vel = np.maximum(vel, np.concatenate((step[1:], [0.0])))       # per segment, +-1
+        spare = np.maximum(bound - np.minimum(near * self.cap, bound), 0.0)
+        spare = np.minimum(spare[:-1], spare[1:])
+        with np.errstate(divide="ignore"):
+            slope = np.where(vel > 0, 2.0 * spare / np.maximum(vel, 1e-300), np.inf)
+        self.slope = np.minimum(slope, 1e6)
 
-    The differences are free except that they sum to p_{n-1} - p_0 = 1, so the Lagrange
-    condition gives d_i = sigma_i (1 + mu h_i) for the unbrushed segments, with
-    mu = -(w - 1) B / A, B and A the h-weighted original lengths of the brushed part and of
-    the rest. The rest keeps its own speed profile scaled by 1 + mu h_i (held frames stay
-    held), the speed at the range's two ends is unchanged (h -> 0), and p is monotone.
 
-    Cap: a big speed-up would make 1 + mu h_i negative (time running backwards). The
-    effective weight is capped so the rest never runs below MIN_REST_SCALE of its speed:
-    w_eff = min(w, 1 + (1 - MIN_REST_SCALE) A / B) (always >= 1, so a speed-up never turns
-    into a slow-down). Slow-downs (w < 1) need no cap. With nothing brushed, or nothing left
-    to compensate with, the original parameters are returned.
+def _durations(q: np.ndarray) -> np.ndarray:
+    """New duration (frames) of each original frame interval played at rates sqrt(q)."""
+    r = np.sqrt(q)
+    return 2.0 / (r[:-1] + r[1:])
 
-    Edges: with `edge` > 0 the speed change also ramps in over that many segments outside
-    each brushed run (`edge_ramps`, g_i from 1 to 0): d_i = sigma_i (1 + ((w - 1) g_i +
-    mu (1 - g_i)) h_i), mu again from the sum. The joint then speeds up or slows down
-    gradually where it enters and leaves the brushed run (no velocity seam there).
 
-    Raises ValueError for weight <= 0 or mismatched shapes.
+def _rate_profile(limits: _WarpLimits, mask: np.ndarray, w: float, k: float) -> np.ndarray:
+    """q = rate^2 per original frame: w^2 on the brushed frames, k^2 on the rest, 1 at the
+    range's ends, within the limits. The speed change ramps in outside the brushed frames."""
+    q = np.where(mask, w * w, k * k)
+    q[0] = q[-1] = 1.0
+    slope = limits.slope
+    q = _lipschitz(q, slope, below=w < 1.0)          # ramps grow out of the brushed frames
+    q = np.minimum(q, limits.cap)
+    q[0] = q[-1] = 1.0
+    q = _lipschitz(q, slope, below=True)
+    q = _lipschitz(q, slope, below=False) if w < 1.0 else q
+    q = np.clip(q, MIN_REST_SCALE ** 2, limits.cap)
+    q[0] = q[-1] = 1.0
+    return q
+
+
+def _solve_rest(limits: _WarpLimits, mask: np.ndarray, w: float) -> tuple[np.ndarray, bool]:
+    """The profile whose total duration is the range's (the rest absorbs the brushed change),
+    and whether that was possible at this weight."""
+    n_seg = len(mask) - 1
+    lo, hi = (MIN_REST_SCALE, 1.0) if w > 1.0 else (1.0, MAX_REST_SCALE)
+    total = lambda k: float(_durations(_rate_profile(limits, mask, w, k)).sum())  # noqa: E731
+    if (total(lo) - n_seg) * (total(hi) - n_seg) > 0.0:
+        return _rate_profile(limits, mask, w, lo if w > 1.0 else hi), False
+    for _ in range(WARP_ITERATIONS):
+        mid = 0.5 * (lo + hi)
+        longer = total(mid) > n_seg
+        # Longer than the range: the rest must run faster (raise k).
+        lo, hi = (mid, hi) if longer else (lo, mid)
+    return _rate_profile(limits, mask, w, 0.5 * (lo + hi)), True
+
+
+def _times(q: np.ndarray) -> np.ndarray:
+    """The original (fractional) frame each new frame shows: the inverse of the new times of
+    the original frames, scaled so the range keeps its length exactly."""
+    new_time = np.concatenate(([0.0], np.cumsum(_durations(q))))
+    n_seg = len(q) - 1
+    new_time *= n_seg / new_time[-1]
+    new_time[-1] = n_seg
+    out = np.interp(np.arange(n_seg + 1, dtype=float), new_time, np.arange(n_seg + 1.0))
+    out[0], out[-1] = 0.0, float(n_seg)
+    return out
+
+
+def _at_times(pts: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Positions of the path (linear between frames) at fractional frames."""
+    idx = np.arange(len(pts), dtype=float)
+    return np.stack([np.interp(times, idx, pts[:, d]) for d in range(pts.shape[1])], axis=1)
+
+
+def peak_acceleration_ratio(before: np.ndarray, after: np.ndarray) -> float:
+    """Peak second difference of `after` over the input's peak (`before`, same frames), the
+    range's end frames included against a straight continuation of the input past them."""
+    def acc(p, ref):
+        ext = np.concatenate([2.0 * ref[:1] - ref[1:2], p, 2.0 * ref[-1:] - ref[-2:-1]])
+        return np.linalg.norm(ext[2:] - 2.0 * ext[1:-1] + ext[:-2], axis=1)
+    base = float(np.linalg.norm(before[2:] - 2.0 * before[1:-1] + before[:-2], axis=1).max())
+    return float(acc(after, before).max()) / max(base, 1e-300)
+
+
+def retime_warp(points: np.ndarray, brushed: np.ndarray, weight: float,
+                fps: float = 60.0) -> tuple[np.ndarray, float]:
+    """The re-timing warp: for each frame of the range (n), the original fractional frame it
+    shows, and the weight actually applied.
+
+    What: the brushed frames' part of the path plays `weight` times as fast (w > 1 speeds up,
+    w < 1 slows down); the unbrushed rest of the range plays at a common rate k that absorbs
+    the change, so the range keeps its end frames and its length. Paper Eq. 23 scales each
+    frame's arc-length step in place instead; where the path turns back (a swinging hand) that
+    puts the turn on a frame that moves fast and the joint reverses within one frame
+    (acceleration 11x the input's). A time warp keeps every turn as smooth as it was.
+
+    How: the rate^2 profile q(u) over the original frames (`_rate_profile`) is w^2 on the
+    brushed frames and k^2 on the rest, 1 at the range's ends, limited by `_WarpLimits` so the
+    warped path's acceleration stays within RETIME_ACCEL_RATIO of the input's peak: where the
+    path curves hard a speed-up is capped, and speed changes ramp in (outside the brushed
+    frames, inside the range) as fast as that bound allows. k comes from bisection on the total
+    duration; when no k fits (a slow-down whose rest would have to run too fast), or the warped
+    path still exceeds the bound, the weight moves towards 1 (bisection on log w), so the
+    applied weight says what was possible. `fps` is the clip's frame rate (the bound's floor
+    and the curvature's smoothing are in seconds).
+
+    Nothing brushed (no brushed segment), everything brushed, w = 1 or fewer than three frames:
+    the identity. Raises ValueError for weight <= 0 or mismatched shapes.
     """
     pts = check_points(points)
     w = check_positive(weight, "weight")
     mask = check_mask(brushed, len(pts))
-    base = arc_parameters(pts)
     n = len(pts)
-    if n < 3:
-        return base
-    sigma = np.diff(base)
-    seg = brushed_segments(mask)
-    share = float(sigma[seg].sum())
-    rest = 1.0 - share
-    if share <= 0.0 or rest <= 1e-12 or w == 1.0:
-        return base
-    # Both the change and its compensation ease in from the range's ends, so the speed there
-    # stays what it was (no seam where the edit meets the untouched frames).
-    hat = ease_in_out(np.arange(n - 1) + 0.5, 0, n - 1, RETIME_EASE_SHARE)
-    g = edge_ramps(seg, edge)
-    brushed_eased = float((sigma * hat * g).sum())
-    absorb = float((sigma * hat * (1.0 - g)).sum())
-    if absorb <= 1e-12 or brushed_eased <= 1e-12:
-        return base
-    w_eff = min(w, 1.0 + (1.0 - MIN_REST_SCALE) * absorb / brushed_eased)
-    mu = -(w_eff - 1.0) * brushed_eased / absorb
-    d = sigma * (1.0 + ((w_eff - 1.0) * g + mu * (1.0 - g)) * hat)
-    cum = np.concatenate(([0.0], np.cumsum(d)))
-    return cum / cum[-1]  # exactly 0 and 1 at the ends; held frames at the end stay held
+    identity = np.arange(n, dtype=float)
+    seg = brushed_segments(mask) if n >= 2 else np.zeros(0, bool)
+    if n < 3 or w == 1.0 or not seg.any() or seg.all():
+        return identity, 1.0
+    limits = _WarpLimits(pts, fps)
+    if limits.peak <= 0.0 and limits.bound <= 0.0:
+        return identity, 1.0                       # a still path: nothing to re-time
+
+    def attempt(weight_now: float) -> tuple[np.ndarray, bool]:
+        q, fits = _solve_rest(limits, mask, weight_now)
+        times = _times(q)
+        ok = fits and peak_acceleration_ratio(pts, _at_times(pts, times)) * limits.peak \
+            <= RATIO_SLACK * limits.bound
+        return times, ok
+
+    times, ok = attempt(w)
+    if ok:
+        return times, w
+    lo, hi = 0.0, 1.0                               # share of log w applied
+    best = identity
+    for _ in range(WARP_ITERATIONS // 2):
+        mid = 0.5 * (lo + hi)
+        t_mid, ok = attempt(float(np.exp(mid * np.log(w))))
+        if ok:
+            lo, best = mid, t_mid
+        else:
+            hi = mid
+    return best, float(np.exp(lo * np.log(w)))
+
+
+RATIO_SLACK = 1.1
+"""The warped path's discrete peak may pass the design bound by this factor (sampling the
+piecewise-linear path between frames) before the weight is reduced."""
+
+
+def retime_parameters(points: np.ndarray, brushed: np.ndarray, weight: float,
+                      fps: float = 60.0) -> np.ndarray:
+    """New arc-length parameters p (length n, p_0 = 0, p_{n-1} = 1) after a re-timing brush:
+    each frame's place on the original polyline under `retime_warp`."""
+    pts = check_points(points)
+    times, _ = retime_warp(pts, brushed, weight, fps)
+    return np.interp(times, np.arange(len(pts), dtype=float), arc_parameters(pts))
+
+
+def brushed_duration(brushed: np.ndarray, times: np.ndarray) -> tuple[float, float]:
+    """Frames the brushed part of the path lasts before and after a warp (from its first to
+    its last brushed frame; new times by inverting the warp)."""
+    idx = np.flatnonzero(brushed)
+    if len(idx) < 2:
+        return 0.0, 0.0
+    new = np.interp([idx[0], idx[-1]], times, np.arange(len(times), dtype=float))
+    return float(idx[-1] - idx[0]), float(new[1] - new[0])
 
 
 class RetimeBrush(PathBrush):
-    """`retime`: the brushed frames move `weight` times faster along the path (Eq. 23)."""
+    """`retime`: the brushed part of the path plays `weight` times as fast (Eq. 23, as a
+    time warp within an acceleration bound)."""
 
     name = "retime"
     speed_range = True
 
+    def _warp(self, plan, fps):
+        return retime_warp(plan.target.points, plan.brushed, plan.edit.brush.weight, fps)
+
     def goals(self, plan, fps):
-        # As PathBrush.goals, with the speed change ramped in over RETIME_EDGE_S at fps,
-        # and over at most a third of the shortest brushed run.
-        seg = brushed_segments(plan.brushed)
-        runs = np.diff(np.flatnonzero(np.diff(np.concatenate([[0], seg.astype(int), [0]]))))
-        shortest = int(runs[::2].min()) if len(runs) else 0
-        edge = max(1, min(int(round(RETIME_EDGE_S * fps)), shortest // 3))
-        points = plan.target.points
-        moved = sample_at(points, retime_parameters(points, plan.brushed,
-                                                    plan.edit.brush.weight, edge))
+        times, _ = self._warp(plan, fps)
+        moved = _at_times(plan.target.points, times)
         px, depth = plan.camera.project(moved)
         return BrushGoals(px, depth, moved)
 
     def moved_points(self, points, brushed, spec):
         return sample_at(points, retime_parameters(points, brushed, spec.weight))
+
+    def figures(self, plan, goals, after_points, frame_time):
+        out = path_figures(plan, after_points, frame_time)
+        times, applied = self._warp(plan, 1.0 / frame_time)
+        before, after = brushed_duration(plan.brushed, times)
+        out["weight_applied"] = applied
+        out["brushed_frames_duration"] = {"before": before, "after": after}
+        out["peak_acceleration_ratio"] = peak_acceleration_ratio(plan.target.points,
+                                                                 after_points)
+        return out
 
     def stretches(self, spec):
         return not spec.keep_length   # a time stretch (keep_length: false)

@@ -45,12 +45,12 @@ def laplacian_matrix(n: int) -> sp.csr_matrix:
 def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.ndarray:
     """Smoothed positions (n x 3) of a path after a smoothing brush over the `brushed` vertices.
 
-    Eq. 25, with S the range's points, S^S the brushed ones and S^R the rest:
+    Eq. 25, with S the range's points, S^S the brushed ones and S^R the rest (held exactly,
+    see below):
 
         argmin_s  sum_{t interior} |sigma(t) - L(s(t))|^2          (keep the original detail)
-                + sum_{r in S^R}  |s'_r - s_r|^2                     (hold the rest in place)
                 + sum_{t in S^S interior} |w L(s(t))|^2              (damp the brushed detail)
-        s.t. s(0) = s'(0), s(n-1) = s'(n-1)                          (range ends fixed)
+        s.t. s_r = s'_r for r in S^R and the range's two ends        (the rest held)
 
     with sigma(t) = L(s'(t)) the original Laplacian coordinates, s' the original points and
     L(s(t)) = s(t) - (s(t-1) + s(t+1)) / 2 (defined on interior vertices only, so an end
@@ -61,14 +61,19 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
     (1 + w^2) |L(s) - sigma / (1 + w^2)|^2 + const: the brush scales the local detail by
     1 / (1 + w^2), which is what makes w the "smoothing power" (brush size) of Sec. 7.3. If
     the brushed points had only the |w L|^2 term, w would barely matter: with no competing
-    term inside the stretch it would collapse to the same near-chord for every w. The
-    unbrushed points keep both their detail and their position terms, so the change fades
-    out within a few frames of the stretch's ends instead of leaving a kink there.
+    term inside the stretch it would collapse to the same near-chord for every w.
 
-    The normal equations (pentadiagonal, sparse) are solved once with a sparse LU for the
-    three coordinates. They are always well posed for n >= 3: the Laplacian rows on every
-    interior vertex with both ends fixed already have full rank. Paths of fewer than three
-    points, and an empty mask, come back unchanged (copied).
+    Beyond the paper: Eq. 25 holds the unbrushed points with a soft term of weight 1, so the
+    flattened stretch drags its unbrushed neighbours along and roughens the frames around it
+    (+15% second-difference energy outside the brush on a walk's hand swing). Here they are
+    held exactly, as the brush promises (frames the stroke did not touch stay where they were);
+    their Laplacian rows still price the join, so the stretch meets them as smoothly as its
+    detail allows.
+
+    The normal equations over the brushed interior points (pentadiagonal, sparse) are solved
+    once with a sparse LU for the three coordinates; they are positive definite (each unknown
+    has its own Laplacian row). Paths of fewer than three points, and a mask without interior
+    points, come back unchanged (copied).
 
     Recommended weight: DEFAULT_SMOOTH_WEIGHT (3). Raises ValueError for weight <= 0.
     """
@@ -90,18 +95,17 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
     #            = (1 + w^2) |L - sigma / (1 + w^2)|^2 + const
     lap_w2 = np.where(inner_brushed, 1.0 + w * w, 1.0)
     lap_target = sigma / lap_w2[:, None]
-    held = ~mask                                    # data term on the unbrushed points
-
-    free = np.arange(1, n - 1)
-    fixed = np.array([0, n - 1])
+    # The held points (unbrushed, and the range's ends) are known; the brushed interior points
+    # are the unknowns. Normal equations over them, the held points on the right-hand side.
+    free = np.flatnonzero(mask & (np.arange(n) > 0) & (np.arange(n) < n - 1))
+    if not len(free):
+        return pts.copy()
+    fixed = np.setdiff1d(np.arange(n), free)
     lap_free = lap[:, free]
     lap_fixed = lap[:, fixed]
-    # Normal equations over the interior unknowns, end points moved to the right-hand side.
     dw = sp.diags(lap_w2)
-    data = sp.diags(held[free].astype(float))
-    normal = (lap_free.T @ dw @ lap_free + data).tocsc()
+    normal = (lap_free.T @ dw @ lap_free).tocsc()
     rhs = lap_free.T @ (lap_w2[:, None] * (lap_target - lap_fixed @ pts[fixed]))
-    rhs = rhs + held[free, None] * pts[free]
     solved = splu(normal).solve(np.asarray(rhs))
 
     out = pts.copy()
