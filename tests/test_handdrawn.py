@@ -371,23 +371,20 @@ def test_collapsed_speed_range_falls_back_with_a_warning(example, clip, collapse
 
 
 def test_retime_eases_speed_at_the_brushed_run_edges():
-    """walk_hand_retime: around the brushed run's edges the hand's acceleration stays
-    within 2.5x the input's peak over the range (no velocity seam: 7.7x without the ramps)."""
+    """walk_hand_retime: the moving joints' peak acceleration over the range stays within 1.5x
+    the input's (1.20x measured; 11x with Eq. 23's in-place steps, whose brushed run holds a
+    turn of the swing), and the edit says how much of the weight it could apply."""
     from .conftest import ROOT, SAMPLES
+    from .test_brushes import peak_acceleration
 
     out = api.edit_clip(SAMPLES / "walk.bvh",
                         ROOT / "stroke_specs" / "examples" / "walk_hand_retime.yaml")
     e = out.report["edits"][0]
     motion = api.load_motion(SAMPLES / "walk.bvh")
-    sk = motion.skeleton
-    j = sk.index["LeftHand"]
     first, last = e["range"]
-    acc = lambda m: np.linalg.norm(  # noqa: E731
-        np.diff(forward_kinematics(sk, m.values)[0][:, j], 2, axis=0), axis=1)
-    a0, a1 = acc(motion), acc(out.run.motion)
-    frames = e["brush"]["brushed_frames"]
-    near = [f - 1 for x in (frames[0], frames[-1]) for f in range(x - 4, x + 5)]
-    assert a1[near].max() <= 2.5 * a0[first - 1:last].max()
+    assert peak_acceleration(motion, out.run.motion, first, last) <= 1.5
+    assert 1.0 < e["brush"]["speed_ratio"] < 2.0
+    assert any("re-timing weight 2 reached" in w for w in out.report["warnings"])
 
 
 def test_smoothing_keeps_the_roughness_away_from_the_brush():

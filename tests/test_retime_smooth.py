@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.linalg import solve_banded
 
 from sketchimo_cli.brushes.linearize import linearize_parameters
 from sketchimo_cli.brushes.mask import brushed_mask
 from sketchimo_cli.brushes.retime import (
-    MIN_REST_SCALE,
-    RETIME_EASE_SHARE,
+    ACCEL_PROMISE,
+    brushed_duration,
     brushed_segments,
+    peak_acceleration_ratio,
     retime_parameters,
+    retime_warp,
+    speed_ratio,
 )
 from sketchimo_cli.brushes.smooth import (
     DEFAULT_SMOOTH_WEIGHT,
@@ -22,7 +24,6 @@ from sketchimo_cli.brushes.smooth import (
 from sketchimo_cli.motion.frames import true_runs
 from sketchimo_cli.motion.speed import joint_speed as path_speed
 from sketchimo_cli.sketch.matching import arc_parameters, sample_at
-from sketchimo_cli.solve.displacement import ease_in_out
 
 
 def line(xs) -> np.ndarray:
@@ -46,13 +47,6 @@ def mask_of(n: int, first: int, last: int) -> np.ndarray:
     m = np.zeros(n, dtype=bool)
     m[first:last + 1] = True
     return m
-
-
-def step_ratios(params: np.ndarray, base: np.ndarray, brushed: np.ndarray):
-    """(mean step over brushed segments / original, same for the unbrushed segments)."""
-    seg = brushed_segments(brushed)
-    new, old = np.diff(params), np.diff(base)
-    return new[seg].mean() / old[seg].mean(), new[~seg].mean() / old[~seg].mean()
 
 
 # --------------------------------------------------------------------------- brushing
@@ -117,81 +111,67 @@ def test_linearize_uneven_straight_line_by_hand():
 # --------------------------------------------------------------------------- retime
 
 
-def test_retime_speed_up_uniform_line():
-    pts = line(np.arange(21.0))                    # 20 equal segments
-    brushed = mask_of(21, 8, 12)                   # segments 9..12: 4 of 20, share S = 0.2
-    base = arc_parameters(pts)
-    params = retime_parameters(pts, brushed, 2.0)
-    fast, rest = step_ratios(params, base, brushed)
-    assert fast >= 1.5
-    assert rest < 1.0
-    # Exactly: brushed segments 2x, the rest scaled by (1 - 2 * 0.2) / 0.8 = 0.75.
-    assert fast == pytest.approx(2.0, abs=1e-12)
-    assert rest == pytest.approx(0.75, abs=1e-12)
-    assert params[0] == 0.0 and params[-1] == 1.0
-    assert np.all(np.diff(params) >= 0)
+def swing(n: int = 121, period: float = 60.0, amp: float = 30.0) -> np.ndarray:
+    """A hand swinging back and forth: the path turns back on itself every half period."""
+    t = np.arange(n, dtype=float)
+    return np.column_stack([amp * np.sin(2 * np.pi * t / period), 0.1 * t, np.zeros(n)])
 
 
-def test_retime_slow_down_uniform_line():
-    pts = line(np.arange(21.0))
-    brushed = mask_of(21, 8, 12)
-    base = arc_parameters(pts)
-    params = retime_parameters(pts, brushed, 0.5)
-    slow, rest = step_ratios(params, base, brushed)
-    assert 1.0 / slow >= 1.5
-    assert rest > 1.0
-    assert slow == pytest.approx(0.5, abs=1e-12)
-    assert rest == pytest.approx((1 - 0.5 * 0.2) / 0.8, abs=1e-12)
-    assert params[0] == 0.0 and params[-1] == 1.0
-    assert np.all(np.diff(params) > 0)
+def flat_middle(n: int = 241) -> np.ndarray:
+    """A path at steady pace, nearly straight in the middle, curving towards its ends."""
+    t = np.arange(n, dtype=float)
+    return np.column_stack([t, 30 * ((t - n // 2) / (n // 2)) ** 4, np.zeros(n)])
 
 
-def test_retime_speed_measured_with_path_speed():
-    """The same ratios seen as joint speeds (file units / s) of the re-timed positions."""
-    pts = line(np.arange(21.0) * 3.0)
-    brushed = mask_of(21, 6, 14)
-    for w in (2.0, 0.5):
-        new = sample_at(pts, retime_parameters(pts, brushed, w))
-        ratio = path_speed(new, 1 / 30)[7:14].mean() / path_speed(pts, 1 / 30)[7:14].mean()
-        assert (ratio >= 1.5) if w > 1 else (1 / ratio >= 1.5)
+@pytest.mark.parametrize("w", [2.0, 0.5])
+def test_retime_plays_the_brushed_part_faster_or_slower(w):
+    pts = flat_middle()
+    brushed = mask_of(241, 100, 140)
+    times, _ = retime_warp(pts, brushed, w)
+    ratio = speed_ratio(brushed, times)
+    before, after = brushed_duration(brushed, times)
+    assert before == 40.0 and ratio == pytest.approx(before / after)
+    assert (ratio >= 1.25) if w > 1 else (ratio <= 1 / 1.25), ratio
+    # The rest absorbs it: the range keeps its ends and its length, time runs forward.
+    assert times[0] == 0.0 and times[-1] == 240.0 and len(times) == 241
+    assert np.all(np.diff(times) > 0)
+    new = sample_at(pts, retime_parameters(pts, brushed, w))
+    assert distance_to_polyline(new, pts).max() <= 1e-9
+    assert peak_acceleration_ratio(pts, new) <= ACCEL_PROMISE
 
 
-def test_retime_positions_stay_on_curved_polyline():
-    rng = np.random.default_rng(3)
-    t = np.linspace(0, 3 * np.pi, 60)
-    pts = np.column_stack([40 * np.cos(t), 40 * np.sin(t), 8 * t])   # a helix segment
-    pts[20:30] += rng.normal(0, 2.0, (10, 3))                      # and some kinks
-    brushed = mask_of(60, 15, 35)
-    for w in (0.3, 0.5, 2.0, 4.0):
-        params = retime_parameters(pts, brushed, w)
-        assert params[0] == 0.0 and params[-1] == 1.0
-        assert np.all(np.diff(params) >= 0)
-        new = sample_at(pts, params)
-        assert distance_to_polyline(new, pts).max() <= 1e-9
-        np.testing.assert_allclose(new[[0, -1]], pts[[0, -1]], atol=1e-9)
-    # Unchanged parameters give back the original points.
-    np.testing.assert_allclose(sample_at(pts, arc_parameters(pts)), pts,
-                               atol=1e-9)
+def test_retime_keeps_turns_smooth():
+    """A brushed stretch over a swing's turn: Eq. 23's in-place step scaling reverses the hand
+    within one frame there (11x the input's acceleration on the walk example); the warp keeps
+    the turn as smooth as it was, within the promised bound."""
+    pts = swing()
+    brushed = mask_of(121, 35, 55)                  # the turn at t = 45 inside
+    for w in (2.0, 3.0, 0.5):
+        times, applied = retime_warp(pts, brushed, w)
+        assert peak_acceleration_ratio(pts, _at(pts, times)) <= ACCEL_PROMISE, w
+        assert np.all(np.diff(times) > 0)
+        ratio = speed_ratio(brushed, times)
+        assert (1.0 < ratio <= w) if w > 1 else (w <= ratio < 1.0), (w, ratio)
+    # What in-place step scaling (Eq. 23) does to the same turn, for comparison.
+    sigma = np.diff(arc_parameters(pts))
+    steps = sigma * np.where(brushed_segments(brushed), 2.0, 1.0)
+    inplace = sample_at(pts, np.concatenate(([0.0], np.cumsum(steps))) / steps.sum())
+    assert peak_acceleration_ratio(pts, inplace) > 3 * ACCEL_PROMISE
 
 
-def test_retime_caps_a_speed_up_larger_than_the_range():
-    pts = line(np.arange(11.0))
-    brushed = mask_of(11, 0, 6)                    # share 0.6: w = 3 would want 1.8 of 1.0
-    params = retime_parameters(pts, brushed, 3.0)
-    base = arc_parameters(pts)
-    fast, _ = step_ratios(params, base, brushed)
-    # The rest's slowest segment runs at exactly MIN_REST_SCALE of its speed, none slower.
-    seg = brushed_segments(brushed)
-    rest_ratios = (np.diff(params) / np.diff(base))[~seg]
-    assert rest_ratios.min() == pytest.approx(MIN_REST_SCALE, abs=1e-12)
-    assert fast > 1.0
-    assert np.all(np.diff(params) > 0)
-    assert params[0] == 0.0 and params[-1] == 1.0 and params.max() <= 1.0
+def test_retime_weight_is_limited_on_a_short_range():
+    """A short range leaves no room to reach 3x and come back: the weight is reduced until
+    the acceleration bound holds (the brush warns with the applied weight)."""
+    pts = flat_middle(61)
+    brushed = mask_of(61, 22, 38)
+    times, applied = retime_warp(pts, brushed, 3.0)
+    assert 1.0 < applied < 3.0
+    assert peak_acceleration_ratio(pts, _at(pts, times)) <= ACCEL_PROMISE
+    assert np.all(np.diff(times) > 0)
 
 
 def test_retime_keeps_held_frames_held():
-    """Zero-length segments (a planted foot) in the rest stay zero length: the rest is
-    scaled, not shifted, so stationary frames do not start to creep or run backwards."""
+    """Zero-length segments (a planted foot) near the range's ends stay zero length."""
     pts = line([0, 0, 0, 1, 2, 3, 4, 5, 6, 6, 6])
     params = retime_parameters(pts, mask_of(11, 3, 7), 2.5)
     d = np.diff(params)
@@ -212,46 +192,10 @@ def test_retime_trivial_cases():
     np.testing.assert_allclose(sample_at(still, [0, 0.5, 1]), np.zeros((3, 3)))
 
 
-def _banded_laplacian_1d(a: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Solve min sum_i a_i (target_i - (p_i - p_{i-1}))^2 with p_0 = 0, p_{n-1} = 1 through
-    its tridiagonal normal equations (the generic weighted form of Eq. 23)."""
-    n = len(a) + 1
-    m = n - 2
-    ab = np.zeros((3, m))
-    ab[1] = a[:-1] + a[1:]                         # vertex j (1..n-2): a_j + a_{j+1}
-    ab[0, 1:] = -a[1:-1]
-    ab[2, :-1] = -a[1:-1]
-    rhs = a[:-1] * target[:-1] - a[1:] * target[1:]
-    rhs[-1] += a[-1] * 1.0                         # p_{n-1} = 1 moved to the right-hand side
-    return np.concatenate(([0.0], solve_banded((1, 1), ab, rhs), [1.0]))
-
-
-def test_retime_is_the_weighted_eq23_laplacian():
-    """The closed form equals the tridiagonal solve of Eq. 23 weighted as documented
-    (relative error on the rest, a near-hard brushed target); and Eq. 23 taken literally
-    would only reach (1 + w) / 2 -- the reason for the weighting."""
-    rng = np.random.default_rng(5)
-    pts = np.cumsum(rng.uniform(0.5, 2.0, (30, 3)), axis=0)
-    brushed = mask_of(30, 10, 18)
-    sigma = np.diff(arc_parameters(pts))
-    seg = brushed_segments(brushed)
-    w = 2.0
-    target = np.where(seg, w * sigma, sigma)
-    exact = retime_parameters(pts, brushed, w)
-    hat = ease_in_out(np.arange(len(sigma)) + 0.5, 0, len(sigma), RETIME_EASE_SHARE)
-    target = sigma * (1 + np.where(seg, w - 1, 0) * hat)
-    for stiffness, tol in ((1e3, 1e-3), (1e6, 1e-6)):      # converges as the weight grows
-        a = np.where(seg, stiffness / sigma, 1.0 / (sigma * hat))
-        np.testing.assert_allclose(_banded_laplacian_1d(a, target), exact, atol=tol)
-
-    uniform = line(np.arange(21.0))
-    brushed = mask_of(21, 8, 12)
-    sigma = np.full(20, 0.05)
-    seg = brushed_segments(brushed)
-    literal = _banded_laplacian_1d(np.where(seg, 2.0, 1.0),                # both sums of Eq. 23
-                                   np.where(seg, (1 + w) / 2 * sigma, sigma))
-    literal_fast, _ = step_ratios(literal, arc_parameters(uniform), brushed)
-    assert literal_fast < 1.5
+def _at(pts: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """The path at fractional frames, linear between frames (independent of the module)."""
+    idx = np.arange(len(pts), dtype=float)
+    return np.column_stack([np.interp(times, idx, pts[:, d]) for d in range(3)])
 
 
 # --------------------------------------------------------------------------- speed

@@ -9,7 +9,7 @@ terms. A brush is one module with one `Brush` subclass, listed in `brushes/__ini
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,6 +31,7 @@ class BrushGoals:
     px: np.ndarray
     depth: np.ndarray
     points: np.ndarray | None = None   # the brushed path in the sketch space (non-line brushes)
+    warnings: list[str] = field(default_factory=list)   # what the brush could not do as asked
 
 
 class Brush:

@@ -23,6 +23,10 @@ RETIME_EASE_SHARE = 0.2
 """Share of the range at each end over which a time stretch (`stretch_times`) eases in (speed
 unchanged at the range's end frames, so the edit meets the untouched frames without a seam)."""
 
+ACCEL_PROMISE = 1.5
+"""What re-timing promises: every moving joint's peak acceleration over the range stays within
+this many times the input's (the warp is designed against RETIME_ACCEL_RATIO)."""
+
 RETIME_ACCEL_RATIO = 1.25
 """Design bound of the re-timing warp: the re-timed path's peak acceleration (its second
 difference per frame) is at most this many times the input path's peak over the range. The
@@ -33,9 +37,9 @@ CURVE_SHARE = 0.7
 """Share of that bound left to the path's own curvature at the new speed (|x''| r^2); the rest
 is for changing the speed (|x'| r'), so a speed change ramps in as fast as the bound allows."""
 
-RETIME_EDGE_S = 0.25
-"""Floor of the bound for nearly straight paths (whose input acceleration is ~0): the speed may
-change by the path's top speed over this many seconds."""
+RETIME_FLOOR_S = 1.0
+"""Floor of the bound for nearly straight paths (whose input acceleration is ~0, so no ratio
+to it can hold): the speed may change by the path's top speed over this many seconds."""
 
 CURVE_SMOOTH_S = 0.02
 """The curvature that caps a speed-up is read off the path smoothed over this many seconds
@@ -92,7 +96,7 @@ class _WarpLimits:
         acc = np.zeros(len(pts))
         acc[1:-1] = np.linalg.norm(smooth[2:] - 2.0 * smooth[1:-1] + smooth[:-2], axis=1)
         acc[0], acc[-1] = acc[1], acc[-2]
-        edge_frames = RETIME_EDGE_S * fps
+        edge_frames = RETIME_FLOOR_S * fps
         near = np.maximum(acc, np.maximum(np.roll(acc, 1), np.roll(acc, -1)))
         near[0], near[-1] = acc[:2].max(), acc[-2:].max()
         bound = max(RETIME_ACCEL_RATIO * self.peak, float(step.max()) / max(edge_frames, 1.0))
@@ -258,6 +262,13 @@ def brushed_duration(brushed: np.ndarray, times: np.ndarray) -> tuple[float, flo
     return float(idx[-1] - idx[0]), float(new[1] - new[0])
 
 
+def speed_ratio(brushed: np.ndarray, times: np.ndarray) -> float:
+    """How many times as fast the brushed part of the path plays after the warp (1: unchanged
+    or nothing to measure)."""
+    before, after = brushed_duration(brushed, times)
+    return before / after if before > 0 and after > 0 else 1.0
+
+
 class RetimeBrush(PathBrush):
     """`retime`: the brushed part of the path plays `weight` times as fast (Eq. 23, as a
     time warp within an acceleration bound)."""
@@ -272,7 +283,13 @@ class RetimeBrush(PathBrush):
         times, _ = self._warp(plan, fps)
         moved = _at_times(plan.target.points, times)
         px, depth = plan.camera.project(moved)
-        return BrushGoals(px, depth, moved)
+        asked = plan.edit.brush.weight
+        got = speed_ratio(plan.brushed, times)
+        warnings = [] if abs(np.log(got)) >= 0.9 * abs(np.log(asked)) else [
+            f"{plan.edit.path}: re-timing weight {asked:g} reached {got:.2f}x on the brushed "
+            f"frames: more would take the path's acceleration past {ACCEL_PROMISE:g}x the "
+            "input's (a longer range, or a stretch where the path curves less, gives it room)"]
+        return BrushGoals(px, depth, moved, warnings)
 
     def moved_points(self, points, brushed, spec):
         return sample_at(points, retime_parameters(points, brushed, spec.weight))
@@ -282,6 +299,7 @@ class RetimeBrush(PathBrush):
         times, applied = self._warp(plan, 1.0 / frame_time)
         before, after = brushed_duration(plan.brushed, times)
         out["weight_applied"] = applied
+        out["speed_ratio"] = speed_ratio(plan.brushed, times)
         out["brushed_frames_duration"] = {"before": before, "after": after}
         out["peak_acceleration_ratio"] = peak_acceleration_ratio(plan.target.points,
                                                                  after_points)

@@ -42,7 +42,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     first, last = problem.first, problem.last
     interior = np.arange(first + 1, last)
     direct = len(interior) == 0 or (last - first) < 2
-    warnings: list[str] = []
+    warnings: list[str] = list(problem.goals.warnings)
     if direct:
         interior = np.array([plan.edit.frame])
         warnings.append(f"{plan.edit.path}: range [{first}, {last}] is too short for a smooth "
