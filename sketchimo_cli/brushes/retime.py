@@ -88,11 +88,19 @@ class _WarpLimits:
     """
 
     def __init__(self, pts: np.ndarray, fps: float):
-        from scipy.ndimage import gaussian_filter1d
-
         step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         self.peak = float(np.linalg.norm(pts[2:] - 2.0 * pts[1:-1] + pts[:-2], axis=1).max())
-        smooth = gaussian_filter1d(pts, CURVE_SMOOTH_S * fps, axis=0, mode="nearest")
+        # Padded by point reflection through the end points (a straight continuation), so the
+        # smoothing bends nothing at the range's ends.
+        sigma = CURVE_SMOOTH_S * fps
+        half = int(np.ceil(4 * sigma))
+        pad = min(len(pts) - 1, half)
+        ext = np.concatenate([2 * pts[:1] - pts[pad:0:-1], pts,
+                              2 * pts[-1:] - pts[-2:-pad - 2:-1]])
+        kernel = np.exp(-0.5 * (np.arange(-half, half + 1) / max(sigma, 1e-9)) ** 2)
+        kernel /= kernel.sum()
+        smooth = np.stack([np.convolve(ext[:, d], kernel, mode="same")
+                           for d in range(pts.shape[1])], axis=1)[pad:pad + len(pts)]
         acc = np.zeros(len(pts))
         acc[1:-1] = np.linalg.norm(smooth[2:] - 2.0 * smooth[1:-1] + smooth[:-2], axis=1)
         acc[0], acc[-1] = acc[1], acc[-2]

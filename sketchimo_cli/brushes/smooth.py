@@ -19,11 +19,11 @@ from .mask import check_mask, check_points, check_positive
 DEFAULT_SMOOTH_WEIGHT = 3.0
 """Recommended brush weight w for `smooth_path`. The brushed points' Laplacians aim at
 sigma / (1 + w^2): w = 3 damps the detail 10x. On a 40-frame stretch of 1.5-unit noise on a
-50-unit sine (tests/test_retime_smooth.py) the second-difference energy drops ~95x and points
-outside the stretch move <= 0.16% of the path's extent. w = 1 only halves the detail (energy
+50-unit sine (tests/test_retime_smooth.py) the second-difference energy drops ~94x and points
+outside the stretch do not move (they are held). w = 1 only halves the detail (energy
 ~4x: too weak to be a reliable "remove the noise"); w = 2 gives ~25x. Note Eq. 25 has no
 position term inside the stretch, so a large w also flattens the stretch's own large-scale
-bend towards the chord between its neighbours (~13 units off the clean sine at w = 3)."""
+bend towards the chord between its neighbours (~15 units off the clean sine at w = 3)."""
 
 if TYPE_CHECKING:
     import scipy.sparse as sp
