@@ -15,7 +15,8 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.contacts import default_effectors, estimate_up
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.sketch.matching import arc_parameters, sample_at
+from sketchimo_cli.sketch.matching import arc_parameters, sample_at, timing_shift
+from sketchimo_cli.solve.figures import full_weight
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import SAMPLES, SHARED_MOCAP
@@ -182,8 +183,9 @@ def new_euler_steps(before: np.ndarray, after: np.ndarray, rotation_columns: lis
 
 def figures(outcome, motion) -> dict:
     """The issue-10 figures of a one-edit run: status, shape (px), timing (% of the path's
-    length), mean depth change (% of height), drift of held contacts (% of height), new
-    Euler steps over 180 degrees, and whether untouched frames are byte-identical."""
+    length: over the frames asked for in full, and apart over the eased ends), mean depth
+    change (% of height), drift of held contacts (% of height), new Euler steps over 180
+    degrees, and whether untouched frames are byte-identical."""
     e = outcome.report["edits"][0]
     plan = outcome.run.plans[0]
     target = plan.target
@@ -193,9 +195,9 @@ def figures(outcome, motion) -> dict:
            "held_drift_pct": 100 * max([c["drift_of_height"] for c in e["contacts"]
                                         if c["held"]], default=0.0)}
     if target.kind in ("joint_path", "average_path"):
-        after = np.asarray(e["edited_px"])
-        out["timing_pct"] = 100 * float(np.max(np.abs(arc_parameters(after)
-                                                      - arc_parameters(target.px))))
+        full = full_weight(plan, motion.fps)
+        inside, ends = timing_shift(target.px, np.asarray(e["edited_px"]), full)
+        out["timing_pct"], out["timing_eased_pct"] = 100 * inside, 100 * ends
     sk = motion.skeleton
     cols = [c for j in range(len(sk)) for c in sk.rotation_columns(j)]
     out["new_euler_steps"] = new_euler_steps(motion.values, outcome.run.motion.values, cols)

@@ -14,6 +14,7 @@ from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.motion.motion import Motion
 from sketchimo_cli.sketch.conditioning import condition_stroke, estimate_jitter
 from sketchimo_cli.sketch.matching import (
+    TIMING_SLACK,
     arc_parameters,
     correspondence_parameters,
     curve_distances,
@@ -70,6 +71,23 @@ def test_hooks_are_dropped_at_either_end(where):
     assert kept.hooks_px == (0.0, 0.0)
 
 
+def test_a_reversal_keeps_its_tip():
+    """Strokes that go out and come back (a swinging hand, a stumble), drawn by hand: the
+    conditioning smooths each side of the turn apart, so the stroke keeps its length (within
+    1.5%; rounded off, these lost 2-3% and pushed frames along the stroke) and its tip (on
+    average within 2 px; rounded off, 6 px short of it)."""
+    t = np.linspace(0.0, 1.0, 120)
+    out_and_back = np.column_stack([600 + 240 * np.sin(np.pi * t), 400 + 60 * t])
+    length = lambda p: np.linalg.norm(np.diff(p, axis=0), axis=1).sum()  # noqa: E731
+    misses = []
+    for seed in range(6, 14):
+        cond = condition_stroke(hand_drawn(out_and_back, seed=seed, hooks="none"))
+        assert cond.sigma_px > 0
+        assert abs(length(cond.points) / length(out_and_back) - 1) < 0.015, seed
+        misses.append(np.linalg.norm(cond.points - out_and_back[60], axis=1).min())
+    assert np.mean(misses) < 2.0, misses
+
+
 def test_clean_polylines_are_kept_as_drawn():
     """Exported or synthetic strokes (no jitter) keep every corner: no smoothing."""
     corner = np.array([[0, 0], [100, 0], [100, 100], [200, 100]], dtype=float)
@@ -82,14 +100,14 @@ def test_clean_polylines_are_kept_as_drawn():
 
 def test_timing_correspondence_keeps_frames_in_place_along_the_path():
     """A path redrawn a little lower: with `timing`, each frame's stroke point stays at its
-    place along the path (within 1.5%), even where the frames bunch up."""
+    place along the path (within the slide's slack), even where the frames bunch up."""
     t = np.concatenate([np.linspace(0, 0.2, 40), np.linspace(0.2, 1.0, 40)[1:]])
     path = np.column_stack([100 + 600 * t, 400 + 40 * np.sin(6 * t)])
     stroke = condition_stroke(hand_drawn(path + [0, 20], seed=5, hooks="none")).points
     params = correspondence_parameters(path, stroke, False, "timing")
     assert np.all(np.diff(params) >= 0)
     assert params[0] == pytest.approx(0.0) and params[-1] == pytest.approx(1.0)
-    assert np.abs(params - arc_parameters(path)).max() <= 0.015 + 1e-12
+    assert np.abs(params - arc_parameters(path)).max() <= TIMING_SLACK + 1e-12
     plain = correspondence_parameters(path, stroke, False, "arc_length")
     np.testing.assert_allclose(plain, arc_parameters(path))
 
@@ -117,6 +135,8 @@ def _check_path_edit(outcome, motion):
     assert f["depth_mean_pct"] <= 1.0, f
     assert f["held_drift_pct"] <= 1.0, f
     assert f["new_euler_steps"] == 0 and f["outside_identical"], f
+    if "timing_pct" in f:  # each frame keeps its place along the path (eased ends too)
+        assert f["timing_pct"] <= 2.0 and f["timing_eased_pct"] <= 2.0, f
     raw, cond = e["stroke"]["raw_px"], e["stroke"]["conditioned_px"]
     assert len(raw) and len(cond) and e["stroke"]["smooth_sigma_px"] > 0
     return f
@@ -171,7 +191,7 @@ def test_hand_drawn_root_path_keeps_timing_and_feet(tmp_path):
     after = np.asarray(e["edited_px"])[k]
     drift = np.abs(arc_parameters(after) - arc_parameters(plan.target.px[k])).max()
     assert drift <= 0.02, drift
-    assert f["timing_pct"] <= 2.5
+    assert f["timing_pct"] <= 2.0 and f["timing_eased_pct"] <= 2.0, f
 
 
 def test_body_line_through_the_root_keeps_the_other_leg_planted(tmp_path):

@@ -14,6 +14,10 @@ Three steps, all in pixels of the edit's camera:
    LOESS of degree 1: no shrinkage on straight runs, the end points are fitted too) after
    resampling by arc length to RESAMPLE_PX spacing. Its scale sigma is
    max(smooth_px, median spacing of the drawn points), at most a twentieth of the length.
+   A sharp turn (over CORNER_DEG, read over CORNER_REACH x sigma: a path that reverses) is
+   not smoothed across: each stretch between turns is fitted on its own, so the turn keeps
+   its tip and the stroke its length (rounding a reversal off shortens the stroke and
+   pushes frames along it, against the timing correspondence: sketch.matching).
    A stroke whose estimated jitter is under CLEAN_PX (an exported or synthetic polyline) is
    kept as drawn, corners included: smoothing it could only cut them.
 
@@ -33,6 +37,8 @@ CLEAN_PX = 0.1          # estimated jitter (pixels) under which a stroke is not 
 RESAMPLE_PX = 1.0        # spacing of the resampled stroke (pixels) ...
 MAX_POINTS = 4000        # ... but at most this many points
 DEFAULT_SMOOTH_PX = 4.0
+CORNER_DEG = 100.0       # a turn sharper than this (a reversal) is smoothed on each side apart
+CORNER_REACH = 2.0       # ... read over chords this many smoothing scales long
 
 
 @dataclass
@@ -166,6 +172,53 @@ def _local_linear(values: np.ndarray, sigma: float) -> np.ndarray:
     return out
 
 
+def _corners(samples: np.ndarray, sigma: float) -> list[int]:
+    """Sharp turns of a stroke resampled at unit spacing (sigma in samples): where the chords
+    CORNER_REACH x sigma back and ahead (on the stroke lightly smoothed, to read directions
+    through the jitter) turn by more than CORNER_DEG, the sharpest first, one per reach."""
+    n = len(samples)
+    reach = max(int(round(CORNER_REACH * sigma)), 2)
+    if n < 2 * reach + 3:
+        return []
+    light = _local_linear(samples, 0.5 * sigma)
+    idx = np.arange(reach, n - reach)
+    inc = light[idx] - light[idx - reach]
+    out = light[idx + reach] - light[idx]
+    norms = np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1)
+    cosine = np.einsum("ij,ij->i", inc, out) / np.maximum(norms, 1e-12)
+    turn = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    taken = np.zeros(n, dtype=bool)
+    found = []
+    for k in np.argsort(-turn, kind="stable"):
+        if turn[k] <= CORNER_DEG:
+            break
+        j = int(idx[k])
+        if not taken[max(0, j - reach):j + reach + 1].any():
+            taken[j] = True
+            found.append(j)
+    return sorted(found)
+
+
+def _smooth_between_corners(samples: np.ndarray, sigma: float) -> np.ndarray:
+    """Local-linear smoothing (sigma in samples) of each stretch between sharp turns on its
+    own, so a turn keeps its tip (smoothing across it would round it off, shortening the
+    stroke); each turn's point is the mean of the two stretches' fitted ends."""
+    cuts = _corners(samples, sigma)
+    if not cuts:
+        return _local_linear(samples, sigma)
+    bounds = [0, *cuts, len(samples) - 1]
+    out = samples.copy()
+    tips: dict[int, list[np.ndarray]] = {}
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        piece = _local_linear(samples[lo:hi + 1], sigma)
+        out[lo:hi + 1] = piece
+        tips.setdefault(lo, []).append(piece[0])
+        tips.setdefault(hi, []).append(piece[-1])
+    for j in cuts:
+        out[j] = np.mean(tips[j], axis=0)
+    return out
+
+
 def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
                      hooks: bool = True, keep: tuple[bool, bool] = (False, False)
                      ) -> Conditioned:
@@ -188,6 +241,6 @@ def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
         step = max(RESAMPLE_PX, total / MAX_POINTS)
         count = max(int(np.ceil(total / step)) + 1, 16)
         samples = _at(pts, arc, np.linspace(0.0, total, count))
-        pts = _local_linear(samples, sigma / (total / (count - 1)))
+        pts = _smooth_between_corners(samples, sigma / (total / (count - 1)))
         pts = _dedupe(pts)
     return Conditioned(pts, raw, float(sigma), jitter, hook)

@@ -5,10 +5,12 @@ stroke. `arc_length` is the paper's: s is the vertex's own arc-length parameter 
 target. `timing` (the default) starts from the same u, so every frame keeps its normalised
 place along the path, and, on a hand-drawn stroke (one conditioning smoothed), lets each
 vertex slide to the nearest stroke point within TIMING_SLACK of it (the along-path error a
-hand leaves that smoothing did not remove; an exact polyline keeps its plain arc-length
-points); the
-slides are smoothed over the vertices (a Whittaker smoother whose cut-off is a tenth of the
-target, at least 4 vertices), pinned to 0 at both ends, and s is made monotone.
+hand and the smoothing leave: a stroke is never quite the path's length, and a hips path
+held by planted feet cannot take the difference as a push along the walk; an exact polyline
+keeps its plain arc-length points); the slides are smoothed over the vertices (a Whittaker
+smoother whose cut-off is a tenth of the target, at least 4 vertices), pinned to 0 at both
+ends, and s is made monotone. The slack is small because what it slides is timing: the
+figure `timing_shift` measures (issue 10: at most 2% of the path's length).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 CORRESPONDENCES = ("timing", "arc_length")
-TIMING_SLACK = 0.015     # of the stroke's length: how far a vertex may slide along it
+TIMING_SLACK = 0.006     # of the stroke's length: how far a vertex may slide along it
 SLIDE_SAMPLES = 31       # candidate stroke points searched per vertex
 CORNER_DEG = 90.0        # a stroke turn this sharp gets the nearest frame on its tip
 END_GAP = 0.02           # of the length: a shorter gap at an end is left to the slide
@@ -100,6 +102,18 @@ def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reve
     s = np.clip(base + np.clip(slide, -slack, slack), s_b, s_e)
     s[0], s[-1] = base[0], base[-1]
     return snap_to_corners(np.maximum.accumulate(s), stroke)
+
+
+def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray
+                 ) -> tuple[float, float]:
+    """How far a path's frames moved along it (issue 10's timing figure): the largest change
+    of a frame's normalised place along the path (arc length from the range's first frame
+    over the path's length; the input path against the edited one), over the frames the
+    stroke asks for in full, and apart over the eased range ends (where the edit blends
+    back to the input across the gap between path and stroke)."""
+    shift = np.abs(arc_parameters(after_px) - arc_parameters(before_px))
+    full = np.asarray(full, dtype=bool)
+    return float(shift[full].max(initial=0.0)), float(shift[~full].max(initial=0.0))
 
 
 def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CORNER_DEG
