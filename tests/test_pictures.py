@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import copy
+import dataclasses
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from sketchimo_cli import api
+from sketchimo_cli.report.edit_picture import EditPicture
 from sketchimo_cli.report.labels import LabelPlacer
 from sketchimo_cli.report.pictures import edit_svg, html_report, index_page, space_svg
 from sketchimo_cli.report.player import player_html, quantise
@@ -62,20 +64,6 @@ def _space(width: int = 1920, height: int = 1080) -> dict:
     }
 
 
-def _edit(width: int = 1920, height: int = 1080) -> dict:
-    edit = _space(width, height)
-    path = edit["candidates"][1]["points_px"]
-    edit["edited_px"] = [[x, y - 39.0 * height / 1080] for x, y in path]
-    edit["edited_speed"] = [3.0 * (i + 1) for i in range(9)]
-    frames = list(range(116, 125))
-    edit["per_frame"] = {"frames": frames,
-                         "residual_px": [0.5, 0.7, 1.2, 2.0, 2.6, 1.9, 1.1, 0.8, 0.4],
-                         "displacement": [0.0, 1.0, 3.0, 6.0, 8.0, 6.0, 3.0, 1.0, 0.0]}
-    edit["residual_px"] = {"before": {"mean": 40.0, "max": 41.25},
-                           "after": {"mean": 1.23, "max": 2.6}}
-    return edit
-
-
 def _figures(i: int, after_max: float, kind: str = "joint_path", joints=(ODD_NAME,),
              frames: tuple[int, int] = (116, 124),
              held: list[figs.ContactRun] | None = None) -> figs.EditFigures:
@@ -93,15 +81,32 @@ def _figures(i: int, after_max: float, kind: str = "joint_path", joints=(ODD_NAM
         solver=figs.SolverFigures(f"converged-{i}", True, 3, 1))
 
 
+def _entry(i: int, figures: figs.EditFigures, threshold: float = 3.0) -> EditReport:
+    return EditReport(i, 120, "side", {"frame_joint": None, "dynamic": 0.0}, "ok",
+                      {"kind": "line", "level": 3}, figures,
+                      Gate("residual_px.after.max", figures.residual_px.after.max, threshold))
+
+
 def _typed_report(figures: list[figs.EditFigures], threshold: float = 3.0,
                   inputs: dict | None = None) -> RunReport:
-    edits = [EditReport(i, 120, "side", {"frame_joint": None, "dynamic": 0.0}, "ok",
-                        {"kind": "line", "level": 3}, f,
-                        Gate("residual_px.after.max", f.residual_px.after.max, threshold))
-             for i, f in enumerate(figures)]
+    edits = [_entry(i, f, threshold) for i, f in enumerate(figures)]
     inputs = {"clip": "walk.bvh", "clip_sha256": "a" * 64, "spec": "edits.yaml",
               "spec_sha256": "b" * 64} if inputs is None else inputs
     return RunReport(inputs, None, "default", [], threshold, "ok", "ok", edits, [], None, {})
+
+
+def _edit(width: int = 1920, height: int = 1080) -> EditPicture:
+    """The space of `_space` with the chosen path edited 39 px up, its figures typed."""
+    space = _space(width, height)
+    path = space["candidates"][1]["points_px"]
+    figures = _figures(0, 2.6)
+    figures.edited_px = [[x, y - 39.0 * height / 1080] for x, y in path]
+    figures.per_frame = figs.PerFrame(list(range(116, 125)),
+                                      [0.5, 0.7, 1.2, 2.0, 2.6, 1.9, 1.1, 0.8, 0.4],
+                                      [0.0, 1.0, 3.0, 6.0, 8.0, 6.0, 3.0, 1.0, 0.0])
+    figures.residual_px = figs.Residuals(figs.MeanMax(40.0, 41.25), figs.MeanMax(1.23, 2.6),
+                                         figures.per_frame.residual_px)
+    return EditPicture(space, _entry(0, figures))
 
 
 def _report(after_max: tuple[float, ...] = (2.6, 5.5), threshold: float = 3.0) -> RunReport:
@@ -211,7 +216,7 @@ def test_missing_optional_fields_still_draw():
                    {"candidates": [{"kind": "joint_path", "points_px": [[float("nan"), 1]]}],
                     "chosen": 7, "resolution": [0, -1]}):
         _root(space_svg(broken))
-        _root(edit_svg(broken))
+        _root(edit_svg(EditPicture(broken, _entry(0, _figures(0, float("nan"))))))
 
 
 def test_text_is_at_least_12_px_on_the_page():
@@ -226,7 +231,8 @@ def test_axis_ticks_of_a_small_range_differ():
         labels = [tick_text(k * step, step) for k in range(5)]
         assert len(set(labels)) == 5, labels
     edit = _edit()
-    edit["per_frame"]["residual_px"] = [0.001 * v for v in edit["per_frame"]["residual_px"]]
+    per = edit.edit.figures.per_frame
+    per.residual_px = [0.001 * v for v in per.residual_px]
     root = _root(edit_svg(edit))
     plot = _groups(root, "stroke-residual")[0]
     ticks = [t.text for t in plot.iter(NS + "text") if t.get("class") == "y-tick"]
@@ -246,7 +252,7 @@ def test_labels_do_not_overlap():
 
 def test_timing_brushes_get_a_speed_plot_with_brushed_frames_shaded():
     edit = _edit()
-    edit["brush"] = {"kind": "retime", "brushed_frames": [118, 119, 120, 121],
+    edit.edit.brush = {"kind": "retime", "brushed_frames": [118, 119, 120, 121],
                      "speed_before": [10.0] * 9, "speed_after": [10.0, 10, 10, 20, 20, 20, 20,
                                                                   10, 10]}
     root = _root(edit_svg(edit))
@@ -391,14 +397,14 @@ def test_the_picture_is_framed_on_the_character(raised):
     x, y, w, h = (float(v) for v in content.get("data-box").split())
     assert w < 0.8 * 1920 and h < 1080  # not the whole image
     box = (x, y, x + w, y + h)
-    for px, py in pictures[0]["stroke_px"]:
+    for px, py in pictures[0].space["stroke_px"]:
         assert box[0] <= px <= box[2] and box[1] <= py <= box[3]
 
 
 def test_contacts_are_listed_only_where_they_touch_the_range(raised):
     outcome, pictures = raised
-    fig = pictures[0]["figure"]
-    first, last = pictures[0]["range"]
+    fig = pictures[0].figure
+    first, last = pictures[0].space["range"]
     assert all(c["first"] <= last and c["last"] >= first for c in fig["contacts"])
     assert {c["state"] for c in fig["contacts"]} <= {"held", "free", "untouched"}
 
@@ -435,7 +441,7 @@ def test_a_small_target_gets_a_detail_panel_marked_on_the_view(raised):
     assert len(details) == 1
     mark = next(r for r in root.iter(NS + "rect") if r.get("class") == "detail-mark")
     box = [float(mark.get(k)) for k in ("x", "y", "width", "height")]
-    for px, py in pictures[0]["stroke_px"]:
+    for px, py in pictures[0].space["stroke_px"]:
         assert box[0] <= px <= box[0] + box[2] and box[1] <= py <= box[1] + box[3]
     kinds = [g.get("data-kind") for g in _groups(details[0], "edited")]
     assert "joint_path" in kinds
@@ -485,7 +491,7 @@ def _broken_figures() -> list[dict]:
 @pytest.mark.parametrize("index", range(11))
 def test_malformed_figures_still_draw(index):
     fig = _broken_figures()[index]
-    edit = {**_edit(), "figure": fig}
+    edit = dataclasses.replace(_edit(), figure=fig)
     _root(edit_svg(edit))
     _root(space_svg({**_space(), "figure": fig}))
     html = player_html(fig, "p")

@@ -16,8 +16,9 @@ from sketchimo_cli import api
 from sketchimo_cli.brushes import BRUSHES, brush
 from sketchimo_cli.brushes.base import PathBrush
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.report.edit_picture import edit_svg, plots_speed
+from sketchimo_cli.report.edit_picture import EditPicture, edit_svg, plots_speed
 from sketchimo_cli.report.report import ReportContext, run_report
+from sketchimo_cli.sketch.plan import plan_to_dict
 from sketchimo_cli.targets import TARGET_KINDS, target_kind
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -94,8 +95,8 @@ def test_a_brush_registered_in_a_test_edits_end_to_end(monkeypatch):
     edit = spec.edits[0]
     edit.brush = replace(edit.brush, kind="test_lift", weight=8.0)
     run = run_spec(motion, spec)
-    report = run_report(run, motion.skeleton, ReportContext(str(clip), str(spec_path)),
-                        0.0).to_json()
+    summary = run_report(run, motion.skeleton, ReportContext(str(clip), str(spec_path)), 0.0)
+    report = summary.to_json()
     entry = report["edits"][0]
     assert entry["brush"]["kind"] == "test_lift"
     brushed = entry["brush"]["brushed_frames"]
@@ -111,7 +112,9 @@ def test_a_brush_registered_in_a_test_edits_end_to_end(monkeypatch):
     assert outside, "the whole range was brushed"
     assert entry["residual_px"]["after"]["mean"] < 1.5
     # the edit picture plots its speed, as for every registered path brush (no list to edit)
-    speed = [g for g in ET.fromstring(edit_svg(entry)).iter("{http://www.w3.org/2000/svg}g")
+    picture = EditPicture(plan_to_dict(plan, motion.skeleton, motion.frame_time),
+                          summary.edits[0])
+    speed = [g for g in ET.fromstring(edit_svg(picture)).iter("{http://www.w3.org/2000/svg}g")
              if "speed" in (g.get("class") or "")]
     assert speed and not plots_speed("line") and not plots_speed("paint")
 

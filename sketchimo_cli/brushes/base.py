@@ -18,6 +18,7 @@ from ..motion.speed import joint_speed
 from .mask import brushed_mask
 
 if TYPE_CHECKING:
+    from ..report.edit_picture import EditPicture
     from ..sketch.plan import EditPlan
     from ..spec.model import BrushSpec
 
@@ -78,7 +79,7 @@ class Brush:
         """The brush as the report shows it: its kind and parameters, and its figures."""
         return dict(figures or {"kind": spec.kind, "radius_px": spec.radius_px})
 
-    def picture_layer(self, picture: dict) -> list[str]:
+    def picture_layer(self, picture: EditPicture) -> list[str]:
         """Extra SVG elements the brush draws in an edit's picture (none by default)."""
         return []
 

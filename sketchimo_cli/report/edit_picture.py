@@ -2,9 +2,13 @@
 onion skins, the chosen target before (muted) and after (strong) with a dot per frame, the
 stroke over them, the side view, a legend, and plots over the range: the per-frame stroke
 residual, the joint displacement and, for timing brushes, the speed before and after with
-the brushed frames shaded."""
+the brushed frames shaded. It draws an `EditPicture`: the edit's sketch space as planned (the
+`sketchimo space` JSON) and its typed report entry."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from .figure import character
 from .labels import LabelPlacer, LegendLine
@@ -53,6 +57,23 @@ from .svg import (
     tc_marker,
 )
 
+if TYPE_CHECKING:
+    from ..solve.result import Residuals
+    from .report import EditReport
+
+
+@dataclass
+class EditPicture:
+    """What an edit's picture draws: its sketch space as planned (`space`, the dict of
+    `sketch.plan.plan_to_dict`, as `sketchimo space` writes it), its typed report entry
+    (`edit`), the character before and after (`figure`, report/scene.py; None when not
+    known) and what it was solved on."""
+
+    space: dict
+    edit: EditReport
+    figure: dict | None = None
+    solved_on: str = ""
+
 
 def plots_speed(kind: object) -> bool:
     """Whether a brush's edit plots the target's speed before and after: a registered brush
@@ -63,31 +84,30 @@ def plots_speed(kind: object) -> bool:
     return brush is not None and brush.paths_only
 
 
-def residual_caption(edit: dict) -> str:
-    res = as_dict(edit.get("residual_px"))
-
-    def pair(key: str) -> str:
-        part = as_dict(res.get(key))
-        mean, mx = finite(part.get("mean")), finite(part.get("max"))
+def residual_caption(res: Residuals) -> str:
+    def pair(mean: float | None, mx: float | None) -> str:
+        mean, mx = finite(mean), finite(mx)
         return (f"mean {num(mean) if mean is not None else '-'} / "
                 f"max {num(mx) if mx is not None else '-'} px")
 
-    return f"stroke residual before: {pair('before')}; after: {pair('after')}"
+    return (f"stroke residual before: {pair(res.before.mean, res.before.max)}; "
+            f"after: {pair(res.after.mean, res.after.max)}")
 
 
-def _scene(edit: dict, fig: dict):
+def _scene(picture: EditPicture, fig: dict):
+    space, figures = picture.space, picture.edit.figures
+
     def scene(st: Style, box) -> list[str]:
-        t_c = frame_of(edit.get("frame"))
-        cands = candidates(edit)
-        chosen = chosen_index(edit)
+        t_c = frame_of(space.get("frame"))
+        cands = candidates(space)
+        chosen = chosen_index(space)
         cand = cands[chosen] if chosen is not None else {}
         kind = str(cand.get("kind", ""))
         original = points(cand.get("points_px"))
-        edited = points(edit.get("edited_px"))
-        frames = frames_of(cand, edit, len(original))
+        edited = points(figures.edited_px)
+        frames = frames_of(cand, space, len(original))
         speed = floats(cand.get("speed"), len(original))
-        edited_speed = floats(edit.get("edited_speed"), len(edited))
-        lim = speed_range(speed, edited_speed)
+        lim = speed_range(speed)
         placer = LabelPlacer(st)
         rings = []
         if kind in PATH_KINDS:  # the t_c label is placed first, the joint labels around it
@@ -97,55 +117,56 @@ def _scene(edit: dict, fig: dict):
                      + tc_marker(edited, edited_frames, t_c, box, st, strong=True,
                                  placer=placer))
         out = character(fig, "camera", st, box, placer=placer)
-        if is_warped(edit):
+        if is_warped(space):
             out += world_path(fig, "world_input", INPUT_POSE, st)
             out += world_path(fig, "world_edited", EDITED_POSE, st)
-        out += brushed_band(edit, cands, chosen, st)
+        out += brushed_band(space, cands, chosen, st)
         out.append(f'<g class="original" data-kind="{attr(kind)}" stroke="{MUTED}" '
                    'opacity="0.8">')
         out += polyline_body(kind, original, speed, lim, MUTED, st, strong=False)
         out.append("</g>")
         out.append(f'<g class="edited" data-kind="{attr(kind)}" stroke="{CHOSEN}">')
-        out += polyline_body(kind, edited, edited_speed, lim, CHOSEN, st, strong=True)
+        out += polyline_body(kind, edited, None, lim, CHOSEN, st, strong=True)
         out.append("</g>")
         if kind in PATH_KINDS:
             out += frame_ticks(original, "#5f738a", st, "original", bars=True)
             out += frame_ticks(edited, CHOSEN, st, "edited")
         # a thin stroke over the edited target: where the edit met it, a red line runs
         # inside the blue one; where it did not, the two visibly part
-        out += stroke_lines(points(edit.get("stroke_px")), st, width_scale=0.6)
-        out += conditioned_stroke(edit, st)
-        out += brush_layer(edit)
-        out += pin_marks(edit, st, placer) + twist_mark(edit, st, placer)
+        out += stroke_lines(points(space.get("stroke_px")), st, width_scale=0.6)
+        out += conditioned_stroke(space, st)
+        out += brush_layer(picture)
+        out += pin_marks(figures.pins, st, placer) + twist_mark(figures.twist, st, placer)
         return out + rings
     return scene
 
 
-def brush_layer(edit: dict) -> list[str]:
+def brush_layer(picture: EditPicture) -> list[str]:
     """What the edit's brush adds to its picture (the brushes' `picture_layer` hook)."""
-    name = as_dict(edit.get("brush")).get("kind") or edit.get("brush")
+    name = picture.edit.brush.get("kind")
     if not isinstance(name, str):
         return []
     from ..brushes import BRUSHES
 
     found = BRUSHES.get(name)
-    return list(found.picture_layer(edit)) if found is not None else []
+    return list(found.picture_layer(picture)) if found is not None else []
 
 
-def edit_plots(edit: dict) -> list[Plot]:
+def edit_plots(picture: EditPicture) -> list[Plot]:
     """The plots of an edit: residual and displacement per frame; speed for timing brushes."""
-    per = as_dict(edit.get("per_frame"))
-    frames = [finite(f) for f in as_list(per.get("frames"))]
-    rng = as_list(edit.get("range"))
+    space, figures = picture.space, picture.edit.figures
+    per, stretch = figures.per_frame, figures.stretch
+    frames = [finite(f) for f in per.frames]
+    rng = as_list(space.get("range"))
     x_range = (float(rng[0]), float(rng[1])) if len(rng) == 2 and all(
         finite(r) is not None for r in rng) else None
-    after_rng = as_list(as_dict(as_dict(edit.get("brush")).get("stretch")).get("range_after"))
-    if x_range and len(after_rng) == 2 and all(finite(r) is not None for r in after_rng):
+    if x_range and stretch is not None:
+        after_rng = stretch.range_after
         x_range = (min(x_range[0], float(after_rng[0])), max(x_range[1], float(after_rng[1])))
-    t_c = frame_of(edit.get("frame"))
-    resid = floats(per.get("residual_px"), len(frames)) or []
-    disp = floats(per.get("displacement"), len(frames)) or []
-    brush = as_dict(edit.get("brush"))
+    t_c = frame_of(space.get("frame"))
+    resid = floats(per.residual_px, len(frames)) or []
+    disp = floats(per.displacement, len(frames)) or []
+    brush = picture.edit.brush
     shaded = [f for f in as_list(brush.get("brushed_frames")) if frame_of(f) is not None]
     shade_label = "shaded: brushed frames" if shaded else ""
     plots = [Plot("stroke residual (px)", "px", [Series("residual", frames, resid, STROKE)],
@@ -154,23 +175,21 @@ def edit_plots(edit: dict) -> list[Plot]:
                   [Series("displacement", frames, disp, DISPLACEMENT)], t_c, shaded,
                   shade_label, x_range)]
     if plots_speed(brush.get("kind")):
-        cand = chosen_candidate(edit)
-        vframes = frames_of(cand, edit, len(as_list(cand.get("points_px"))))
+        cand = chosen_candidate(space)
+        vframes = frames_of(cand, space, len(as_list(cand.get("points_px"))))
         vframes = [float(f) if f is not None else None for f in vframes or []]
         before = floats(brush.get("speed_before"), len(vframes)) or []
         after = floats(brush.get("speed_after"), len(vframes)) or []
-        stretch = as_dict(brush.get("stretch"))
-        if stretch:  # a time stretch: the speed after over the new, longer or shorter range
-            new = as_list(stretch.get("range_after"))
-            if len(new) == 2 and all(finite(f) is not None for f in new):
-                after_frames = [float(f) for f in range(int(new[0]), int(new[1]) + 1)]
-                after = floats(brush.get("speed_after"), len(after_frames)) or []
-                plots.append(Plot(f"speed of {joints_label(cand.get('joints'))} "
-                                  "(units/s), stretched", "units/s",
-                                  [Series("before", vframes, before, INPUT_POSE, True),
-                                   Series("after", after_frames, after, EDITED_POSE)],
-                                  t_c, shaded, shade_label, x_range))
-                return plots
+        if stretch is not None:  # a time stretch: the speed after over the new range
+            new = stretch.range_after
+            after_frames = [float(f) for f in range(int(new[0]), int(new[1]) + 1)]
+            after = floats(brush.get("speed_after"), len(after_frames)) or []
+            plots.append(Plot(f"speed of {joints_label(cand.get('joints'))} "
+                              "(units/s), stretched", "units/s",
+                              [Series("before", vframes, before, INPUT_POSE, True),
+                               Series("after", after_frames, after, EDITED_POSE)],
+                              t_c, shaded, shade_label, x_range))
+            return plots
         plots.append(Plot(f"speed of {joints_label(cand.get('joints'))} (file units/s)",
                           "units/s", [Series("before", vframes, before, INPUT_POSE, True),
                                       Series("after", vframes, after, EDITED_POSE)],
@@ -189,49 +208,50 @@ def plots_block(plots: list[Plot]) -> tuple[list[str], float]:
     return out, rows * (PLOT_H + MARGIN)
 
 
-def edit_svg(edit: dict) -> str:
+def edit_svg(picture: EditPicture) -> str:
     """One edit as SVG text: a header (edit, camera, t_c, range, space; what the edit was
     solved on; the residual before/after), the camera view framed on the character and the
     stroke with the original target (muted) and the edited one (strong, on top; paths
     thicker where faster on one speed scale, a dot per frame, t_c ringed), the side view, a
     legend and the plots (`edit_plots`)."""
-    fig = as_dict(edit.get("figure"))
-    cand = chosen_candidate(edit)
+    space = picture.space
+    fig = as_dict(picture.figure)
+    cand = chosen_candidate(space)
     kind = str(cand.get("kind", ""))
     original = points(cand.get("points_px"))
-    edited = points(edit.get("edited_px"))
-    focus = [original, edited, points(edit.get("stroke_px"))]
-    if is_warped(edit):
+    edited = points(picture.edit.figures.edited_px)
+    focus = [original, edited, points(space.get("stroke_px"))]
+    if is_warped(space):
         cam = as_dict(fig.get("camera"))
         focus += [points(cam.get("world_input")), points(cam.get("world_edited"))]
-    extra = [residual_caption(edit)]
-    if edit.get("solved_on"):
-        extra.insert(0, f"solved on {edit['solved_on']}")
-    extra.append(space_explanation(edit))
-    head_lines, top = head_block(header(edit, "edit", extra))
-    views = views_block(edit, fig, focus, _scene(edit, fig), top, f"edit-{edit.get('edit', 0)}",
-                        [original, edited, points(edit.get("stroke_px"))])
+    extra = [residual_caption(picture.edit.figures.residual_px)]
+    if picture.solved_on:
+        extra.insert(0, f"solved on {picture.solved_on}")
+    extra.append(space_explanation(space))
+    head_lines, top = head_block(header(space, "edit", extra))
+    views = views_block(space, fig, focus, _scene(picture, fig), top,
+                        f"edit-{space.get('edit', 0)}",
+                        [original, edited, points(space.get("stroke_px"))])
     joints = f"{kind or '?'} {joints_label(cand.get('joints'))}"
     speed = floats(cand.get("speed"), len(original))
-    edited_speed = floats(edit.get("edited_speed"), len(edited))
     legend = [LegendLine(f"original {joints}{speed_note(speed_range(speed))}", swatch=MUTED,
                          dashed=kind == "relational_line"),
-              LegendLine(f"edited {joints}{speed_note(speed_range(edited_speed))}",
+              LegendLine(f"edited {joints}{speed_note(None)}",
                          swatch=CHOSEN, bold=True, dashed=kind == "relational_line"),
               LegendLine("stroke (dot = start, arrow = end)"
                          + ("; path width ~ joint speed; a frame is a dot on the edited path, "
                             "a bar beside the original" if kind in PATH_KINDS else ""),
                          swatch=STROKE)]
-    if is_warped(edit):
+    if is_warped(space):
         legend.append(LegendLine("dashed: the target joint in the world (input grey, edited "
                                  "blue)", swatch=INPUT_POSE, dashed=True))
     legend += figure_legend(fig)
-    below, below_h = plots_block(edit_plots(edit))
-    return compose(f"edit {edit.get('edit', '?')}", head_lines, top, views[:2], legend, below,
+    below, below_h = plots_block(edit_plots(picture))
+    return compose(f"edit {space.get('edit', '?')}", head_lines, top, views[:2], legend, below,
                    below_h)
 
 
-def thumbnail_svg(edit: dict, width: float = 240.0, height: float = 160.0,
+def thumbnail_svg(picture: EditPicture, width: float = 240.0, height: float = 160.0,
                   uid: str = "thumb") -> str:
     """A small camera view of an edit for a batch index: the character at t_c (input grey,
     edited blue), the target before and after and the stroke, framed on them. `uid` keeps
@@ -240,20 +260,21 @@ def thumbnail_svg(edit: dict, width: float = 240.0, height: float = 160.0,
     from .space_picture import resolution
     from .svg import svg_open
 
-    fig = as_dict(edit.get("figure"))
-    cand = chosen_candidate(edit)
-    focus = [points(cand.get("points_px")), points(edit.get("edited_px")),
-             points(edit.get("stroke_px"))]
-    w, h = resolution(edit)
+    space = picture.space
+    fig = as_dict(picture.figure)
+    cand = chosen_candidate(space)
+    edited = points(picture.edit.figures.edited_px)
+    focus = [points(cand.get("points_px")), edited, points(space.get("stroke_px"))]
+    w, h = resolution(space)
     box = camera_box(fig, focus, 0.12 * h) or (0.0, 0.0, w, h)
     view = View(box, (0.0, 0.0, width, height), uid)
     st = view.style
-    out = svg_open(width, height, f"edit {edit.get('edit', '?')}")
+    out = svg_open(width, height, f"edit {space.get('edit', '?')}")
     out += view.open("camera-view", "#e9e9e4")
     out += character(fig, "camera", st, box, labels=False)
     kind = str(cand.get("kind", ""))
     out += polyline_body(kind, points(cand.get("points_px")), None, None, MUTED, st, False)
-    out += polyline_body(kind, points(edit.get("edited_px")), None, None, CHOSEN, st, True)
-    out += stroke_lines(points(edit.get("stroke_px")), st, 0.6)
+    out += polyline_body(kind, edited, None, None, CHOSEN, st, True)
+    out += stroke_lines(points(space.get("stroke_px")), st, 0.6)
     out += ["</g>", "</g>", "</svg>"]
     return "\n".join(out) + "\n"

@@ -27,6 +27,7 @@ from .svg import as_dict, as_list, finite, joints_label, num
 
 if TYPE_CHECKING:
     from ..solve.result import EditFigures
+    from .edit_picture import EditPicture
     from .report import EditReport, RunReport
 
 CSS = """
@@ -125,7 +126,7 @@ def _head(title: str) -> list[str]:
             f"<h1>{esc(title)}</h1>"]
 
 
-def _summary(edits: list[EditReport], pictures: list[dict],
+def _summary(edits: list[EditReport], pictures: list[EditPicture],
              threshold: float) -> tuple[list[str], int]:
     n_fail = 0
     table = ['<table class="summary">', "<thead><tr><th>edit</th><th>target</th>"
@@ -150,10 +151,10 @@ def _summary(edits: list[EditReport], pictures: list[dict],
     return table + ["</tbody>", "</table>"], n_fail
 
 
-def _solved_on(pictures: list[dict], i: int) -> str:
-    picture = pictures[i] if i < len(pictures) else {}
-    default = "the input clip" if i == 0 else f"the result of edit {i - 1}"
-    return str(picture.get("solved_on", default))
+def _solved_on(pictures: list[EditPicture], i: int) -> str:
+    if i < len(pictures):
+        return pictures[i].solved_on
+    return "the input clip" if i == 0 else f"the result of edit {i - 1}"
 
 
 def _contacts_table(fig: dict) -> list[str]:
@@ -172,32 +173,34 @@ def _contacts_table(fig: dict) -> list[str]:
     return out + ["</tbody></table>"]
 
 
-def _edit_player(picture: dict, i: int) -> str:
-    fig = as_dict(picture.get("figure"))
+def _edit_player(picture: EditPicture, i: int) -> str:
+    fig = as_dict(picture.figure)
     if not fig:
         return ""
-    cand = chosen_candidate(picture)
-    before, after = cand.get("points_px"), picture.get("edited_px")
+    space = picture.space
+    cand = chosen_candidate(space)
+    before, after = cand.get("points_px"), picture.edit.figures.edited_px
     where = ""
-    if is_warped(picture):  # the figure moves in the world: show the target's world path
+    if is_warped(space):  # the figure moves in the world: show the target's world path
         cam = as_dict(fig.get("camera"))
         before, after = cam.get("world_input"), cam.get("world_edited")
-        where = f" in the world (the stroke was drawn in the {space_name(picture)})"
-    return player_html(fig, f"edit-{i}", picture.get("stroke_px"), before, after,
-                       resolution(picture),
-                       f"Edit {picture.get('edit', i)} played back: input (grey) and edited "
+        where = f" in the world (the stroke was drawn in the {space_name(space)})"
+    return player_html(fig, f"edit-{i}", space.get("stroke_px"), before, after,
+                       resolution(space),
+                       f"Edit {space.get('edit', i)} played back: input (grey) and edited "
                        "(blue) poses; stroke in red, target path before (grey-blue) and after "
                        f"(blue){where}")
 
 
-def html_report(report: RunReport, pictures: list[dict], result: dict | None = None) -> str:
+def html_report(report: RunReport, pictures: list[EditPicture],
+                result: dict | None = None) -> str:
     """One self-contained HTML page for a run: inputs with their sha256, a summary table
     (one row per edit: target, range, space, what it was solved on, residuals, solver status,
     pass/fail against `max_residual_px`), for several edits the final result against the
     input played back, then per edit what it was solved on, its space explained, the contacts
     that touch its range, a player, its still picture and a table of its figures.
 
-    `report` is the typed report (`report.report.RunReport`); `pictures[i]` is the dict
+    `report` is the typed report (`report.report.RunReport`); `pictures[i]` is what
     `edit_svg` draws for `report.edits[i]` (with its `figure` when the character is known);
     `result` the figure of the whole run (input vs final).
     """
@@ -233,16 +236,16 @@ def html_report(report: RunReport, pictures: list[dict], result: dict | None = N
         out += [player, "</section>"]
     for i in range(max(len(edits), len(pictures))):
         edit = edits[i] if i < len(edits) else None
-        picture = pictures[i] if i < len(pictures) else {}
+        picture = pictures[i] if i < len(pictures) else None
         index = edit.edit if edit is not None else i
         out.append(f'<section id="edit-{i}">')
         out.append(f"<h2>Edit {esc(index)}: {esc(target_text(edit))}, "
                    f"{esc(range_label(_space(edit)))}</h2>")
         out.append(f'<p class="note"><b>Solved on</b> '
                    f"{esc(_solved_on(pictures, i))}"
-                   f". <b>{esc(space_name(picture or _space(edit)))}</b>: "
-                   f"{esc(space_explanation(picture or _space(edit)))}</p>")
-        out += _contacts_table(as_dict(picture.get("figure")))
+                   f". <b>{esc(space_name(picture.space if picture else _space(edit)))}</b>: "
+                   f"{esc(space_explanation(picture.space if picture else _space(edit)))}</p>")
+        out += _contacts_table(as_dict(picture.figure) if picture else {})
         player = _edit_player(picture, i) if picture else ""
         players.append(player)
         out.append(player)

@@ -12,17 +12,17 @@ import numpy as np
 from ..motion.kinematics import joint_positions
 from ..motion.motion import Motion
 from ..sketch.plan import plan_to_dict
-from .report import figures_json
+from .edit_picture import EditPicture
 
 if TYPE_CHECKING:
     from ..job import EditOutcome
     from ..solve.result import EditFigures
 
 
-def edit_pictures(outcome: EditOutcome) -> list[dict]:
-    """Per edit, the dict `report.pictures.edit_svg` draws: its sketch space as planned, the
-    stroke, the edited polyline, the per-frame residual and displacement, what it was solved
-    on and its `figure` (the character before and after it, report/scene.py)."""
+def edit_pictures(outcome: EditOutcome) -> list[EditPicture]:
+    """Per edit, the `EditPicture` that `report.pictures.edit_svg` draws: its sketch space as
+    planned, its typed report entry (the edited polyline, residuals, pins, ...), what it was
+    solved on and its `figure` (the character before and after it, report/scene.py)."""
     from .scene import edit_figure
 
     run = outcome.run
@@ -34,18 +34,10 @@ def edit_pictures(outcome: EditOutcome) -> list[dict]:
     out = []
     for k, (plan, edit) in enumerate(zip(run.plans, outcome.summary.edits)):
         figures = edit.figures
-        picture = plan_to_dict(plan, skeleton, frame_time)
-        picture.update({"edited_px": figures.edited_px,
-                        "per_frame": figures_json(figures.per_frame),
-                        "residual_px": figures_json(figures.residual_px)})
-        if figures.pins is not None:
-            picture["pins"] = figures_json(figures.pins)
-        if figures.twist is not None:
-            picture["twist"] = figures_json(figures.twist)
-        picture["brush"] = edit.brush
-        picture["solved_on"] = "the input clip" if k == 0 else f"the result of edit {k - 1}"
+        picture = EditPicture(plan_to_dict(plan, skeleton, frame_time), edit, None,
+                              "the input clip" if k == 0 else f"the result of edit {k - 1}")
         if k + 1 < len(stages):
-            picture["figure"] = edit_figure(
+            picture.figure = edit_figure(
                 skeleton, positions[id(stages[k])],
                 _on_input_frames(positions[id(stages[k + 1])], figures,
                                  len(stages[k].values)),

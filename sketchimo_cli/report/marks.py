@@ -5,8 +5,12 @@ the bone by, drawn as an arc about the bone's middle."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from .svg import HELD, STROKE, Style, as_dict, as_list, finite, halo_text, num
+from .svg import HELD, STROKE, Style, as_list, finite, halo_text, num
+
+if TYPE_CHECKING:
+    from ..solve.result import PinFigure, TwistFigures
 
 TWIST = "#8c2d9c"
 
@@ -19,24 +23,22 @@ def _point(raw: object) -> tuple[float, float] | None:
     return (x, y) if x is not None and y is not None else None
 
 
-def pin_marks(edit: dict, st: Style, placer=None) -> list[str]:
+def pin_marks(pins: list[PinFigure] | None, st: Style, placer=None) -> list[str]:
     """A diamond per pin at its projected point: green when met, red when missed, with its
     largest slip as a share of the skeleton height."""
     out: list[str] = []
-    for pin in as_list(edit.get("pins")):
-        pin = as_dict(pin)
-        p = _point(pin.get("px"))
+    for pin in pins or []:
+        p = _point(pin.px)
         if p is None:
             continue
-        colour = HELD if pin.get("met") else STROKE
+        colour = HELD if pin.met else STROKE
         r = st.px(7.0)
         x, y = p
         diamond = f"{num(x)},{num(y - r)} {num(x + r)},{num(y)} {num(x)},{num(y + r)} " \
                   f"{num(x - r)},{num(y)}"
-        err = finite(as_dict(pin.get("error")).get("of_height"))
-        words = f"pin {pin.get('joint', '?')}: " + (
-            f"{100 * err:.3f}% of height" if err is not None else "?")
-        out.append(f'<g class="pin" data-joint="{pin.get("joint", "")}">')
+        err = finite(pin.error.of_height)
+        words = f"pin {pin.joint}: " + (f"{100 * err:.3f}% of height" if err is not None else "?")
+        out.append(f'<g class="pin" data-joint="{pin.joint}">')
         out.append(f'<polygon points="{diamond}" fill="none" stroke="#ffffff" '
                    f'stroke-width="{num(st.px(5))}"/>')
         out.append(f'<polygon points="{diamond}" fill="none" stroke="{colour}" '
@@ -49,12 +51,13 @@ def pin_marks(edit: dict, st: Style, placer=None) -> list[str]:
     return out
 
 
-def twist_mark(edit: dict, st: Style, placer=None) -> list[str]:
+def twist_mark(twist: TwistFigures | None, st: Style, placer=None) -> list[str]:
     """The twist's measured angle as an arc about the bone's middle (sweeping the angle from
     the bone's normal in the image) and a label."""
-    twist = as_dict(edit.get("twist"))
-    ends = [_point(p) for p in as_list(twist.get("px"))]
-    angle = finite(twist.get("measured_deg"))
+    if twist is None:
+        return []
+    ends = [_point(p) for p in twist.px]
+    angle = finite(twist.measured_deg)
     if len(ends) != 2 or None in ends or angle is None:
         return []
     (x0, y0), (x1, y1) = ends  # type: ignore[misc]
@@ -67,8 +70,8 @@ def twist_mark(edit: dict, st: Style, placer=None) -> list[str]:
     turns = [base + sweep * k / steps for k in range(steps + 1)]
     arc = [(cx + r * math.cos(a), cy + r * math.sin(a)) for a in turns]
     pts = " ".join(f"{num(x)},{num(y)}" for x, y in arc)
-    words = f"twist {twist.get('joint', '?')}: {angle:.1f}°"
-    out = [f'<g class="twist" data-joint="{twist.get("joint", "")}">',
+    words = f"twist {twist.joint}: {angle:.1f}°"
+    out = [f'<g class="twist" data-joint="{twist.joint}">',
            f'<line x1="{num(x0)}" y1="{num(y0)}" x2="{num(x1)}" y2="{num(y1)}" '
            f'stroke="{TWIST}" stroke-width="{num(st.px(2))}" stroke-dasharray="{num(st.px(4))}"/>',
            f'<polyline points="{pts}" fill="none" stroke="{TWIST}" '
