@@ -195,22 +195,21 @@ class JobOutcome:
     @property
     def message(self) -> str | None:
         """One line saying why the job failed (None when it is ok)."""
-        edits = self.report["edits"]
-        failed = [e for e in edits if e["status"] == "solver_failed"]
+        summary = self.edit.summary
+        failed = [e for e in summary.edits if e.status == "solver_failed"]
         if failed:
             e = failed[0]
-            return f"edit {e['edit']}: the solver failed ({e['solver']['status']})"
-        over = [e for e in edits if e["status"] == "residual_over_limit"]
+            return f"edit {e.edit}: the solver failed ({e.figures.solver.status})"
+        over = [e for e in summary.edits if e.status == "residual_over_limit"]
         if over:
-            e = max(over, key=lambda e: e["gate"]["value"])
-            return (f"edit {e['edit']}: max stroke residual ({e['gate']['figure']}) "
-                    f"{e['gate']['value']:.3f} px is over "
-                    f"{self.report['max_residual_px']:g} px")
-        missed = [(e, p) for e in edits for p in e.get("pins", []) if not p["met"]]
+            e = max(over, key=lambda e: e.gate.value)
+            return (f"edit {e.edit}: max stroke residual ({e.gate.figure}) "
+                    f"{e.gate.value:.3f} px is over {summary.max_residual_px:g} px")
+        missed = [(e, p) for e in summary.edits for p in e.figures.pins or [] if not p.met]
         if missed:
             e, pin = missed[0]
-            return (f"edit {e['edit']}: pin on {pin['joint']} missed by "
-                    f"{100 * pin['error']['of_height']:.3f}% of height")
+            return (f"edit {e.edit}: pin on {pin.joint} missed by "
+                    f"{100 * pin.error.of_height:.3f}% of height")
         if self.status == "warned":
             return (f"--strict: {len(self.warnings)} warning(s), first: {self.warnings[0]}")
         if self.status == "regression" and self.check is not None:
