@@ -92,6 +92,18 @@ CASES = {
                              "space": {"dynamic": 0.5}, "target": {"joint_path": "LeftWrist"},
                              "range": [180, 220]}, "front",
                             (("LeftShoulder", (0, 1, 0), 6.0),)),
+    # fast motion: the LaFAN1 push's hands at their fastest relative to the hips (about 3
+    # skeleton heights per second), each path in the local space of the spine
+    "lafan1_hand_fast": Case("lafan1_push1_subject2.bvh",
+                             {"frame": 2073, "select": ["LeftShoulder", "LeftHand"],
+                              "space": {"local": "Spine"}, "target": {"joint_path": "LeftHand"},
+                              "range": [2053, 2093]}, "side", (("LeftArm", (0, 0, 1), 12.0),)),
+    "lafan1_right_hand_fast": Case("lafan1_push1_subject2.bvh",
+                                   {"frame": 1599, "select": ["RightShoulder", "RightHand"],
+                                    "space": {"local": "Spine"},
+                                    "target": {"joint_path": "RightHand"},
+                                    "range": [1579, 1619]}, "side",
+                                   (("RightArm", (0, 0, 1), 12.0),)),
     "elephant_trunk": Case("truebones_elephant_idle1.bvh",
                            {"frame": 100, "select": ["BN_Nose_01", "BN_Nose_06"],
                             "target": {"joint_path": "BN_Nose_06"}, "range": [70, 130]},

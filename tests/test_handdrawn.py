@@ -177,6 +177,40 @@ def test_a_stroke_longer_or_shorter_than_a_long_root_path(variant, tmp_path):
         assert covered.all() and plan.stroke_params[-1] < 0.99, plan.stroke_params[-1]
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+@pytest.mark.parametrize("name", ["lafan1_hand_fast", "lafan1_right_hand_fast"])
+def test_fast_motion_refines_where_the_stroke_is_missed(name, variant, tmp_path, monkeypatch):
+    """The LaFAN1 push's hands at their fastest (about 3 heights/s), redrawn by hand: the
+    damped fit misses the stroke in the middle of the range, so a refinement level is fitted
+    without damping around the missed frames; the report names the level and those frames,
+    and the edit meets the gate (without the refinement, the left hand's misses it:
+    Hausdorff 5.1-5.7 px)."""
+    if not available(name):
+        pytest.skip(f"real clip not available: {CASES[name].path} is absent")
+    outcome, motion = _run(name, variant, tmp_path)
+    f = _check_path_edit(outcome, motion)
+    e = outcome.report["edits"][0]
+    solver = e["solver"]
+    assert solver["stroke_refinement_levels"] >= 1, solver
+    level = outcome.run.plans[0].edit.brush.level
+    assert solver["levels"] == level + solver["stroke_refinement_levels"], solver
+    refined = solver["stroke_refined_frames"]
+    first, last = e["range"]
+    assert refined and all(first <= a <= b <= last for a, b in refined), refined
+    lo, hi = e["shape_px"]["frames"]
+    per_vertex = np.asarray(e["residual_px"]["per_vertex_after"])[lo - first:hi - first + 1]
+    assert per_vertex.max() <= 3.0 and f["timing_pct"] <= 2.0, (per_vertex.max(), f)
+    if name == "lafan1_hand_fast":
+        from sketchimo_cli.solve import edit
+
+        monkeypatch.setattr(edit, "STROKE_EXTRA_LEVELS", 0)
+        unrefined, _ = _run(name, variant, tmp_path)
+        u = unrefined.report["edits"][0]
+        assert u["status"] == "residual_over_limit" and u["shape_px"]["hausdorff"] > 4.0, u
+        assert "stroke_refined_frames" not in u["solver"]
+
+
 def test_hand_drawn_root_path_keeps_timing_and_feet(tmp_path):
     """A hips path redrawn lower on the walk: frames keep their place along the path in the
     frames the stroke asks for in full, the feet stay planted, depth is held."""

@@ -142,9 +142,12 @@ def assert_sound(run: Run, max_px: float = MAX_PX, bvh_expected: bool = True) ->
         for value in (after["mean"], after["max"], *e["residual_px"]["per_vertex_after"],
                       e["residual_px"]["before"]["max"], e["max_joint_displacement"]["max"]):
             assert math.isfinite(value), e["residual_px"]
+        # The gate reads the figure the report names (a path's Hausdorff distance, else the
+        # per-vertex max), against the run's limit.
+        gate = e.get("gate") or {"value": after["max"], "limit": max_px}
         wanted = ("solver_failed" if not e["solver"]["success"] else
-                  "residual_over_limit" if after["max"] > max_px else "ok")
-        assert e["status"] == wanted, (e["status"], e["solver"], after)
+                  "residual_over_limit" if gate["value"] > gate["limit"] else "ok")
+        assert e["status"] == wanted, (e["status"], e["solver"], after, gate)
     statuses = [e["status"] for e in report["edits"]]
     overall = next((s for s in ("solver_failed", "residual_over_limit") if s in statuses), "ok")
     assert report["status"] == overall, (report["status"], statuses)

@@ -57,13 +57,17 @@ def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> n
 
 
 def fit_displacement(frames: np.ndarray, values: np.ndarray, first: int, last: int,
-                     intervals: int, fps: float = 60.0, smooth: bool = True) -> np.ndarray:
+                     intervals: int, fps: float = 60.0, smooth: bool = True,
+                     damping: np.ndarray | None = None) -> np.ndarray:
     """Penalised least-squares map (`intervals` knot intervals) through displacements (n x d) at
     `frames`, plus (when `smooth`) the curvature penalty on its second differences over the
-    range; returns the map's coefficients (m x d)."""
+    range, weighted per frame of the range by `damping` (0: undamped there; None: 1 all
+    over); returns the map's coefficients (m x d)."""
     basis = basis_matrix(frames, first, last, intervals)
     dense = basis_matrix(np.arange(first, last + 1), first, last, intervals)
     curvature = np.diff(dense, 2, axis=0)
+    if damping is not None:  # the second difference centred on each inner frame
+        curvature = curvature * np.sqrt(np.asarray(damping, dtype=float)[1:-1])[:, None]
     # Ranges shorter than a few cut-off periods have no jaggies to damp: fit them freely.
     short = (last - first) < SHORT_RANGE_S * fps
     penalty = CURVATURE_PENALTY_60FPS * (fps / 60.0) ** 4 if smooth and not short else 0.0

@@ -25,7 +25,10 @@ if TYPE_CHECKING:
 
 CONTACT_REFINE = 1e-3    # of skeleton height: finer levels are added while contacts slip more
 STROKE_REFINE_PX = 1.5   # a path frame missing its stroke goal by more gets a finer level ...
-STROKE_EXTRA_LEVELS = 2  # ... at most this many past the brush's level
+STROKE_EXTRA_LEVELS = 2  # ... at most this many past the brush's level ...
+STROKE_UNDAMPED_S = 0.1  # ... fitted undamped within this many seconds of such frames (the
+#                          damping comes back over as many again): fast motion needs detail
+#                          the damping takes for jaggies
 
 
 def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Contact],
@@ -55,6 +58,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     levels = problem.brush.level(plan.edit.brush)
     level = 0
     z0, left = None, None
+    damping = None          # per frame of the range, on stroke-refinement levels
     while True:
         level += 1
         params = problem.parameters(edited.values)
@@ -82,13 +86,19 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             break
         intervals = level_intervals(level, first, last, motion.fps)
         coef = fit_displacement(problem.solve_frames, disp, first, last, intervals, motion.fps,
-                                smooth=line)
+                                smooth=line, damping=damping)
         dense = evaluate_displacement(coef, interior, first, last, intervals)
         apply_displacement(edited, problem, dense, interior)
         left = disp - dense[np.searchsorted(interior, problem.solve_frames)]
         timings["fit_s"] += time.perf_counter() - start
-        if level >= levels and not _refine_for_contacts(problem, edited, positions, level) \
-                and not _refine_for_stroke(problem, edited, level, levels):
+        if level < levels:
+            continue
+        finer = _refine_for_contacts(problem, edited, positions, level)
+        missed = _stroke_missed(problem, edited) if level < levels + STROKE_EXTRA_LEVELS \
+            else np.zeros(0, dtype=int)
+        if len(missed):
+            damping = _damping_around(missed, first, last, motion.fps, damping)
+        elif not finer:
             break
     if pins:
         start = time.perf_counter()
@@ -103,7 +113,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     failed = [st for st, ok in zip(statuses, level_ok) if not ok]
     solver = SolverFigures((failed[0] if failed else statuses[-1]) if statuses
                            else "nothing to solve", bool(success), iterations, len(statuses),
-                           paths, max(0, len(statuses) - levels) if not direct else 0)
+                           paths, max(0, len(statuses) - levels) if not direct else 0,
+                           _undamped_spans(damping, first))
     figures = edit_report(motion, edited, plan, problem, positions, solver, fk_after, contacts)
     if pins:
         figures.pins = pin_report(pins, edited, (positions, rotations), plan.camera,
@@ -149,20 +160,38 @@ def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarra
     return False
 
 
-def _refine_for_stroke(problem: EditProblem, edited: Motion, level: int, levels: int) -> bool:
-    """Whether a finer level is needed for the stroke (issue 10, fast motion): a line brush
-    on a path still misses its goals by more than STROKE_REFINE_PX on a frame the stroke
-    asks for in full, at most STROKE_EXTRA_LEVELS past the brush's level, while the level
-    can still get finer."""
+def _stroke_missed(problem: EditProblem, edited: Motion) -> np.ndarray:
+    """Frames where a line brush on a path still misses its goal by more than
+    STROKE_REFINE_PX, among those the stroke asks for in full (issue 10, fast motion)."""
     plan = problem.plan
-    first, last = problem.first, problem.last
-    if not problem.brush.damped_fit or plan.target_kind.static or level >= levels + \
-            STROKE_EXTRA_LEVELS or level_intervals(level, first, last, edited.fps) >= last - first:
-        return False
-    pos, rot = forward_kinematics(problem.skeleton, edited.values)
+    if not problem.brush.damped_fit or plan.target_kind.static:
+        return np.zeros(0, dtype=int)
+    pos, rot = forward_kinematics(problem.skeleton, edited.values[:problem.last + 1])
     target = plan.target
     placed = place_candidate(target.kind, target.joints, plan.space, pos, rot, target.frames)
-    full = full_weight(plan, edited.fps)
-    miss = np.linalg.norm(placed.px - problem.goals.px, axis=1)[full]
-    return bool(miss.size and miss.max() > STROKE_REFINE_PX)
+    miss = np.linalg.norm(placed.px - problem.goals.px, axis=1)
+    return np.asarray(target.frames)[full_weight(plan, edited.fps) & (miss > STROKE_REFINE_PX)]
 
+
+def _damping_around(missed: np.ndarray, first: int, last: int, fps: float,
+                    before: np.ndarray | None) -> np.ndarray:
+    """The fit's damping per frame of the range for the next refinement level: none within
+    STROKE_UNDAMPED_S of a missed frame, coming back (sin^2) over as long again, and none
+    wherever an earlier refinement level had none."""
+    reach = max(STROKE_UNDAMPED_S * fps, 1.0)
+    frames = np.arange(first, last + 1)
+    gap = np.min(np.abs(frames[:, None] - np.asarray(missed)[None, :]), axis=1)
+    kept = np.sin(0.5 * np.pi * np.clip((gap - reach) / reach, 0.0, 1.0)) ** 2
+    return kept if before is None else np.minimum(kept, before)
+
+
+def _undamped_spans(damping: np.ndarray | None, first: int) -> list[list[int]] | None:
+    """The runs of frames a refinement level fitted with less than full damping (None: no
+    such level)."""
+    if damping is None or not np.any(damping < 1.0):
+        return None
+    low = np.flatnonzero(damping < 1.0)
+    breaks = np.flatnonzero(np.diff(low) > 1)
+    starts = np.concatenate([[low[0]], low[breaks + 1]])
+    ends = np.concatenate([low[breaks], [low[-1]]])
+    return [[int(first + a), int(first + b)] for a, b in zip(starts, ends)]

@@ -155,6 +155,7 @@ class SolverFigures:
     levels: int
     paths: list | None = field(default=None, metadata=OPTIONAL)
     stroke_refinement_levels: int | None = field(default=None, metadata=OPTIONAL)
+    stroke_refined_frames: list | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
