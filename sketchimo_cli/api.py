@@ -24,7 +24,6 @@ from .motion.bvh import read_bvh, write_bvh
 from .motion.frames import parse_frame_spec
 from .motion.kinematics import joint_positions
 from .motion.motion import Motion
-from .report.job_pictures import edit_pictures, edit_svgs, html_page
 from .sketch.plan import plan_to_dict
 from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec
@@ -33,6 +32,30 @@ __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_posit
            "check_output_path", "check_outputs", "load_spec", "validate", "validation_report",
            "sketch_spaces", "dry_run", "run_spec", "edit_clip", "EditOutcome", "run_job",
            "JobRequest", "JobOutcome", "html_page", "edit_svgs", "edit_pictures"]
+
+
+# The pictures (report.job_pictures) are imported on first use: an edit that draws none
+# does not load them.
+
+def edit_pictures(outcome: EditOutcome) -> list[dict]:
+    """Per edit, the dict its SVG picture is drawn from (report.job_pictures)."""
+    from .report.job_pictures import edit_pictures as pictures
+
+    return pictures(outcome)
+
+
+def edit_svgs(outcome: EditOutcome) -> list[str]:
+    """One SVG picture per edit of a finished run."""
+    from .report.job_pictures import edit_svgs as svgs
+
+    return svgs(outcome)
+
+
+def html_page(outcome: EditOutcome) -> str:
+    """The self-contained HTML report of an edit run."""
+    from .report.job_pictures import html_page as page
+
+    return page(outcome)
 
 
 def run_spec(*args, **kwargs):

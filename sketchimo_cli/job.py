@@ -19,7 +19,6 @@ from .errors import InputError
 from .fileio import STDOUT, atomic_write_text, output_set
 from .motion.bvh import format_bvh, parse_bvh, read_bvh
 from .motion.motion import Motion
-from .report.job_pictures import edit_svgs, html_page, html_page_and_thumbnail
 from .report.report import ReportContext, RunReport, report_json, run_report
 from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec, parse_spec
@@ -286,6 +285,9 @@ def run_job(request: JobRequest, write: bool = True,
     if request.report is not None:
         files.append((request.report, report_json(report)))
     page = thumbnail = None
+    if request.index_page is not None or request.html is not None or request.svg_dir:
+        # the pictures' modules load only when a picture is asked for
+        from .report.job_pictures import edit_svgs, html_page, html_page_and_thumbnail
     if request.index_page is not None:
         page, thumbnail = html_page_and_thumbnail(edited)
     elif request.html is not None:

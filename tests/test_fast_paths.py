@@ -1,6 +1,7 @@
 """The fast paths of issue 16 give what the slow ones gave: numpy rotations against scipy's,
-the numpy B-spline basis against scipy's, numpy's number parser against float(), and the
-light start-up (no solver stack for --help, info, validate)."""
+the numpy B-spline basis against scipy's, numpy's number parser against float(), the numpy
+curve numerics (spline, banded solve, nearest distances) against scipy's, and the light
+start-up (no solver stack for --help, info, validate; no scipy for a path edit)."""
 
 from __future__ import annotations
 
@@ -123,6 +124,85 @@ def test_edit_path_loads_no_scipy():
                             "sketchimo_cli.batch")
     assert not any(m == "scipy" or m.startswith("scipy.") for m in loaded)
     assert "casadi" in loaded
+
+
+def test_a_path_edit_runs_without_scipy_or_the_pictures(tmp_path):
+    """A whole `sketchimo edit` of a joint path with its report (shape residuals, stroke
+    correspondence) loads neither scipy nor the picture modules (none was asked for)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    args = ["edit", str(root / "sample_motions/wave.bvh"),
+            str(root / "stroke_specs/examples/wave_hand_path.yaml"), "-o",
+            str(tmp_path / "out.bvh"), "--report", str(tmp_path / "out.json"), "-q"]
+    loaded = _modules_after(f"import sys; sys.argv = ['sketchimo'] + {args!r}\n"
+                            "from sketchimo_cli.cli import main\n"
+                            "try:\n    main()\nexcept SystemExit:\n    pass")
+    assert (tmp_path / "out.json").exists()
+    assert not any(m == "scipy" or m.startswith("scipy.") for m in loaded)
+    assert "sketchimo_cli.report.job_pictures" not in loaded
+    assert "sketchimo_cli.solve.ik" in loaded
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 9, 61, 600])
+def test_spline_through_matches_scipy_cubic_spline(n):
+    from scipy.interpolate import CubicSpline
+
+    from sketchimo_cli.sketch.curves import spline_through
+
+    px = np.cumsum(np.random.default_rng(n).normal(size=(n, 2)) * 20, axis=0)
+    t = np.arange(n, dtype=float)
+    want = CubicSpline(t, px, axis=0)(np.linspace(0.0, t[-1], 8 * (n - 1) + 1))
+    assert np.allclose(spline_through(px, 8), want, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("n", [3, 4, 5, 40, 300])
+def test_whittaker_matches_scipy_banded_solve(n):
+    from scipy.linalg import solveh_banded
+
+    from sketchimo_cli.sketch import curves
+
+    rng = np.random.default_rng(n)
+    lam = 40.0
+    ab = np.zeros((3, n))
+    ab[2] = 1.0 + lam * rng.uniform(4, 6, n)
+    ab[1, 1:] = -lam * rng.uniform(1, 2, n - 1)
+    ab[0, 2:] = lam * rng.uniform(0, 1, n - 2)
+    b = rng.normal(size=n)
+    want = solveh_banded(ab, b)
+    assert np.allclose(curves.solve_banded_spd(ab, b), want, rtol=1e-12, atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        curves.solve_banded_spd(-ab, b)
+
+
+def test_nearest_distances_match_a_kd_tree():
+    from scipy.spatial import cKDTree
+
+    from sketchimo_cli.sketch.curves import nearest_distances
+    from sketchimo_cli.sketch.matching import densify
+
+    rng = np.random.default_rng(1)
+    s = np.linspace(0.0, 12.0, 400)
+    curve = densify(np.c_[300 * np.cos(s), 200 * np.sin(2 * s)])  # crosses itself
+    for spread in (0.0, 0.3, 4.0, 60.0, 2000.0):
+        queries = curve[rng.integers(0, len(curve), 700)] + rng.normal(size=(700, 2)) * spread
+        want = cKDTree(curve).query(queries)[0]
+        assert np.allclose(nearest_distances(queries, curve), want, rtol=1e-14, atol=1e-12)
+    assert nearest_distances(np.zeros((3, 2)), np.ones((1, 2))).tolist() == [2 ** 0.5] * 3
+
+
+def test_densify_keeps_the_points_it_gave():
+    from sketchimo_cli.sketch.matching import densify
+
+    pts = np.cumsum(np.random.default_rng(2).normal(size=(50, 2)) * 3, axis=0)
+    pts[10] = pts[9]  # a zero-length segment
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    step = max(0.25, seg.sum() / 20000)
+    want = [pts[:1]]
+    for a, b, length in zip(pts[:-1], pts[1:], seg):
+        k = max(1, int(np.ceil(length / step)))
+        want.append(a + np.arange(1, k + 1)[:, None] / k * (b - a))
+    assert np.array_equal(densify(pts), np.vstack(want))
 
 
 def test_blas_is_single_threaded_in_the_editor():

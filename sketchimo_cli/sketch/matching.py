@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .curves import nearest_distances, solve_banded_spd
+
 CORRESPONDENCES = ("timing", "arc_length")
 TIMING_SLACK = 0.006     # of the stroke's length: how far a vertex may slide along it
 SLIDE_SAMPLES = 31       # candidate stroke points searched per vertex
@@ -215,8 +217,6 @@ def stroke_points(target_px: np.ndarray, oriented_stroke: np.ndarray, params: np
 def whittaker(values: np.ndarray, period: float, pinned: bool = False) -> np.ndarray:
     """Whittaker smoothing (second differences) of a sequence, cutting off wiggles shorter
     than about `period` samples; `pinned` holds both end values."""
-    from scipy.linalg import solveh_banded  # lazily: the CLI starts without scipy
-
     n = len(values)
     if n < 3:
         return np.asarray(values, dtype=float).copy()
@@ -237,7 +237,7 @@ def whittaker(values: np.ndarray, period: float, pinned: bool = False) -> np.nda
     ab[2] = weight + lam * diag
     ab[1, 1:] = lam * off1
     ab[0, 2:] = lam * off2
-    return solveh_banded(ab, weight * np.asarray(values, dtype=float))
+    return solve_banded_spd(ab, weight * np.asarray(values, dtype=float))
 
 
 def densify(polyline: np.ndarray, spacing: float = 0.25, most: int = 20000) -> np.ndarray:
@@ -248,20 +248,16 @@ def densify(polyline: np.ndarray, spacing: float = 0.25, most: int = 20000) -> n
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     total = float(seg.sum())
     step = max(spacing, total / most)
-    out = [pts[:1]]
-    for a, b, length in zip(pts[:-1], pts[1:], seg):
-        k = max(1, int(np.ceil(length / step)))
-        t = np.arange(1, k + 1)[:, None] / k
-        out.append(a + t * (b - a))
-    return np.vstack(out)
+    k = np.maximum(1, np.ceil(seg / step).astype(int))   # points per segment, its end kept
+    which = np.repeat(np.arange(len(seg)), k)
+    t = (np.arange(len(which)) - np.repeat(np.cumsum(k) - k, k) + 1) / k[which]
+    a = pts[:-1][which]
+    return np.vstack([pts[:1], a + t[:, None] * (pts[1:][which] - a)])
 
 
 def curve_distances(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     """Distance of each point to a polyline (to a dense sampling of it: within 0.01 px)."""
-    from scipy.spatial import cKDTree
-
-    dense = densify(polyline)
-    return cKDTree(dense).query(np.asarray(points, dtype=float))[0]
+    return nearest_distances(np.asarray(points, dtype=float), densify(polyline))
 
 
 def shape_distances(curves_a: list[np.ndarray], curve_b: np.ndarray) -> dict:

@@ -71,10 +71,9 @@ def _through_frames(px: np.ndarray, per_frame: int = 8) -> np.ndarray:
     points (by frame), sampled `per_frame` times per frame (a fast path's chords would cut
     the curve the stroke draws; a stroke point counts as met by the chord or the spline,
     whichever is nearer)."""
-    from scipy.interpolate import CubicSpline
+    from ..sketch.curves import spline_through  # scipy's CubicSpline without scipy
 
-    t = np.arange(len(px), dtype=float)
-    return CubicSpline(t, px, axis=0)(np.linspace(0.0, t[-1], per_frame * (len(px) - 1) + 1))
+    return spline_through(px, per_frame)
 
 
 def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatch | None:
