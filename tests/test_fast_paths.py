@@ -184,7 +184,7 @@ def test_nearest_distances_match_a_kd_tree():
     rng = np.random.default_rng(1)
     s = np.linspace(0.0, 12.0, 400)
     curve = densify(np.c_[300 * np.cos(s), 200 * np.sin(2 * s)])  # crosses itself
-    for spread in (0.0, 0.3, 4.0, 60.0, 2000.0):
+    for spread in (0.0, 0.3, 4.0, 60.0, 2000.0, 1e9):  # far ones go to the k-d tree
         queries = curve[rng.integers(0, len(curve), 700)] + rng.normal(size=(700, 2)) * spread
         want = cKDTree(curve).query(queries)[0]
         assert np.allclose(nearest_distances(queries, curve), want, rtol=1e-14, atol=1e-12)

@@ -86,39 +86,50 @@ def solve_banded_spd(ab: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array(y)
 
 
+PAIR_BUDGET = 64   # point pairs per query a round may examine before a k-d tree is cheaper
+
+
 def nearest_distances(queries: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Distance from each query to its nearest point (exact, as a k-d tree query gives it).
     Points are binned in square cells; a query searches the 3 x 3 block of cells around it,
     which holds its nearest point whenever that is nearer than the block's edge; the
-    queries left search again with cells twice as wide."""
+    queries left search again with cells twice as wide. Queries far from every point (a
+    block would hold too many points) go to scipy's k-d tree, loaded only then."""
     q = np.asarray(queries, dtype=float).reshape(-1, 2)
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     out = np.full(len(q), np.inf)
     if not len(q) or not len(p):
         return out
+    if not (np.isfinite(q).all() and np.isfinite(p).all()):
+        return _tree_distances(q, p)
     lo = np.minimum(p.min(axis=0), q.min(axis=0))
     span = float(np.max(np.maximum(p.max(axis=0), q.max(axis=0)) - lo))
     width = max(0.5, span / 4096)   # half a pixel: a few of densify's points per cell
     todo = np.arange(len(q))
     while len(todo):
-        if width >= span:  # one block holds everything: brute force what is left
-            for chunk in np.array_split(todo, max(1, len(todo) * len(p) // 2_000_000)):
-                d2 = ((q[chunk, None, :] - p[None, :, :]) ** 2).sum(axis=2)
-                out[chunk] = np.sqrt(d2.min(axis=1))
+        found = _block_search(q[todo], p, lo, width)
+        if found is None:   # far from the points: a tree is cheaper
+            out[todo] = _tree_distances(q[todo], p)
             break
-        best, reach = _block_search(q[todo], p, lo, width)
-        found = best <= reach * reach * (1 - 1e-9)
-        out[todo[found]] = np.sqrt(best[found])
-        todo = todo[~found]
+        best, reach = found
+        near = best <= reach * reach * (1 - 1e-9)
+        out[todo[near]] = np.sqrt(best[near])
+        todo = todo[~near]
         width *= 2.0
     return out
 
 
+def _tree_distances(q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    from scipy.spatial import cKDTree
+
+    return cKDTree(p).query(q)[0]
+
+
 def _block_search(q: np.ndarray, p: np.ndarray, lo: np.ndarray, width: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
+                  ) -> tuple[np.ndarray, np.ndarray] | None:
     """Per query, the squared distance to the nearest point in the 3 x 3 block of cells
     around it (inf where the block is empty) and how far the block reaches (every point
-    outside it is farther)."""
+    outside it is farther); None when the blocks hold over PAIR_BUDGET points per query."""
     pc = np.floor((p - lo) / width).astype(np.int64)
     qf = (q - lo) / width
     qc = np.floor(qf).astype(np.int64)
@@ -128,11 +139,15 @@ def _block_search(q: np.ndarray, p: np.ndarray, lo: np.ndarray, width: float
     keys = (pc[:, 0] + 1) * stride + pc[:, 1] + 1
     order = np.argsort(keys, kind="stable")
     sorted_keys, sorted_p = keys[order], p[order]
-    best = np.full(len(q), np.inf)
+    columns = []
     for dx in (-1, 0, 1):  # a column of 3 cells is one run of keys
         column = (qc[:, 0] + 1 + dx) * stride + qc[:, 1] + 1
         start = np.searchsorted(sorted_keys, column - 1, "left")
-        count = np.searchsorted(sorted_keys, column + 1, "right") - start
+        columns.append((start, np.searchsorted(sorted_keys, column + 1, "right") - start))
+    if sum(int(count.sum()) for _, count in columns) > PAIR_BUDGET * len(q) + 100_000:
+        return None
+    best = np.full(len(q), np.inf)
+    for start, count in columns:
         hit = np.flatnonzero(count)
         if not len(hit):
             continue
