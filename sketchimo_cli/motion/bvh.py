@@ -27,6 +27,9 @@ _FRAMES_VALUE = re.compile(r"(Frames:\s*)(\d+)")
 _ASCII_DIGITS = re.compile(r"[0-9]+")
 _ASCII_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _NOT_NUMERIC = re.compile(r"[^0-9eE+\-.\s]")
+ASCII_RARE_BREAKS = "\x0b\x0c\x1c\x1d\x1e"
+# The ASCII characters _NOT_NUMERIC allows (regex \s on str also takes \x1c-\x1f).
+NUMERIC_ASCII = b"0123456789eE+-. \t\n\r\x0b\x0c\x1c\x1d\x1e\x1f"
 _NON_FINITE = ("nan", "inf", "infinity")
 MAX_COUNT_DIGITS = 9
 # Values past these make no sense in a clip and would overflow world positions and rates.
@@ -57,7 +60,7 @@ def parse_bvh(data: bytes | str, source: str = "<string>", lenient: bool = False
         if not text.strip():
             raise BVHError(source, "empty file", 1)
     # str.splitlines also breaks on a few rare separators; use it only when none is present.
-    if _RARE_BREAKS.search(text):
+    if _has_rare_breaks(text):
         lines = _LINE_BREAK.split(text)  # ends with "" after a final line break
     else:
         lines = text.splitlines()
@@ -67,6 +70,14 @@ def parse_bvh(data: bytes | str, source: str = "<string>", lenient: bool = False
     joints, motion_line = _parse_hierarchy(lines, source)
     skeleton = Skeleton(joints)
     return _parse_motion(lines, motion_line, skeleton, source, newline, lenient)
+
+
+def _has_rare_breaks(text: str) -> bool:
+    """Whether the text holds a line separator other than CR and LF (_RARE_BREAKS); an
+    ASCII text is searched for the five ASCII ones alone (a regex over megabytes is slow)."""
+    if text.isascii():
+        return any(ch in text for ch in ASCII_RARE_BREAKS)
+    return _RARE_BREAKS.search(text) is not None
 
 
 def _first_binary_byte(data: bytes) -> int | None:
@@ -79,6 +90,8 @@ def _first_binary_byte(data: bytes) -> int | None:
 
 
 def _dominant_newline(text: str) -> str:
+    if "\r" not in text:
+        return "\n"
     crlf = text.count("\r\n")
     lf = text.count("\n") - crlf
     cr = text.count("\r") - crlf
@@ -292,7 +305,7 @@ def _fast_numbers(data_lines: list[str], width: int) -> np.ndarray | None:
     finds and names it). numpy parses tokens as Python's float() does, bit for bit."""
     if not data_lines:
         return np.zeros((0, width))
-    if _NOT_NUMERIC.search("".join(data_lines)) is not None:
+    if not _plain_numeric("".join(data_lines)):
         return None
     try:
         values = np.loadtxt(data_lines, dtype=np.float64, comments=None, ndmin=2)
@@ -302,6 +315,14 @@ def _fast_numbers(data_lines: list[str], width: int) -> np.ndarray | None:
             not np.all(np.abs(values) <= MAX_ABS_VALUE):
         return None
     return values
+
+
+def _plain_numeric(text: str) -> bool:
+    """No character _NOT_NUMERIC refuses (ASCII text: by deleting the allowed bytes, about
+    ten times faster than the regex over a clip's data)."""
+    if text.isascii():
+        return not text.encode("ascii").translate(None, NUMERIC_ASCII)
+    return _NOT_NUMERIC.search(text) is None
 
 
 def _checked_numbers(data_lines: list[str], numbers: list[int], width: int,
