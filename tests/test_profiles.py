@@ -67,6 +67,16 @@ def test_builtins_listed():
         assert name in names
 
 
+def test_every_builtin_profile_is_valid(arm):
+    """detect_profile reads the built-ins' detect rules without the schema check (only the
+    chosen one is validated): each must be valid as a whole."""
+    from sketchimo_cli.motion.profiles import _builtin_files, _read_yaml
+
+    for name, path in _builtin_files().items():
+        assert _read_yaml(path).data["name"] == name
+        assert load_profile(name, arm.skeleton).name == name
+
+
 @pytest.mark.parametrize("clip", sorted(HUMANOIDS))
 def test_detect_shared_humanoids(clip):
     motion, _ = _shared(clip)

@@ -134,11 +134,10 @@ def detect_profile(skeleton) -> Profile:
     """
     names = {strip_namespace(n) for n in skeleton.names}
     best: tuple[int, str] | None = None
-    docs = {}
-    for stem, path in _builtin_files().items():
-        doc = _read_yaml(path)
-        docs[stem] = (doc, path)
-        detect = doc.data.get("detect") or {}
+    files = _builtin_files()
+    for stem, path in files.items():
+        # only the chosen profile is validated and resolved (the built-ins are tested valid)
+        detect = _detect_rule(path)
         if not detect:
             continue
         all_of = set(detect.get("all_of") or [])
@@ -151,8 +150,19 @@ def detect_profile(skeleton) -> Profile:
             best = (score, stem)
     if best is None:
         return generic_profile()
-    doc, path = docs[best[1]]
-    return _resolve(doc, skeleton, str(path))
+    path = files[best[1]]
+    return _resolve(_read_yaml(path), skeleton, str(path))
+
+
+@lru_cache(maxsize=64)
+def _detect_rule(path: Path) -> dict:
+    """A built-in profile's ``detect`` block, read without the schema check and the joint
+    entries' preparation that the whole profile gets when it is chosen."""
+    from ...spec.yaml_lines import read_yaml
+
+    data = read_yaml(path.read_text(encoding="utf-8"), str(path))[0]
+    detect = data.get("detect") if isinstance(data, dict) else None
+    return detect if isinstance(detect, dict) else {}
 
 
 # ---------------------------------------------------------------------------------------------
