@@ -10,9 +10,15 @@ parse_spec, run_spec, framing_camera, synthetic_stroke, the CLI).
 
 Cases (the clips come from ../shared/mocap; rows skip without them):
   help           `sketchimo --help` wall
-  parse_fk       read_bvh + forward_kinematics of cmu_01_01.bvh (2752 frames, 31 joints)
+  parse_fk       read_bvh + forward_kinematics of cmu_01_01.bvh (2752 frames, 31 joints): the
+                 first call in a fresh process, after the imports (numpy and the reader),
+                 as pybvh's parse + FK figure is; the child's CPU seconds and import seconds
+                 are recorded beside it
   ik_fit_60/600  IK + fit of a hand-path line edit (LeftShoulder..LeftHand, 10 deg turn of
-                 LeftArm) over 60 / 600 frames of lafan1_push1_subject2.bvh (22 joints)
+                 LeftArm) over 60 / 600 frames of lafan1_push1_subject2.bvh (22 joints); the
+                 60-frame camera frames the pose at t_c from 2.5 heights at the side, the
+                 600-frame one looks at the range's mean joint position from 5 heights in
+                 front, so that all 600 frames are in the image (see bench/README.md)
   ik_fit_75j     the same kind of edit (Spine..LeftHand) over 600 frames of a 75-joint
                  skeleton: mixamo_Walk-In-Circle.bvh (65 joints) with a 10-joint chain added
   edit_60/600    `sketchimo edit` wall of the 60 / 600-frame edits (kernel cache warm)
@@ -21,7 +27,10 @@ Cases (the clips come from ../shared/mocap; rows skip without them):
   batch          32 jobs (the example specs on their clips, repeated) with `sketchimo batch
                  --jobs 1` and `--jobs 2`; the speed-up is jobs1 / jobs2
 Each figure is the median of --runs fresh processes (one untimed warm-up first), with the
-1-minute load average beside it.
+1-minute load average beside it. The measured install's package is byte-compiled first
+(python -m compileall), as pip leaves an installed package: this machine's environment sets
+PYTHONDONTWRITEBYTECODE=1, under which every process would compile the package's ~60
+modules from source again (60-90 ms of each CLI run that no installed copy pays).
 """
 
 from __future__ import annotations
@@ -62,6 +71,15 @@ EDITS = {
               120, 100, "BN_Nose_02"),
 }
 EXTRA_CHAIN = 10   # joints added to the 65-joint Mixamo clip
+# Per edit: the camera (aim, view, distance in skeleton heights). "t_c" frames the pose at
+# t_c (framing_camera); "range" looks at the mean joint position over the edit's range. The
+# 600-frame edit's character walks out of a camera framed at t_c (190 of 600 frames outside
+# the 1920 x 1080 image, a path 4473 px wide): no stroke a user could draw.
+CAMERAS = {"60": ("t_c", "side", 2.5), "600": ("range", "front", 5.0),
+           "75j": ("t_c", "side", 2.5), "trunk": ("t_c", "side", 2.5)}
+
+
+IMPORT_START = time.perf_counter()   # before the child imports the package
 
 
 def load1() -> float:
@@ -94,6 +112,24 @@ def seventy_five_joint_clip(folder: Path) -> Path:
     return path
 
 
+def edit_camera(motion, edit: tuple, aim: str, view: str, distance: float,
+                framing_camera) -> dict:
+    """The edit's camera in spec form (see CAMERAS)."""
+    _, _, _, first, frames, t_c, _ = edit
+    camera = framing_camera(motion, t_c, view, distance=distance)
+    if aim == "t_c":
+        return camera
+    import numpy as np
+
+    from sketchimo_cli.motion.kinematics import forward_kinematics
+
+    centre = forward_kinematics(motion.skeleton, motion.values[first:first + frames])[0] \
+        .reshape(-1, 3).mean(axis=0)
+    away = np.array(camera["position"]) - np.array(camera["look_at"])
+    return {**camera, "look_at": [round(float(v), 3) for v in centre],
+            "position": [round(float(v), 3) for v in centre + away]}
+
+
 def spec_text(motion, edit: tuple, name: str) -> str:
     """A reachable line-brush joint-path edit (the stroke the turned chain would draw)."""
     import yaml
@@ -108,7 +144,7 @@ def spec_text(motion, edit: tuple, name: str) -> str:
         from tests.synthetic import framing_camera, synthetic_stroke
 
     _, chain, target, first, frames, t_c, turned = edit
-    camera = framing_camera(motion, t_c, "side", distance=2.5)
+    camera = edit_camera(motion, edit, *CAMERAS[name], framing_camera)
 
     def document(stroke) -> str:
         return yaml.safe_dump({"sketchimo": 1, "cameras": {"side": camera}, "edits": [
@@ -133,10 +169,11 @@ def child(case: str, folder: Path) -> dict:
     from sketchimo_cli.motion.kinematics import forward_kinematics
 
     if case == "parse_fk":
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         motion = read_bvh(SHARED / "cmu_01_01.bvh")
         forward_kinematics(motion.skeleton, motion.values)
-        return {"seconds": time.perf_counter() - start}
+        return {"seconds": time.perf_counter() - start, "cpu_seconds": time.process_time() - cpu,
+                "import_seconds": start - IMPORT_START}
     if case == "spec":  # write the spec files the CLI rows use
         for key, edit in EDITS.items():
             motion = read_bvh(clip_path(edit, folder))
@@ -189,6 +226,15 @@ def timed(cmd: list[str], env: dict | None = None, cwd: Path = ROOT,
     return wall, proc.stdout
 
 
+def compile_package(python: str) -> None:
+    """Byte-compile the install's package, as pip does for an installed one (see the module
+    docstring: PYTHONDONTWRITEBYTECODE would otherwise recompile it in every process)."""
+    where = subprocess.run([python, "-c", "import os, sketchimo_cli; print(os.path.dirname("
+                            "sketchimo_cli.__file__))"], capture_output=True, text=True,
+                           check=True).stdout.strip()
+    subprocess.run([python, "-m", "compileall", "-q", where], check=True)
+
+
 def measure(python: str, runs: int, log=print, only: list[str] | None = None) -> dict:
     """Every case (or `only` these) with `python` and the sketchimo script beside it;
     figures in seconds."""
@@ -206,6 +252,7 @@ def measure(python: str, runs: int, log=print, only: list[str] | None = None) ->
             results[name]["cpu_median"] = statistics.median(CPU[-len(samples):])
         log(f"[targets] {name}: {statistics.median(samples):.4f} s (load {load1():.1f})")
 
+    compile_package(python)
     with tempfile.TemporaryDirectory(prefix="sketchimo-targets-") as tmp:
         folder = Path(tmp)
         if want("help"):
@@ -214,9 +261,13 @@ def measure(python: str, runs: int, log=print, only: list[str] | None = None) ->
             return results
         timed(here + ["--child", "spec", str(folder)])
         if want("parse_fk"):
-            record("parse_fk", [json.loads(timed(here + ["--child", "parse_fk",
-                                                         str(folder)])[1])["seconds"]
-                                for _ in range(runs + 1)][1:], cpu=False)
+            outs = [json.loads(timed(here + ["--child", "parse_fk", str(folder)])[1])
+                    for _ in range(runs + 1)][1:]
+            record("parse_fk", [o["seconds"] for o in outs], cpu=False)
+            for key in ("cpu_seconds", "import_seconds"):   # not in older figures
+                if all(key in o for o in outs):
+                    results["parse_fk"][key.replace("seconds", "median")] = \
+                        statistics.median(o[key] for o in outs)
         for case in [c for c in ("ik_fit_60", "ik_fit_600", "ik_fit_75j") if want(c)]:
             outs = [json.loads(timed(here + ["--child", case, str(folder)])[1])
                     for _ in range(max(3, runs // 2) + 1)][1:]
