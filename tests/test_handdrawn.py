@@ -448,5 +448,7 @@ def test_smoothing_keeps_the_roughness_away_from_the_brush():
                         ROOT / "stroke_specs" / "examples" / "wave_hand_smooth.yaml")
     energy = out.report["edits"][0]["brush"]["energy"]
     assert abs(energy["outside_after"] / energy["outside_before"] - 1) <= 0.10
-    assert energy["brushed_after"] <= 0.25 * energy["brushed_before"]
+    # A clean arc: smoothing flattens it (x0.49) but keeps its tangent where it joins the
+    # held frames (Eq. 25 with the soft hold flattened it to x0.13 and kinked the join).
+    assert energy["brushed_after"] <= 0.6 * energy["brushed_before"]
     assert {"edge_before", "edge_after"} <= set(energy)

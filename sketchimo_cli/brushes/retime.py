@@ -114,7 +114,8 @@ class _WarpLimits:
         self.cap = np.maximum(cap, 1.0)
         vel = np.maximum(step, np.concatenate(([0.0], step[:-1])))
         vel = np.maximum(vel, np.concatenate((step[1:], [0.0])))       # per segment, +-1
-        spare = np.maximum(bound - np.minimum(near * self.cap, bound), 0.0)
+        used = np.where(near > 0, near * np.where(near > 0, self.cap, 0.0), 0.0)
+        spare = np.maximum(bound - np.minimum(used, bound), 0.0)
         spare = np.minimum(spare[:-1], spare[1:])
         with np.errstate(divide="ignore"):
             slope = np.where(vel > 0, 2.0 * spare / np.maximum(vel, 1e-300), np.inf)

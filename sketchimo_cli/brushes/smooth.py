@@ -19,11 +19,11 @@ from .mask import check_mask, check_points, check_positive
 DEFAULT_SMOOTH_WEIGHT = 3.0
 """Recommended brush weight w for `smooth_path`. The brushed points' Laplacians aim at
 sigma / (1 + w^2): w = 3 damps the detail 10x. On a 40-frame stretch of 1.5-unit noise on a
-50-unit sine (tests/test_retime_smooth.py) the second-difference energy drops ~94x and points
+50-unit sine (tests/test_retime_smooth.py) the second-difference energy drops ~82x and points
 outside the stretch do not move (they are held). w = 1 only halves the detail (energy
-~4x: too weak to be a reliable "remove the noise"); w = 2 gives ~25x. Note Eq. 25 has no
+~4x: too weak to be a reliable "remove the noise"); w = 2 gives ~24x. Note Eq. 25 has no
 position term inside the stretch, so a large w also flattens the stretch's own large-scale
-bend towards the chord between its neighbours (~15 units off the clean sine at w = 3)."""
+bend towards the chord between its neighbours (~21 units off the clean sine at w = 3)."""
 
 if TYPE_CHECKING:
     import scipy.sparse as sp
@@ -66,9 +66,11 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
     Beyond the paper: Eq. 25 holds the unbrushed points with a soft term of weight 1, so the
     flattened stretch drags its unbrushed neighbours along and roughens the frames around it
     (+15% second-difference energy outside the brush on a walk's hand swing). Here they are
-    held exactly, as the brush promises (frames the stroke did not touch stay where they were);
-    their Laplacian rows still price the join, so the stretch meets them as smoothly as its
-    detail allows.
+    held exactly, as the brush promises (frames the stroke did not touch stay where they were),
+    and the Laplacian rows of the held frames next to the stretch keep their detail with the
+    brushed rows' weight 1 + w^2, so the stretch meets them along their tangent: no kink at the
+    join (peak acceleration 2.8x -> 1.0x the input's on a Mixamo hand, 2.6x -> 1.0x on a walk's
+    hips). The price: on a clean path the stretch's large-scale bend is flattened less.
 
     The normal equations over the brushed interior points (pentadiagonal, sparse) are solved
     once with a sparse LU for the three coordinates; they are positive definite (each unknown
@@ -95,6 +97,10 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
     #            = (1 + w^2) |L - sigma / (1 + w^2)|^2 + const
     lap_w2 = np.where(inner_brushed, 1.0 + w * w, 1.0)
     lap_target = sigma / lap_w2[:, None]
+    # The held frames next to the stretch keep their detail as firmly as the stretch is
+    # damped: the stretch then meets them with their tangent (no kink at the join).
+    edge = ~inner_brushed & (mask[:-2] | mask[2:])
+    lap_w2 = np.where(edge, 1.0 + w * w, lap_w2)
     # The held points (unbrushed, and the range's ends) are known; the brushed interior points
     # are the unknowns. Normal equations over them, the held points on the right-hand side.
     free = np.flatnonzero(mask & (np.arange(n) > 0) & (np.arange(n) < n - 1))
