@@ -131,7 +131,7 @@ def _durations(q: np.ndarray) -> np.ndarray:
 def _rate_profile(limits: _WarpLimits, mask: np.ndarray, w: float, k: float) -> np.ndarray:
     """q = rate^2 per original frame: w^2 on the brushed frames, k^2 on the rest, 1 at the
     range's ends, within the limits. The speed change ramps in outside the brushed frames."""
-    q = np.where(mask, w * w, k * k)
+    q = np.where(mask, np.minimum(w * w, limits.cap), k * k)   # what each frame can take
     q[0] = q[-1] = 1.0
     slope = limits.slope
     q = _lipschitz(q, slope, below=w < 1.0)          # ramps grow out of the brushed frames
