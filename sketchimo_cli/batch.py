@@ -96,9 +96,9 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     The outputs are the same on every backend.
 
     `html_dir` (or the manifest's `html_dir`) is a folder for each job's HTML report and an
-    `index.html` linking them all. The pool's workers come from a fork server (not forked
-    from this process), so a script calling this with jobs > 1 needs the usual
-    `if __name__ == "__main__":` guard.
+    `index.html` linking them all. Where the pool's workers come from a fork server or are
+    spawned (not on Linux, see backends.pool), a script calling this with jobs > 1 needs the
+    usual `if __name__ == "__main__":` guard.
     """
     if html_dir is not None:
         manifest = with_html_dir(manifest, html_dir)

@@ -44,8 +44,10 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
                   strict: bool, html_dir: str | None, quiet: bool) -> None:
     """Run the edit jobs of a YAML manifest (stroke_specs/BATCH.md); print a JSON summary
     (exit 1: a job failed; 2: a bad manifest, nothing run)."""
+    from . import backends
     from . import batch as batch_mod
 
+    backends.choose(backend, jobs, scheduler).prepare(jobs)  # e.g. the pool's fork server
     manifest = manifest_or_exit(manifest_path)
     if junit_path is not None:
         if junit_path == STDOUT:

@@ -5,7 +5,9 @@ A backend module has `run_jobs(jobs, run, finish) -> int`: it runs every job of 
 manifest order, none started after a failure when `run.stop_on_failure`) through
 `batch_jobs.execute_job`, calls `finish(job, outcome)` in this process as each one ends
 (True: the job failed) and returns the number of workers it used. `finish` writes the job's
-files, so a backend only computes. A backend is imported only when a batch uses it.
+files, so a backend only computes. It may also have `prepare(jobs)`, called as early as
+possible (before the manifest is read) to start what takes a while (the pool's fork server).
+A backend is imported only when a batch uses it.
 
 Adding a backend: its module here, a line in `BACKENDS`, a section in stroke_specs/BATCH.md.
 """
@@ -47,6 +49,12 @@ class Backend:
     def run_jobs(self, jobs: list[Job], run: BatchRun, finish: Finish) -> int:
         """Run the jobs on this backend; returns the number of workers used."""
         return importlib.import_module(self.module).run_jobs(jobs, run, finish)
+
+    def prepare(self, jobs: int) -> None:
+        """Start what the backend needs for `jobs` jobs at a time, now (may do nothing)."""
+        start = getattr(importlib.import_module(self.module), "prepare", None)
+        if start is not None:
+            start(jobs)
 
 
 BACKENDS: dict[str, Backend] = {b.name: b for b in (

@@ -1,11 +1,14 @@
 """Batch backend `pool`: `--jobs N` jobs at a time on this machine, this process running jobs
 itself beside N-1 worker processes.
 
-The workers are forked from a fork server started first thing, which imports the editor
-(and what a job loads on first use) while this process imports it too and starts on the
-first jobs: nothing waits on a fresh interpreter's imports. They are never forked from this
-process, which may run threads by then. Spawned where there is no fork server. Workers only
-compute; this process writes each job's files (`finish`).
+This process runs the first job itself, which loads everything a job needs (the editor,
+scipy's parts, the joint profiles, that layout's solver kernels), then forks the workers
+from itself: they start warm, in milliseconds, and share its memory. A process is forked
+only while it runs a single thread (BLAS is single-threaded in the editor; checked in
+/proc/self/task); otherwise, and where fork is not the platform's way (macOS, Windows), the
+workers come from a fork server started first thing (`prepare`) that preloads the editor
+(PRELOAD), or are spawned where there is none. Workers only compute; this process writes
+each job's files (`finish`).
 """
 
 from __future__ import annotations
@@ -28,6 +31,14 @@ PRELOAD = ["sketchimo_cli.backends.pool_preload"]
 """What the fork server imports before it forks a worker (see pool_preload)."""
 
 
+def prepare(jobs: int) -> None:
+    """Start the fork server now (it imports the editor meanwhile) where the workers cannot
+    be forked from this process."""
+    if jobs > 1 and not _fork_platform() \
+            and "forkserver" in multiprocessing.get_all_start_methods():
+        _start_fork_server()
+
+
 def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
     """At most `run.jobs` jobs at a time, started in manifest order; none started after a
     failure when stop_on_failure (those already handed out are finished). A pool whose
@@ -40,6 +51,10 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
     workers = processes - 1
     ahead = workers + 1  # one job waits for each worker's next turn: none idles on us
     queue = deque(jobs)
+    first = queue.popleft()  # here, before the workers exist: they inherit what it loaded
+    failed = finish(first, run_here(first, run.dry_run))
+    if (failed and run.stop_on_failure) or not queue:
+        return processes
     running: dict[Future, object] = {}
     pool = _new_pool(workers)
     stopped = False
@@ -65,7 +80,8 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
                     stopped = finish(job, data) and run.stop_on_failure
                     continue
                 try:
-                    running[pool.submit(execute_job, job, run.dry_run, data)] = job
+                    with _signals_held():  # the first submit forks the workers
+                        running[pool.submit(execute_job, job, run.dry_run, data)] = job
                 except BrokenProcessPool:
                     queue.appendleft(job)
                     broken = True
@@ -90,18 +106,41 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
-    """A pool whose workers fork from the preloaded fork server (started now, if it is not
-    running yet), or spawned interpreters where there is none."""
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(PRELOAD)
-        with signals.children_ignore_sigint(), _helpers_quiet():
-            forkserver.ensure_running()
-            resource_tracker.ensure_running()
+    """A pool whose workers fork from this process when it runs one thread, else from the
+    preloaded fork server (started now, if it is not running yet), else spawned."""
+    methods = multiprocessing.get_all_start_methods()
+    if _fork_platform() and _single_threaded():
+        context = multiprocessing.get_context("fork")
+    elif "forkserver" in methods:
+        context = _start_fork_server()
     else:
         context = multiprocessing.get_context("spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                initializer=_worker_init)
+
+
+def _fork_platform() -> bool:
+    """Whether workers are forked from this process here (Linux, where the thread check is)."""
+    return sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods()
+
+
+def _single_threaded() -> bool:
+    """Whether this process runs one thread, native ones (BLAS, OpenMP) included."""
+    try:
+        return len(os.listdir("/proc/self/task")) == 1
+    except OSError:
+        return False
+
+
+def _start_fork_server():
+    """The forkserver context, its server (preloading PRELOAD) and the resource tracker
+    running; they ignore SIGINT, which is this process's to handle."""
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(PRELOAD)
+    with signals.children_ignore_sigint(), _helpers_quiet():
+        forkserver.ensure_running()
+        resource_tracker.ensure_running()
+    return context
 
 
 @contextlib.contextmanager
@@ -116,14 +155,31 @@ def _helpers_quiet():
         sys.warnoptions.remove(flag)
 
 
+HELD = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """SIGINT and SIGTERM wait while workers fork: neither this process's handler (which
+    raises) nor a worker's inherited copy of it may run in the middle of a fork."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 def _worker_init() -> None:
-    """A worker leaves SIGINT to the parent (which stops it) and keeps numerical warnings
-    off the terminal, as the CLI does in its own process."""
+    """A worker leaves SIGINT to the parent (which stops it), ends on SIGTERM (the parent's
+    handlers, inherited by a fork, are not its own) and keeps numerical warnings off the
+    terminal, as the CLI does in its own process."""
     import warnings
 
     import numpy as np
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD)  # forked with them held
     np.seterr(all="ignore")
     warnings.simplefilter("ignore", RuntimeWarning)
 
