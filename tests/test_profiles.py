@@ -70,10 +70,10 @@ def test_builtins_listed():
 def test_every_builtin_profile_is_valid(arm):
     """detect_profile reads the built-ins' detect rules without the schema check (only the
     chosen one is validated): each must be valid as a whole."""
-    from sketchimo_cli.motion.profiles import _builtin_files, _read_yaml
+    from sketchimo_cli.motion.profiles import _builtin_files, read_profile_yaml
 
     for name, path in _builtin_files().items():
-        assert _read_yaml(path).data["name"] == name
+        assert read_profile_yaml(path).data["name"] == name
         assert load_profile(name, arm.skeleton).name == name
 
 

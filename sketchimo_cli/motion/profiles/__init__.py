@@ -50,7 +50,8 @@ __all__ = ["AXIS_NAMES", "BALL", "DOF_TYPES", "GENERIC", "PROFILE_DIR", "SCHEMA_
            "AxisFit", "JointDoF", "Profile", "axis_share", "bone_direction",
            "builtin_profiles", "detect_profile", "displacement_axes", "fit_hinge_axis",
            "generic_profile", "limit_excess_deg", "limit_violation_deg", "load_profile",
-           "preload", "profile_schema", "rotation_vectors_deg", "strip_namespace",
+           "preload", "profile_schema", "read_profile_yaml", "rotation_vectors_deg",
+           "strip_namespace",
            "swing_twist", "widened_limits"]
 
 
