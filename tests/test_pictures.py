@@ -250,6 +250,20 @@ def test_labels_do_not_overlap():
                         and a[1] < b[1] + b[3] and b[1] < a[1] + a[3])
 
 
+def test_pin_and_twist_marks_escape_the_joint_name():
+    figures = _edit().edit.figures
+    figures.pins = [figs.PinFigure(joint=ODD_NAME, frames=[118, 122], at=None,
+                                   orientation=False, weight=10.0,
+                                   error=figs.PinError(0.5, 0.004, 120), met=False,
+                                   px=[520.0, 310.0])]
+    figures.twist = figs.TwistFigures(ODD_NAME, 30.0, False, 29.5, 0, 0.0,
+                                      figs.OfHeight(0.0, 0.0), [[500.0, 300.0], [560.0, 320.0]])
+    picture = EditPicture(_space(), _entry(0, figures))
+    root = _root(edit_svg(picture))
+    assert [g.get("data-joint") for g in _groups(root, "pin")] == [ODD_NAME]
+    assert [g.get("data-joint") for g in _groups(root, "twist")] == [ODD_NAME]
+
+
 def test_timing_brushes_get_a_speed_plot_with_brushed_frames_shaded():
     edit = _edit()
     edit.edit.brush = {"kind": "retime", "brushed_frames": [118, 119, 120, 121],

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from .svg import HELD, STROKE, Style, as_list, finite, halo_text, num
+from .svg import HELD, STROKE, Style, as_list, attr, finite, halo_text, num
 
 if TYPE_CHECKING:
     from ..solve.result import PinFigure, TwistFigures
@@ -38,7 +38,7 @@ def pin_marks(pins: list[PinFigure] | None, st: Style, placer=None) -> list[str]
                   f"{num(x - r)},{num(y)}"
         err = finite(pin.error.of_height)
         words = f"pin {pin.joint}: " + (f"{100 * err:.3f}% of height" if err is not None else "?")
-        out.append(f'<g class="pin" data-joint="{pin.joint}">')
+        out.append(f'<g class="pin" data-joint="{attr(pin.joint)}">')
         out.append(f'<polygon points="{diamond}" fill="none" stroke="#ffffff" '
                    f'stroke-width="{num(st.px(5))}"/>')
         out.append(f'<polygon points="{diamond}" fill="none" stroke="{colour}" '
@@ -71,7 +71,7 @@ def twist_mark(twist: TwistFigures | None, st: Style, placer=None) -> list[str]:
     arc = [(cx + r * math.cos(a), cy + r * math.sin(a)) for a in turns]
     pts = " ".join(f"{num(x)},{num(y)}" for x, y in arc)
     words = f"twist {twist.joint}: {angle:.1f}°"
-    out = [f'<g class="twist" data-joint="{twist.joint}">',
+    out = [f'<g class="twist" data-joint="{attr(twist.joint)}">',
            f'<line x1="{num(x0)}" y1="{num(y0)}" x2="{num(x1)}" y2="{num(y1)}" '
            f'stroke="{TWIST}" stroke-width="{num(st.px(2))}" stroke-dasharray="{num(st.px(4))}"/>',
            f'<polyline points="{pts}" fill="none" stroke="{TWIST}" '
