@@ -382,7 +382,7 @@ def test_keep_going_runs_the_others_and_the_broken_job_writes_nothing(work: Path
     jobs = _good_jobs()
     jobs[1] = _job("broken.yaml", "job1")
     result = run_batch(load_manifest(_manifest(work, jobs)), jobs=1, keep_going=True)
-    assert [r.status for r in result.jobs] == ["ok", "error", "ok", "ok"]
+    assert [r.status for r in result.jobs] == ["ok", "error", "ok", "ok"], [r.message for r in result.jobs]
     broken = result.jobs[1]
     assert broken.message == (f"{work / 'broken.yaml'}:7: edits[0].select[1]: no joint "
                               "'NoSuchJoint' in the skeleton")
@@ -422,6 +422,25 @@ def test_without_keep_going_in_workers_no_job_starts_after_a_failure(work: Path)
     expected = {f"job{i}.{ext}" for i, s in enumerate(statuses) if s == "ok"
                 for ext in ("bvh", "json")}
     assert set(_outputs(work)) == expected
+
+
+def test_a_worker_killed_mid_job_fails_that_job_alone(work: Path, monkeypatch):
+    """The job whose worker dies is an error; the job waiting for that worker runs again in a
+    fresh pool; the rest is untouched."""
+    from sketchimo_cli import batch_jobs
+
+    parent, real = os.getpid(), batch_jobs._edit_job
+
+    def dying(job, data):
+        if os.getpid() != parent and job.index == 1:  # in a worker only (forked with this)
+            os._exit(9)
+        return real(job, data)
+
+    monkeypatch.setattr(batch_jobs, "_edit_job", dying)
+    result = run_batch(load_manifest(_manifest(work, _good_jobs())), jobs=2, keep_going=True)
+    assert [r.status for r in result.jobs] == ["ok", "error", "ok", "ok"], [r.message for r in result.jobs]
+    assert "ended unexpectedly" in result.jobs[1].message
+    assert set(_outputs(work)) == {f"job{i}.{ext}" for i in (0, 2, 3) for ext in ("bvh", "json")}
 
 
 def test_dry_run_checks_every_job_and_writes_nothing(work: Path):

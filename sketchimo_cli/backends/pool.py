@@ -61,6 +61,13 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
 
     def collect(done) -> None:
         nonlocal stopped
+        done = set(done)
+        if any(_broke(f) for f in done):  # a dead worker fails every job its pool holds:
+            wait(running)                 # the first `workers` of them (in submission
+            broken = [f for f in running if _broke(f)]  # order) were running, the rest
+            for fut in reversed(broken[workers:]):       # only waited: they run again
+                queue.appendleft(running.pop(fut))
+            done = set(running)
         for fut in sorted(done, key=lambda f: running[f].index):
             job = running.pop(fut)
             try:
@@ -103,6 +110,10 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
         raise
     pool.shutdown(wait=True)
     return processes
+
+
+def _broke(fut: Future) -> bool:
+    return fut.done() and isinstance(fut.exception(), BrokenProcessPool)
 
 
 def _new_pool(workers: int) -> ProcessPoolExecutor:
