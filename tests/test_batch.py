@@ -382,7 +382,7 @@ def test_keep_going_runs_the_others_and_the_broken_job_writes_nothing(work: Path
     jobs = _good_jobs()
     jobs[1] = _job("broken.yaml", "job1")
     result = run_batch(load_manifest(_manifest(work, jobs)), jobs=1, keep_going=True)
-    assert [r.status for r in result.jobs] == ["ok", "error", "ok", "ok"], [r.message for r in result.jobs]
+    assert [r.status for r in result.jobs] == ["ok", "error", "ok", "ok"]
     broken = result.jobs[1]
     assert broken.message == (f"{work / 'broken.yaml'}:7: edits[0].select[1]: no joint "
                               "'NoSuchJoint' in the skeleton")
@@ -438,7 +438,8 @@ def test_a_worker_killed_mid_job_fails_that_job_alone(work: Path, monkeypatch):
 
     monkeypatch.setattr(batch_jobs, "_edit_job", dying)
     result = run_batch(load_manifest(_manifest(work, _good_jobs())), jobs=2, keep_going=True)
-    assert [r.status for r in result.jobs] == ["ok", "error", "ok", "ok"], [r.message for r in result.jobs]
+    statuses = [r.status for r in result.jobs]
+    assert statuses == ["ok", "error", "ok", "ok"], [r.message for r in result.jobs]
     assert "ended unexpectedly" in result.jobs[1].message
     assert set(_outputs(work)) == {f"job{i}.{ext}" for i in (0, 2, 3) for ext in ("bvh", "json")}
 
