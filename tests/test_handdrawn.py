@@ -441,6 +441,21 @@ def test_retime_eases_speed_at_the_brushed_run_edges():
     assert any("re-timing weight 2 reached" in w for w in out.report["warnings"])
 
 
+@pytest.mark.parametrize("weight,warns", [(2.0, True), (1.0000001, False), (1.01, False)])
+def test_retime_warns_only_when_the_speed_change_falls_short(weight, warns):
+    from sketchimo_cli.brushes import brush
+    from sketchimo_cli.pipeline import run_spec
+    from sketchimo_cli.spec.schema import parse_spec
+
+    from .conftest import ROOT, SAMPLES
+
+    text = (ROOT / "stroke_specs" / "examples" / "walk_hand_retime.yaml").read_text()
+    motion = api.load_motion(SAMPLES / "walk.bvh")
+    spec = parse_spec(text.replace("weight: 2.0", f"weight: {weight}"))
+    plan = run_spec(motion, spec, solve=False).plans[0]
+    assert bool(brush("retime").goals(plan, motion.fps).warnings) == warns
+
+
 def test_smoothing_keeps_the_roughness_away_from_the_brush():
     from .conftest import ROOT, SAMPLES
 

@@ -294,7 +294,8 @@ class RetimeBrush(PathBrush):
         px, depth = plan.camera.project(moved)
         asked = plan.edit.brush.weight
         got = speed_ratio(plan.brushed, times)
-        warnings = [] if abs(np.log(got)) >= 0.9 * abs(np.log(asked)) else [
+        short = abs(np.log(asked)) - abs(np.log(got))       # of the speed change, in log
+        warnings = [] if short <= max(0.1 * abs(np.log(asked)), 0.01) else [
             f"{plan.edit.path}: re-timing weight {asked:g} reached {got:.2f}x on the brushed "
             f"frames: more would take the path's acceleration past {ACCEL_PROMISE:g}x the "
             "input's (a longer range, or a stretch where the path curves less, gives it room)"]
