@@ -260,15 +260,100 @@ def test_arc_length_correspondence_is_still_available(tmp_path):
     np.testing.assert_allclose(plan.stroke_params, arc_parameters(plan.target.px))
 
 
-def test_body_and_relational_lines_from_hand_drawn_strokes(tmp_path):
-    for name in ("jump_spine_line", "wave_hands_relational"):
-        outcome, motion = _run(name, "both_hooks", tmp_path)
-        e = outcome.report["edits"][0]
-        f = figures(outcome, motion)
-        assert e["gate"]["figure"] == "residual_px.after.max"
-        assert f["status"] == "ok", (name, e["residual_px"]["after"])
-        assert e["residual_px"]["after"]["mean"] <= 1.0
-        assert f["depth_mean_pct"] <= 1.0 and f["outside_identical"], f
+def test_relational_line_from_a_hand_drawn_stroke(tmp_path):
+    outcome, motion = _run("wave_hands_relational", "both_hooks", tmp_path)
+    e = outcome.report["edits"][0]
+    f = figures(outcome, motion)
+    assert e["gate"]["figure"] == "residual_px.after.max"
+    assert f["status"] == "ok", e["residual_px"]["after"]
+    assert e["residual_px"]["after"]["mean"] <= 1.0
+    assert f["depth_mean_pct"] <= 1.0 and f["outside_identical"], f
+
+
+# Hausdorff of the shape: the head-to-foot stroke is drawn over a pose whose leg turned out
+# of the view plane (1.9% of the height in depth on average, 6.1% at the foot): held in
+# depth, the leg keeps its length on screen and meets it within 3.4 px, not 3.
+BODY_LINE_SHAPE_PX = {"jump_spine_line": 3.0, "lafan1_spine_line": 3.0,
+                      "walk_head_foot_line": 3.5}
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+@pytest.mark.parametrize("name", [
+    "jump_spine_line", "walk_head_foot_line",
+    pytest.param("lafan1_spine_line", marks=pytest.mark.slow)])
+def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
+    """Strokes 4% longer (drawn backwards) or shorter than the line, hooked, jittered: the
+    bones keep their lengths and the line takes the stroke's shape, fitted with its own
+    length about its top joint. Joints the edit can move meet their stroke points; the
+    shape is within BODY_LINE_SHAPE_PX; depth is held."""
+    if not available(name):
+        pytest.skip(f"real clip not available: {CASES[name].path} is absent")
+    outcome, motion = _run(name, variant, tmp_path)
+    e = outcome.report["edits"][0]
+    f = figures(outcome, motion)
+    assert e["gate"]["figure"] == "residual_px.after.max"
+    assert f["status"] == "ok", (e["residual_px"], outcome.report["warnings"])
+    assert e["residual_px"]["after"]["max"] <= 1.5 and e["residual_px"]["after"]["mean"] <= 1.0
+    assert f["hausdorff_px"] <= BODY_LINE_SHAPE_PX[name] and f["mean_px"] <= 1.0, f
+    assert f["depth_mean_pct"] <= 0.25, f
+    assert f["new_euler_steps"] == 0 and f["outside_identical"], f
+    top = motion.skeleton.names[outcome.run.plans[0].top_joint]
+    assert top in e["residual_px"]["fixed"]["joints"]
+    assert not any("longer than the body line" in w or "shorter than the body line" in w
+                   for w in outcome.report["warnings"])
+
+
+def test_a_body_line_stroke_beside_the_line_is_not_reached(tmp_path):
+    """A stroke drawn 25 px beside the spine cannot be met with the top joint in place: the
+    gate fails and a warning says how far the stroke passes from the top joint."""
+    draft, _ = clean_spec("jump_spine_line")
+    stroke = np.asarray(draft["edits"][0]["stroke"]) + [25.0, 0.0]
+    draft["edits"][0]["stroke"] = hand_drawn(stroke, 5).tolist()
+    spec = tmp_path / "beside.yaml"
+    spec.write_text(yaml.safe_dump(draft))
+    out = api.edit_clip(CASES["jump_spine_line"].path, spec)
+    e = out.report["edits"][0]
+    assert e["status"] == "residual_over_limit", e["residual_px"]
+    assert e["residual_px"]["fixed"]["max"] > 20
+    assert any("which the edit keeps in place" in w for w in out.report["warnings"])
+
+
+def test_a_stroke_much_longer_than_a_body_line_is_not_read_as_a_slip(tmp_path):
+    """30% longer is not a hand's slip: the stroke is met at arc-length fractions as the
+    paper does, a warning says so, and the bones cannot stretch to it."""
+    draft, _ = clean_spec("jump_spine_line")
+    stroke = np.asarray(draft["edits"][0]["stroke"])
+    start = stroke[0]
+    draft["edits"][0]["stroke"] = (start + 1.3 * (stroke - start)).tolist()
+    spec = tmp_path / "long.yaml"
+    spec.write_text(yaml.safe_dump(draft))
+    out = api.edit_clip(CASES["jump_spine_line"].path, spec)
+    e = out.report["edits"][0]
+    assert any("30% longer than the body line" in w for w in out.report["warnings"])
+    assert e["status"] == "residual_over_limit"
+
+
+def test_own_length_fit_of_a_body_line():
+    """The line's own stroke, 4% longer or shorter at an end, about a top joint at the end or
+    inside: every joint the stroke reaches gets its own position back; past a short
+    stroke's end, a joint sits on the end tangent at its own distance."""
+    from sketchimo_cli.targets.body_line import fit_own_length
+
+    line = np.array([[0, 0], [0, 40], [10, 80], [30, 110], [60, 130], [100, 140]], float)
+    length = np.linalg.norm(np.diff(line, axis=0), axis=1).sum()
+    tangent = (line[-1] - line[-2]) / np.linalg.norm(line[-1] - line[-2])
+    longer = np.vstack([line, line[-1] + np.outer(np.linspace(1, 0.04 * length, 10), tangent)])
+    shorter = np.vstack([line[:-1], sample_at(line, np.array([0.96]))])
+    for anchor in (0, 2):
+        fit = fit_own_length(line, longer, anchor)
+        assert fit.covered.all()
+        np.testing.assert_allclose(sample_at(fit.points, fit.params), line, atol=1e-6)
+        fit = fit_own_length(line, shorter, anchor)
+        assert fit.covered[:-1].all() and not fit.covered[-1]
+        goals = sample_at(fit.points, fit.params)
+        np.testing.assert_allclose(goals[:-1], line[:-1], atol=1e-6)
+        np.testing.assert_allclose(goals[-1], line[-1], atol=1e-6)  # a straight last bone
+        assert fit_own_length(line, sample_at(line, np.linspace(0, 0.85, 40)), anchor) is None
 
 
 def test_gate_names_its_figure_and_fails_a_far_stroke(tmp_path):
@@ -467,3 +552,57 @@ def test_smoothing_keeps_the_roughness_away_from_the_brush():
     # held frames (Eq. 25 with the soft hold flattened it to x0.13 and kinked the join).
     assert energy["brushed_after"] <= 0.6 * energy["brushed_before"]
     assert {"edge_before", "edge_after"} <= set(energy)
+
+
+# --------------------------------------------------------------------------- unselected parts
+
+
+@pytest.mark.parametrize("name", ["jump_spine_line",
+                                  pytest.param("lafan1_spine_line", marks=pytest.mark.slow)])
+def test_arms_hanging_from_a_bent_spine_keep_their_world_orientation(name, tmp_path):
+    """A spine line bends the chest: the arms (outside the selection) keep their world
+    orientation on every frame, carried along rigidly where the clavicles attach; with
+    `unselected: follow` they swing with the chest as plain FK does."""
+    if not available(name):
+        pytest.skip(f"real clip not available: {CASES[name].path} is absent")
+    sk = api.load_motion(CASES[name].path).skeleton
+    turned = {}
+    for mode in ("keep_world", "follow"):
+        text, motion = variant_spec(name, **VARIANTS["both_hooks"])
+        doc = yaml.safe_load(text)
+        doc["settings"] = {**doc.get("settings", {}), "unselected": mode}
+        spec = tmp_path / f"{mode}.yaml"
+        spec.write_text(yaml.safe_dump(doc, default_flow_style=None, width=100))
+        out = api.edit_clip(CASES[name].path, spec)
+        e = out.report["edits"][0]
+        assert e["status"] == "ok"
+        pos0, rot0 = forward_kinematics(sk, motion.values)
+        pos1, rot1 = forward_kinematics(sk, out.run.motion.values)
+        chain = set(out.run.plans[0].target.joints)
+        arms = [j for j in range(len(sk)) if sk.parents[j] in chain and j not in chain
+                and sk.children[j]]
+        assert len(arms) >= 2, [sk.names[j] for j in arms]
+        below = {r: [j for j in range(len(sk)) if sk.descends(j, r)] for r in arms}
+        cos = (np.einsum("fjab,fjab->fj", rot0, rot1) - 1) / 2
+        angle = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        turned[mode] = max(angle[:, below[r]].max() for r in arms)
+        if mode == "keep_world":
+            assert {sk.names[r] for r in arms} <= set(e["moving_joints"])
+            for r in arms:   # rigidly carried: every joint moves as the limb's root does
+                shift = pos1[:, below[r]] - pos0[:, below[r]]
+                np.testing.assert_allclose(shift, np.repeat(shift[:, :1], len(below[r]), 1),
+                                           atol=1e-6 * sk.height())
+    assert turned["keep_world"] <= 1e-4, turned   # degrees (arccos round-off)
+    assert turned["follow"] > 5.0, turned
+
+
+def test_unselected_setting_is_checked(tmp_path):
+    from sketchimo_cli.errors import SpecError
+    from sketchimo_cli.spec.schema import parse_spec
+
+    draft, _ = clean_spec("jump_spine_line")
+    assert parse_spec(yaml.safe_dump(draft)).settings.unselected == "keep_world"
+    draft["settings"] = {"unselected": "sideways"}
+    with pytest.raises(SpecError) as err:
+        parse_spec(yaml.safe_dump(draft), "spec.yaml")
+    assert "settings.unselected" in err.value.one_line()

@@ -22,9 +22,12 @@ from .synthetic import framing_camera, synthetic_stroke
 PIN_TOL = 1e-3
 
 
-def swivel_spec(motion, frame: int, rng: tuple[int, int], degrees: float, pins: list) -> dict:
+def swivel_spec(motion, frame: int, rng: tuple[int, int], degrees: float, pins: list,
+                depth: float = 0.01) -> dict:
     """A body-line stroke over RightShoulder..RightHand that swings the elbow out about the
-    shoulder-hand axis (the hand could stay where it is), with the given pins."""
+    shoulder-hand axis (the hand could stay where it is), with the given pins. The swing
+    moves the elbow in depth, so the spec frees depth (`weights.depth`, as the example
+    wave_pinned_hand does)."""
     sk = motion.skeleton
     cam = framing_camera(motion, frame, "side", distance=2.2)
     edit = {"camera": "side", "frame": frame, "select": ["RightShoulder", "RightHand"],
@@ -37,6 +40,7 @@ def swivel_spec(motion, frame: int, rng: tuple[int, int], degrees: float, pins: 
     axis = rot[0, arm].T @ (pos[0, hand] - pos[0, arm])
     stroke = synthetic_stroke(motion, plan, [("RightArm", tuple(axis), degrees)])
     doc["edits"][0].update(stroke=stroke.tolist(), pins=pins)
+    doc["settings"] = {"weights": {"depth": depth}}
     return doc
 
 
@@ -87,7 +91,9 @@ def test_without_the_pin_the_same_stroke_moves_the_hand():
     hand = sk.index["RightHand"]
     moved = np.linalg.norm(forward_kinematics(sk, run.motion.values)[0][100:141, hand]
                            - forward_kinematics(sk, motion.values)[0][100:141, hand], axis=1)
-    assert moved.max() / sk.height() > 10 * PIN_TOL
+    # The stroke keeps the hand's screen position (the swing is about the shoulder-hand
+    # axis): unpinned, it moves in depth, 0.8% of the height; pinned, under 0.1%.
+    assert moved.max() / sk.height() > 5 * PIN_TOL
     assert run.figures[0].pins is None
 
 

@@ -168,6 +168,11 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
     for plan, figures in zip(run.plans, run.figures):
         status = edit_status(figures, limit)
         warnings += _failure_warnings(plan.edit.path, status, figures, limit)
+        fixed = figures.residual_px.fixed
+        if fixed is not None and fixed.max > limit:
+            warnings.append(f"{plan.edit.path}: the stroke passes {fixed.max:.1f} px from "
+                            f"{', '.join(fixed.joints)}, which the edit keeps in place (the "
+                            "top joint keeps its world position; not gated)")
         space = {"frame_joint": (skeleton.names[plan.space.frame_joint]
                                  if plan.space.frame_joint is not None else None),
                  "dynamic": plan.space.alpha}

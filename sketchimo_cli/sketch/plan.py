@@ -14,6 +14,7 @@ from ..motion.speed import joint_speed
 from ..spec.camera import Camera
 from ..spec.model import EditSpec, Settings
 from ..targets import TargetKind, offered_targets, target_kind
+from ..targets.body_line import LENGTH_SLACK, fit_own_length
 from .bounds import speed_based_range, view_dependent_range
 from .conditioning import HOOK_ANGLE_DEG, Conditioned, condition_stroke, end_turn
 from .matching import (
@@ -22,6 +23,7 @@ from .matching import (
     correspondence_parameters,
     covered_vertices,
     match_cost,
+    sample_at,
     stroke_points,
 )
 from .selection import chain_top, drawn_joints, moving_joints, translation_joint
@@ -65,6 +67,8 @@ class EditPlan:
     stroke_params: np.ndarray | None = None  # each vertex's parameter along the stroke
     correspondence: str = "timing"
     stroke_covered: np.ndarray | None = None  # vertices the stroke reaches (None: all)
+    matched_stroke: np.ndarray | None = None  # the stroke in the target's direction that
+    # stroke_params run along (a body line's: continued past its ends, targets.body_line)
 
     @property
     def target(self) -> Candidate:
@@ -183,9 +187,41 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         target.px, stroke, target.reverse,
         method if target_kind(target.kind).is_path else "arc_length",
         TIMING_SLACK if conditioned.sigma_px > 0 else 0.0)
-    return EditPlan(edit, camera, space, (first, last), candidates, chosen,
-                    stroke_points(target.px, oriented, params, covered), top, rotating,
-                    warnings, brushed, moved, conditioned, params, method, covered)
+    points = stroke_points(target.px, oriented, params, covered)
+    if target_kind(target.kind).rigid and top in target.joints:
+        fit = fit_own_length(target.px, oriented, target.joints.index(top),
+                             _held_vertices(edit, target, sk))
+        if fit is None:
+            warnings.append(f"{edit.path}: the stroke is {_length_change(target.px, stroke)} "
+                            f"than the body line (more than {100 * LENGTH_SLACK:g}%); its "
+                            "bones keep their lengths, so it is met at arc-length fractions")
+        else:
+            oriented, params, covered = fit.points, fit.params, fit.covered
+            points = sample_at(oriented, params)
+    plan = EditPlan(edit, camera, space, (first, last), candidates, chosen, points, top,
+                    rotating, warnings, brushed, moved, conditioned, params, method, covered)
+    plan.matched_stroke = oriented
+    return plan
+
+
+def _held_vertices(edit: EditSpec, target: Candidate, skeleton) -> tuple[int, ...]:
+    """The line's vertices pinned where they are at t_c (they keep their place like the top
+    joint): pins without a point `at` whose frames include t_c."""
+    out = []
+    for pin in edit.pins:
+        j = skeleton.index.get(pin.joint)
+        frames = pin.frames or (edit.frame, edit.frame)
+        if j in target.joints and pin.at is None and frames[0] <= edit.frame <= frames[1]:
+            out.append(target.joints.index(j))
+    return tuple(out)
+
+
+def _length_change(line_px: np.ndarray, stroke: np.ndarray) -> str:
+    """How much longer or shorter a stroke is than a line, in words (e.g. '14% longer')."""
+    lengths = [float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))) for p in (line_px,
+                                                                                  stroke)]
+    change = lengths[1] / max(lengths[0], 1e-12) - 1
+    return f"{100 * abs(change):.0f}% {'longer' if change > 0 else 'shorter'}"
 
 
 def _target_turns(target: Candidate) -> tuple[bool, bool]:

@@ -13,6 +13,7 @@ from ..motion.motion import Motion
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
+from .branches import keep_branches
 from .displacement import evaluate_displacement, fit_displacement, level_intervals
 from .figures import edit_report, full_weight
 from .pins import Pin, hold_pins, pin_report
@@ -100,6 +101,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             damping = _damping_around(missed, first, last, motion.fps, damping)
         elif not finer:
             break
+    kept = keep_branches(edited, problem, rotations) \
+        if settings.unselected == "keep_world" else []
     if pins:
         start = time.perf_counter()
         span = (first + 1, last - 1) if not direct else (plan.edit.frame, plan.edit.frame)
@@ -119,7 +122,9 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     if pins:
         figures.pins = pin_report(pins, edited, (positions, rotations), plan.camera,
                                   plan.edit.frame)
-        moved = {sk.index[n] for n in figures.moving_joints} | set(turned)
+    if pins or kept:
+        moved = {sk.index[n] for n in figures.moving_joints} | set(kept)
+        moved |= set(turned) if pins else set()
         figures.moving_joints = [sk.names[j] for j in sorted(moved)]
     return EditResult(edited, figures, warnings, EditTimings(**timings), fk_after)
 

@@ -22,6 +22,7 @@ from .result import (
     DepthChange,
     EasedEnds,
     EditFigures,
+    FixedVertices,
     LimitFigures,
     MeanMax,
     OfHeight,
@@ -83,7 +84,8 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatc
     if brush(plan.edit.brush.kind).goals_in_3d or plan.stroke is None \
             or len(plan.stroke.points) < 2:
         return None
-    stroke = plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
+    stroke = plan.matched_stroke if plan.matched_stroke is not None else \
+        plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
     full = full_weight(plan, fps)
     # Frames past a stroke that stops short follow its end: not the stroke's shape.
     reached = full if plan.stroke_covered is None else full & plan.stroke_covered
@@ -121,6 +123,22 @@ def contact_report(plan: EditPlan, problem: EditProblem, contacts: list[Contact]
     return out, worst
 
 
+def movable_vertices(problem: EditProblem) -> np.ndarray:
+    """Which vertices of a line target the edit can move: those below a joint it turns or
+    the joint it translates. The others (the top joint and what hangs rigidly from it: the
+    hip under the hips of a head-to-foot line) keep their world position whatever the
+    stroke, so their distance from it is the stroke's, not the edit's (reported apart as
+    residual_px.fixed). All vertices of a path, or when none can move."""
+    if problem.plan.target_kind.is_path:
+        return np.ones(len(problem.plan.target.px), dtype=bool)
+    sk = problem.skeleton
+    root = problem.plan.translation_joint
+    movers = list(problem.moving) + ([root] if root is not None else [])
+    out = np.array([any(sk.descends(j, m) and (j != m or m == root) for m in movers)
+                    for j in problem.plan.target.joints])
+    return out if out.any() else np.ones(len(out), dtype=bool)
+
+
 def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProblem,
                 positions_before: np.ndarray, solver: SolverFigures,
                 fk_after: tuple[np.ndarray, np.ndarray] | None = None,
@@ -137,6 +155,8 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
                              frames)
     res_before = _residuals(plan, target, problem.goals)
     res_after = _residuals(plan, placed, problem.goals)
+    movable = movable_vertices(problem)
+    fixed = np.flatnonzero(~movable)
     height = sk.height()
     moved = np.linalg.norm(pos_after - positions_before, axis=2)
     path_kind = plan.target_kind.is_path
@@ -154,9 +174,12 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
                     for c in plan.candidates],
         chosen=plan.chosen,
         range=[int(plan.frame_range[0]), int(plan.frame_range[1])],
-        residual_px=Residuals(MeanMax(float(res_before.mean()), float(res_before.max())),
-                              MeanMax(float(res_after.mean()), float(res_after.max())),
-                              res_after.tolist()),
+        residual_px=Residuals(
+            MeanMax(float(res_before[movable].mean()), float(res_before[movable].max())),
+            MeanMax(float(res_after[movable].mean()), float(res_after[movable].max())),
+            res_after.tolist(),
+            FixedVertices([sk.names[target.joints[k]] for k in fixed],
+                          float(res_after[fixed].max())) if len(fixed) else None),
         shape_px=shape,
         stroke=StrokeFigures.of(plan.stroke, plan.correspondence)
         if plan.stroke is not None else None,

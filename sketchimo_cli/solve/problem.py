@@ -146,7 +146,8 @@ class EditProblem:
         what the same distance across the view would cost in pixels (focal length x height
         / mean depth, per PIXEL_UNIT). The goals of re-timing and smoothing brushes are 3D
         points, weighted so at w_depth = 1; a line brush keeps the target's depth (E_D,
-        Eq. 17) at the spec's w_depth (default 1: as firmly as its screen position)."""
+        Eq. 17) at the spec's w_depth (default 0.1: a depth error of d costs what a screen error
+        of sqrt(0.1) d across the view does; 1 would hold it as firmly as the screen position)."""
         w = self.settings
         depth = float(np.mean(np.abs(self.plan.target.depths))) or 1.0
         px_per_height = self.plan.camera.pixels_per_unit(depth) * self.skeleton.height()

@@ -37,12 +37,23 @@ class MeanMax:
 
 
 @dataclass
+class FixedVertices:
+    """A line's joints the edit cannot move (its top joint and what hangs rigidly from it)
+    and their largest distance from their stroke points (pixels): not gated."""
+
+    joints: list[str]
+    max: float
+
+
+@dataclass
 class Residuals:
-    """Pixel distances of the target's vertices to the stroke or the brush's goals."""
+    """Pixel distances of the target's vertices to the stroke or the brush's goals: `before`
+    and `after` over the vertices the edit can move, `fixed` the others (lines only)."""
 
     before: MeanMax
     after: MeanMax
     per_vertex_after: list[float]
+    fixed: FixedVertices | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass

@@ -265,6 +265,8 @@ class _Builder:
             out["correspondence"] = stroke["correspondence"]
         if "contacts" in raw:
             out["contact_params"] = {k: float(v) for k, v in raw["contacts"].items()}
+        if "unselected" in raw:
+            out["unselected"] = raw["unselected"]
         return Settings(**out)
 
 

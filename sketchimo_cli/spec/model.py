@@ -101,6 +101,7 @@ class Settings:
     stroke_hooks: bool = True           # settings.stroke.hooks (drop end hooks)
     correspondence: str = "timing"      # settings.stroke.correspondence
     contact_params: dict = field(default_factory=dict)  # settings.contacts overrides
+    unselected: str = "keep_world"      # settings.unselected: keep_world or follow
 
 
 @dataclass

@@ -38,6 +38,9 @@ class TargetKind:
     """One vertex per frame of the range (a path over time), else one per joint at t_c."""
     static: bool = False
     """A pose at t_c only: solved at t_c and the stroke met as drawn (no easing)."""
+    rigid: bool = False
+    """A chain of bones of fixed lengths: the stroke is met by the line's own length about
+    its top joint (targets.body_line.fit_own_length), not at arc-length fractions."""
     selections: tuple[str, ...] = ()
     """The selection kinds (`chain`, `single`, `average`, `relational`) that offer it."""
 

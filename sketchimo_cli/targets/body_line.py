@@ -1,16 +1,170 @@
-"""Body line (paper Sec. 4.1): the chain between two selected joints, as posed at t_c."""
+"""Body line (paper Sec. 4.1): the chain between two selected joints, as posed at t_c.
+
+Its bones keep their lengths, so a stroke a little longer or shorter than the line (a hand
+overshoots or stops short) cannot be met point for point at the paper's arc-length fractions.
+`fit_own_length` reads such a stroke as a shape: each joint goes to the stroke point at its
+own distance along the line from the top joint (which keeps its world position)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from ..sketch.matching import arc_parameters, sample_at
 from ..sketch.selection import chain_between, selection_joints
 from .base import TargetDefinition, TargetKind, shown_at_tc
+
+LENGTH_SLACK = 0.10
+"""Of the line's length: a stroke up to this much longer or shorter is fitted with the
+line's own length; past it the stroke asks for another length (fitted at arc-length
+fractions, as the paper does, and the residual shows the miss)."""
+CORNER_DEG = 30.0
+"""A stroke turning this sharply near a joint puts that joint on the turn (_onto_corners)."""
+ANCHOR_WINDOW = 0.15
+"""Of the stroke's length: where the top joint is looked for on the stroke, about its
+arc-length fraction along the line."""
+
+
+@dataclass(frozen=True)
+class LengthFit:
+    """A stroke matched by the line's own length: the stroke in the line's direction with
+    straight continuations of its end tangents (`points`), each vertex's arc-length
+    parameter on it, which vertices lie on the drawn stroke, and the two lengths (px)."""
+
+    points: np.ndarray
+    params: np.ndarray
+    covered: np.ndarray
+    stroke_px: float
+    line_px: float
+
+
+def _length(points: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def _extended(stroke: np.ndarray, reach: float) -> np.ndarray:
+    """The stroke with `reach` px of straight line before its start and after its end,
+    along its tangents over its first and last 3%."""
+    tangent_in = sample_at(stroke, np.array([0.03]))[0] - stroke[0]
+    tangent_out = stroke[-1] - sample_at(stroke, np.array([0.97]))[0]
+    tangent_in /= max(np.linalg.norm(tangent_in), 1e-12)
+    tangent_out /= max(np.linalg.norm(tangent_out), 1e-12)
+    return np.vstack([stroke[0] - reach * tangent_in, stroke, stroke[-1] + reach * tangent_out])
+
+
+def _nearest_arc(polyline: np.ndarray, point: np.ndarray, lo: float, hi: float) -> float:
+    """The arc length (within [lo, hi]) of the polyline's point nearest `point`."""
+    a, b = polyline[:-1], polyline[1:]
+    seg = b - a
+    lengths = np.linalg.norm(seg, axis=1)
+    starts = np.concatenate([[0.0], np.cumsum(lengths)])[:-1]
+    t = np.einsum("ij,ij->i", point - a, seg) / np.maximum(lengths ** 2, 1e-24)
+    s = np.clip(starts + np.clip(t, 0.0, 1.0) * lengths, lo, hi)
+    s = np.clip(s, starts, starts + lengths)   # each candidate on its own segment
+    keep = (starts + lengths >= lo) & (starts <= hi)
+    pts = a + ((s - starts) / np.maximum(lengths, 1e-12))[:, None] * seg
+    dist = np.where(keep, np.linalg.norm(pts - point, axis=1), np.inf)
+    return float(s[int(np.argmin(dist))])
+
+
+def fit_own_length(line_px: np.ndarray, stroke: np.ndarray, anchor: int,
+                   held: tuple[int, ...] = (), slack: float = LENGTH_SLACK
+                   ) -> LengthFit | None:
+    """Match a stroke (already in the line's direction) to a body line by the line's own
+    length about its top joint, vertex `anchor`: the top joint sits at the point of the
+    stroke (continued along its end tangents) nearest it, within ANCHOR_WINDOW of its
+    arc-length fraction, and every other joint at its own projected distance along the line
+    from there: on the stroke, or past its end on the continuation (those vertices are not
+    `covered`). Joints that keep their place too (`held`: pinned where they are) sit at
+    their nearest stroke points like the top joint, and joints near a corner of the stroke
+    on it (_onto_corners). None when the stroke's length differs from the line's by more
+    than `slack` of the line's."""
+    line = np.asarray(line_px, dtype=float)
+    stroke = np.asarray(stroke, dtype=float)
+    line_len, stroke_len = _length(line), _length(stroke)
+    if len(line) < 2 or len(stroke) < 2 or line_len <= 0 or stroke_len <= 0 \
+            or abs(stroke_len - line_len) > slack * line_len:
+        return None
+    along = arc_parameters(line) * line_len
+    reach = 2 * slack * line_len
+    points = _extended(stroke, reach)
+    total = stroke_len + 2 * reach
+    placed = {}
+    for k in dict.fromkeys((anchor,) + tuple(held)):
+        expected = reach + along[k] / line_len * stroke_len
+        placed[k] = _nearest_arc(points, line[k], expected - ANCHOR_WINDOW * stroke_len,
+                                 expected + ANCHOR_WINDOW * stroke_len)
+    s = placed[anchor] + (along - along[anchor])
+    s = _onto_corners(points, s, along, placed, (reach, reach + stroke_len))
+    covered = (s >= reach - 1e-9) & (s <= reach + stroke_len + 1e-9)
+    return LengthFit(points, np.clip(s / total, 0.0, 1.0), covered, stroke_len, line_len)
+
+
+def _turn_deg(points: np.ndarray, total: float, at: np.ndarray, chord: float) -> np.ndarray:
+    """The stroke's turn (degrees) at arc lengths `at`, between the chords `chord` px long
+    before and after each."""
+    a, b, c = (sample_at(points, np.clip(x / total, 0.0, 1.0))
+               for x in (at - chord, at, at + chord))
+    inc, out = b - a, c - b
+    cos = np.einsum("ij,ij->i", inc, out) / np.maximum(
+        np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1), 1e-12)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
+                  placed: dict[int, float], drawn: tuple[float, float]) -> np.ndarray:
+    """Own-length arc positions `s` with the `placed` joints (the top joint, pinned joints:
+    their arc positions) where they are placed, and each joint near a corner of the drawn
+    stroke moved onto it: a stroke drawn over a body turns sharply where a joint bends (an
+    elbow swung out of the view plane shows its bones shorter or longer on screen, and its
+    corner still marks the elbow). A corner is a turn over CORNER_DEG between chords half
+    the shorter bone next to the joint long, within that bone of the joint's own-length
+    place, on the drawn part; the sharpest corners are placed first, each joint once, the
+    joints kept in order. The joints between two placed ones share the stretch by their
+    own lengths; those past the last placed one keep their own lengths from it."""
+    total = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+    bones = np.diff(along)
+    placed = dict(placed)
+    found = []
+    for k in range(1, len(s) - 1):
+        if k in placed:
+            continue
+        near = min(bones[k - 1], bones[k])
+        chord = 0.5 * near
+        lo, hi = max(s[k] - near, drawn[0] + chord), min(s[k] + near, drawn[1] - chord)
+        if chord <= 0 or hi <= lo:
+            continue
+        grid = np.linspace(lo, hi, max(int(hi - lo) + 1, 3))
+        turn = _turn_deg(points, total, grid, chord)
+        best = int(np.argmax(turn))
+        if turn[best] > CORNER_DEG:
+            found.append((float(turn[best]), k, float(grid[best]), chord))
+    # The sharpest corners first; each joint and each corner once, in the line's order.
+    for _, k, at, chord in sorted(found, reverse=True):
+        if all(abs(at - placed[j]) > chord and (j < k) == (placed[j] < at) for j in placed):
+            placed[k] = at
+    keys = sorted(placed)
+    out = s.copy()
+    for k in range(len(s)):
+        if k in placed:
+            out[k] = placed[k]
+        elif k < keys[0]:
+            out[k] = placed[keys[0]] - (along[keys[0]] - along[k])
+        elif k > keys[-1]:
+            out[k] = placed[keys[-1]] + (along[k] - along[keys[-1]])
+        else:
+            i = max(j for j in keys if j < k)
+            m = min(j for j in keys if j > k)
+            w = (along[k] - along[i]) / max(along[m] - along[i], 1e-12)
+            out[k] = placed[i] + w * (placed[m] - placed[i])
+    return np.maximum.accumulate(out)
 
 
 class BodyLine(TargetKind):
     name = "body_line"
     static = True
+    rigid = True
     selections = ("chain",)
 
     def offers(self, skeleton, selection):

@@ -112,8 +112,10 @@ EXAMPLES = {
         "edit": {"frame": 120, "select": ["RightShoulder", "RightHand"], "target": "body_line",
                  "range": [100, 140], "pins": [{"joint": "RightHand"}]},
         "deform": [("RightArm", "swivel:RightHand", 30.0)],
+        # The swing turns the upper arm out of the view plane: depth is freed to meet it.
+        "settings": {"weights": {"depth": 0.01}},
         "about": ("Swing the elbow out while the hand stays pinned where it is (a body-line "
-                  "stroke with a pin)"),
+                  "stroke with a pin; the elbow swings out in depth, so depth is freed)"),
     },
     "wave_hand_exaggerate": {
         "clip": "wave.bvh", "view": "front",
@@ -172,7 +174,10 @@ def brush_stroke(path_px, start: float, end: float) -> np.ndarray:
 def spec_document(ex: dict, camera: dict, stroke: list) -> dict:
     name = ex["view"]
     edit = {"camera": name, **ex["edit"], "stroke": stroke}
-    return {"sketchimo": 1, "cameras": {name: camera}, "edits": [edit]}
+    doc = {"sketchimo": 1, "cameras": {name: camera}, "edits": [edit]}
+    if "settings" in ex:
+        doc["settings"] = ex["settings"]
+    return doc
 
 
 def make(name: str, ex: dict) -> str:
