@@ -10,6 +10,9 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev,dask]'
+# bytecode now, as pip does for an installed package: with PYTHONDONTWRITEBYTECODE set
+# (common in containers) every run would compile the package from source (~80 ms)
+	$(BIN)/python -m compileall -q sketchimo_cli
 	touch $(STAMP)
 
 DEMO := out/demo

@@ -47,7 +47,7 @@ def read_bvh(path: str | os.PathLike, lenient: bool = False) -> Motion:
 def parse_bvh(data: bytes | str, source: str = "<string>", lenient: bool = False) -> Motion:
     """Parse BVH text (bytes or str) into a Motion that remembers its source tokens."""
     if isinstance(data, bytes):
-        if not data.strip():
+        if not data or data.isspace():  # (strip() would copy megabytes to say so)
             raise BVHError(source, "empty file", 1)
         bad = _first_binary_byte(data)
         if bad is not None:
