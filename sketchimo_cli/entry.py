@@ -29,7 +29,36 @@ def run() -> None:
         # must not print a traceback
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if exc.code is None or isinstance(exc.code, int):
+            _finish(exc.code or 0)
         raise
+
+
+def _finish(code: int) -> None:
+    """End a completed run without the interpreter's teardown of every module and object
+    (casadi, numpy, scipy: 30-50 ms of CPU after the outputs are written): the exit
+    handlers run, the output is flushed, then the process exits. Only when nothing else
+    runs (one thread, no multiprocessing child) and stdout flushes cleanly; otherwise the
+    normal shutdown reports or waits as it always did."""
+    import atexit
+    import threading
+
+    multiprocessing = sys.modules.get("multiprocessing")
+    if threading.active_count() > 1 or (multiprocessing is not None
+                                        and multiprocessing.active_children()):
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            return
+    shutdown = getattr(threading, "_shutdown", None)
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if shutdown is None or run_exit_handlers is None:
+        return
+    shutdown()
+    run_exit_handlers()
+    _leave(code)
 
 
 def _leave(code: int) -> None:

@@ -5,6 +5,7 @@ start-up (no solver stack for --help, info, validate; no scipy for a path edit).
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -203,6 +204,31 @@ def test_densify_keeps_the_points_it_gave():
         k = max(1, int(np.ceil(length / step)))
         want.append(a + np.arange(1, k + 1)[:, None] / k * (b - a))
     assert np.array_equal(densify(pts), np.vstack(want))
+
+
+@pytest.mark.parametrize("args, code", [(["info", "--json"], 0), (["info", "--bad"], 2)])
+def test_console_script_ends_without_teardown_keeping_output_and_exit_handlers(
+        tmp_path, args, code):
+    """A finished run leaves through entry._finish (no module teardown): stdout is complete,
+    the exit code kept and atexit handlers (e.g. temporary folders' clean-up) still run."""
+    from pathlib import Path
+
+    clip = str(Path(__file__).resolve().parents[1] / "sample_motions/wave.bvh")
+    marker, torn = tmp_path / "atexit-ran", tmp_path / "torn-down"
+    code_text = (f"import atexit, os, sys\natexit.register(lambda: open({str(marker)!r}, "
+                 f"'w').write('yes'))\nclass Kept:\n    def __del__(self, o=os.open, "
+                 f"c=os.close, flags=os.O_CREAT | os.O_WRONLY):\n        "
+                 f"c(o({str(torn)!r}, flags))\nkept = Kept()\n"
+                 f"sys.argv = ['sketchimo', {args[0]!r}, {clip!r}, {args[1]!r}]\n"
+                 "from sketchimo_cli.entry import run\nrun()")
+    out = subprocess.run([sys.executable, "-c", code_text], capture_output=True, text=True)
+    assert out.returncode == code, out.stderr
+    assert marker.read_text() == "yes"
+    assert not torn.exists()   # the interpreter's teardown (clearing modules) was skipped
+    if code == 0:
+        assert json.loads(out.stdout)["frames"] == 240
+    else:
+        assert out.stderr.startswith("sketchimo: error:")
 
 
 def test_blas_is_single_threaded_in_the_editor():
