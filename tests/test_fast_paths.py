@@ -192,6 +192,21 @@ def test_nearest_distances_match_a_kd_tree():
     assert nearest_distances(np.zeros((3, 2)), np.ones((1, 2))).tolist() == [2 ** 0.5] * 3
 
 
+def test_farthest_distance_is_the_largest_nearest_distance():
+    from sketchimo_cli.sketch.curves import farthest_distance, nearest_distances
+    from sketchimo_cli.sketch.matching import densify
+
+    rng = np.random.default_rng(3)
+    s = np.linspace(0.0, 6.0, 300)
+    a = densify(np.c_[200 * np.cos(s), 90 * np.sin(3 * s)])
+    for bump in (0.0, 0.7, 25.0):   # a bulge of the other curve away from this one
+        b = densify(np.c_[200 * np.cos(s) + rng.normal(size=300) * 0.3,
+                          90 * np.sin(3 * s) + bump * np.exp(-((s - 2.0) / 0.1) ** 2)])
+        for queries, sets in ((a, [b]), (b, [a]), (b, [a, a[::-1] + 0.5])):
+            want = np.min([nearest_distances(queries, p) for p in sets], axis=0).max()
+            assert farthest_distance(queries, sets) == want
+
+
 def test_densify_keeps_the_points_it_gave():
     from sketchimo_cli.sketch.matching import densify
 

@@ -89,12 +89,14 @@ def solve_banded_spd(ab: np.ndarray, b: np.ndarray) -> np.ndarray:
 PAIR_BUDGET = 64   # point pairs per query a round may examine before a k-d tree is cheaper
 
 
-def nearest_distances(queries: np.ndarray, points: np.ndarray) -> np.ndarray:
+def nearest_distances(queries: np.ndarray, points: np.ndarray, cell: float = 0.5
+                      ) -> np.ndarray:
     """Distance from each query to its nearest point (exact, as a k-d tree query gives it).
     Points are binned in square cells; a query searches the 3 x 3 block of cells around it,
     which holds its nearest point whenever that is nearer than the block's edge; the
-    queries left search again with cells twice as wide. Queries far from every point (a
-    block would hold too many points) go to scipy's k-d tree, loaded only then."""
+    queries left search again with cells twice as wide (`cell` is the first width: half a
+    pixel holds a few of densify's points). Queries far from every point (a block would
+    hold too many points) go to scipy's k-d tree, loaded only then."""
     q = np.asarray(queries, dtype=float).reshape(-1, 2)
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     out = np.full(len(q), np.inf)
@@ -104,7 +106,7 @@ def nearest_distances(queries: np.ndarray, points: np.ndarray) -> np.ndarray:
         return _tree_distances(q, p)
     lo = np.minimum(p.min(axis=0), q.min(axis=0))
     span = float(np.max(np.maximum(p.max(axis=0), q.max(axis=0)) - lo))
-    width = max(0.5, span / 4096)   # half a pixel: a few of densify's points per cell
+    width = max(cell, span / 4096)
     todo = np.arange(len(q))
     while len(todo):
         found = _block_search(q[todo], p, lo, width)
@@ -117,6 +119,37 @@ def nearest_distances(queries: np.ndarray, points: np.ndarray) -> np.ndarray:
         todo = todo[~near]
         width *= 2.0
     return out
+
+
+def farthest_distance(queries: np.ndarray, point_sets: list[np.ndarray],
+                      stride: int = 16) -> float:
+    """max over the queries of the distance to the nearest point of any set (the directed
+    Hausdorff distance), exact: the queries of a dense polyline are measured every
+    `stride`-th first, and of the rest only those that the triangle inequality (a query's
+    distance is at most a measured neighbour's plus the distance between them) does not
+    already put below the largest distance found."""
+    q = np.asarray(queries, dtype=float).reshape(-1, 2)
+    if not len(q) or not any(len(p) for p in point_sets):
+        return float(np.inf) if len(q) else 0.0
+
+    def distances(rows: np.ndarray) -> np.ndarray:
+        return np.min([nearest_distances(q[rows], p, cell=2.0) for p in point_sets], axis=0)
+
+    if len(q) <= 4 * stride:
+        return float(distances(np.arange(len(q))).max())
+    measured = np.arange(0, len(q), stride)
+    if measured[-1] != len(q) - 1:
+        measured = np.append(measured, len(q) - 1)
+    near = distances(measured)
+    best = float(near.max())
+    left = np.searchsorted(measured, np.arange(len(q)), "right") - 1
+    right = np.minimum(left + 1, len(measured) - 1)
+    bound = np.minimum(near[left] + np.linalg.norm(q - q[measured[left]], axis=1),
+                       near[right] + np.linalg.norm(q - q[measured[right]], axis=1))
+    rest = np.setdiff1d(np.flatnonzero(bound * (1 + 1e-9) + 1e-9 > best), measured)
+    if len(rest):
+        best = max(best, float(distances(rest).max()))
+    return best
 
 
 def _tree_distances(q: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .curves import nearest_distances, solve_banded_spd
+from .curves import farthest_distance, nearest_distances, solve_banded_spd
 
 CORRESPONDENCES = ("timing", "arc_length")
 TIMING_SLACK = 0.006     # of the stroke's length: how far a vertex may slide along it
@@ -266,9 +266,8 @@ def shape_distances(curves_a: list[np.ndarray], curve_b: np.ndarray) -> dict:
     distance of the first polyline's vertices to b (all in the same units)."""
     b = np.asarray(curve_b, dtype=float)
     first = np.asarray(curves_a[0], dtype=float)
-    a_to_b = curve_distances(densify(first), b)
     dense_b = densify(b)
-    b_to_a = np.min([curve_distances(dense_b, np.asarray(c, dtype=float)) for c in curves_a],
-                    axis=0)
-    return {"hausdorff": float(max(a_to_b.max(), b_to_a.max())),
+    a_to_b = farthest_distance(densify(first), [dense_b])
+    b_to_a = farthest_distance(dense_b, [densify(np.asarray(c, dtype=float)) for c in curves_a])
+    return {"hausdorff": float(max(a_to_b, b_to_a)),
             "mean": float(curve_distances(first, b).mean())}
