@@ -17,8 +17,6 @@ import contextlib
 import errno
 import hashlib
 import os
-import secrets
-import socket
 import stat
 import sys
 from collections.abc import Iterator
@@ -259,7 +257,7 @@ def name_too_long(path: str | os.PathLike) -> str | None:
 def _temp_name(target: str) -> str:
     """A short unique name beside the target (fits any NAME_MAX whatever the target's)."""
     parent = os.path.dirname(target)
-    return os.path.join(parent, f"{TEMP_PREFIX}{secrets.token_hex(4)}{TEMP_SUFFIX}")
+    return os.path.join(parent, f"{TEMP_PREFIX}{os.urandom(4).hex()}{TEMP_SUFFIX}")
 
 
 def _write_temp(target: str, data: bytes) -> str:
@@ -305,6 +303,8 @@ def _write_stream(target: str, data: bytes) -> None:
             sys.stdout.buffer.write(data)
             sys.stdout.buffer.flush()
         elif stat.S_ISSOCK(os.stat(target).st_mode):
+            import socket  # only a socket output needs it (start-up, issue 16)
+
             with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
                 sock.connect(target)
                 sock.sendall(data)
