@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,6 +29,9 @@ from .sketch.plan import plan_to_dict
 from .spec.model import Spec
 from .spec.schema import check_spec_against_motion, load_spec
 
+if TYPE_CHECKING:
+    from .report.edit_picture import EditPicture
+
 __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_positions",
            "check_output_path", "check_outputs", "load_spec", "validate", "validation_report",
            "sketch_spaces", "dry_run", "run_spec", "edit_clip", "EditOutcome", "run_job",
@@ -37,8 +41,8 @@ __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_posit
 # The pictures (report.job_pictures) are imported on first use: an edit that draws none
 # does not load them.
 
-def edit_pictures(outcome: EditOutcome) -> list[dict]:
-    """Per edit, the dict its SVG picture is drawn from (report.job_pictures)."""
+def edit_pictures(outcome: EditOutcome) -> list[EditPicture]:
+    """Per edit, what its SVG picture is drawn from (report.job_pictures)."""
     from .report.job_pictures import edit_pictures as pictures
 
     return pictures(outcome)
