@@ -424,6 +424,27 @@ def test_without_keep_going_in_workers_no_job_starts_after_a_failure(work: Path)
     assert set(_outputs(work)) == expected
 
 
+def test_workers_from_the_fork_server_give_the_same_files(work: Path, monkeypatch):
+    """Where workers cannot be forked from the batch's process (another platform, or threads
+    running), they come from the preloading fork server: the same files, byte for byte."""
+    from sketchimo_cli.backends import pool
+
+    path = _manifest(work, _good_jobs())
+    run_batch(load_manifest(path), jobs=1)
+    one = _outputs(work)
+    shutil.rmtree(work / "out")
+    (work / "out").mkdir()
+    monkeypatch.setattr(pool, "_fork_platform", lambda: False)
+    result = run_batch(load_manifest(path), jobs=2)
+    assert result.ok and result.workers == 2
+    two = _outputs(work)
+    assert sorted(two) == sorted(one)
+    for name in one:
+        same = one[name] == two[name] if name.endswith(".bvh") else \
+            _without_timings(one[name]) == _without_timings(two[name])
+        assert same, name
+
+
 def test_a_worker_killed_mid_job_fails_that_job_alone(work: Path, monkeypatch):
     """The job whose worker dies is an error; the job waiting for that worker runs again in a
     fresh pool; the rest is untouched."""

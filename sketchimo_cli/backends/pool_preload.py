@@ -1,16 +1,14 @@
-"""Imported by the local pool's fork server before it forks workers: the editor and what a
-job loads on first use (the solver stack, scipy's spatial and interpolate, the joint
-profiles), so a worker's first job costs what its later ones do."""
+"""Imported by the local pool's fork server (where workers are not forked from the batch's
+own process) before it forks workers: the editor and the joint profiles, so a worker's first
+job costs about what its later ones do."""
 
 from __future__ import annotations
 
 import contextlib
 
-import scipy.interpolate  # noqa: F401
-import scipy.spatial  # noqa: F401
-
 import sketchimo_cli.api  # noqa: F401
 import sketchimo_cli.batch_jobs  # noqa: F401
+import sketchimo_cli.job  # noqa: F401
 import sketchimo_cli.pipeline  # noqa: F401
 from sketchimo_cli.motion import profiles
 
