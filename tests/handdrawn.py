@@ -207,8 +207,11 @@ def figures(outcome, motion) -> dict:
            "held_drift_pct": 100 * max([c["drift_of_height"] for c in e["contacts"]
                                         if c["held"]], default=0.0)}
     if target.kind in ("joint_path", "average_path"):
-        full = full_weight(plan, motion.fps)
-        inside, ends = timing_shift(target.px, np.asarray(e["edited_px"]), full)
+        # The report's own figure, checked against the edited path the report shows.
+        timing = e["shape_px"]["timing"]
+        inside, ends = timing_shift(target.px, np.asarray(e["edited_px"]),
+                                    full_weight(plan, motion.fps))
+        assert (inside, ends) == (timing["full"], timing["eased_ends"]), timing
         out["timing_pct"], out["timing_eased_pct"] = 100 * inside, 100 * ends
     sk = motion.skeleton
     cols = [c for j in range(len(sk)) for c in sk.rotation_columns(j)]

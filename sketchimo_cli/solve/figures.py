@@ -12,7 +12,13 @@ from ..motion.kinematics import forward_kinematics, local_rotations
 from ..motion.motion import Motion
 from ..motion.profiles import limit_excess_deg
 from ..motion.rotations import rotvec_from_matrix
-from ..sketch.matching import arc_parameters, curve_distances, sample_at, shape_distances
+from ..sketch.matching import (
+    arc_parameters,
+    curve_distances,
+    sample_at,
+    shape_distances,
+    timing_shift,
+)
 from ..sketch.plan import EditPlan, place_candidate
 from .displacement import EASE_MAX_S, ease_in_out
 from .result import (
@@ -32,6 +38,7 @@ from .result import (
     SolverFigures,
     StrokeFigures,
     TargetFigure,
+    TimingShift,
 )
 
 if TYPE_CHECKING:
@@ -80,7 +87,8 @@ def _through_frames(px: np.ndarray, per_frame: int = 8) -> np.ndarray:
 def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatch | None:
     """How well the edited target's shape matches the conditioned stroke (line brush):
     symmetric Hausdorff and mean point-to-curve distances in pixels over the frames asked
-    for in full, and apart the eased range ends' distances to the stroke."""
+    for in full, and apart the eased range ends' distances to the stroke; for a path, how
+    far its frames moved along it (timing)."""
     if brush(plan.edit.brush.kind).goals_in_3d or plan.stroke is None \
             or len(plan.stroke.points) < 2:
         return None
@@ -100,9 +108,11 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatc
     eased = np.flatnonzero(~full)
     dist = curve_distances(edited_px[eased], stroke) if len(eased) else np.zeros(0)
     frames = plan.target.frames
+    timing = None if plan.target_kind.static else \
+        TimingShift(*timing_shift(plan.target.px, edited_px, full))
     return ShapeMatch(out["hausdorff"], out["mean"], [int(frames[lo]), int(frames[hi])],
                       EasedEnds(int(len(eased)), float(dist.max(initial=0.0)),
-                                float(dist.mean()) if len(dist) else 0.0))
+                                float(dist.mean()) if len(dist) else 0.0), timing)
 
 
 def contact_report(plan: EditPlan, problem: EditProblem, contacts: list[Contact],

@@ -66,6 +66,16 @@ class EasedEnds:
 
 
 @dataclass
+class TimingShift:
+    """How far a path's frames moved along it: the largest change of a frame's normalised
+    place along the path (fraction of its length), over the frames asked for in full and
+    apart over the eased range ends (sketch.matching.timing_shift)."""
+
+    full: float
+    eased_ends: float
+
+
+@dataclass
 class ShapeMatch:
     """How well the edited path's shape matches the conditioned stroke (line brush, px)."""
 
@@ -73,6 +83,7 @@ class ShapeMatch:
     mean: float
     frames: list[int]        # [first, last] of the frames compared
     eased_ends: EasedEnds
+    timing: TimingShift | None = field(default=None, metadata=OPTIONAL)  # paths only
 
 
 @dataclass
