@@ -140,11 +140,28 @@ def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CO
     turn = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", inc, away)
                                         / np.maximum(norms, 1e-12), -1.0, 1.0)))
     sharp = (turn > turn_deg) & (turn >= _local_max(turn))
-    for corner in mid[sharp]:
+    for found in mid[sharp]:
+        corner = _apex(stroke, found, reach)
         i = int(np.argmin(np.abs(out - corner)))
         if 0 < i < len(out) - 1 and out[i - 1] <= corner <= out[i + 1]:
             out[i] = corner
     return out
+
+
+def _apex(stroke: np.ndarray, at: float, reach: float) -> float:
+    """The tip of a sharp turn found at parameter `at` over chords `reach` long: the stroke
+    point within +-reach farthest from the line between the chords' ends (the turn test's
+    own maximum lies off the tip of a hairpin shorter than its chords)."""
+    params = np.linspace(max(at - reach, 0.0), min(at + reach, 1.0), 81)
+    pts = sample_at(stroke, params)
+    chord = pts[-1] - pts[0]
+    length = float(np.linalg.norm(chord))
+    if length <= 1e-9:
+        dist = np.linalg.norm(pts - pts[0], axis=1)
+    else:
+        rel = pts - pts[0]
+        dist = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / length
+    return float(params[int(np.argmax(dist))])
 
 
 def _local_max(values: np.ndarray, half: int = 8) -> np.ndarray:
