@@ -105,6 +105,52 @@ def test_nearest_equivalent_euler_avoids_flips_for_every_order():
         assert np.max((back.inv() * rots).magnitude()) < 1e-9
 
 
+GIMBAL_CLIP = """HIERARCHY
+ROOT Hips
+{
+\tOFFSET 0 0 0
+\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+\tJOINT Shoulder
+\t{
+\t\tOFFSET 0 10 0
+\t\tCHANNELS 3 Zrotation Yrotation Xrotation
+\t\tEnd Site
+\t\t{
+\t\t\tOFFSET 0 5 0
+\t\t}
+\t}
+}
+MOTION
+Frames: 5
+Frame Time: .0333333
+0 0 0 0 0 0 150.1 -89.1 28.3
+0 0 0 0 0 0 150.1 -89.1 28.3
+0 0 0 0 0 0 86.9 -88.5 91.5
+0 0 0 0 0 0 64.3 -88.2 114.1
+0 0 0 0 0 0 64.3 -88.2 114.1
+"""
+
+
+def test_set_rotations_at_gimbal_lock_adds_no_euler_step():
+    """A shoulder at gimbal lock (ZYX, middle angle -89 degrees; the outer two sweep 60
+    degrees a frame, as the LaFAN1 push has it), turned by an edit: near the lock a small
+    turn slides the outer angles far, and each frame's triple nearest its own input lands on
+    opposite branches (227 -> 43 degrees: a new 184-degree step). The run of frames takes,
+    of each frame's two branches, those that make no new step (the same rotations)."""
+    motion = parse_bvh(GIMBAL_CLIP.encode())
+    before = motion.values.copy()
+    frames = np.array([1, 2, 3])
+    # The rotations an edit of the LaFAN1 push wrote there (frames 2358-2360).
+    edited = Rotation.from_euler("ZYX", [[227.4, -88.0, -49.0], [43.1, -90.9, 135.3],
+                                         [241.3, -89.7, -62.9]], degrees=True)
+    motion.set_rotations(1, frames, edited)
+    after = motion.values[:, 6:9]
+    assert not np.any(np.abs(np.diff(after, axis=0)) > 180.0), after
+    back = Rotation.from_euler("ZYX", after[1:4], degrees=True)
+    assert np.max((back.inv() * edited).magnitude()) < 1e-9
+    assert np.array_equal(motion.values[[0, 4]], before[[0, 4]])
+
+
 def test_set_rotations_unwraps_against_previous_frame():
     motion = parse_bvh(TWO_JOINTS.replace("1 2 3 90 0 0 0 0 0", "1 2 3 179 0 0 0 0 0").encode())
     motion.values[0, 3] = 170.0

@@ -217,20 +217,12 @@ def test_a_fast_hairpin_gets_a_frame_on_its_tip(variant, tmp_path):
     """The LaFAN1 push's left hand reaching out and back within 3 frames (seen from the
     front): the stroke's tip falls between two frames 25 px apart; the correspondence puts
     the nearer frame on the tip itself (the tip of the hairpin, not where the wide turn test
-    peaks), so the path does not cut it (the backwards stroke was 7.3 px off, exit 3)."""
+    peaks), so the path does not cut it (the backwards stroke was 7.3 px off, exit 3). Its
+    shoulder sits at gimbal lock there: no new Euler step either (motion.set_rotations)."""
     name = "lafan1_hand_hairpin"
     if not available(name):
         pytest.skip(f"real clip not available: {CASES[name].path} is absent")
-    outcome, motion = _run(name, variant, tmp_path)
-    f = figures(outcome, motion)
-    assert f["status"] == "ok" and f["hausdorff_px"] <= 3.0 and f["mean_px"] <= 1.0, f
-    assert f["timing_pct"] <= 2.0 and f["timing_eased_pct"] <= 2.0, f
-    assert f["depth_mean_pct"] <= 1.0 and f["outside_identical"], f
-    if f["new_euler_steps"]:
-        pytest.xfail(f"{f['new_euler_steps']} new Euler steps over 180 degrees: LeftShoulder "
-                     "(ZYX) sits at gimbal lock here (middle angle -89 degrees, the input "
-                     "steps 70 degrees a frame); each frame's triple nearest its input still "
-                     "steps 184 degrees between frames (issue 10 point 6, the Euler writer)")
+    _check_path_edit(*_run(name, variant, tmp_path))
 
 
 def test_hand_drawn_root_path_keeps_timing_and_feet(tmp_path):

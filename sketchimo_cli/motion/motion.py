@@ -75,8 +75,60 @@ class Motion:
         raw = np.degrees(euler_from_matrix(matrices, order))
         proper = order[0] == order[2]
         current = self.values[np.ix_(frames, cols)]
-        self.values[np.ix_(frames, cols)] = nearest_equivalent_euler(raw, current, proper)
+        chosen = nearest_equivalent_euler(raw, current, proper)
+        if len(frames) > 1 and np.all(np.diff(frames) == 1):
+            chosen = self._without_new_steps(chosen, raw, current, proper, frames, cols)
+        self.values[np.ix_(frames, cols)] = chosen
 
+    def _without_new_steps(self, chosen: np.ndarray, raw: np.ndarray, current: np.ndarray,
+                           proper: bool, frames: np.ndarray, cols: list[int]) -> np.ndarray:
+        """`chosen` (one triple per frame of a run of frames, each nearest its own input),
+        unless that makes a step over 180 degrees the input does not have (between the run's
+        frames or with the frames either side): near gimbal lock (the middle angle at +-90
+        degrees) a small change of rotation slides the other two angles far along the
+        degenerate direction, and the triples nearest each frame's input can land on
+        opposite branches. Then each frame takes, of its two branches (each nearest its
+        input), the one that makes no such step, nearest the inputs overall (Viterbi)."""
+        before = self.values[frames[0] - 1, cols] if frames[0] > 0 else None
+        after = self.values[frames[-1] + 1, cols] if frames[-1] + 1 < self.num_frames else None
+        ref = np.vstack([r for r in (before, current, after) if r is not None])
+        out = np.vstack([r for r in (before, chosen, after) if r is not None])
+        had = np.abs(np.diff(ref, axis=0)) > 180.0
+        if not np.any((np.abs(np.diff(out, axis=0)) > 180.0) & ~had):
+            return chosen
+        second = np.stack([raw[:, 0] + 180.0, (-raw[:, 1] if proper else 180.0 - raw[:, 1]),
+                           raw[:, 2] + 180.0], axis=1)
+        options = np.stack([_wrapped_near(raw, current), _wrapped_near(second, current)],
+                           axis=1)   # n x 2 branches x 3
+        if before is not None:
+            options = np.concatenate([np.repeat(before[None, None], 2, axis=1), options])
+        if after is not None:
+            options = np.concatenate([options, np.repeat(after[None, None], 2, axis=1)])
+        unary = np.sum((options - ref[:, None, :]) ** 2, axis=2)
+        if before is not None:
+            unary[0, 1] = np.inf
+        if after is not None:
+            unary[-1, 1] = np.inf
+        cost, back = unary[0].copy(), []
+        for k in range(1, len(options)):
+            steps = np.abs(options[k][None, :, :] - options[k - 1][:, None, :]) > 180.0
+            bad = np.any(steps & ~had[k - 1][None, None, :], axis=2)        # prev x this
+            total = cost[:, None] + np.where(bad, 1e12, 0.0)
+            back.append(np.argmin(total, axis=0))
+            cost = total[back[-1], [0, 1]] + unary[k]
+        pick = [int(np.argmin(cost))]
+        for b in reversed(back):
+            pick.append(int(b[pick[-1]]))
+        pick = pick[::-1]
+        path = options[np.arange(len(options)), pick]
+        lo = 1 if before is not None else 0
+        return path[lo:lo + len(chosen)]
+
+
+
+def _wrapped_near(angles: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Each angle shifted by whole turns to be nearest the reference."""
+    return angles + 360.0 * np.round((reference - angles) / 360.0)
 
 
 def nearest_equivalent_euler(angles: np.ndarray, reference: np.ndarray,
