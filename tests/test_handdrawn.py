@@ -620,3 +620,25 @@ def test_unselected_setting_is_checked(tmp_path):
     with pytest.raises(SpecError) as err:
         parse_spec(yaml.safe_dump(draft), "spec.yaml")
     assert "settings.unselected" in err.value.one_line()
+
+
+def test_a_joint_near_a_corner_of_the_stroke_goes_onto_it():
+    """An arm drawn with its upper arm shorter on screen (swung out of the view plane): the
+    stroke's corner marks the elbow, which goes onto it; the forearm keeps its own length
+    from there, and a pinned hand takes the stroke point nearest where it is (here on the
+    stroke's end tangent, continued)."""
+    from sketchimo_cli.targets.body_line import fit_own_length
+
+    line = np.array([[0, 0], [0, 100], [80, 160]], float)
+    corner, hand = np.array([0.0, 85.0]), np.array([70.0, 150.0])
+    stroke = np.vstack([sample_at(np.array([[0, 0], corner]), np.linspace(0, 1, 30)),
+                        sample_at(np.array([corner, hand]), np.linspace(0, 1, 40))[1:]])
+    fit = fit_own_length(line, stroke, 0)
+    goals = sample_at(fit.points, fit.params)
+    np.testing.assert_allclose(goals[1], corner, atol=0.6)
+    assert np.linalg.norm(goals[2] - goals[1]) == pytest.approx(100.0, abs=0.6)
+    assert not fit.covered[2]   # past the stroke's end, on its end tangent
+    pinned = fit_own_length(line, stroke, 0, held=(2,))
+    goals = sample_at(pinned.points, pinned.params)
+    assert np.linalg.norm(goals[2] - line[2]) < 1.0   # 0.52 px off the tangent
+    np.testing.assert_allclose(goals[1], corner, atol=0.6)
