@@ -642,3 +642,30 @@ def test_a_joint_near_a_corner_of_the_stroke_goes_onto_it():
     goals = sample_at(pinned.points, pinned.params)
     assert np.linalg.norm(goals[2] - line[2]) < 1.0   # 0.52 px off the tangent
     np.testing.assert_allclose(goals[1], corner, atol=0.6)
+
+
+def test_a_corner_the_bones_cannot_span_is_not_asked_for():
+    """An arm drawn with its upper arm 10% longer on screen: in the view plane (at its full
+    length already) the upper arm cannot look longer, so the elbow keeps its own length
+    along the stroke; turned out of the plane (117 long, 100 on screen) it can, and the
+    elbow goes onto the corner."""
+    from types import SimpleNamespace
+
+    from sketchimo_cli.targets.body_line import bone_screen_range, fit_own_length
+
+    camera = SimpleNamespace(pixels_per_unit=lambda depth: 1.0)
+    line = np.array([[0, 0], [0, 100], [80, 160]], float)
+    corner, hand = np.array([0.0, 110.0]), np.array([70.0, 175.0])
+    stroke = np.vstack([sample_at(np.array([[0, 0], corner]), np.linspace(0, 1, 30)),
+                        sample_at(np.array([corner, hand]), np.linspace(0, 1, 40))[1:]])
+    flat = np.column_stack([line, np.zeros(3)])
+    in_plane = bone_screen_range(flat, np.full(3, 500.0), camera, 170.0)
+    goals = sample_at(*(lambda f: (f.points, f.params))(
+        fit_own_length(line, stroke, 0, bone_range=in_plane)))
+    assert np.linalg.norm(goals[1] - corner) > 9   # at its own 100 px, short of the corner
+    tilted = np.column_stack([line, [0.0, 60.0, 60.0]])
+    out_of_plane = bone_screen_range(tilted, np.array([500.0, 560.0, 560.0]), camera, 170.0)
+    assert out_of_plane[0, 1] == pytest.approx(np.hypot(100, 60))
+    goals = sample_at(*(lambda f: (f.points, f.params))(
+        fit_own_length(line, stroke, 0, bone_range=out_of_plane)))
+    np.testing.assert_allclose(goals[1], corner, atol=0.6)

@@ -14,7 +14,7 @@ from ..motion.speed import joint_speed
 from ..spec.camera import Camera
 from ..spec.model import EditSpec, Settings
 from ..targets import TargetKind, offered_targets, target_kind
-from ..targets.body_line import LENGTH_SLACK, fit_own_length
+from ..targets.body_line import LENGTH_SLACK, bone_screen_range, fit_own_length
 from .bounds import speed_based_range, view_dependent_range
 from .conditioning import HOOK_ANGLE_DEG, Conditioned, condition_stroke, end_turn
 from .matching import (
@@ -190,7 +190,9 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     points = stroke_points(target.px, oriented, params, covered)
     if target_kind(target.kind).rigid and top in target.joints:
         fit = fit_own_length(target.px, oriented, target.joints.index(top),
-                             _held_vertices(edit, target, sk))
+                             _held_vertices(edit, target, sk),
+                             bone_range=bone_screen_range(target.points, target.depths,
+                                                          camera, sk.height()))
         if fit is None:
             warnings.append(f"{edit.path}: the stroke is {_length_change(target.px, stroke)} "
                             f"than the body line (more than {100 * LENGTH_SLACK:g}%); its "

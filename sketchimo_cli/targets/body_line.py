@@ -21,6 +21,11 @@ line's own length; past it the stroke asks for another length (fitted at arc-len
 fractions, as the paper does, and the residual shows the miss)."""
 CORNER_DEG = 30.0
 """A stroke turning this sharply near a joint puts that joint on the turn (_onto_corners)."""
+CORNER_TOLERANCE_PX = 2.0
+"""A corner is taken where the bones reach it within this much (jitter, smoothing)."""
+DEPTH_FREEDOM = 0.02
+"""Of the skeleton's height: how far out of its place in depth a bone may turn to look
+shorter on screen when a corner asks for it (bone_screen_range)."""
 ANCHOR_WINDOW = 0.15
 """Of the stroke's length: where the top joint is looked for on the stroke, about its
 arc-length fraction along the line."""
@@ -68,9 +73,23 @@ def _nearest_arc(polyline: np.ndarray, point: np.ndarray, lo: float, hi: float) 
     return float(s[int(np.argmin(dist))])
 
 
+def bone_screen_range(points: np.ndarray, depths: np.ndarray, camera, height: float
+                      ) -> np.ndarray:
+    """Per bone of a line (n-1 x 2), the shortest and longest it can look on screen (px):
+    longest turned into the view plane, shortest with its far end DEPTH_FREEDOM of the
+    height further out of it than at t_c."""
+    v = np.diff(np.asarray(points, dtype=float), axis=0)
+    length = np.linalg.norm(v, axis=1)
+    dz = np.abs(np.diff(np.asarray(depths, dtype=float)))
+    ppu = np.array([camera.pixels_per_unit(0.5 * (a + b)) for a, b in zip(depths[:-1],
+                                                                          depths[1:])])
+    shortest = np.sqrt(np.maximum(length ** 2 - (dz + DEPTH_FREEDOM * height) ** 2, 0.0))
+    return np.column_stack([shortest * ppu, length * ppu])
+
+
 def fit_own_length(line_px: np.ndarray, stroke: np.ndarray, anchor: int,
-                   held: tuple[int, ...] = (), slack: float = LENGTH_SLACK
-                   ) -> LengthFit | None:
+                   held: tuple[int, ...] = (), slack: float = LENGTH_SLACK,
+                   bone_range: np.ndarray | None = None) -> LengthFit | None:
     """Match a stroke (already in the line's direction) to a body line by the line's own
     length about its top joint, vertex `anchor`: the top joint sits at the point of the
     stroke (continued along its end tangents) nearest it, within ANCHOR_WINDOW of its
@@ -78,7 +97,8 @@ def fit_own_length(line_px: np.ndarray, stroke: np.ndarray, anchor: int,
     from there: on the stroke, or past its end on the continuation (those vertices are not
     `covered`). Joints that keep their place too (`held`: pinned where they are) sit at
     their nearest stroke points like the top joint, and joints near a corner of the stroke
-    on it (_onto_corners). None when the stroke's length differs from the line's by more
+    on it (_onto_corners), where the bones between can look that long (`bone_range`, px per
+    bone: bone_screen_range). None when the stroke's length differs from the line's by more
     than `slack` of the line's."""
     line = np.asarray(line_px, dtype=float)
     stroke = np.asarray(stroke, dtype=float)
@@ -96,9 +116,27 @@ def fit_own_length(line_px: np.ndarray, stroke: np.ndarray, anchor: int,
         placed[k] = _nearest_arc(points, line[k], expected - ANCHOR_WINDOW * stroke_len,
                                  expected + ANCHOR_WINDOW * stroke_len)
     s = placed[anchor] + (along - along[anchor])
-    s = _onto_corners(points, s, along, placed, (reach, reach + stroke_len))
+    s = _onto_corners(points, s, along, placed, (reach, reach + stroke_len), bone_range)
     covered = (s >= reach - 1e-9) & (s <= reach + stroke_len + 1e-9)
     return LengthFit(points, np.clip(s / total, 0.0, 1.0), covered, stroke_len, line_len)
+
+
+def _spans(placed: dict[int, float], k: int, at: float, bone_range: np.ndarray | None
+           ) -> bool:
+    """Whether the bones between joint k (at arc length `at`) and the placed joints next to
+    it on either side can look as long on screen as the stroke between them."""
+    if bone_range is None:
+        return True
+    for j in (max((j for j in placed if j < k), default=None),
+              min((j for j in placed if j > k), default=None)):
+        if j is None:
+            continue
+        lo, hi = sorted((j, k))
+        span = abs(at - placed[j])
+        shortest, longest = bone_range[lo:hi].sum(axis=0)
+        if not shortest - CORNER_TOLERANCE_PX <= span <= longest + CORNER_TOLERANCE_PX:
+            return False
+    return True
 
 
 def _turn_deg(points: np.ndarray, total: float, at: np.ndarray, chord: float) -> np.ndarray:
@@ -113,7 +151,8 @@ def _turn_deg(points: np.ndarray, total: float, at: np.ndarray, chord: float) ->
 
 
 def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
-                  placed: dict[int, float], drawn: tuple[float, float]) -> np.ndarray:
+                  placed: dict[int, float], drawn: tuple[float, float],
+                  bone_range: np.ndarray | None = None) -> np.ndarray:
     """Own-length arc positions `s` with the `placed` joints (the top joint, pinned joints:
     their arc positions) where they are placed, and each joint near a corner of the drawn
     stroke moved onto it: a stroke drawn over a body turns sharply where a joint bends (an
@@ -121,7 +160,10 @@ def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
     corner still marks the elbow). A corner is a turn over CORNER_DEG between chords half
     the shorter bone next to the joint long, within that bone of the joint's own-length
     place, on the drawn part; the sharpest corners are placed first, each joint once, the
-    joints kept in order. The joints between two placed ones share the stretch by their
+    joints kept in order, and only where the bones between it and the placed joints next to
+    it can span the stroke between them (`bone_range`, within CORNER_TOLERANCE_PX): an
+    in-plane thigh cannot look shorter, so a knee drawn short of its own length is not
+    asked for. The joints between two placed ones share the stretch by their
     own lengths; those past the last placed one keep their own lengths from it."""
     total = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
     bones = np.diff(along)
@@ -142,7 +184,8 @@ def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
             found.append((float(turn[best]), k, float(grid[best]), chord))
     # The sharpest corners first; each joint and each corner once, in the line's order.
     for _, k, at, chord in sorted(found, reverse=True):
-        if all(abs(at - placed[j]) > chord and (j < k) == (placed[j] < at) for j in placed):
+        if all(abs(at - placed[j]) > chord and (j < k) == (placed[j] < at) for j in placed) \
+                and _spans(placed, k, at, bone_range):
             placed[k] = at
     keys = sorted(placed)
     out = s.copy()
