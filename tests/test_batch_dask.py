@@ -105,7 +105,8 @@ def test_scheduler_forms():
 def test_local_cluster_gives_the_local_pool_s_files(tmp_path, local_run):
     folder = _folder(tmp_path / "dask")
     seen = []
-    result = run_batch(load_manifest(folder / "manifest.yaml"), scheduler="local:2",
+    # --backend dask without --scheduler: a local cluster of --jobs workers (local:2)
+    result = run_batch(load_manifest(folder / "manifest.yaml"), backend="dask", jobs=2,
                        progress=lambda done, total, r: seen.append((done, total, r.index)))
     assert result.ok and result.workers == 2 and result.backend == "dask"
     assert [d for d, _, _ in seen] == list(range(1, 13))
