@@ -136,7 +136,8 @@ def clean_spec(name: str) -> tuple[dict, object]:
         pos, _ = forward_kinematics(motion.skeleton, motion.values[:1])
         up = estimate_up(pos, default_effectors(motion.skeleton))
         shift = case.shift_of_height * motion.skeleton.height() * up
-    stroke = synthetic_stroke(motion, plan, [tuple(t) for t in case.turns], tuple(shift), 3)
+    stroke = synthetic_stroke(motion, plan, [tuple(t) for t in case.turns], tuple(shift), 3,
+                              through_joints=True)
     draft["edits"][0]["stroke"] = stroke.tolist()
     return draft, motion
 

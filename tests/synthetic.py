@@ -15,8 +15,9 @@ from scipy.spatial.transform import Rotation
 from sketchimo_cli.motion.contacts import default_effectors, estimate_up
 from sketchimo_cli.motion.kinematics import forward_kinematics, local_rotations
 from sketchimo_cli.motion.motion import Motion
-from sketchimo_cli.sketch.matching import sample_at
+from sketchimo_cli.sketch.matching import arc_parameters, sample_at
 from sketchimo_cli.sketch.plan import EditPlan, place_candidate
+from sketchimo_cli.targets import target_kind
 
 
 def bump_weights(first: int, last: int, t_c: int, static: bool) -> np.ndarray:
@@ -50,8 +51,9 @@ def deformed_motion(motion: Motion, plan: EditPlan, turns: list[tuple[str, tuple
 
 def synthetic_stroke(motion: Motion, plan: EditPlan, turns: list[tuple[str, tuple, float]],
                      shift: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                     decimals: int = 1) -> np.ndarray:
-    """The stroke (n x 2 pixels, rounded) that the deformed motion's target would draw."""
+                     decimals: int = 1, through_joints: bool = False) -> np.ndarray:
+    """The stroke (n x 2 pixels, rounded) that the deformed motion's target would draw; with
+    `through_joints`, a line's stroke passes through its joints (as a hand traces a pose)."""
     deformed = deformed_motion(motion, plan, turns, shift)
     first, last = plan.frame_range
     pos, rot = forward_kinematics(motion.skeleton, deformed.values)
@@ -59,7 +61,12 @@ def synthetic_stroke(motion: Motion, plan: EditPlan, turns: list[tuple[str, tupl
     moved = place_candidate(target.kind, target.joints, plan.space, pos, rot,
                             np.arange(first, last + 1))
     count = max(24, 2 * len(moved.px) + 1)
-    return np.round(sample_at(moved.px, np.linspace(0.0, 1.0, count)), decimals)
+    params = np.linspace(0.0, 1.0, count)
+    if through_joints and target_kind(target.kind).static:
+        # A line is drawn through its joints as the hand sees them: samples at fixed
+        # fractions alone would cut its corners by chords (2 px at a knee at 18 px spacing).
+        params = np.union1d(params, arc_parameters(moved.px))
+    return np.round(sample_at(moved.px, params), decimals)
 
 
 def framing_camera(motion: Motion, frame: int, view: str = "side", distance: float = 3.0,

@@ -284,13 +284,6 @@ def test_relational_line_from_a_hand_drawn_stroke(tmp_path):
     assert f["depth_mean_pct"] <= 1.0 and f["outside_identical"], f
 
 
-# Hausdorff of the shape: the head-to-foot stroke is drawn over a pose whose leg turned out
-# of the view plane (1.9% of the height in depth on average, 6.1% at the foot): held in
-# depth, the leg keeps its length on screen and meets it within 3.4 px, not 3.
-BODY_LINE_SHAPE_PX = {"jump_spine_line": 3.0, "lafan1_spine_line": 3.0,
-                      "walk_head_foot_line": 3.5}
-
-
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 @pytest.mark.parametrize("name", [
     "jump_spine_line", "walk_head_foot_line",
@@ -299,16 +292,16 @@ def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
     """Strokes 4% longer (drawn backwards) or shorter than the line, hooked, jittered: the
     bones keep their lengths and the line takes the stroke's shape, fitted with its own
     length about its top joint. Joints the edit can move meet their stroke points; the
-    shape is within BODY_LINE_SHAPE_PX; depth is held."""
+    shape (the gated figure) is within 3 px; depth is held."""
     if not available(name):
         pytest.skip(f"real clip not available: {CASES[name].path} is absent")
     outcome, motion = _run(name, variant, tmp_path)
     e = outcome.report["edits"][0]
     f = figures(outcome, motion)
-    assert e["gate"]["figure"] == "residual_px.after.max"
+    assert e["gate"] == {"figure": "shape_px.hausdorff", "value": f["hausdorff_px"], "limit": 3.0}
     assert f["status"] == "ok", (e["residual_px"], outcome.report["warnings"])
     assert e["residual_px"]["after"]["max"] <= 1.5 and e["residual_px"]["after"]["mean"] <= 1.0
-    assert f["hausdorff_px"] <= BODY_LINE_SHAPE_PX[name] and f["mean_px"] <= 1.0, f
+    assert f["hausdorff_px"] <= 3.0 and f["mean_px"] <= 1.0, f
     assert f["depth_mean_pct"] <= 0.25, f
     assert f["new_euler_steps"] == 0 and f["outside_identical"], f
     top = motion.skeleton.names[outcome.run.plans[0].top_joint]
@@ -328,6 +321,7 @@ def test_a_body_line_stroke_beside_the_line_is_not_reached(tmp_path):
     out = api.edit_clip(CASES["jump_spine_line"].path, spec)
     e = out.report["edits"][0]
     assert e["status"] == "residual_over_limit", e["residual_px"]
+    assert e["gate"]["figure"] == "shape_px.hausdorff" and e["gate"]["value"] > 20, e["gate"]
     assert e["residual_px"]["fixed"]["max"] > 20
     assert any("which the edit keeps in place" in w for w in out.report["warnings"])
 
@@ -345,6 +339,7 @@ def test_a_stroke_much_longer_than_a_body_line_is_not_read_as_a_slip(tmp_path):
     e = out.report["edits"][0]
     assert any("30% longer than the body line" in w for w in out.report["warnings"])
     assert e["status"] == "residual_over_limit"
+    assert e["gate"]["figure"] == "shape_px.hausdorff" and e["gate"]["value"] > 3.0, e["gate"]
 
 
 def test_own_length_fit_of_a_body_line():

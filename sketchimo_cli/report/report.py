@@ -29,15 +29,14 @@ def file_sha256(path: str | os.PathLike) -> str:
 
 
 def gated_residual(figures: EditFigures) -> tuple[str, float]:
-    """The figure `--max-residual-px` gates and its value: for a line brush on a path, the
-    symmetric Hausdorff distance to the conditioned stroke (eased range ends apart); for a
-    body or relational line (rigid bones matched joint by joint at the stroke's arc-length
-    points), for paths of fewer than SHAPE_MIN_FRAMES full-weight frames (too few to show
-    the stroke's shape between them) and for the path brushes, the largest per-vertex
-    distance to the goals."""
+    """The figure `--max-residual-px` gates and its value: for a line brush on a path (of at
+    least SHAPE_MIN_FRAMES full-weight frames) or on a body line, the symmetric Hausdorff
+    distance to the conditioned stroke (eased range ends apart); for a relational line (two
+    points), for shorter paths (too few frames to show the stroke's shape between them) and
+    for the path brushes, the largest per-vertex distance to the goals."""
     shape = figures.shape_px
-    if shape and figures.target.kind in PATH_KINDS \
-            and shape.frames[1] - shape.frames[0] + 1 >= SHAPE_MIN_FRAMES:
+    if shape and (figures.target.kind == "body_line" or figures.target.kind in PATH_KINDS
+                  and shape.frames[1] - shape.frames[0] + 1 >= SHAPE_MIN_FRAMES):
         return "shape_px.hausdorff", float(shape.hausdorff)
     return "residual_px.after.max", float(figures.residual_px.after.max)
 
