@@ -114,7 +114,7 @@ def test_retime_changes_speed_and_keeps_the_path(name, weight):
     took = np.diff(np.interp(ends, along, np.arange(len(along), dtype=float)))[0]
     ratio = (idx[-1] - idx[0]) / took
     report = run.figures[0].brush
-    assert ratio == pytest.approx(report["speed_ratio"], rel=0.1), (ratio, report["speed_ratio"])
+    assert ratio == pytest.approx(report.speed_ratio, rel=0.1), (ratio, report.speed_ratio)
     # Faster or slower as asked, as far as the acceleration bound lets it (measured figures:
     # walk 1.07 / 0.94, CMU 1.60 / 0.69, LaFAN1 1.66 / 0.75 for w = 2 / 0.5).
     if weight > 1:
@@ -179,8 +179,8 @@ def test_smoothing_removes_noise_and_leaves_the_rest():
     assert e0 >= 4 * e1, (e0, e1)
     outside = np.linalg.norm(after - before, axis=1)[~mask]
     assert outside.max() <= 0.01 * sk.height(), outside.max()
-    energy = run.figures[0].brush["energy"]
-    assert energy["brushed_after"] < energy["brushed_before"]
+    energy = run.figures[0].brush.energy
+    assert energy.brushed_after < energy.brushed_before
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -193,9 +193,9 @@ def test_smoothing_leaves_the_roughness_outside_the_brush(name):
     text = brush_spec(motion, chain, joint, t_c, frame_range, (0.3, 0.7),
                       {"smooth": {"weight": 3.0, "radius_px": 8}})
     run = run_brush(motion, text)
-    energy = run.figures[0].brush["energy"]
-    assert abs(energy["outside_after"] / energy["outside_before"] - 1) <= 0.10, energy
-    assert energy["brushed_after"] <= 0.8 * energy["brushed_before"], energy
+    energy = run.figures[0].brush.energy
+    assert abs(energy.outside_after / energy.outside_before - 1) <= 0.10, energy
+    assert energy.brushed_after <= 0.8 * energy.brushed_before, energy
     # The stretch joins the held frames without a kink (velocity seam).
     assert peak_acceleration(motion, run.motion, *run.plans[0].frame_range) <= 1.5
     # The same on the output motion's world path, independent of the report.

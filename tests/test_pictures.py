@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 
 from sketchimo_cli import api
+from sketchimo_cli.brushes.line import LineFigures
+from sketchimo_cli.brushes.retime import RetimeFigures
 from sketchimo_cli.report.edit_picture import EditPicture
 from sketchimo_cli.report.labels import LabelPlacer
 from sketchimo_cli.report.pictures import edit_svg, html_report, index_page, space_svg
@@ -83,7 +85,7 @@ def _figures(i: int, after_max: float, kind: str = "joint_path", joints=(ODD_NAM
 
 def _entry(i: int, figures: figs.EditFigures, threshold: float = 3.0) -> EditReport:
     return EditReport(i, 120, "side", {"frame_joint": None, "dynamic": 0.0}, "ok",
-                      {"kind": "line", "level": 3}, figures,
+                      LineFigures(kind="line", level=3), figures,
                       Gate("residual_px.after.max", figures.residual_px.after.max, threshold))
 
 
@@ -266,9 +268,10 @@ def test_pin_and_twist_marks_escape_the_joint_name():
 
 def test_timing_brushes_get_a_speed_plot_with_brushed_frames_shaded():
     edit = _edit()
-    edit.edit.brush = {"kind": "retime", "brushed_frames": [118, 119, 120, 121],
-                     "speed_before": [10.0] * 9, "speed_after": [10.0, 10, 10, 20, 20, 20, 20,
-                                                                  10, 10]}
+    edit.edit.brush = RetimeFigures(
+        kind="retime", weight=2.0, radius_px=8.0, brushed_frames=[118, 119, 120, 121],
+        speed_before=[10.0] * 9, speed_after=[10.0, 10, 10, 20, 20, 20, 20, 10, 10],
+        mean_brushed_step_before=1.0, mean_brushed_step_after=2.0, max_distance_from_path=0.0)
     root = _root(edit_svg(edit))
     speed = [g for g in _groups(root, "plot") if "speed" in (g.get("class") or "")]
     assert len(speed) == 1

@@ -5,8 +5,10 @@ end to end with no change anywhere else."""
 from __future__ import annotations
 
 import json
+import types
+import typing
 import xml.etree.ElementTree as ET
-from dataclasses import replace
+from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -44,8 +46,65 @@ def test_spec_schema_targets_are_the_registry():
 def test_report_schema_kinds_are_the_registry():
     defs = json.loads(REPORT_SCHEMA.read_text())["$defs"]
     assert set(defs["target_kind"]["enum"]) == set(TARGET_KINDS)
-    reported = set(defs["brush_report"]["properties"]["kind"]["enum"])
-    assert reported | {defs["line_brush"]["properties"]["kind"]["const"]} == set(BRUSHES)
+    forms = [f["$ref"] for f in defs["edit"]["properties"]["brush"]["oneOf"]]
+    assert sorted(forms) == sorted(f"#/$defs/{name}_brush" for name in BRUSHES)
+    for name in BRUSHES:
+        assert defs[f"{name}_brush"]["properties"]["kind"]["const"] == name
+
+
+def _resolve(schema: dict, defs: dict) -> dict:
+    """A schema with its `$ref` (into `$defs`, as deep as it points) followed."""
+    while "$ref" in schema:
+        node: object = {"$defs": defs}
+        for part in schema["$ref"].removeprefix("#/").split("/"):
+            node = node[part]
+        schema = node
+    return schema
+
+
+def _block(schema: dict, defs: dict) -> tuple[set[str], set[str]]:
+    """An object schema's properties and required keys, its `allOf` parts merged in."""
+    schema = _resolve(schema, defs)
+    props, required = set(schema.get("properties", {})), set(schema.get("required", []))
+    for part in schema.get("allOf", []):
+        more_props, more_required = _block(part, defs)
+        props, required = props | more_props, required | more_required
+    return props, required
+
+
+def _property(schema: dict, name: str, defs: dict) -> dict:
+    """The schema of one property of an object schema (its `allOf` parts searched too)."""
+    schema = _resolve(schema, defs)
+    if name in schema.get("properties", {}):
+        return _resolve(schema["properties"][name], defs)
+    return next(_property(p, name, defs) for p in schema.get("allOf", [])
+                if name in _block(p, defs)[0])
+
+
+def _dataclass_of(hint: object) -> type | None:
+    """The dataclass a field's type names (optional or not), else None."""
+    args = typing.get_args(hint) if isinstance(hint, types.UnionType) else (hint,)
+    return next((a for a in args if is_dataclass(a)), None)
+
+
+def _check_matches(cls: type, schema: dict, defs: dict, where: str) -> None:
+    """A figures dataclass has exactly its schema block's properties, its optional fields
+    exactly the block's non-required ones; the same for its dataclass-typed fields."""
+    props, required = _block(schema, defs)
+    json_fields = [f for f in fields(cls) if f.metadata.get("json", True)]
+    assert {f.name for f in json_fields} == props, where
+    assert {f.name for f in json_fields if not f.metadata.get("optional")} == required, where
+    hints = typing.get_type_hints(cls)
+    for f in json_fields:
+        nested = _dataclass_of(hints[f.name])
+        if nested is not None:
+            _check_matches(nested, _property(schema, f.name, defs), defs, f"{where}.{f.name}")
+
+
+@pytest.mark.parametrize("name", sorted(BRUSHES))
+def test_each_brush_figures_are_its_report_schema_block(name):
+    defs = json.loads(REPORT_SCHEMA.read_text())["$defs"]
+    _check_matches(BRUSHES[name].figures_type, defs[f"{name}_brush"], defs, f"{name}_brush")
 
 
 def test_a_brush_reads_its_own_options_without_a_model_field():

@@ -1,7 +1,7 @@
 """The typed per-edit figures (solve.result.EditFigures) and their one JSON form
 (report.report.figures_json): the fields are the schema's keys, optional ones are left out
 while None, nullable ones are kept as null, and a real run's figures are typed all the way
-down (no dict but the brush's own block)."""
+down, the brush's own block included (its report entry is that block's JSON)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import dataclasses
 from pathlib import Path
 
 from sketchimo_cli import api
+from sketchimo_cli.brushes import BRUSHES
 from sketchimo_cli.report.report import figures_json, report_schema
 from sketchimo_cli.solve.result import (
     EditFigures,
@@ -47,13 +48,13 @@ def test_optional_fields_are_left_out_while_none_and_nullable_ones_kept():
 
 
 def _untyped(value, where: str) -> list[str]:
-    """Paths of plain dicts inside typed figures (the brush block aside)."""
+    """Paths of plain dicts inside typed figures."""
     if isinstance(value, dict):
         return [where]
     if isinstance(value, list):
         return [p for i, v in enumerate(value) for p in _untyped(v, f"{where}[{i}]")]
     if dataclasses.is_dataclass(value):
-        return [p for f in dataclasses.fields(value) if f.name != "brush"
+        return [p for f in dataclasses.fields(value)
                 for p in _untyped(getattr(value, f.name), f"{where}.{f.name}")]
     return []
 
@@ -61,7 +62,7 @@ def _untyped(value, where: str) -> list[str]:
 def test_a_run_carries_typed_figures_and_the_report_is_their_json():
     examples = ROOT / "stroke_specs" / "examples"
     for name, clip in (("wave_pinned_hand", "wave"), ("walk_time_stretch", "walk"),
-                       ("wave_forearm_twist", "wave")):
+                       ("wave_forearm_twist", "wave"), ("wave_hand_smooth", "wave")):
         outcome = api.edit_clip(ROOT / "sample_motions" / f"{clip}.bvh",
                                 examples / f"{name}.yaml")
         (figures,) = outcome.run.figures
@@ -72,8 +73,12 @@ def test_a_run_carries_typed_figures_and_the_report_is_their_json():
         assert summary.figures is figures
         for key, value in figures_json(figures).items():
             assert entry[key] == value, (name, key)
+        assert isinstance(summary.brush, BRUSHES[entry["brush"]["kind"]].figures_type)
+        assert entry["brush"] == figures_json(summary.brush)
         if name == "walk_time_stretch":
             assert entry["brush"]["stretch"] == figures_json(figures.stretch)
+            assert summary.brush.stretch is figures.stretch and summary.brush.keep_length is False
+            assert figures.brush.stretch is None   # the solve's block; the report merges it
             assert figures.solver.paths is None and "paths" not in entry["solver"]
         if name == "wave_pinned_hand":
             assert figures.pins and all(isinstance(p, PinFigure) for p in figures.pins)

@@ -1,7 +1,9 @@
 """The brushes, looked up by the spec's name: one module per brush, one line each below.
 
-Adding a brush: its module (a `base.Brush` subclass), a line in `_BUILT_IN`, its entry in
-spec_v1.schema.json's brush forms and a section in stroke_specs/README.md.
+Adding a brush: its module (a `base.Brush` subclass and its figures dataclass, `figures_type`),
+a line in `_BUILT_IN`, its entry in spec_v1.schema.json's brush forms, its block `NAME_brush`
+in report_v1.schema.json (tests/test_registry.py holds it to the dataclass) and a section in
+stroke_specs/README.md.
 """
 
 from __future__ import annotations

@@ -10,11 +10,12 @@ terms. A brush is one module with one `Brush` subclass, listed in `brushes/__ini
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..motion.speed import joint_speed
+from ..solve.result import OPTIONAL, BrushFigures
 from .mask import brushed_mask
 
 if TYPE_CHECKING:
@@ -35,10 +36,33 @@ class BrushGoals:
     warnings: list[str] = field(default_factory=list)   # what the brush could not do as asked
 
 
+@dataclass(kw_only=True)
+class BrushParameters(BrushFigures):
+    """The brush of an edit that did not run it (a twist): its kind and radius."""
+
+    radius_px: float
+
+
+@dataclass(kw_only=True)
+class PathFigures(BrushFigures):
+    """What a path brush did to the chosen path (report_v1.schema.json `path_brush`)."""
+
+    weight: float | None = field(default=None, metadata=OPTIONAL)
+    radius_px: float
+    brushed_frames: list[int]
+    speed_before: list[float]
+    speed_after: list[float]
+    mean_brushed_step_before: float
+    mean_brushed_step_after: float
+    max_distance_from_path: float
+
+
 class Brush:
     """One brush kind, looked up by the spec's name (`brushes.brush(name)`)."""
 
     name: str = ""
+    figures_type: type[BrushFigures] = BrushParameters
+    """The dataclass `figures` returns (its fields: the brush's block of the report schema)."""
     paths_only: bool = True
     """Only joint and average paths can be brushed (no lines)."""
     speed_range: bool = False
@@ -71,21 +95,23 @@ class Brush:
         return goals.px
 
     def figures(self, plan: EditPlan, goals: BrushGoals, after_points: np.ndarray,
-                frame_time: float) -> dict | None:
-        """What the brush did, for the report's `brush` block (None: nothing to add)."""
-        return None
+                frame_time: float) -> BrushFigures:
+        """What the brush did: the edit's `brush` block of the report."""
+        return self.spec_figures(plan.edit.brush)
 
-    def report_entry(self, spec: BrushSpec, figures: dict | None) -> dict:
-        """The brush as the report shows it: its kind and parameters, and its figures."""
-        return dict(figures or {"kind": spec.kind, "radius_px": spec.radius_px})
+    def spec_figures(self, spec: BrushSpec) -> BrushFigures:
+        """The `brush` block of an edit that did not run the brush (a twist): its spec."""
+        return BrushParameters(kind=spec.kind, radius_px=spec.radius_px)
 
     def picture_layer(self, picture: EditPicture) -> list[str]:
-        """Extra SVG elements the brush draws in an edit's picture (none by default)."""
+        """Extra SVG elements the brush draws (its figures: `picture.edit.brush`); none here."""
         return []
 
 
 class PathBrush(Brush):
     """A brush that moves the brushed part of a joint path in its sketch space."""
+
+    figures_type: type[BrushFigures] = PathFigures
 
     def moved_points(self, points: np.ndarray, brushed: np.ndarray,
                      spec: BrushSpec) -> np.ndarray:
@@ -98,12 +124,14 @@ class PathBrush(Brush):
         return BrushGoals(px, depth, moved)
 
     def figures(self, plan: EditPlan, goals: BrushGoals, after_points: np.ndarray,
-                frame_time: float) -> dict | None:
-        return path_figures(plan, after_points, frame_time)
+                frame_time: float) -> BrushFigures:
+        return path_figures(plan, after_points, frame_time, self.figures_type)
 
 
-def path_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float) -> dict:
-    """Per-frame speeds before/after and the brushed steps of a path brush's edit."""
+def path_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float,
+                 kind: type[PathFigures] = PathFigures, **extra: Any) -> PathFigures:
+    """Per-frame speeds before/after and the brushed steps of a path brush's edit, as `kind`
+    (a `PathFigures` class) with the brush's own `extra` fields."""
     before = plan.target.points
     mask = plan.brushed
     speed_before = joint_speed(before, frame_time)
@@ -111,17 +139,17 @@ def path_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float) ->
     seg = mask[:-1] & mask[1:]
     steps_before = np.linalg.norm(np.diff(before, axis=0), axis=1)
     steps_after = np.linalg.norm(np.diff(after_points, axis=0), axis=1)
-    return {
-        "kind": plan.edit.brush.kind,
-        "weight": plan.edit.brush.weight,
-        "radius_px": plan.edit.brush.radius_px,
-        "brushed_frames": [int(f) for f in plan.target.frames[mask]],
-        "speed_before": speed_before.tolist(),
-        "speed_after": speed_after.tolist(),
-        "mean_brushed_step_before": float(steps_before[seg].mean()) if seg.any() else 0.0,
-        "mean_brushed_step_after": float(steps_after[seg].mean()) if seg.any() else 0.0,
-        "max_distance_from_path": float(_distance_to_polyline(after_points, before).max()),
-    }
+    return kind(
+        kind=plan.edit.brush.kind,
+        weight=plan.edit.brush.weight,
+        radius_px=plan.edit.brush.radius_px,
+        brushed_frames=[int(f) for f in plan.target.frames[mask]],
+        speed_before=speed_before.tolist(),
+        speed_after=speed_after.tolist(),
+        mean_brushed_step_before=float(steps_before[seg].mean()) if seg.any() else 0.0,
+        mean_brushed_step_after=float(steps_after[seg].mean()) if seg.any() else 0.0,
+        max_distance_from_path=float(_distance_to_polyline(after_points, before).max()),
+        **extra)
 
 
 def _distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:

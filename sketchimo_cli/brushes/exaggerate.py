@@ -23,9 +23,11 @@ version scales with w too (within 2% on the wave example, against 12% at 0.15 s)
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from .base import Brush, BrushGoals, path_figures
+from .base import Brush, BrushGoals, PathFigures, path_figures
 from .mask import check_mask, check_points
 
 
@@ -83,10 +85,31 @@ def deviation_rms(path: np.ndarray, reference_low: np.ndarray, mask: np.ndarray)
     return float(np.sqrt(np.mean(np.sum((path - reference_low)[mask] ** 2, axis=1))))
 
 
+@dataclass
+class Exaggeration:
+    """RMS deviations from the input's low-passed path (file units) and their ratios."""
+
+    sigma_s: float
+    deviation_rms_before: float
+    deviation_rms_goal: float
+    deviation_rms_after: float
+    ratio: float
+    own_low_pass_ratio: float
+
+
+@dataclass(kw_only=True)
+class ExaggerateFigures(PathFigures):
+    """An exaggerate brush's report block (`exaggerate_brush`): a path brush's and its own."""
+
+    weight: float
+    exaggeration: Exaggeration
+
+
 class ExaggerateBrush(Brush):
     """`exaggerate`: the brushed frames' deviation from the low-passed path scaled by w."""
 
     name = "exaggerate"
+    figures_type = ExaggerateFigures
 
     def sigma_frames(self, spec, fps: float) -> float:
         return spec.sigma_s * fps
@@ -106,7 +129,6 @@ class ExaggerateBrush(Brush):
         return BrushGoals(px, depth, moved)
 
     def figures(self, plan, goals, after_points, frame_time):
-        out = path_figures(plan, after_points, frame_time)
         spec = plan.edit.brush
         sigma = self.sigma_frames(spec, 1.0 / frame_time)
         warp = self.warp(plan)
@@ -117,13 +139,9 @@ class ExaggerateBrush(Brush):
         rms_after = deviation_rms(after, low, mask)
         rms_goal = deviation_rms(goal, low, mask)
         own = deviation_rms(after, low_pass(after, sigma), mask)
-        out["exaggeration"] = {
-            "sigma_s": spec.sigma_s,
-            "deviation_rms_before": rms_before,
-            "deviation_rms_goal": rms_goal,
-            "deviation_rms_after": rms_after,
-            "ratio": rms_after / rms_before if rms_before > 0 else 1.0,
-            "own_low_pass_ratio": own / deviation_rms(before, low, mask)
-            if rms_before > 0 else 1.0,
-        }
-        return out
+        exaggeration = Exaggeration(
+            spec.sigma_s, rms_before, rms_goal, rms_after,
+            rms_after / rms_before if rms_before > 0 else 1.0,
+            own / deviation_rms(before, low, mask) if rms_before > 0 else 1.0)
+        return path_figures(plan, after_points, frame_time, ExaggerateFigures,
+                            exaggeration=exaggeration)

@@ -2,8 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from ..solve.displacement import EASE_MAX_S, ease_in_out
+from ..solve.result import BrushFigures
 from .base import Brush, BrushGoals
+
+
+@dataclass(kw_only=True)
+class LineFigures(BrushFigures):
+    """A line brush's report block (`line_brush`): its finest B-spline level."""
+
+    level: int
 
 
 class LineBrush(Brush):
@@ -11,6 +21,7 @@ class LineBrush(Brush):
     `level` is the finest B-spline level h of the displacement map."""
 
     name = "line"
+    figures_type = LineFigures
     paths_only = False
     goals_in_3d = False
     damped_fit = True
@@ -33,5 +44,5 @@ class LineBrush(Brush):
     def residual_goal(self, plan, goals):
         return plan.stroke_targets
 
-    def report_entry(self, spec, figures):
-        return {"kind": "line", "level": spec.level}
+    def spec_figures(self, spec):
+        return LineFigures(kind="line", level=spec.level)

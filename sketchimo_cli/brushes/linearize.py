@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import numpy as np
 
 from ..motion.frames import true_runs
 from ..sketch.matching import arc_parameters, sample_at
-from .base import PathBrush
+from .base import PathBrush, PathFigures
 from .mask import check_mask, check_points
 
 
@@ -27,16 +29,20 @@ def linearize_parameters(points: np.ndarray, brushed: np.ndarray) -> np.ndarray:
     return params
 
 
+@dataclass(kw_only=True)
+class LinearizeFigures(PathFigures):
+    """A linearize brush's report block (`linearize_brush`): a path brush's, without weight."""
+
+
 class LinearizeBrush(PathBrush):
     """`linearize`: each brushed run spread evenly in arc length; it has no weight."""
 
     name = "linearize"
     speed_range = True
+    figures_type = LinearizeFigures
 
     def moved_points(self, points, brushed, spec):
         return sample_at(points, linearize_parameters(points, brushed))
 
-    def report_entry(self, spec, figures):
-        out = super().report_entry(spec, figures)
-        out.pop("weight", None)
-        return out
+    def figures(self, plan, goals, after_points, frame_time):
+        return replace(super().figures(plan, goals, after_points, frame_time), weight=None)

@@ -12,11 +12,14 @@ into soft constraints for the IK optimisation.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from ..sketch.matching import arc_parameters, sample_at
 from ..solve.displacement import ease_in_out
-from .base import BrushGoals, PathBrush, path_figures
+from ..solve.result import OPTIONAL, StretchFigures
+from .base import BrushGoals, PathBrush, PathFigures, path_figures
 from .mask import check_mask, check_points, check_positive
 
 RETIME_EASE_SHARE = 0.2
@@ -278,12 +281,35 @@ def speed_ratio(brushed: np.ndarray, times: np.ndarray) -> float:
     return before / after if before > 0 and after > 0 else 1.0
 
 
+@dataclass
+class BrushedDuration:
+    """Frames from the first to the last brushed frame's place, before and after."""
+
+    before: float
+    after: float
+
+
+@dataclass(kw_only=True)
+class RetimeFigures(PathFigures):
+    """A retime brush's report block (`retime_brush`): the warp's figures when it keeps the
+    length, `keep_length` (false) and `stretch` when it is a time stretch."""
+
+    weight: float
+    weight_applied: float | None = field(default=None, metadata=OPTIONAL)
+    speed_ratio: float | None = field(default=None, metadata=OPTIONAL)
+    brushed_frames_duration: BrushedDuration | None = field(default=None, metadata=OPTIONAL)
+    peak_acceleration_ratio: float | None = field(default=None, metadata=OPTIONAL)
+    keep_length: bool | None = field(default=None, metadata=OPTIONAL)
+    stretch: StretchFigures | None = field(default=None, metadata=OPTIONAL)
+
+
 class RetimeBrush(PathBrush):
     """`retime`: the brushed part of the path plays `weight` times as fast (Eq. 23, as a
     time warp within an acceleration bound)."""
 
     name = "retime"
     speed_range = True
+    figures_type = RetimeFigures
 
     def _warp(self, plan, fps):
         return retime_warp(plan.target.points, plan.brushed, plan.edit.brush.weight, fps)
@@ -305,15 +331,12 @@ class RetimeBrush(PathBrush):
         return sample_at(points, retime_parameters(points, brushed, spec.weight))
 
     def figures(self, plan, goals, after_points, frame_time):
-        out = path_figures(plan, after_points, frame_time)
         times, applied = self._warp(plan, 1.0 / frame_time)
-        before, after = brushed_duration(plan.brushed, times)
-        out["weight_applied"] = applied
-        out["speed_ratio"] = speed_ratio(plan.brushed, times)
-        out["brushed_frames_duration"] = {"before": before, "after": after}
-        out["peak_acceleration_ratio"] = peak_acceleration_ratio(plan.target.points,
-                                                                 after_points)
-        return out
+        return path_figures(
+            plan, after_points, frame_time, RetimeFigures, weight_applied=applied,
+            speed_ratio=speed_ratio(plan.brushed, times),
+            brushed_frames_duration=BrushedDuration(*brushed_duration(plan.brushed, times)),
+            peak_acceleration_ratio=peak_acceleration_ratio(plan.target.points, after_points))
 
     def stretches(self, spec):
         return not spec.keep_length   # a time stretch (keep_length: false)

@@ -9,11 +9,12 @@ optimisation (the solver does that; this module is pure numpy / scipy.sparse).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .base import PathBrush, path_figures
+from .base import PathBrush, PathFigures, path_figures
 from .mask import check_mask, check_points, check_positive
 
 DEFAULT_SMOOTH_WEIGHT = 3.0
@@ -131,16 +132,36 @@ def second_difference_energy(points: np.ndarray, mask: np.ndarray) -> float:
     return float(np.sum(d2[m[1:-1]] ** 2))
 
 
+@dataclass
+class SmoothEnergy:
+    """Second-difference energy before and after: brushed, outside and edge frames."""
+
+    brushed_before: float
+    brushed_after: float
+    outside_before: float
+    outside_after: float
+    edge_before: float
+    edge_after: float
+
+
+@dataclass(kw_only=True)
+class SmoothFigures(PathFigures):
+    """A smooth brush's report block (`smooth_brush`): a path brush's and the energy."""
+
+    weight: float
+    energy: SmoothEnergy
+
+
 class SmoothBrush(PathBrush):
     """`smooth`: the brushed stretch's detail damped by the weight (Eq. 25)."""
 
     name = "smooth"
+    figures_type = SmoothFigures
 
     def moved_points(self, points, brushed, spec):
         return smooth_path(points, brushed, spec.weight)
 
     def figures(self, plan, goals, after_points, frame_time):
-        out = path_figures(plan, after_points, frame_time)
         before, mask = plan.target.points, plan.brushed
         # Outside: unbrushed frames whose second difference involves no brushed frame; edge:
         # the unbrushed frames next to a brushed one (where the smoothed stretch joins).
@@ -148,12 +169,8 @@ class SmoothBrush(PathBrush):
         near[1:] |= mask[:-1]
         near[:-1] |= mask[1:]
         edge = near & ~mask
-        out["energy"] = {
-            "brushed_before": second_difference_energy(before, mask),
-            "brushed_after": second_difference_energy(after_points, mask),
-            "outside_before": second_difference_energy(before, ~near),
-            "outside_after": second_difference_energy(after_points, ~near),
-            "edge_before": second_difference_energy(before, edge),
-            "edge_after": second_difference_energy(after_points, edge),
-        }
-        return out
+        energy = SmoothEnergy(
+            second_difference_energy(before, mask), second_difference_energy(after_points, mask),
+            second_difference_energy(before, ~near), second_difference_energy(after_points, ~near),
+            second_difference_energy(before, edge), second_difference_energy(after_points, edge))
+        return path_figures(plan, after_points, frame_time, SmoothFigures, energy=energy)

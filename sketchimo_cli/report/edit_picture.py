@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from ..brushes.base import PathFigures
 from .figure import character
 from .labels import LabelPlacer, LegendLine
 from .marks import pin_marks, twist_mark
@@ -143,12 +144,9 @@ def _scene(picture: EditPicture, fig: dict):
 
 def brush_layer(picture: EditPicture) -> list[str]:
     """What the edit's brush adds to its picture (the brushes' `picture_layer` hook)."""
-    name = picture.edit.brush.get("kind")
-    if not isinstance(name, str):
-        return []
     from ..brushes import BRUSHES
 
-    found = BRUSHES.get(name)
+    found = BRUSHES.get(picture.edit.brush.kind)
     return list(found.picture_layer(picture)) if found is not None else []
 
 
@@ -167,23 +165,24 @@ def edit_plots(picture: EditPicture) -> list[Plot]:
     resid = floats(per.residual_px, len(frames)) or []
     disp = floats(per.displacement, len(frames)) or []
     brush = picture.edit.brush
-    shaded = [f for f in as_list(brush.get("brushed_frames")) if frame_of(f) is not None]
+    path = brush if isinstance(brush, PathFigures) else None
+    shaded = list(path.brushed_frames) if path else []
     shade_label = "shaded: brushed frames" if shaded else ""
     plots = [Plot("stroke residual (px)", "px", [Series("residual", frames, resid, STROKE)],
                   t_c, shaded, shade_label, x_range),
              Plot("max joint displacement (file units)", "file units",
                   [Series("displacement", frames, disp, DISPLACEMENT)], t_c, shaded,
                   shade_label, x_range)]
-    if plots_speed(brush.get("kind")):
+    if plots_speed(brush.kind):
         cand = chosen_candidate(space)
         vframes = frames_of(cand, space, len(as_list(cand.get("points_px"))))
         vframes = [float(f) if f is not None else None for f in vframes or []]
-        before = floats(brush.get("speed_before"), len(vframes)) or []
-        after = floats(brush.get("speed_after"), len(vframes)) or []
+        before = floats(path.speed_before if path else None, len(vframes)) or []
+        after = floats(path.speed_after if path else None, len(vframes)) or []
         if stretch is not None:  # a time stretch: the speed after over the new range
             new = stretch.range_after
             after_frames = [float(f) for f in range(int(new[0]), int(new[1]) + 1)]
-            after = floats(brush.get("speed_after"), len(after_frames)) or []
+            after = floats(path.speed_after if path else None, len(after_frames)) or []
             plots.append(Plot(f"speed of {joints_label(cand.get('joints'))} "
                               "(units/s), stretched", "units/s",
                               [Series("before", vframes, before, INPUT_POSE, True),

@@ -10,14 +10,14 @@ import functools
 import hashlib
 import json
 import os
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from importlib import resources
 
 from .. import __version__
 from ..brushes import brush
 from ..fileio import input_sha256
 from ..jsonout import strict_json
-from ..solve.result import EditFigures
+from ..solve.result import BrushFigures, EditFigures
 
 REPORT_SCHEMA_VERSION = 1
 PATH_KINDS = ("joint_path", "average_path")
@@ -64,8 +64,6 @@ def figures_json(value):
         return out
     if isinstance(value, (list, tuple)):
         return [figures_json(v) for v in value]
-    if isinstance(value, dict):
-        return {k: figures_json(v) for k, v in value.items()}
     return value
 
 
@@ -107,14 +105,15 @@ class EditReport:
     camera: str
     space: dict
     status: str
-    brush: dict
+    brush: BrushFigures
     figures: EditFigures
     gate: Gate
 
     def to_json(self) -> dict:
         return {"edit": self.edit, "frame": self.frame, "camera": self.camera,
                 "space": self.space, **figures_json(self.figures),
-                "gate": figures_json(self.gate), "brush": self.brush, "status": self.status}
+                "gate": figures_json(self.gate), "brush": figures_json(self.brush),
+                "status": self.status}
 
 
 @dataclass
@@ -212,13 +211,13 @@ def _failure_warnings(path: str, status: str, figures: EditFigures, limit: float
     return []
 
 
-def brush_entry(spec, figures: EditFigures) -> dict:
-    """The brush of an edit as the report shows it (brushes.base.Brush.report_entry): the
-    brush's own figures, with a time stretch's (keep_length false) among them."""
-    block = figures.brush
+def brush_entry(spec, figures: EditFigures) -> BrushFigures:
+    """The brush of an edit as the report shows it: the brush's own figures (its spec when
+    the edit ran no brush), a time stretch's merged in (`keep_length` false, `stretch`)."""
+    block = figures.brush if figures.brush is not None else brush(spec.kind).spec_figures(spec)
     if figures.stretch is not None:
-        block = {**(block or {}), "keep_length": False, "stretch": figures_json(figures.stretch)}
-    return brush(spec.kind).report_entry(spec, block)
+        block = replace(block, keep_length=False, stretch=figures.stretch)
+    return block
 
 
 SCHEMA_FILE = "report_v1.schema.json"

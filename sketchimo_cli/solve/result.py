@@ -249,11 +249,18 @@ class StretchFigures:
 
 
 @dataclass(kw_only=True)
+class BrushFigures:
+    """A brush's report block: its kind first; each brush module declares its subclass."""
+
+    kind: str
+
+
+@dataclass(kw_only=True)
 class EditFigures:
     """One solved edit's figures (without the header the run report adds: edit, frame,
     camera, space, status, gate), in the report's key order. `brush` is the brush's own
-    block (`Brush.figures`, None: nothing to add) and `stretch` a time stretch's; the report
-    places both in the edit's brush entry."""
+    block (`Brush.figures`; None: the edit ran no brush, a twist) and `stretch` a time
+    stretch's; the report merges both into the edit's brush entry."""
 
     target: TargetFigure
     candidates: list[CandidateFigure]
@@ -275,7 +282,7 @@ class EditFigures:
     twist: TwistFigures | None = field(default=None, metadata=OPTIONAL)
     pins: list[PinFigure] | None = field(default=None, metadata=OPTIONAL)
     solver: SolverFigures
-    brush: dict | None = field(default=None, metadata=NOT_JSON)
+    brush: BrushFigures | None = field(default=None, metadata=NOT_JSON)
     stretch: StretchFigures | None = field(default=None, metadata=NOT_JSON)
 
 

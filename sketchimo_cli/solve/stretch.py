@@ -7,11 +7,12 @@ it shift, the clip's frame count changes, its Frame Time stays."""
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from ..brushes.base import _distance_to_polyline, path_figures
-from ..brushes.retime import stretch_times
+from ..brushes.retime import RetimeFigures, stretch_times
 from ..motion.kinematics import forward_kinematics
 from ..motion.motion import Motion
 from ..motion.resample import resample_range
@@ -69,8 +70,8 @@ def run_stretch(motion: Motion, plan: EditPlan, contacts, fk) -> EditResult:
     frac = (times - first - lo)[:, None, None]
     moved = np.linalg.norm(pos[new_frames] - ((1 - frac) * before[lo] + frac * before[hi]),
                            axis=2)
-    brush_figures = path_figures(plan, target.points, motion.frame_time)
-    brush_figures.update(_after_figures(plan, placed.points, motion.frame_time))
+    brush_figures = replace(path_figures(plan, target.points, motion.frame_time, RetimeFigures),
+                            **_after_figures(plan, placed.points, motion.frame_time))
     stretch = StretchFigures(motion.num_frames, edited.num_frames, [int(first), int(last)],
                              [int(first), int(new_last)], int(n_new - (last - first + 1)),
                              [float(v) for v in mapping[first:last + 1]],
