@@ -129,9 +129,9 @@ class PathBrush(Brush):
 
 
 def path_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float,
-                 kind: type[PathFigures] = PathFigures, **extra: Any) -> PathFigures:
-    """Per-frame speeds before/after and the brushed steps of a path brush's edit, as `kind`
-    (a `PathFigures` class) with the brush's own `extra` fields."""
+                 figures_type: type[PathFigures] = PathFigures, **extra: Any) -> PathFigures:
+    """Per-frame speeds before/after and the brushed steps of a path brush's edit, as
+    `figures_type` (a `PathFigures` class) with the brush's own `extra` fields."""
     before = plan.target.points
     mask = plan.brushed
     speed_before = joint_speed(before, frame_time)
@@ -139,7 +139,7 @@ def path_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float,
     seg = mask[:-1] & mask[1:]
     steps_before = np.linalg.norm(np.diff(before, axis=0), axis=1)
     steps_after = np.linalg.norm(np.diff(after_points, axis=0), axis=1)
-    return kind(
+    return figures_type(
         kind=plan.edit.brush.kind,
         weight=plan.edit.brush.weight,
         radius_px=plan.edit.brush.radius_px,
