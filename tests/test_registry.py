@@ -8,7 +8,7 @@ import json
 import types
 import typing
 import xml.etree.ElementTree as ET
-from dataclasses import fields, is_dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +16,7 @@ import pytest
 
 from sketchimo_cli import api
 from sketchimo_cli.brushes import BRUSHES, brush
-from sketchimo_cli.brushes.base import PathBrush
+from sketchimo_cli.brushes.base import PathBrush, PathFigures, path_figures
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.report.edit_picture import EditPicture, edit_svg, plots_speed
 from sketchimo_cli.report.report import ReportContext, run_report
@@ -124,11 +124,20 @@ def test_unknown_names_are_one_clear_error():
         target_kind("blob")
 
 
+@dataclass(kw_only=True)
+class LiftFigures(PathFigures):
+    """The test-only brush's report block: a path brush's and the lift asked for."""
+
+    weight: float
+    lift_px: float
+
+
 class LiftBrush(PathBrush):
     """A test-only brush: lifts the brushed frames of a path by `weight` pixels upwards
     on the screen (moved in the sketch space at the path's own depth)."""
 
     name = "test_lift"
+    figures_type = LiftFigures
 
     def moved_points(self, points, brushed, spec):
         moved = points.copy()
@@ -141,6 +150,10 @@ class LiftBrush(PathBrush):
         # one pixel up on screen is depth / fy along the camera's up axis (image y runs down)
         self.up_per_px = cam.world_from_camera[:3, 1] * depth / cam.fy
         return super().goals(plan, fps)
+
+    def figures(self, plan, goals, after_points, frame_time):
+        return path_figures(plan, after_points, frame_time, LiftFigures,
+                            lift_px=plan.edit.brush.weight)
 
 
 def test_a_brush_registered_in_a_test_edits_end_to_end(monkeypatch):
@@ -158,6 +171,9 @@ def test_a_brush_registered_in_a_test_edits_end_to_end(monkeypatch):
     report = summary.to_json()
     entry = report["edits"][0]
     assert entry["brush"]["kind"] == "test_lift"
+    assert isinstance(summary.edits[0].brush, LiftFigures)
+    assert list(entry["brush"])[-2:] == ["max_distance_from_path", "lift_px"]
+    assert entry["brush"]["lift_px"] == entry["brush"]["weight"] == 8.0
     brushed = entry["brush"]["brushed_frames"]
     assert brushed, "the lift stroke brushed no frame"
     plan = run.plans[0]
