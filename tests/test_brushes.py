@@ -124,7 +124,7 @@ def test_retime_changes_speed_and_keeps_the_path(name, weight):
     assert peak_acceleration(motion, run.motion, first, last) <= ACCEL_PROMISE
     off_path = _distance_to_polyline(after, before).max()
     assert off_path <= 0.01 * motion.skeleton.height(), off_path
-    assert len(report["speed_before"]) == len(report["speed_after"]) == last - first + 1
+    assert len(report.speed_before) == len(report.speed_after) == last - first + 1
     # Frames outside the range are byte-identical in the output.
     text_in = clip.read_text() if hasattr(clip, "read_text") else ""
     out_lines = format_bvh(run.motion).split("MOTION")[1].splitlines()[3:]
