@@ -63,22 +63,9 @@ def _resolve(schema: dict, defs: dict) -> dict:
 
 
 def _block(schema: dict, defs: dict) -> tuple[set[str], set[str]]:
-    """An object schema's properties and required keys, its `allOf` parts merged in."""
+    """An object schema's properties and required keys."""
     schema = _resolve(schema, defs)
-    props, required = set(schema.get("properties", {})), set(schema.get("required", []))
-    for part in schema.get("allOf", []):
-        more_props, more_required = _block(part, defs)
-        props, required = props | more_props, required | more_required
-    return props, required
-
-
-def _property(schema: dict, name: str, defs: dict) -> dict:
-    """The schema of one property of an object schema (its `allOf` parts searched too)."""
-    schema = _resolve(schema, defs)
-    if name in schema.get("properties", {}):
-        return _resolve(schema["properties"][name], defs)
-    return next(_property(p, name, defs) for p in schema.get("allOf", [])
-                if name in _block(p, defs)[0])
+    return set(schema.get("properties", {})), set(schema.get("required", []))
 
 
 def _dataclass_of(hint: object) -> type | None:
@@ -98,7 +85,8 @@ def _check_matches(cls: type, schema: dict, defs: dict, where: str) -> None:
     for f in json_fields:
         nested = _dataclass_of(hints[f.name])
         if nested is not None:
-            _check_matches(nested, _property(schema, f.name, defs), defs, f"{where}.{f.name}")
+            prop = _resolve(_resolve(schema, defs)["properties"][f.name], defs)
+            _check_matches(nested, prop, defs, f"{where}.{f.name}")
 
 
 @pytest.mark.parametrize("name", sorted(BRUSHES))

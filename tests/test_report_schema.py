@@ -81,10 +81,13 @@ def test_stroke_specs_link_is_the_package_schema():
 
 
 def _resolve(node: dict, root: dict) -> dict:
+    """The subschema a `$ref` points to (a JSON pointer into the schema), else {}."""
     ref = node.get("$ref", "")
-    if ref.startswith("#/$defs/"):
-        return root["$defs"][ref.removeprefix("#/$defs/")]
-    return {}
+    if not ref.startswith("#/"):
+        return {}
+    for part in ref.removeprefix("#/").split("/"):
+        root = root[part]
+    return root
 
 
 def _walk(node, where: str):
