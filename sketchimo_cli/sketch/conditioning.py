@@ -20,6 +20,11 @@ Three steps, all in pixels of the edit's camera:
    pushes frames along it, against the timing correspondence: sketch.matching).
    A stroke whose estimated jitter is under CLEAN_PX (an exported or synthetic polyline) is
    kept as drawn, corners included: smoothing it could only cut them.
+   A body line's stroke draws straight bones meeting at corners a bone apart: its scale is
+   at most LINE_SIGMA_SHARE of the line's shortest bone on screen (at least
+   LINE_SIGMA_MIN_PX), so the filter does not round off the corners of its shortest bone
+   (a hip under the hips of a head-to-foot line: sigma 8.5 -> 4.8 px, the line's shape
+   2.7-2.8 -> 2.3-2.5 px Hausdorff on the team's hand-drawn cases).
 
 `settings.stroke.smooth_px = 0` turns step 3 off, `settings.stroke.hooks: false` step 2.
 """
@@ -39,6 +44,8 @@ MAX_POINTS = 4000        # ... but at most this many points
 DEFAULT_SMOOTH_PX = 4.0
 CORNER_DEG = 100.0       # a turn sharper than this (a reversal) is smoothed on each side apart
 CORNER_REACH = 2.0       # ... read over chords this many smoothing scales long
+LINE_SIGMA_SHARE = 1 / 3  # a body line's stroke is smoothed at most this share of its shortest bone
+LINE_SIGMA_MIN_PX = 2.0   # ... but at least this scale (pixels)
 
 
 @dataclass
@@ -220,10 +227,11 @@ def _smooth_between_corners(samples: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
-                     hooks: bool = True, keep: tuple[bool, bool] = (False, False)
-                     ) -> Conditioned:
+                     hooks: bool = True, keep: tuple[bool, bool] = (False, False),
+                     max_sigma_px: float = np.inf) -> Conditioned:
     """Condition a drawn stroke (n x 2 pixels): drop repeats and hooks (not at an end
-    `keep` names: where the matched target turns as sharply itself), remove jitter."""
+    `keep` names: where the matched target turns as sharply itself), remove jitter at a
+    scale of at most `max_sigma_px` (a body line's: `line_sigma_cap`)."""
     raw = np.asarray(stroke, dtype=float).reshape(-1, 2)
     pts = _dedupe(raw)
     if len(pts) < 2:
@@ -237,10 +245,18 @@ def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
     sigma = 0.0
     if smooth_px > 0 and jitter >= CLEAN_PX and total > 0:
         spacing = float(np.median(np.diff(arc)))
-        sigma = min(max(smooth_px, spacing), total / 20.0)
+        sigma = min(max(smooth_px, spacing), total / 20.0, max_sigma_px)
         step = max(RESAMPLE_PX, total / MAX_POINTS)
         count = max(int(np.ceil(total / step)) + 1, 16)
         samples = _at(pts, arc, np.linspace(0.0, total, count))
         pts = _smooth_between_corners(samples, sigma / (total / (count - 1)))
         pts = _dedupe(pts)
     return Conditioned(pts, raw, float(sigma), jitter, hook)
+
+
+def line_sigma_cap(px: np.ndarray) -> float:
+    """The largest smoothing scale for a body line's stroke (pixels): a LINE_SIGMA_SHARE of
+    its shortest bone on screen (a bone's two corners are that far apart, and smoothing
+    wider would round them off), but at least LINE_SIGMA_MIN_PX (a bone seen end-on)."""
+    bones = np.linalg.norm(np.diff(np.asarray(px, dtype=float), axis=0), axis=1)
+    return max(LINE_SIGMA_SHARE * float(bones.min(initial=np.inf)), LINE_SIGMA_MIN_PX)

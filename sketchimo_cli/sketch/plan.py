@@ -16,7 +16,7 @@ from ..spec.model import EditSpec, Settings
 from ..targets import TargetKind, offered_targets, target_kind
 from ..targets.body_line import LENGTH_SLACK, bone_screen_range, fit_own_length
 from .bounds import speed_based_range, view_dependent_range
-from .conditioning import HOOK_ANGLE_DEG, Conditioned, condition_stroke, end_turn
+from .conditioning import HOOK_ANGLE_DEG, Conditioned, condition_stroke, end_turn, line_sigma_cap
 from .matching import (
     TIMING_SLACK,
     choose_target,
@@ -161,9 +161,10 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         candidates.append(cand)
     chosen = _chosen_index(edit, candidates, sk)
     target = candidates[chosen]
-    if settings.stroke_hooks:
-        conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px, True,
-                                       _target_turns(target))
+    cap = line_sigma_cap(target.px) if target_kind(target.kind).rigid else np.inf
+    if settings.stroke_hooks or cap < conditioned.sigma_px:
+        conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px,
+                                       settings.stroke_hooks, _target_turns(target), cap)
         stroke = conditioned.points
     if np.any(target.depths <= 0):
         warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
