@@ -326,6 +326,25 @@ def test_a_body_line_stroke_beside_the_line_is_not_reached(tmp_path):
     assert any("which the edit keeps in place" in w for w in out.report["warnings"])
 
 
+def test_a_bone_drawn_bent_fails_the_shape_gate(tmp_path):
+    """A head-to-foot stroke through the walk's joints whose thigh bows 15 px out between
+    hip and knee: every joint can meet its stroke point, but no straight bone can take the bow,
+    so the gated shape figure (Hausdorff, not the per-joint residual) fails."""
+    draft, _ = clean_spec("walk_head_foot_line")
+    stroke = np.asarray(draft["edits"][0]["stroke"])
+    stroke = sample_at(stroke, np.union1d(np.linspace(0, 1, 200), arc_parameters(stroke)))
+    # The thigh runs from 44% to 71% of the line's length: bow it between 46% and 70%.
+    t = np.clip((arc_parameters(stroke) - 0.46) / 0.24, 0.0, 1.0)
+    stroke[:, 0] += 15.0 * np.sin(np.pi * t)
+    draft["edits"][0]["stroke"] = hand_drawn(stroke, 7).tolist()
+    spec = tmp_path / "bent.yaml"
+    spec.write_text(yaml.safe_dump(draft))
+    e = api.edit_clip(CASES["walk_head_foot_line"].path, spec).report["edits"][0]
+    assert e["residual_px"]["after"]["max"] <= 3.0, e["residual_px"]  # joints are met ...
+    assert e["gate"]["figure"] == "shape_px.hausdorff" and e["gate"]["value"] > 10, e["gate"]
+    assert e["status"] == "residual_over_limit"  # ... the shape is not
+
+
 def test_a_stroke_much_longer_than_a_body_line_is_not_read_as_a_slip(tmp_path):
     """30% longer is not a hand's slip: the stroke is met at arc-length fractions as the
     paper does, a warning says so, and the bones cannot stretch to it."""
