@@ -259,10 +259,11 @@ def test_body_line_through_the_root_keeps_the_other_leg_planted(tmp_path):
     overlapping = {c["joint"]: c for c in e["contacts"]}
     assert overlapping, "contacts overlapping the range are listed"
     for c in e["contacts"]:
-        if c["joint"].startswith("Left"):  # on the chain: the stroke moves it, not held
+        if c["joint"] == "LeftFoot":  # on the chain: the stroke moves it, not held
             assert not c["held"], c
-        else:  # off the chain: stays planted (held, or untouched by the edit)
+        else:  # off the chain (the toe below the drawn end foot too): stays planted
             assert c["drift_of_height"] <= 0.01, c
+    assert overlapping["LeftToeBase"]["held"], "the drawn foot's own turn holds its toe"
     assert e["contact_drift"]["of_height"] >= max(c["drift_of_height"] for c in e["contacts"])
 
 

@@ -13,7 +13,7 @@ from ..motion.motion import Motion
 from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
-from .branches import keep_branches
+from .branches import hold_planted, keep_branches
 from .displacement import evaluate_displacement, fit_displacement, level_intervals
 from .figures import edit_report, full_weight
 from .pins import Pin, hold_pins, pin_report
@@ -101,6 +101,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             damping = _damping_around(missed, first, last, motion.fps, damping)
         elif not finer:
             break
+    hold_planted(edited, problem, positions)
     kept = keep_branches(edited, problem, rotations) \
         if settings.unselected == "keep_world" else []
     if pins:
@@ -119,6 +120,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
                            paths, max(0, len(statuses) - levels) if not direct else 0,
                            _undamped_spans(damping, first))
     figures = edit_report(motion, edited, plan, problem, positions, solver, fk_after, contacts)
+    warnings += _end_contact_warnings(problem, figures.contacts or [], plan.edit.path)
     if pins:
         figures.pins = pin_report(pins, edited, (positions, rotations), plan.camera,
                                   plan.edit.frame)
@@ -127,6 +129,20 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         moved |= set(turned) if pins else set()
         figures.moving_joints = [sk.names[j] for j in sorted(moved)]
     return EditResult(edited, figures, warnings, EditTimings(**timings), fk_after)
+
+
+END_SLIP = 0.01  # of skeleton height: a contact below a line's drawn end slipping more is told
+
+
+def _end_contact_warnings(problem: EditProblem, contacts: list, path: str) -> list[str]:
+    """A line for each contact below a body line's drawn end joint that still slips more than
+    END_SLIP of the height: the stroke put the end joint further than its own turn follows."""
+    names = problem.skeleton.names
+    ends = {(names[c.joint], c.first) for c in problem.end_contacts}
+    return [f"{path}: {c.joint}'s contact (frames {c.first}-{c.last}) below the drawn end of "
+            f"the line slides {c.drift_of_height:.1%} of the height: the stroke moves its "
+            "parent further than the parent's own turn can keep it planted"
+            for c in contacts if (c.joint, c.first) in ends and c.drift_of_height > END_SLIP]
 
 
 def _fk_after_edit(before: Motion, edited: Motion, fk_before: tuple[np.ndarray, np.ndarray]

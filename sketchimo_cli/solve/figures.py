@@ -120,7 +120,7 @@ def contact_report(plan: EditPlan, problem: EditProblem, contacts: list[Contact]
     """Every contact overlapping the range (held or not) and how far its joint moved from
     its input position over its frames; the largest such drift."""
     first, last = plan.frame_range
-    held = {(c.joint, c.first) for c in problem.contacts}
+    held = {(c.joint, c.first) for c in problem.contacts + getattr(problem, "end_contacts", [])}
     names = problem.skeleton.names
     out, worst = [], 0.0
     for c in contacts:

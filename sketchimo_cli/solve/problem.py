@@ -38,6 +38,22 @@ def _contact_limbs(skeleton, effectors: list[int], moving: set[int]) -> list[int
     return list(limbs)
 
 
+def _below_drawn(skeleton, foot: int, joints, drawn: set[int], moving: set[int],
+                 chain: bool) -> bool:
+    """Whether a foot hangs below a drawn joint: for a chain of bones, right below one whose
+    own rotation the stroke leaves free (the toe under a line's end foot; a limb with joints
+    of its own, off the chain's end or inside, is held in the solve by those joints)."""
+    if not chain:
+        return any(skeleton.descends(foot, d) for d in drawn)
+    between = []
+    for j in skeleton.ancestors(foot):
+        if j in joints:
+            return j in drawn and j not in moving and not between
+        if len(skeleton.joints[j].rotation_order) == 3:
+            between.append(j)
+    return False
+
+
 def _inverse_right_jacobians(phi: np.ndarray) -> np.ndarray:
     """J_r^{-1}(phi) of SO(3) for n rotation vectors (n x 3 x 3):
     Log(Exp(phi) Exp(v)) ~ phi + J_r^{-1}(phi) v."""
@@ -75,14 +91,22 @@ class EditProblem:
         root = plan.translation_joint  # a root-path edit moves this joint's translation
         self.root_axes = tuple(sorted(sk.position_columns(root))) if root is not None else ()
         moving = {j for j in plan.moving if len(sk.joints[j].rotation_order) == 3}
-        # A contact is held unless the foot is on the selected chain: below a target joint
-        # other than the top one (a root path and a body line through the root hold feet).
+        # A contact is held unless the foot is on the selected chain (a drawn joint other
+        # than the top one: a root path and a body line through the root hold feet). What a
+        # point target's drawn joint carries below it follows it. A body line's limbs keep
+        # their planted feet: those hanging from its inside in the solve, those below a drawn
+        # joint (the toe under a line's end foot) after it, by the drawn joint's own turn
+        # where the stroke placed it (end_contacts, solve.branches.hold_planted).
         drawn = {j for j in target.joints if j != root and j != top}
         affected = [j for j in range(len(sk))
                     if any(sk.descends(j, m) and j != m for m in moving)
                     or (root is not None and sk.descends(j, root))]
+        chain = plan.target_kind.rigid
+        below = {c.joint for c in contacts if c.joint in affected and c.joint not in drawn
+                 and _below_drawn(sk, c.joint, target.joints, drawn, moving, chain)}
         held = sorted({c.joint for c in contacts if c.joint in affected
-                       and not any(sk.descends(c.joint, d) for d in drawn)})
+                       and c.joint not in drawn and c.joint not in below})
+        self.end_contacts = [c for c in contacts if chain and c.joint in below]
         # Pins at their input position on joints the edit moves are weighed against the
         # stroke in this solve too, their limbs free to hold them as a contact's are (a pin
         # at a point, maybe out of reach, only in the pins' own pass: solve.pins).
