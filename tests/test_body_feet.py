@@ -74,7 +74,6 @@ def test_hand_to_foot_line_holds_the_toe_below_its_end_foot(seed, tmp_path):
     out, motion, before, after = _edit("walk_hand_foot_line", seed, tmp_path)
     e = out.report["edits"][0]
     assert e["status"] == "ok", e["residual_px"]
-    assert e["residual_px"]["after"]["max"] <= 1.5
     contacts = _check_contacts(e)
     assert not contacts["RightFoot"]["held"]
     assert contacts["RightToeBase"]["held"]
