@@ -79,6 +79,7 @@ def test_hand_to_foot_line_holds_the_toe_below_its_end_foot(seed, tmp_path):
     assert contacts["RightToeBase"]["held"]
     assert contacts["RightToeBase"]["drift_of_height"] <= 0.01, contacts["RightToeBase"]
     assert not any("slides" in w for w in out.report["warnings"])
+    assert "RightFoot" in e["moving_joints"], "the foot's own turn is reported as a move"
     sk = motion.skeleton
     height = sk.height()
     plan = out.run.plans[0]

@@ -101,8 +101,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             damping = _damping_around(missed, first, last, motion.fps, damping)
         elif not finer:
             break
-    hold_planted(edited, problem, positions)
-    kept = keep_branches(edited, problem, rotations) \
+    kept = hold_planted(edited, problem, positions)
+    kept += keep_branches(edited, problem, rotations) \
         if settings.unselected == "keep_world" else []
     if pins:
         start = time.perf_counter()
