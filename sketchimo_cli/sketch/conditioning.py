@@ -7,9 +7,11 @@ Three steps, all in pixels of the edit's camera:
    pixels in another direction. A start (end) hook is the stretch before (after) the sharpest
    corner within the first (last) HOOK_SHARE of the stroke's length, when that corner turns
    by more than HOOK_ANGLE_DEG (`end_turn`), unless the target the stroke is matched to
-   turns that sharply itself within the same share of its own length at that end (a hand
-   path that reverses near its end is drawn so on purpose). Hooks shorter than HOOK_MIN_PX
-   are jitter, not hooks.
+   turns that sharply itself within the same share of its own length at that end and the
+   hook follows it there: the stroke's end lies nearer the target's end than the hook's
+   corner does (a hand path that reverses near its end is drawn so on purpose; a looping
+   path that merely turns near its end does not make a flick off it part of the drawing:
+   `hooks_follow`). Hooks shorter than HOOK_MIN_PX are jitter, not hooks.
 3. Jitter is removed by a Gaussian-weighted local-linear fit along the arc length (a
    LOESS of degree 1: no shrinkage on straight runs, the end points are fitted too) after
    resampling by arc length to RESAMPLE_PX spacing. Its scale sigma is
@@ -38,6 +40,7 @@ import numpy as np
 HOOK_SHARE = 0.03        # of the stroke's length: a hook is at most this long ...
 HOOK_MIN_PX = 2.0        # ... and at least this long (pixels)
 HOOK_ANGLE_DEG = 75.0    # the turn at a hook's corner is sharper than this
+TURN_TIE_DEG = 15.0      # corners turning within this of the sharpest: the farthest out is it
 CLEAN_PX = 0.1          # estimated jitter (pixels) under which a stroke is not smoothed
 RESAMPLE_PX = 1.0        # spacing of the resampled stroke (pixels) ...
 MAX_POINTS = 4000        # ... but at most this many points
@@ -106,7 +109,9 @@ def estimate_jitter(points: np.ndarray) -> float:
 
 def end_turn(points: np.ndarray) -> tuple[float, float]:
     """The sharpest corner within the first HOOK_SHARE of a polyline's length: its arc
-    length from the start and its turn in degrees ((0, 0) when there is no candidate). The
+    length from the start and its turn in degrees ((0, 0) when there is no candidate); of
+    corners turning within TURN_TIE_DEG of the sharpest, the one farthest from the start
+    (every point of a straight flick sees the flick's turn; its corner is its far end). The
     turn is that between the chord from the start to the corner (a fairly straight flick,
     at least HOOK_MIN_PX long) and the chord from the corner over the next 2 x HOOK_SHARE
     of the length (at least 3 x the flick)."""
@@ -127,7 +132,11 @@ def end_turn(points: np.ndarray) -> tuple[float, float]:
     valid = (np.linalg.norm(inc, axis=1) >= 0.5 * cuts) & (norms > 0)
     if not valid.any():
         return 0.0, 0.0
-    best = int(np.argmin(np.where(valid, cosine, np.inf)))
+    turn = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    sharpest = float(np.max(np.where(valid, turn, -np.inf)))
+    # Cuts on a straight flick all see its turn: the corner is the one farthest out.
+    near = valid & (turn >= sharpest - TURN_TIE_DEG)
+    best = int(np.argmax(np.where(near, np.linalg.norm(inc, axis=1), -np.inf)))
     return float(cuts[best]), float(np.degrees(np.arccos(np.clip(cosine[best], -1.0, 1.0))))
 
 
@@ -137,6 +146,21 @@ def hook_lengths(points: np.ndarray) -> tuple[float, float]:
     for pts in (points, points[::-1]):
         cut, angle = end_turn(pts)
         out.append(cut if angle > HOOK_ANGLE_DEG else 0.0)
+    return out[0], out[1]
+
+
+def hooks_follow(points: np.ndarray, target_px: np.ndarray) -> tuple[bool, bool]:
+    """Whether a hook at the start and at the end of a stroke follows the target (a polyline
+    in the stroke's direction): the stroke's end lies nearer the target's end than the
+    hook's corner does (a pen that traces the target's own reversal), not a flick off it."""
+    pts = _dedupe(np.asarray(points, dtype=float))
+    target = np.asarray(target_px, dtype=float)
+    out = []
+    for stroke, tgt in ((pts, target), (pts[::-1], target[::-1])):
+        cut = end_turn(stroke)[0]
+        corner = _at(stroke, _cumulative(stroke), np.array([cut]))[0]
+        out.append(bool(cut > 0 and np.linalg.norm(stroke[0] - tgt[0])
+                        < np.linalg.norm(corner - tgt[0])))
     return out[0], out[1]
 
 

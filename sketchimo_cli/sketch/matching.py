@@ -179,9 +179,10 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
     last `share` of the stroke nearest the target's end; one that stops short ends at u_e,
     the target point within the last `share` of the target nearest the stroke's end (the
     same at the start), where they meet: nearer than MEET_SHARE of the distance between
-    the two ends, inside the window. Gaps under `least` of the length are no gap: a stroke
-    drawn offset from a sloped end reads as a gap of about 1-1.5%, and 2% is the timing
-    the issue keeps."""
+    the two ends, inside the window, the end left over lying off the other curve (not
+    meeting it by the same test); where both read so, the closer meeting. Gaps under
+    `least` of the length are no gap: a stroke drawn offset from a sloped end reads as a
+    gap of about 1-1.5%, and 2% is the timing the issue keeps."""
     target = np.asarray(target_px, dtype=float)
     stroke = np.asarray(stroke_px, dtype=float)
     cand = np.linspace(0.0, share, 201)
@@ -189,15 +190,20 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
     for flip in (False, True):
         tgt, stk = (target[::-1], stroke[::-1]) if flip else (target, stroke)
         apart = float(np.linalg.norm(stk[0] - tgt[0]))
-        gaps = []
-        for curve, point in ((stk, tgt[0]), (tgt, stk[0])):
+        gaps, meets = [], []
+        for curve, point, other in ((stk, tgt[0], tgt), (tgt, stk[0], stk)):
             dist = np.linalg.norm(sample_at(curve, cand) - point, axis=1)
             k = int(np.argmin(dist))
-            # They meet there: much nearer than the ends are apart, inside the window.
-            met = 0 < k < len(cand) - 1 and dist[k] <= MEET_SHARE * apart
+            # They meet there: much nearer than the ends are apart, inside the window, and
+            # the end left over does not meet the other curve so (a looping path that
+            # passes the stroke's end again is not a stroke that stops short).
+            met = 0 < k < len(cand) - 1 and dist[k] <= MEET_SHARE * apart \
+                and curve_distances(curve[:1], other)[0] > MEET_SHARE * apart
             gaps.append(float(cand[k]) if met and cand[k] > least else 0.0)
+            meets.append(float(dist[k]))
         s, u = gaps
-        s, u = (s, 0.0) if s >= u else (0.0, u)   # the stroke runs past, or stops short
+        # The stroke runs past, or stops short: where both read so, the closer meeting.
+        s, u = (s, 0.0) if s and (not u or meets[0] <= meets[1]) else (0.0, u)
         out.append((s, u))
     (s_b, u_b), (s_e, u_e) = out
     return u_b, 1.0 - u_e, s_b, 1.0 - s_e

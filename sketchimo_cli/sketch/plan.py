@@ -16,7 +16,14 @@ from ..spec.model import EditSpec, Settings
 from ..targets import TargetKind, offered_targets, target_kind
 from ..targets.body_line import LENGTH_SLACK, bone_screen_range, fit_own_length
 from .bounds import speed_based_range, view_dependent_range
-from .conditioning import HOOK_ANGLE_DEG, Conditioned, condition_stroke, end_turn, line_sigma_cap
+from .conditioning import (
+    HOOK_ANGLE_DEG,
+    Conditioned,
+    condition_stroke,
+    end_turn,
+    hooks_follow,
+    line_sigma_cap,
+)
 from .matching import (
     TIMING_SLACK,
     choose_target,
@@ -164,7 +171,8 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     cap = line_sigma_cap(target.px) if target_kind(target.kind).rigid else np.inf
     if settings.stroke_hooks or cap < conditioned.sigma_px:
         conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px,
-                                       settings.stroke_hooks, _target_turns(target), cap)
+                                       settings.stroke_hooks,
+                                       _target_turns(target, edit.stroke), cap)
         stroke = conditioned.points
     if np.any(target.depths <= 0):
         warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
@@ -227,12 +235,13 @@ def _length_change(line_px: np.ndarray, stroke: np.ndarray) -> str:
     return f"{100 * abs(change):.0f}% {'longer' if change > 0 else 'shorter'}"
 
 
-def _target_turns(target: Candidate) -> tuple[bool, bool]:
-    """Whether the target turns sharply near the stroke's start and end (then a stroke's
-    hook there is kept: see sketch.conditioning)."""
+def _target_turns(target: Candidate, stroke: np.ndarray) -> tuple[bool, bool]:
+    """Whether the target turns sharply near the stroke's start and end and the stroke's
+    hook there follows it (then that hook is kept: see sketch.conditioning)."""
     px = target.px[::-1] if target.reverse else target.px
     start, end = end_turn(px)[1], end_turn(px[::-1])[1]
-    return start > HOOK_ANGLE_DEG, end > HOOK_ANGLE_DEG
+    follow = hooks_follow(stroke, px)
+    return start > HOOK_ANGLE_DEG and follow[0], end > HOOK_ANGLE_DEG and follow[1]
 
 
 def _chosen_index(edit: EditSpec, candidates: list[Candidate], skeleton) -> int:
