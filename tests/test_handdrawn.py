@@ -275,6 +275,26 @@ def test_arc_length_correspondence_is_still_available(tmp_path):
     np.testing.assert_allclose(plan.stroke_params, arc_parameters(plan.target.px))
 
 
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+@pytest.mark.parametrize("name", ["walk_hand_short", "bandai_hips_short", "lafan1_hand_short"])
+def test_a_short_range_is_gated_on_its_full_weight_frames(name, variant, tmp_path):
+    """A path of fewer than 8 full-weight frames shows too little of the stroke's shape for
+    the Hausdorff figure: the gate takes its largest per-frame residual over those frames,
+    and the eased range ends (held near the input) are reported apart, not a failure."""
+    if not available(name):
+        pytest.skip(f"{CASES[name].path} not found (../shared/mocap is not here)")
+    outcome, motion = _run(name, variant, tmp_path)
+    e = outcome.report["edits"][0]
+    f = figures(outcome, motion)
+    first, last = e["shape_px"]["frames"]
+    assert last - first + 1 < 8
+    full = [r for fr, r in zip(e["per_frame"]["frames"], e["per_frame"]["residual_px"])
+            if first <= fr <= last]
+    assert e["gate"] == {"figure": "per_frame.residual_px", "value": max(full), "limit": 3.0}
+    assert f["status"] == "ok", (e["gate"], e["shape_px"]["eased_ends"], outcome.report["warnings"])
+    assert f["new_euler_steps"] == 0 and f["outside_identical"], f
+
+
 def test_relational_line_from_a_hand_drawn_stroke(tmp_path):
     outcome, motion = _run("wave_hands_relational", "both_hooks", tmp_path)
     e = outcome.report["edits"][0]

@@ -31,13 +31,21 @@ def file_sha256(path: str | os.PathLike) -> str:
 def gated_residual(figures: EditFigures) -> tuple[str, float]:
     """The figure `--max-residual-px` gates and its value: for a line brush on a path (of at
     least SHAPE_MIN_FRAMES full-weight frames) or on a body line, the symmetric Hausdorff
-    distance to the conditioned stroke (eased range ends apart); for a relational line (two
-    points), for shorter paths (too few frames to show the stroke's shape between them) and
-    for the path brushes, the largest per-vertex distance to the goals."""
+    distance to the conditioned stroke; on a shorter path (too few frames to show the stroke's
+    shape between them), the largest per-frame residual over its full-weight frames; either way
+    the eased range ends are apart (`shape_px.eased_ends`). For a relational line (two points)
+    and for the path brushes, the largest per-vertex distance to the goals."""
     shape = figures.shape_px
-    if shape and (figures.target.kind == "body_line" or figures.target.kind in PATH_KINDS
-                  and shape.frames[1] - shape.frames[0] + 1 >= SHAPE_MIN_FRAMES):
+    if shape and figures.target.kind == "body_line":
         return "shape_px.hausdorff", float(shape.hausdorff)
+    if shape and figures.target.kind in PATH_KINDS:
+        first, last = shape.frames
+        if last - first + 1 >= SHAPE_MIN_FRAMES:
+            return "shape_px.hausdorff", float(shape.hausdorff)
+        full = [r for f, r in zip(figures.per_frame.frames, figures.per_frame.residual_px)
+                if first <= f <= last]
+        if full:
+            return "per_frame.residual_px", float(max(full))
     return "residual_px.after.max", float(figures.residual_px.after.max)
 
 
@@ -201,7 +209,9 @@ def _failure_warnings(path: str, status: str, figures: EditFigures, limit: float
     """The warning lines of an edit that failed."""
     if status == "residual_over_limit":
         figure, value = gated_residual(figures)
-        what = "Hausdorff distance" if figure.startswith("shape") else "max residual"
+        what = {"shape_px.hausdorff": "Hausdorff distance",
+                "per_frame.residual_px": "max residual (full-weight frames)"}.get(figure,
+                                                                                  "max residual")
         return [f"{path}: stroke not reached: {what} {value:.1f} px > {limit:g} px"]
     if status == "solver_failed":
         return [f"{path}: IPOPT failed ({figures.solver.status})"]
