@@ -249,7 +249,9 @@ def svg_numbered(path: str, index: int) -> str:
               help="Validate everything and build the sketch spaces; write nothing.")
 @click.option("--overwrite", is_flag=True, help="Allow the output to replace an input.")
 @click.option("--lenient", is_flag=True, help="Read the data lines when Frames: disagrees.")
-@click.option("-q", "--quiet", is_flag=True, help="Only errors on stderr.")
+@click.option("-q", "--quiet", is_flag=True,
+              help="Only errors on stderr (a failed edit's warnings and status line); the "
+                   "report keeps every warning.")
 @click.option("-v", "--verbose", is_flag=True, help="Per-edit solver details on stderr.")
 def edit(clip: str, spec: str, output: str | None, report_path: str | None,
          html_path: str | None, svg_dir: str | None, golden: str | None, tol: float | None,
@@ -265,8 +267,8 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         raise InputError("--check", "needs --tol (a distance in the clip's units)")
     if dry_run:
         spaces, warnings = api.dry_run(clip, spec, lenient)
-        warn_lines(warnings)
         if not quiet:
+            warn_lines(warnings)
             click.echo(f"{spec}: valid against {clip}; {len(spaces)} sketch spaces built "
                        "(dry run: nothing written)", err=True)
         return
@@ -282,7 +284,8 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
             bar.update(1)
 
         outcome = api.run_job(request, progress=progress)
-    warn_lines(outcome.warnings)
+    if not quiet or outcome.exit_code in (3, 4):  # -q: a failed edit's warnings say why
+        warn_lines(outcome.warnings)
     if not quiet:
         _summarise(outcome, verbose)
         if outcome.check is not None:

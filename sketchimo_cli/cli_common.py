@@ -41,7 +41,7 @@ def non_negative(param, value: float) -> float:
 
 
 def warn_lines(lines: list[str]) -> None:
-    """Warnings always reach stderr, even with -q."""
+    """One `sketchimo: warning:` line per warning on stderr."""
     for line in lines:
         click.echo(f"sketchimo: warning: {line}", err=True)
 

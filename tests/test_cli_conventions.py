@@ -120,3 +120,18 @@ def test_batch_prints_no_progress_line_off_a_terminal(tmp_path):
     lines = proc.stderr.splitlines()
     assert not any(line.strip().startswith("batch") for line in lines), proc.stderr
     assert lines[-1].startswith("1 job: 1 ok")
+
+
+def test_quiet_edit_prints_nothing_but_keeps_its_warnings_in_the_report(tmp_path):
+    """-q on an edit that succeeds with a warning (re-timing that falls short of its weight):
+    nothing on stderr, exit 0, the warning in the report; without -q the warning is shown."""
+    spec = ROOT / "stroke_specs" / "examples" / "walk_hand_retime.yaml"
+    args = ["edit", str(SAMPLES / "walk.bvh"), str(spec), "-o", str(tmp_path / "o.bvh"),
+            "--report", str(tmp_path / "r.json"), "--overwrite"]
+    quiet = subprocess.run([str(SCRIPT), *args, "-q"], capture_output=True, text=True)
+    assert quiet.returncode == 0 and quiet.stderr == "" and quiet.stdout == "", quiet.stderr
+    warnings = json.loads((tmp_path / "r.json").read_text())["warnings"]
+    assert warnings
+    loud = subprocess.run([str(SCRIPT), *args], capture_output=True, text=True)
+    assert loud.returncode == 0
+    assert all(f"sketchimo: warning: {w}" in loud.stderr for w in warnings), loud.stderr
