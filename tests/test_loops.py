@@ -18,7 +18,7 @@ from sketchimo_cli.sketch.matching import register_ends
 from sketchimo_cli.sketch.plan import place_candidate
 from sketchimo_cli.spec.schema import parse_spec
 
-from .handdrawn import Case, hand_drawn
+from .handdrawn import CASES, Case, hand_drawn, variant_spec
 from .synthetic import deformed_motion, framing_camera, synthetic_stroke
 
 LOOPS = {
@@ -134,3 +134,21 @@ def test_a_hook_is_kept_only_where_it_follows_the_target():
     out = target[0] + np.outer(np.linspace(20.0, 0.0, 5)[:-1], [0.9, 0.44])
     reversing = np.vstack([out, target])
     assert hooks_follow(reversing, reversing)[0]
+
+
+@pytest.mark.parametrize("change,words", [(0.06, "past the path's end"),
+                                          (-0.06, "short of its end"), (0.0, None)])
+def test_where_the_stroke_meets_the_path_is_said(change, words, tmp_path):
+    """A stroke read as running past or stopping short of the path's end says so in a
+    warning (its frames are placed along part of the stroke or of the path: never
+    silently); a stroke that meets both ends says nothing."""
+    text, _ = variant_spec("walk_arm_path", seed=4, hooks="none", length_change=change)
+    spec = tmp_path / "meet.yaml"
+    spec.write_text(text)
+    outcome = api.edit_clip(CASES["walk_arm_path"].path, spec)
+    said = [w for w in outcome.report["warnings"] if "the stroke" in w]
+    assert outcome.report["edits"][0]["status"] == "ok"
+    if words is None:
+        assert not said, said
+    else:
+        assert len(said) == 1 and words in said[0], said

@@ -30,6 +30,7 @@ from .matching import (
     correspondence_parameters,
     covered_vertices,
     match_cost,
+    register_ends,
     sample_at,
     stroke_points,
 )
@@ -197,6 +198,8 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         method if target_kind(target.kind).is_path else "arc_length",
         TIMING_SLACK if conditioned.sigma_px > 0 else 0.0)
     points = stroke_points(target.px, oriented, params, covered)
+    if target_kind(target.kind).is_path and method == "timing" and conditioned.sigma_px > 0:
+        warnings.extend(f"{edit.path}: {w}" for w in _registration_notes(target.px, oriented))
     if target_kind(target.kind).rigid and top in target.joints:
         fit = fit_own_length(target.px, oriented, target.joints.index(top),
                              _held_vertices(edit, target, sk),
@@ -213,6 +216,22 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
                     rotating, warnings, brushed, moved, conditioned, params, method, covered)
     plan.matched_stroke = oriented
     return plan
+
+
+def _registration_notes(target_px: np.ndarray, oriented: np.ndarray) -> list[str]:
+    """What the timing correspondence read at the stroke's ends, in words: where it runs
+    past or stops short of the path (sketch.matching.register_ends), so that frames placed
+    along only part of the stroke or of the path are never so silently."""
+    u_b, u_e, s_b, s_e = register_ends(target_px, oriented)
+    notes = []
+    for end, past, short in (("start", s_b, u_b), ("end", 1.0 - s_e, 1.0 - u_e)):
+        if past > 0:
+            notes.append(f"the stroke runs {100 * past:.1f}% of its length past the path's "
+                         f"{end}; that part of it is not used")
+        elif short > 0:
+            notes.append(f"the stroke stops {100 * short:.1f}% of the path's length short of "
+                         f"its {end}; the frames past it follow the stroke's {end}")
+    return notes
 
 
 def _held_vertices(edit: EditSpec, target: Candidate, skeleton) -> tuple[int, ...]:
