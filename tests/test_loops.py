@@ -14,7 +14,12 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.sketch.conditioning import end_turn, hooks_follow
-from sketchimo_cli.sketch.matching import register_ends
+from sketchimo_cli.sketch.matching import (
+    TIMING_FLOOR_PX,
+    arc_parameters,
+    register_ends,
+    timing_shift,
+)
 from sketchimo_cli.sketch.plan import place_candidate
 from sketchimo_cli.spec.schema import parse_spec
 
@@ -152,3 +157,20 @@ def test_where_the_stroke_meets_the_path_is_said(change, words, tmp_path):
         assert not said, said
     else:
         assert len(said) == 1 and words in said[0], said
+
+
+def test_the_timing_figure_of_a_short_path_is_measured_against_a_pixel_floor():
+    """A near-static 1.6 px path whose middle frame moves 0.3 px along it: over 8% of
+    its length but a fifth of a pixel, under the hand's jitter; measured against
+    TIMING_FLOOR_PX it reads well under the 2% the timing keeps. The same path 200 times
+    larger reads its plain fraction."""
+    short = np.column_stack([np.linspace(0.0, 1.6, 11), np.zeros(11)])
+    moved = short.copy()
+    moved[5, 0] += 0.3
+    full = np.ones(11, dtype=bool)
+    plain = float(np.abs(arc_parameters(moved) - arc_parameters(short)).max())
+    assert plain > 0.08
+    inside, _ = timing_shift(short, moved, full)
+    assert inside < 0.02 and inside == pytest.approx(plain * 1.88 / TIMING_FLOOR_PX, rel=0.01)
+    inside, _ = timing_shift(short * 200.0, moved * 200.0, full)
+    assert inside == pytest.approx(plain)

@@ -26,6 +26,7 @@ CORNER_DEG = 90.0        # a stroke turn this sharp gets the nearest frame on it
 END_GAP = 0.02           # of the length: a shorter gap at an end is left to the slide
 MEET_SHARE = 0.2         # ... and meets it nearer than this share of the ends' distance
 END_SHARE = 0.1          # of the length: how far a stroke may run past or stop short of an end
+TIMING_FLOOR_PX = 100.0  # the timing figure measures shorter paths against this length (px)
 
 
 def arc_parameters(points: np.ndarray) -> np.ndarray:
@@ -112,8 +113,13 @@ def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray
     of a frame's normalised place along the path (arc length from the range's first frame
     over the path's length; the input path against the edited one), over the frames the
     stroke asks for in full, and apart over the eased range ends (where the edit blends
-    back to the input across the gap between path and stroke)."""
+    back to the input across the gap between path and stroke). Paths shorter than
+    TIMING_FLOOR_PX (both input and edited) are measured against that length: on a 1.6 px
+    path a 0.3 px shift, a fifth of a pixel of jitter, is no change of timing."""
     shift = np.abs(arc_parameters(after_px) - arc_parameters(before_px))
+    lengths = [float(np.sum(np.linalg.norm(np.diff(np.asarray(p, dtype=float), axis=0),
+                                           axis=1))) for p in (before_px, after_px)]
+    shift = shift * max(lengths) / max(*lengths, TIMING_FLOOR_PX)
     full = np.asarray(full, dtype=bool)
     return float(shift[full].max(initial=0.0)), float(shift[~full].max(initial=0.0))
 
