@@ -131,6 +131,19 @@ def test_twist_joint_is_checked(tmp_path):
         parse_spec(yaml.safe_dump(doc))
 
 
+@pytest.mark.parametrize("brush", ["retime", "linearize", "smooth", "exaggerate"])
+def test_twist_takes_only_the_line_brush(brush):
+    """A twist eases by the line brush's level; a path brush on it is one clear line, not a
+    report the schema rejects."""
+    motion = read_bvh(SAMPLES / "wave.bvh")
+    doc = twist_doc(motion, "RightForeArm", 120, 30.0)
+    doc["edits"][0]["brush"] = brush if brush == "linearize" else {brush: {"weight": 1.5}}
+    with pytest.raises(SpecError, match=rf"edits\[0\]\.brush: a twist edit takes no '{brush}'"):
+        parse_spec(yaml.safe_dump(doc))
+    doc["edits"][0]["brush"] = {"line": {"level": 4}}
+    parse_spec(yaml.safe_dump(doc))
+
+
 def test_twist_stroke_off_the_limb_warns():
     motion = read_bvh(SAMPLES / "wave.bvh")
     doc = twist_doc(motion, "RightForeArm", 120, None, arc=30.0)

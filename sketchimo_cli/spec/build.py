@@ -151,6 +151,9 @@ class _Builder:
         space = self.space(raw.get("space", "global"))
         target = self.target(path, raw.get("target", "auto"), select)
         brush = self.brush(raw.get("brush", "line"))
+        if twist is not None and brush.kind != "line":
+            self.fail(join_path(path, "brush"), f"a twist edit takes no '{brush.kind}' brush "
+                      "(only line, whose level shapes the twist's ease over the range)")
         line_kind = "relational_line" if select.kind == "relational" else target.kind
         if (brushes.brush(brush.kind).paths_only and line_kind in TARGET_KINDS
                 and not TARGET_KINDS[line_kind].is_path):
