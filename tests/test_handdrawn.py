@@ -550,7 +550,7 @@ def test_collapsed_speed_range_falls_back_with_a_warning(example, clip, collapse
     dry = runner.invoke(main, ["edit", str(SAMPLES / clip), str(spec), "-o",
                                str(tmp_path / "o.bvh"), "--dry-run"])
     run = runner.invoke(main, ["edit", str(SAMPLES / clip), str(spec), "-o",
-                               str(tmp_path / "o.bvh"), "-q"])
+                               str(tmp_path / "o.bvh")])
     for result in (dry, run):
         assert result.exit_code == 0, result.output
         assert "Traceback" not in result.output
