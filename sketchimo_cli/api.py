@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -35,7 +36,10 @@ if TYPE_CHECKING:
 __all__ = ["load_motion", "save_motion", "clip_info", "positions", "format_positions",
            "check_output_path", "check_outputs", "load_spec", "validate", "validation_report",
            "sketch_spaces", "dry_run", "run_spec", "edit_clip", "EditOutcome", "run_job",
-           "JobRequest", "JobOutcome", "html_page", "edit_svgs", "edit_pictures"]
+           "JobRequest", "JobOutcome", "html_page", "edit_svgs", "edit_pictures",
+           "diff_clips", "space_outputs", "warm_kernels"]
+
+DIFF_TOL_OF_HEIGHT = 1e-4  # diff_clips' default tolerance, a fraction of A's skeleton height
 
 
 # The pictures (report.job_pictures) are imported on first use: an edit that draws none
@@ -229,6 +233,34 @@ def sketch_spaces(clip: str | os.PathLike, spec_path: str | os.PathLike,
     return out, warnings
 
 
+def space_outputs(clip: str | os.PathLike, spec_path: str | os.PathLike, output: str,
+                  svg: str | None = None, edit: int | None = None, lenient: bool = False
+                  ) -> tuple[list[tuple[str, str]], list[str]]:
+    """What `sketchimo space` writes, as one output set: (path, text) pairs (the drawing
+    template of each space shown, `svg` or OUT-N.svg when several, then the JSON at
+    `output`; '-' is stdout) and the warnings. The outputs are checked against the inputs
+    first; write the pairs with `fileio.output_set` so they appear together or not at all."""
+    for path in [p for p in (output, svg) if p and p != "-"]:
+        check_output_path(path, [clip, spec_path])
+    spaces, warnings = sketch_spaces(clip, spec_path, edit, lenient, figures=bool(svg))
+    text = strict_json([{k: v for k, v in item.items() if k != "figure"} for item in spaces],
+                       indent=2) + "\n"
+    outputs: list[tuple[str, str]] = []
+    if svg:  # a drawing template: the picture plus what `capture svg` needs
+        from .capture.template import space_templates
+
+        for item, picture in zip(spaces, space_templates(clip, spec_path, spaces)):
+            outputs.append((svg if len(spaces) == 1 else _numbered(svg, item["edit"]), picture))
+    outputs.append((output, text))
+    return outputs, warnings
+
+
+def _numbered(path: str, index: int) -> str:
+    """OUT.svg -> OUT-3.svg (a name without a suffix gets -3 at its end)."""
+    stem, dot, ext = path.rpartition(".")
+    return f"{stem}-{index}.{ext}" if dot else f"{path}-{index}"
+
+
 def _space_figure(motion: Motion, plan, spec: Spec) -> dict:
     """The character of a space picture: the motion the edit receives (not yet edited)."""
     from .motion.contacts import detect_contacts
@@ -258,3 +290,29 @@ def dry_run(clip: str | os.PathLike, spec_path: str | os.PathLike,
     run = run_spec(motion, spec, solve=False)
     return [plan_to_dict(p, motion.skeleton, motion.frame_time) for p in run.plans], \
         warnings + run.warnings
+
+
+def diff_clips(a: str | os.PathLike, b: str | os.PathLike, tol: float | None = None,
+               lenient: bool = False) -> dict:
+    """Compare two BVH clips' world joint and End Site positions (report.diff): the JSON-ready
+    comparison, `within_tolerance` true when no distance is over `tol`. `tol` is in the clips'
+    units; None means DIFF_TOL_OF_HEIGHT (1e-4) of clip A's skeleton height. Raises
+    report.diff.NotComparable (an InputError) when the skeletons or frame counts differ."""
+    from .report.diff import compare_motions
+
+    motion_a = load_motion(a, lenient=lenient)
+    motion_b = load_motion(b, lenient=lenient)
+    if tol is None:
+        tol = DIFF_TOL_OF_HEIGHT * motion_a.skeleton.height()
+    return compare_motions(motion_a, motion_b, tol, a, b)
+
+
+def warm_kernels(clips: Iterable[str] = (), specs: Iterable[str] = (),
+                 manifest: str | os.PathLike | None = None,
+                 progress: Callable[[dict], None] | None = None) -> list[dict]:
+    """Compile ahead of time the solver kernels that editing each clip with each spec (and
+    each distinct clip + spec job of a batch manifest) needs; per pair, what warm.warm
+    returns. Raises InputError for a bad combination, ManifestError for a bad manifest."""
+    from .warm import warm, warm_pairs
+
+    return warm(warm_pairs(clips, specs, manifest), progress)

@@ -205,25 +205,12 @@ def validate(spec: str, clip: str | None, as_json: bool, strict: bool) -> None:
 def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | None,
           lenient: bool) -> None:
     """Rebuild each edit's sketch space: range, candidates, choice, stroke constraints."""
-    for path in [p for p in (output, svg) if p and p != "-"]:
-        api.check_output_path(path, [clip, spec])
-    spaces, warnings = api.sketch_spaces(clip, spec, edit_index, lenient, figures=bool(svg))
+    outputs, warnings = api.space_outputs(clip, spec, output, svg, edit_index, lenient)
     for line in warnings:
         click.echo(f"sketchimo: warning: {line}", err=True)
-    text = strict_json([{k: v for k, v in item.items() if k != "figure"} for item in spaces],
-                       indent=2) + "\n"
     with output_set() as out:
-        if svg:  # a drawing template: the picture plus what `capture svg` needs
-            from .capture.template import space_templates
-            for item, picture in zip(spaces, space_templates(clip, spec, spaces)):
-                path = svg if len(spaces) == 1 else svg_numbered(svg, item["edit"])
-                out.add(path, picture)
-        out.add(output, text)
-
-
-def svg_numbered(path: str, index: int) -> str:
-    stem, dot, ext = path.rpartition(".")
-    return f"{stem}-{index}.{ext}" if dot else f"{path}-{index}"
+        for path, data in outputs:
+            out.add(path, data)
 
 
 @main.command()
@@ -241,8 +228,10 @@ def svg_numbered(path: str, index: int) -> str:
               help="Tolerance of --check, a world-position distance in the clip's units.")
 @click.option("--max-residual-px", type=float, default=3.0, show_default=True,
               callback=lambda ctx, param, value: non_negative(param, value),
-              help="Exit 3 when an edit's stroke residual stays over this (the Hausdorff "
-                   "distance to the conditioned stroke for a line brush on a path).")
+              help="Exit 3 when an edit's stroke residual stays over this: the figure the "
+                   "report's `gate` names (Hausdorff distance for a line-brush path of 8+ "
+                   "full-weight frames and body lines, largest per-frame residual for a "
+                   "shorter path, per-vertex max for relational lines and path brushes).")
 @click.option("--strict", is_flag=True,
               help="Any warning fails the edit (status warned, exit 4); no BVH unless ok.")
 @click.option("--dry-run", is_flag=True,
@@ -327,14 +316,10 @@ def _summarise(outcome, verbose: bool) -> None:
 def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> None:
     """Compare two clips' world joint positions (exit 0 within --tol, 1 over it, 2 when the
     clips are not comparable)."""
-    from .report.diff import NotComparable, compare_motions, exit_code, format_diff
+    from .report.diff import NotComparable, exit_code, format_diff
 
-    motion_a = api.load_motion(a, lenient=lenient)
-    motion_b = api.load_motion(b, lenient=lenient)
-    if tol is None:
-        tol = 1e-4 * motion_a.skeleton.height()
     try:
-        result = compare_motions(motion_a, motion_b, tol, a, b)
+        result = api.diff_clips(a, b, tol, lenient)
     except NotComparable as exc:
         if as_json:
             click.echo(strict_json(exc.as_dict(), indent=2))

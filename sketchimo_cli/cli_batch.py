@@ -9,7 +9,7 @@ import sys
 import click
 
 from .backends import BACKENDS
-from .cli_common import api, interrupted_line, manifest_or_exit
+from .cli_common import api, interrupted_line, manifest_errors, manifest_or_exit
 from .errors import InputError
 from .fileio import STDOUT, output_set
 
@@ -93,23 +93,10 @@ def warm(clips: tuple[str, ...], specs: tuple[str, ...], manifest_path: str | No
          quiet: bool) -> None:
     """Compile ahead of time the solver kernels that editing CLIPs with the specs needs
     (each edit is run once and discarded; the kernels stay in the cache, see the README)."""
-    from .warm import warm as warm_pairs
-
-    if clips and not specs:
-        raise InputError("--spec", "warm needs the spec(s) the clips will be edited with "
-                         "(--spec SPEC, or --manifest MANIFEST)")
-    if specs and not clips:
-        raise InputError("CLIP", "--spec needs at least one CLIP")
-    if not clips and manifest_path is None:
-        raise InputError("warm", "nothing to warm: give CLIP... --spec SPEC or --manifest")
-    pairs = [(c, s) for c in clips for s in specs]
-    if manifest_path is not None:
-        manifest = manifest_or_exit(manifest_path)
-        pairs += list(dict.fromkeys((j.clip, j.spec) for j in manifest.jobs))
-
     def report(item: dict) -> None:
         if not quiet:
             click.echo(f"warm: {item['clip']} + {item['spec']}: {item['new_kernels']} new "
                        f"kernel file(s) in {item['cache']} ({item['seconds']:.2f} s)", err=True)
 
-    warm_pairs(pairs, report)
+    with manifest_errors():
+        api.warm_kernels(clips, specs, manifest_path, report)

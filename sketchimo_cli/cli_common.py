@@ -3,7 +3,9 @@ warnings, option checks and reading a manifest."""
 
 from __future__ import annotations
 
+import contextlib
 import sys
+from collections.abc import Iterator
 
 import click
 
@@ -48,10 +50,19 @@ def warn_lines(lines: list[str]) -> None:
 
 def manifest_or_exit(path: str):
     """The batch manifest at `path`; every problem one `sketchimo: error:` line, exit 2."""
-    from .spec.manifest import ManifestError, load_manifest
+    from .spec.manifest import load_manifest
+
+    with manifest_errors():
+        return load_manifest(path)
+
+
+@contextlib.contextmanager
+def manifest_errors() -> Iterator[None]:
+    """A ManifestError in the block: every problem one `sketchimo: error:` line, exit 2."""
+    from .spec.manifest import ManifestError
 
     try:
-        return load_manifest(path)
+        yield
     except ManifestError as exc:
         for line in exc.lines():
             click.echo(f"sketchimo: error: {line}", err=True)

@@ -14,6 +14,7 @@ import os
 import time
 from collections.abc import Callable, Iterable
 
+from .errors import InputError
 from .solve.jit import cache_dir
 
 
@@ -37,6 +38,28 @@ def _compile_now():
             os.environ.pop("SKETCHIMO_BACKGROUND_JIT", None)
         else:
             os.environ["SKETCHIMO_BACKGROUND_JIT"] = previous
+
+
+def warm_pairs(clips: Iterable[str], specs: Iterable[str],
+               manifest_path: str | os.PathLike | None = None) -> list[tuple[str, str]]:
+    """The (clip, spec) pairs to warm: each clip with each spec, then each distinct clip +
+    spec of the manifest's jobs. Raises InputError when clips and specs do not pair up or
+    nothing is given, ManifestError for a bad manifest."""
+    clips, specs = list(clips), list(specs)
+    if clips and not specs:
+        raise InputError("--spec", "warm needs the spec(s) the clips will be edited with "
+                         "(--spec SPEC, or --manifest MANIFEST)")
+    if specs and not clips:
+        raise InputError("CLIP", "--spec needs at least one CLIP")
+    if not clips and manifest_path is None:
+        raise InputError("warm", "nothing to warm: give CLIP... --spec SPEC or --manifest")
+    pairs = [(c, s) for c in clips for s in specs]
+    if manifest_path is not None:
+        from .spec.manifest import load_manifest
+
+        manifest = load_manifest(manifest_path)
+        pairs += list(dict.fromkeys((j.clip, j.spec) for j in manifest.jobs))
+    return pairs
 
 
 def warm(pairs: Iterable[tuple[str, str]],
