@@ -243,6 +243,9 @@ def space_outputs(clip: str | os.PathLike, spec_path: str | os.PathLike, output:
     for path in [p for p in (output, svg) if p and p != "-"]:
         check_output_path(path, [clip, spec_path])
     spaces, warnings = sketch_spaces(clip, spec_path, edit, lenient, figures=bool(svg))
+    if svg == "-" and len(spaces) > 1:
+        raise InputError("--svg", f"'-' (stdout) takes one template, but {len(spaces)} edits are "
+                         "shown: give a file name (OUT-N.svg each) or --edit N")
     text = strict_json([{k: v for k, v in item.items() if k != "figure"} for item in spaces],
                        indent=2) + "\n"
     outputs: list[tuple[str, str]] = []

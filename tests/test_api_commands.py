@@ -93,6 +93,19 @@ def test_space_outputs_numbers_the_templates_and_the_cli_writes_them(tmp_path):
     assert (tmp_path / "t-1.svg").read_text() == outputs[1][1]
 
 
+def test_space_svg_on_stdout_takes_one_space(tmp_path):
+    """`--svg -` with several edits shown is one clear line (not files named --0, --1)."""
+    spec = _two_edit_spec(tmp_path)
+    result = CliRunner().invoke(main, ["space", str(WAVE), str(spec), "-o",
+                                       str(tmp_path / "o.json"), "--svg", "-"])
+    assert result.exit_code == 2, result.output
+    assert "sketchimo: error: --svg: '-' (stdout) takes one template, but 2 edits" in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["two.yaml"]
+    one = CliRunner().invoke(main, ["space", str(WAVE), str(spec), "-o",
+                                    str(tmp_path / "o.json"), "--svg", "-", "--edit", "1"])
+    assert one.exit_code == 0 and "</svg>" in one.output, one.output
+
+
 def test_space_outputs_refuses_an_input_as_output_before_building(tmp_path):
     with pytest.raises(InputError):
         api.space_outputs(WAVE, SPEC, str(tmp_path / "o.json"), str(WAVE))
