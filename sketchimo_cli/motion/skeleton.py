@@ -82,6 +82,15 @@ class Skeleton:
             p = int(self.parents[p])
         return out
 
+    def region_up_to(self, joints, top: int) -> list[int]:
+        """The joints on the chains from each of `joints` (each at or below `top`) up to
+        `top`, sorted: the part of the tree a solve between them turns."""
+        region: set[int] = set()
+        for j in joints:
+            chain = [j] + self.ancestors(j)
+            region.update(chain[: chain.index(top) + 1])
+        return sorted(region)
+
     def descends(self, joint: int, ancestor: int) -> bool:
         """Whether `joint` is `ancestor` or below it."""
         return joint == ancestor or ancestor in self.ancestors(joint)

@@ -107,11 +107,7 @@ class PinProblem:
                             and c.joint != top and c.joint not in pinned})
         self.contacts = [c for c in contacts if c.joint in self.held]
         needed = set(self.vertex_joints) | set(self.held) | set(self.moving) | pinned
-        region: set[int] = set()
-        for j in needed:
-            chain = [j] + sk.ancestors(j)
-            region.update(chain[: chain.index(top) + 1])
-        self.region = sorted(region)
+        self.region = sk.region_up_to(needed, top)
         ridx = {j: r for r, j in enumerate(self.region)}
         self.anchor = int(sk.parents[top]) if sk.parents[top] >= 0 else None
         self.axes, self.rigidity, self.limited = [], [], []

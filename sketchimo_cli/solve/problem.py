@@ -121,11 +121,7 @@ class EditProblem:
         needed = set(target.joints) | set(held) | set(self.moving) | {p.joint for p in self.pins}
         if frame_parent is not None and sk.descends(frame_parent, top):
             needed.add(frame_parent)
-        region: set[int] = set()
-        for j in needed:
-            chain = [j] + sk.ancestors(j)
-            region.update(chain[: chain.index(top) + 1])
-        self.region = sorted(region)
+        self.region = sk.region_up_to(needed, top)
         ridx = {j: r for r, j in enumerate(self.region)}
         self.ridx = ridx
         self.anchor = int(sk.parents[top]) if sk.parents[top] >= 0 else None
