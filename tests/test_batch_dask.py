@@ -178,9 +178,10 @@ def _alive(procs: list) -> list:
     return out
 
 
-def _interrupt(folder: Path, args: list[str]) -> tuple[int, str, list]:
+def _interrupt(folder: Path, args: list[str]) -> tuple[int, str, list, dict]:
     """Run a batch, press Ctrl-C (SIGINT to its process group) once a job has finished and
-    another is running; return the exit code, stderr and the processes it had started."""
+    another is running; return the exit code, stderr, the processes it had started and the
+    JSON summary on stdout."""
     command = [sys.executable, "-c", "from sketchimo_cli.cli import main; main()", "batch",
                str(folder / "manifest.yaml"), *args]
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -198,12 +199,12 @@ def _interrupt(folder: Path, args: list[str]) -> tuple[int, str, list]:
         seen.setdefault(child.pid, child)
     os.killpg(proc.pid, signal.SIGINT)
     try:
-        _, err = proc.communicate(timeout=120)
+        out, err = proc.communicate(timeout=120)
     except subprocess.TimeoutExpired:  # hung: leave nothing running behind the failure
         os.killpg(proc.pid, signal.SIGKILL)
         proc.communicate()
         raise
-    return proc.returncode, err, list(seen.values())
+    return proc.returncode, err, list(seen.values()), json.loads(out) if out else {}
 
 
 def _no_partial_job(folder: Path) -> int:
@@ -218,21 +219,33 @@ def _no_partial_job(folder: Path) -> int:
     return done
 
 
+def _check_interrupted(err: str, summary: dict, done: int) -> None:
+    """One line on stderr; the summary has the completed jobs ok and the rest skipped."""
+    assert err.splitlines() == [err.strip()] and \
+        err.startswith("sketchimo: interrupted (SIGINT): "), err
+    statuses = [job["status"] for job in summary["jobs"]]
+    assert statuses.count("ok") == done and statuses.count("skipped") == 12 - done, statuses
+    assert all("interrupted (SIGINT)" in job["message"] for job in summary["jobs"]
+               if job["status"] == "skipped")
+
+
 def test_ctrl_c_cancels_and_leaves_no_worker_and_no_partial_job(tmp_path):
     local = _folder(tmp_path / "local")
-    code_local, _, _ = _interrupt(local, ["--jobs", "2"])
-    _no_partial_job(local)
+    code_local, err_local, _, summary_local = _interrupt(local, ["--jobs", "2"])
+    _check_interrupted(err_local, summary_local, _no_partial_job(local))
 
     folder = _folder(tmp_path / "dask")
-    code, err, started = _interrupt(folder, ["--scheduler", "local:2"])
-    assert code == code_local != 0, err
+    code, err, started, summary = _interrupt(folder, ["--scheduler", "local:2"])
+    assert code == code_local == 130, err
     assert "Traceback" not in err, err
     assert len(started) >= 2, "the local cluster's worker processes were not seen"
     deadline = time.monotonic() + 30
     while _alive(started) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert not _alive(started), [p.cmdline() for p in _alive(started)]
-    assert _no_partial_job(folder) < 12
+    done = _no_partial_job(folder)
+    assert done < 12
+    _check_interrupted(err, summary, done)
 
 
 def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):

@@ -24,6 +24,7 @@ from . import BatchRun, Finish
 
 LOOPBACK = "127.0.0.1"
 CONNECT_TIMEOUT_S = 20
+CLOSE_TIMEOUT_S = 30  # then the worker processes end with us (they watch their parent)
 
 
 def parse_scheduler(text: str) -> tuple[str, object]:
@@ -68,11 +69,14 @@ def _fork_from_a_preloaded_server():
 
 def local_cluster(workers: int):
     """A LocalCluster of `workers` single-threaded worker processes, every port (scheduler,
-    workers, their HTTP endpoints) on 127.0.0.1, no dashboard, quiet logs."""
+    workers, their HTTP endpoints) on 127.0.0.1, no dashboard, silent logs: its processes
+    are ours, a lost one reaches the client as a job error, and while the cluster closes
+    (Ctrl-C, a signal) a worker's heartbeat to the closed scheduler logs a traceback at
+    ERROR."""
     distributed = _import_distributed()
     return distributed.LocalCluster(
         n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-        dashboard_address=None, silence_logs=logging.ERROR,
+        dashboard_address=None, silence_logs=logging.CRITICAL,
         scheduler_kwargs={"dashboard": False, "dashboard_address": f"{LOOPBACK}:0"},
         preload=["sketchimo_cli.dask_worker"])
 
@@ -92,7 +96,6 @@ def connect(scheduler: str):
     processes ended, when the block ends, however it ends)."""
     kind, value = parse_scheduler(scheduler)
     distributed = _import_distributed()
-    quiet = logging.ERROR
     with contextlib.ExitStack() as stack:
         import dask
 
@@ -103,25 +106,42 @@ def connect(scheduler: str):
              # the statistical profiler samples the running job's stack every 10 ms: on a
              # busy machine that slows our jobs, and nobody reads it
              "distributed.worker.profile.enabled": False}))
-        for name in ("distributed", "tornado", "asyncio"):
-            logger = logging.getLogger(name)
-            stack.callback(logger.setLevel, logger.level)
-            logger.setLevel(quiet)
+        for name in QUIET_LOGGERS:
+            stack.callback(logging.getLogger(name).setLevel, logging.getLogger(name).level)
+        _set_levels(logging.ERROR)
         try:
             if kind == "local":
                 stack.enter_context(_fork_from_a_preloaded_server())
-                cluster = stack.enter_context(local_cluster(value))
-                client = stack.enter_context(distributed.Client(cluster))
+                cluster = local_cluster(value)
+                stack.callback(_close_within_bound, cluster)
+                client = distributed.Client(cluster)
             elif kind == "address":
-                client = stack.enter_context(distributed.Client(
-                    value, timeout=CONNECT_TIMEOUT_S))
+                client = distributed.Client(value, timeout=CONNECT_TIMEOUT_S)
             else:
-                client = stack.enter_context(distributed.Client(
-                    scheduler_file=value, timeout=CONNECT_TIMEOUT_S))
+                client = distributed.Client(scheduler_file=value, timeout=CONNECT_TIMEOUT_S)
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError("--scheduler", f"cannot reach the Dask scheduler '{scheduler}': "
                              f"{exc}") from None
+        stack.callback(_close_within_bound, client)
+        # however the run ends, nothing Dask logs while it shuts down concerns the user
+        stack.callback(_set_levels, logging.CRITICAL)
         yield client
+
+
+QUIET_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+def _set_levels(level: int) -> None:
+    for name in QUIET_LOGGERS:
+        logging.getLogger(name).setLevel(level)
+
+
+def _close_within_bound(resource) -> None:
+    """Close a Client or cluster, giving up after CLOSE_TIMEOUT_S (a loaded machine, a
+    scheduler gone): the outputs are written by then, and our worker processes end when
+    this process does."""
+    with contextlib.suppress(Exception):
+        resource.close(timeout=CLOSE_TIMEOUT_S)
 
 
 def worker_count(client) -> int:
