@@ -435,25 +435,24 @@ def test_dev_null_outputs_are_written_in_place(tmp_path):
     strict_loads((tmp_path / "out" / "r.json").read_text())
 
 
-@pytest.fixture
-def small_tmpfs(tmp_path):
-    """A 64 KiB tmpfs at tmp_path/out (skipped without mount rights)."""
+def _tmpfs(tmp_path: Path, options: str, what: str):
+    """A 64 KiB tmpfs mounted at tmp_path/out with `options` (skipped without mount rights)."""
     mnt = tmp_path / "out"
     mnt.mkdir()
-    if os.system(f"mount -t tmpfs -o size=64k tmpfs {mnt} 2>/dev/null") != 0:
-        pytest.skip("cannot mount a small tmpfs here (needs root)")
+    if os.system(f"mount -t tmpfs -o size=64k{options} tmpfs {mnt} 2>/dev/null") != 0:
+        pytest.skip(f"cannot mount a {what} tmpfs here (needs root)")
     yield mnt
     os.system(f"umount {mnt}")
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path):
+    yield from _tmpfs(tmp_path, "", "small")
 
 
 @pytest.fixture
 def readonly_tmpfs(tmp_path):
-    mnt = tmp_path / "out"
-    mnt.mkdir()
-    if os.system(f"mount -t tmpfs -o size=64k,ro tmpfs {mnt} 2>/dev/null") != 0:
-        pytest.skip("cannot mount a read-only tmpfs here (needs root)")
-    yield mnt
-    os.system(f"umount {mnt}")
+    yield from _tmpfs(tmp_path, ",ro", "read-only")
 
 
 def _run_in_existing_out(tmp_path: Path, case: Case):

@@ -23,6 +23,16 @@ def _point(raw: object) -> tuple[float, float] | None:
     return (x, y) if x is not None and y is not None else None
 
 
+def _label(x: float, y: float, r: float, words: str, colour: str, st: Style,
+           placer=None) -> list[str]:
+    """A mark's label beside its circle of radius r: where the placer finds room (none when
+    it finds none), else to the upper right."""
+    spot = placer.place(x, y, words, st.small, r + st.px(3)) if placer else \
+        (x + r + st.px(3), y - r, "start")
+    return [] if spot is None else [halo_text(spot[0], spot[1], words, st.small, colour, st,
+                                              spot[2])]
+
+
 def pin_marks(pins: list[PinFigure] | None, st: Style, placer=None) -> list[str]:
     """A diamond per pin at its projected point: green when met, red when missed, with its
     largest slip as a share of the skeleton height."""
@@ -43,10 +53,7 @@ def pin_marks(pins: list[PinFigure] | None, st: Style, placer=None) -> list[str]
                    f'stroke-width="{num(st.px(5))}"/>')
         out.append(f'<polygon points="{diamond}" fill="none" stroke="{colour}" '
                    f'stroke-width="{num(st.px(2.2))}"/>')
-        spot = placer.place(x, y, words, st.small, r + st.px(3)) if placer else \
-            (x + r + st.px(3), y - r, "start")
-        if spot is not None:
-            out.append(halo_text(spot[0], spot[1], words, st.small, colour, st, spot[2]))
+        out += _label(x, y, r, words, colour, st, placer)
         out.append("</g>")
     return out
 
@@ -78,9 +85,6 @@ def twist_mark(twist: TwistFigures | None, st: Style, placer=None) -> list[str]:
            f'stroke-width="{num(st.px(2.5))}" stroke-linecap="round"/>',
            f'<circle cx="{num(arc[-1][0])}" cy="{num(arc[-1][1])}" r="{num(st.px(3))}" '
            f'fill="{TWIST}"/>']
-    spot = placer.place(cx, cy, words, st.small, r + st.px(3)) if placer else \
-        (cx + r + st.px(3), cy - r, "start")
-    if spot is not None:
-        out.append(halo_text(spot[0], spot[1], words, st.small, TWIST, st, spot[2]))
+    out += _label(cx, cy, r, words, TWIST, st, placer)
     out.append("</g>")
     return out
