@@ -68,20 +68,38 @@ def raise_pending() -> None:
 
 @contextlib.contextmanager
 def children_ignore_sigint() -> Iterator[None]:
-    """Processes started inside ignore SIGINT (the disposition survives exec; Python then
-    installs no KeyboardInterrupt handler), so a terminal's Ctrl-C reaches only this process,
-    which stops them. SIGINT arriving meanwhile is held, not lost."""
+    """Processes started inside begin with SIGINT blocked (the mask survives fork and exec),
+    so a terminal's Ctrl-C to the process group cannot stop them (with a traceback) before
+    they ignore it themselves: it is this process's to handle. Here SIGINT and SIGTERM are
+    held meanwhile, whichever thread receives them, and raised when the block ends (never
+    dropped: the disposition is not changed)."""
+    with deferred():
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def start_fork_server() -> None:
+    """Start multiprocessing's fork server (with the preload already set) and its resource
+    tracker, SIGINT blocked in both from their first instruction (the server ignores it once
+    it has imported its preload; the workers it forks inherit the mask until they set their
+    own handlers) and SIGINT/SIGTERM held here until both run. Both start with a -W flag
+    that keeps their warnings (semaphores cleaned up after a batch was stopped by a signal)
+    off the terminal."""
+    import sys
+    from multiprocessing import forkserver, resource_tracker
+
+    flag = "ignore:::multiprocessing.resource_tracker"
+    sys.warnoptions.append(flag)
     try:
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
+        with deferred():
+            resource_tracker.ensure_running()  # blocks SIGINT for its child, then unblocks
+            with children_ignore_sigint():
+                forkserver.ensure_running()
     finally:
-        signal.signal(signal.SIGINT, previous)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        sys.warnoptions.remove(flag)
 
 
 @contextlib.contextmanager

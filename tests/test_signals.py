@@ -297,3 +297,134 @@ def test_a_second_signal_while_stopping_does_not_cut_the_clean_up_short():
         assert signals.pending() == signal.SIGINT
     finally:
         signals._pending.clear()
+
+
+# ------------------------------------------------------- a Ctrl-C while batch helpers start
+
+def _restore_default_handlers() -> None:
+    signals.restore({signal.SIGINT: signal.default_int_handler,
+                     signal.SIGTERM: signal.SIG_DFL})
+
+
+def test_a_signal_while_children_start_is_held_not_dropped():
+    """Another thread takes the process's SIGINT while the main one has it blocked (the pool
+    starts its fork server from a process that runs threads): it is raised as the block
+    ends (it was ignored, so lost, before)."""
+    idle = threading.Event()
+    helper = threading.Thread(target=idle.wait, daemon=True)
+    signals.install()
+    try:
+        helper.start()
+        reached_end = False
+        with pytest.raises(signals.Interrupted) as stopped:
+            with signals.children_ignore_sigint():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+                reached_end = True  # held: the block is not cut in the middle
+        assert reached_end and stopped.value.signum == signal.SIGINT
+    finally:
+        idle.set()
+        _restore_default_handlers()
+
+
+def _blocked_in_child() -> str:
+    code = ("import signal; print(signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, "
+            "[]), signal.getsignal(signal.SIGINT))")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True).stdout.split()[0]
+
+
+def test_children_started_inside_begin_with_sigint_blocked():
+    """The mask survives fork and exec: a child interpreter cannot turn a Ctrl-C into a
+    KeyboardInterrupt traceback before it sets its own handlers."""
+    signals.install()
+    try:
+        with signals.children_ignore_sigint():
+            inside = _blocked_in_child()
+        assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+        assert (inside, _blocked_in_child()) == ("True", "False")
+    finally:
+        _restore_default_handlers()
+
+
+FORK_SERVER_DROP = """
+import os, signal, sys, threading
+from sketchimo_cli import signals
+signals.install()
+from multiprocessing import forkserver
+from sketchimo_cli.backends import pool
+from sketchimo_cli.entry import run
+
+pool._single_threaded = lambda: False  # as when a native library runs a thread: fork server
+idle = threading.Event()
+threading.Thread(target=idle.wait, daemon=True).start()  # takes a SIGINT the main one blocks
+real = forkserver.ensure_running
+
+def ensure_running():
+    os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the fork server starts
+    real()
+
+forkserver.ensure_running = ensure_running
+run()
+"""
+
+
+def test_ctrl_c_while_the_pool_starts_its_fork_server_stops_the_batch(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    job_lines = "\n".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
+                          f"report: out/r{k}.json}}" for k in range(4))
+    (tmp_path / "m.yaml").write_text(f"sketchimo_batch: 1\njobs:\n{job_lines}\n")
+    proc = subprocess.run([sys.executable, "-c", FORK_SERVER_DROP, "batch", "m.yaml",
+                           "--jobs", "2", "-q"], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=120, start_new_session=True)
+    assert proc.returncode == 130, proc.stderr  # it ran all 4 jobs, exit 0, before
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted (SIGINT)"), lines
+    assert _state(out) == ["e0.bvh", "r0.json"]  # the first job ran here before the pool
+    statuses = [j["status"] for j in json.loads(proc.stdout)["jobs"]]
+    assert statuses == ["ok", "skipped", "skipped", "skipped"]
+
+
+def test_ctrl_c_while_the_dask_fork_server_imports_the_editor(tmp_path):
+    """Ctrl-C to the process group while the local cluster's fork server is importing Dask
+    and the editor: one line, exit 130, no traceback from the server, no process left."""
+    pytest.importorskip("distributed", reason="Dask is not installed (sketchimo-cli[dask])")
+    out = tmp_path / "out"
+    out.mkdir()
+    job_lines = "\n".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
+                          f"report: out/r{k}.json}}" for k in range(2))
+    (tmp_path / "m.yaml").write_text(f"sketchimo_batch: 1\njobs:\n{job_lines}\n")
+    proc = subprocess.Popen(_script() + ["batch", "m.yaml", "--scheduler", "local:1", "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path,
+                            start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and proc.poll() is None \
+            and not any(b"multiprocessing.forkserver" in c for c in _session_cmdlines(proc.pid)):
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
+    deadline = time.time() + 10
+    while (left := _session_processes(proc.pid)) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not left, left
+    assert proc.returncode == 130, err
+    lines = err.decode().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted (SIGINT)"), lines
+    assert _state(out) == []
+
+
+def _session_cmdlines(sid: int) -> list[bytes]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if int((entry / "stat").read_text().rsplit(")", 1)[1].split()[3]) == sid:
+                    found.append((entry / "cmdline").read_bytes())
+            except (OSError, IndexError, ValueError):
+                pass
+    return found

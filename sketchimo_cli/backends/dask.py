@@ -19,6 +19,7 @@ import logging
 import os
 import secrets
 
+from .. import signals
 from ..errors import InputError
 from . import BatchRun, Finish
 
@@ -64,6 +65,7 @@ def _fork_from_a_preloaded_server():
         from distributed.utils import get_mp_context
 
         get_mp_context().set_forkserver_preload(FORKSERVER_PRELOAD)  # after Dask's own
+        signals.start_fork_server()  # here, SIGINT held: Dask would start it unprotected
         yield
 
 

@@ -21,7 +21,7 @@ import sys
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from multiprocessing import forkserver, resource_tracker
+from multiprocessing import forkserver
 
 from .. import signals
 from ..batch_jobs import Outcome, crashed, execute_job, prepare_job, run_here
@@ -148,22 +148,8 @@ def _start_fork_server():
     running; they ignore SIGINT, which is this process's to handle."""
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(PRELOAD)
-    with signals.children_ignore_sigint(), _helpers_quiet():
-        forkserver.ensure_running()
-        resource_tracker.ensure_running()
+    signals.start_fork_server()
     return context
-
-
-@contextlib.contextmanager
-def _helpers_quiet():
-    """The fork server and the resource tracker start with -W flags that keep their warnings
-    (semaphores cleaned up after a batch was stopped by a signal) off the terminal."""
-    flag = "ignore:::multiprocessing.resource_tracker"
-    sys.warnoptions.append(flag)
-    try:
-        yield
-    finally:
-        sys.warnoptions.remove(flag)
 
 
 HELD = {signal.SIGINT, signal.SIGTERM}
