@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import os
 from collections.abc import Callable, Iterable
@@ -10,7 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .errors import InputError, SpecError
+from .errors import BVHError, InputError, SpecError
 from .job import (
     EditOutcome,
     JobOutcome,
@@ -204,11 +205,13 @@ def validation_report(spec_path: str | os.PathLike, clip: str | os.PathLike | No
 
 def sketch_spaces(clip: str | os.PathLike, spec_path: str | os.PathLike,
                   edit: int | None = None, lenient: bool = False,
-                  figures: bool = False) -> tuple[list[dict], list[str]]:
+                  figures: bool = False, data: dict[str, bytes] | None = None
+                  ) -> tuple[list[dict], list[str]]:
     """The sketch space of each edit (or only edit `edit`), each built on the motion the
     earlier edits leave; returns the JSON dicts and the warnings. With `figures`, each dict
-    also holds the character the space picture draws (`figure`, not JSON output)."""
-    motion, spec, warnings = read_inputs(clip, spec_path, lenient)
+    also holds the character the space picture draws (`figure`, not JSON output). `data`
+    holds the inputs' bytes when the caller has read them (as for `edit_clip`)."""
+    motion, spec, warnings = read_inputs(clip, spec_path, lenient, data)
     if edit is not None and not 0 <= edit < len(spec.edits):
         raise InputError("--edit", f"edit {edit} does not exist (the spec has "
                          f"{len(spec.edits)} edits)")
@@ -240,9 +243,15 @@ def space_outputs(clip: str | os.PathLike, spec_path: str | os.PathLike, output:
     template of each space shown, `svg` or OUT-N.svg when several, then the JSON at
     `output`; '-' is stdout) and the warnings. The outputs are checked against the inputs
     first; write the pairs with `fileio.output_set` so they appear together or not at all."""
+    from .fileio import read_input
+
     for path in [p for p in (output, svg) if p and p != "-"]:
         check_output_path(path, [clip, spec_path])
-    spaces, warnings = sketch_spaces(clip, spec_path, edit, lenient, figures=bool(svg))
+    # each input is read once: a template needs them again, and stdin or a pipe reads once
+    data = {"clip": read_input(clip, "a BVH file", BVHError),
+            "spec": read_input(spec_path, "a stroke spec", SpecError)}
+    spaces, warnings = sketch_spaces(clip, spec_path, edit, lenient, figures=bool(svg),
+                                     data=data)
     if svg == "-" and len(spaces) > 1:
         raise InputError("--svg", f"'-' (stdout) takes one template, but {len(spaces)} edits are "
                          "shown: give a file name (OUT-N.svg each) or --edit N")
@@ -252,7 +261,9 @@ def space_outputs(clip: str | os.PathLike, spec_path: str | os.PathLike, output:
     if svg:  # a drawing template: the picture plus what `capture svg` needs
         from .capture.template import space_templates
 
-        for item, picture in zip(spaces, space_templates(clip, spec_path, spaces)):
+        sha = hashlib.sha256(data["clip"]).hexdigest()
+        for item, picture in zip(spaces, space_templates(sha, data["spec"], str(spec_path),
+                                                         spaces)):
             outputs.append((svg if len(spaces) == 1 else _numbered(svg, item["edit"]), picture))
     outputs.append((output, text))
     return outputs, warnings

@@ -553,6 +553,25 @@ def test_special_inputs(tmp_path, name):
                             stdin=stdin))
 
 
+@pytest.mark.parametrize("stdin_is", ["spec", "clip"])
+def test_space_template_reads_stdin_once(tmp_path, stdin_is):
+    """`space --svg` with an input on stdin: the drawing template needs the clip's sha256 and
+    the spec's fields again, from the bytes read once ("stdin is already read" before)."""
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    files = {"c.bvh": WAVE, "s.yaml": SPEC}
+    by_file = run_case(tmp_path / "a", Case(["space", "{i}/c.bvh", "{i}/s.yaml", "-o",
+                                             "{o}/s.json", "--svg", "{o}/s.svg"], files, (0,)))
+    args = ["space", "{i}/c.bvh", "-"] if stdin_is == "spec" else ["space", "-", "{i}/s.yaml"]
+    by_stdin = run_case(tmp_path / "b", Case(args + ["-o", "{o}/s.json", "--svg", "{o}/s.svg"],
+                                             files, (0,), stdin=SPEC.encode() if stdin_is ==
+                                             "spec" else WAVE))
+    assert by_file.stderr == by_stdin.stderr
+    for name in ("s.json", "s.svg"):
+        assert (tmp_path / "b" / "out" / name).read_bytes() == \
+            (tmp_path / "a" / "out" / name).read_bytes()
+
+
 def test_clip_from_a_fifo_is_read(tmp_path):
     fifo = tmp_path / "clip.fifo"
     os.mkfifo(fifo)

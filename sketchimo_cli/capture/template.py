@@ -64,22 +64,21 @@ def drawing_template(svg: str, meta: dict) -> str:
     return svg[:head_end] + "\n" + block + svg[head_end:tail] + layer + "\n" + svg[tail:]
 
 
-def space_templates(clip: str | os.PathLike, spec_path: str | os.PathLike,
+def space_templates(clip_sha256: str, spec_data: bytes, source: str,
                     spaces: list[dict]) -> list[str]:
     """The drawing template (space picture with metadata and a strokes layer) of each
-    sketch space `sketchimo space` built from this clip and spec."""
-    import yaml
-
+    sketch space `sketchimo space` built from a clip (its sha256) and a spec (its bytes, as
+    read once: stdin or a pipe cannot be read again; `source` names it)."""
     from ..report.pictures import space_svg
-    from ..spec.schema import load_spec
+    from ..spec.schema import parse_spec
+    from ..spec.yaml_lines import decode_text, read_yaml
 
-    spec = load_spec(spec_path)  # already checked by the caller; gives the typed cameras
-    with open(spec_path, "rb") as fh:
-        raw = yaml.safe_load(fh)
-    sha = file_sha256(clip)
+    spec = parse_spec(spec_data, source)  # already checked by the caller: the typed cameras
+    raw = read_yaml(decode_text(spec_data, source), source)[0]
     out = []
     for item in spaces:
         raw_edit = raw["edits"][item["edit"]]
-        meta = template_metadata(sha, item["edit"], raw_edit, spec.cameras[raw_edit["camera"]])
+        meta = template_metadata(clip_sha256, item["edit"], raw_edit,
+                                 spec.cameras[raw_edit["camera"]])
         out.append(drawing_template(space_svg(item), meta))
     return out
