@@ -273,15 +273,17 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
             bar.update(1)
 
         outcome = api.run_job(request, progress=progress)
-    if not quiet or outcome.exit_code in (3, 4):  # -q: a failed edit's warnings say why
+    failed = outcome.exit_code != 0  # 1 regression, 3 missed, 4 warned (strict)
+    if not quiet or failed:  # -q: a failed edit's warnings and status line say why
         warn_lines(outcome.warnings)
     if not quiet:
         _summarise(outcome, verbose)
         if outcome.check is not None:
             from .report.diff import format_diff
             click.echo(format_diff(outcome.check).rstrip(), err=True)
-    if outcome.exit_code in (3, 4):
-        click.echo(f"sketchimo: {outcome.status.replace('_', ' ')}"
+    if failed:
+        why = outcome.message
+        click.echo(f"sketchimo: {outcome.status.replace('_', ' ')}" + (f": {why}" if why else "")
                    + (" (no BVH written: --strict)" if strict else ""), err=True)
     sys.exit(outcome.exit_code)
 

@@ -135,3 +135,23 @@ def test_quiet_edit_prints_nothing_but_keeps_its_warnings_in_the_report(tmp_path
     loud = subprocess.run([str(SCRIPT), *args], capture_output=True, text=True)
     assert loud.returncode == 0
     assert all(f"sketchimo: warning: {w}" in loud.stderr for w in warnings), loud.stderr
+
+
+@pytest.mark.parametrize("failure", ["regression", "residual_over_limit"])
+def test_quiet_failed_edit_still_says_why_in_one_status_line(tmp_path, failure):
+    """-q keeps a failed edit's status line, whatever the failure: a regression against
+    --check (exit 1) printed nothing under -q before, unlike exit 3 and 4."""
+    clip = SAMPLES / "wave.bvh"
+    spec = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
+    extra = (["--check", str(clip), "--tol", "0.001"] if failure == "regression"
+             else ["--max-residual-px", "0.0001"])
+    result = CliRunner().invoke(main, ["edit", str(clip), str(spec), "-o",
+                                       str(tmp_path / "o.bvh"), "-q", *extra])
+    assert result.exit_code == (1 if failure == "regression" else 3), result.stderr
+    lines = result.stderr.splitlines()
+    status = f"sketchimo: {failure.replace('_', ' ')}: "
+    assert lines[-1].startswith(status), lines
+    assert all(line.startswith("sketchimo: warning: ") for line in lines[:-1]), lines
+    if failure == "regression":
+        assert lines == [lines[-1]] and f"differs from golden '{clip}'" in lines[-1], lines
+    assert result.stdout == ""
