@@ -1,5 +1,7 @@
 """The `sketchimo` console script: signal handling is in place before the heavy imports,
-so a Ctrl-C during start-up is one line too, not a traceback."""
+so a Ctrl-C during start-up is one line too, not a traceback. `make` installs the script
+with SIGINT/SIGTERM blocked from before Python starts (env --block-signal, see the
+Makefile): a signal during the interpreter's own start-up waits until `run` handles it."""
 
 from __future__ import annotations
 
@@ -16,6 +18,8 @@ def run() -> None:
     """Install the SIGINT/SIGTERM handlers, then import and run the CLI."""
     signals.install()
     try:
+        # held by the launcher until now (a signal already sent is raised here)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, signals.HANDLED)
         from .cli import main
 
         main()

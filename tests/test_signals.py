@@ -220,6 +220,37 @@ def test_real_signal_at_any_moment(tmp_path, delay, signum):
         assert elapsed < 3.0  # ~0.5 s typical; the machine is shared
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_signal_during_the_interpreters_own_start_up(tmp_path, signum):
+    """A signal in the first milliseconds, while Python itself starts (site.py and the .pth
+    files run before any of our code; Python's own SIGINT handler turned a Ctrl-C there into
+    a 'Fatal Python error' traceback, exit 1): the console script holds it until the CLI
+    handles it, one line and exit 130/143."""
+    script = _script()
+    with open(script[0], "rb") as fh:
+        if b"--block-signal" not in fh.readline():
+            pytest.skip("console script not installed by `make` (it starts Python directly, "
+                        "not through env --block-signal)")
+    out = tmp_path / "out"
+    out.mkdir()
+    outcomes = []
+    for step in range(16):
+        proc = subprocess.Popen(script + _edit_args(out), stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, cwd=tmp_path)
+        time.sleep(step * 0.0025)  # 0-37 ms: exec, the interpreter, site, our imports
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=30)
+        lines = err.decode().splitlines()
+        outcomes.append(proc.returncode)
+        if proc.returncode == -signum:  # before env blocked it: nothing ran
+            assert not err
+        else:
+            assert proc.returncode == 128 + signum, (step, proc.returncode, err.decode())
+            assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted ("), lines
+        assert _state(out) == []
+    assert outcomes.count(128 + signum) >= 8, outcomes
+
+
 @pytest.mark.parametrize("signum, to_group, jobs", [
     (signal.SIGTERM, False, 2),   # a scheduler stopping the batch
     (signal.SIGINT, True, 2),     # Ctrl-C in a terminal: the whole process group
