@@ -170,7 +170,7 @@ def _validate_job(job: Job, data: dict[str, bytes]) -> Outcome:
 
 def crashed(job: Job, exc: BaseException) -> Outcome:
     """The error outcome of a job whose worker died or whose result did not come back."""
-    if type(exc).__name__ in ("BrokenProcessPool", "KilledWorker"):
+    if type(exc).__name__ in ("WorkerDied", "BrokenProcessPool", "KilledWorker"):
         message = "the worker process running this job ended unexpectedly (killed, or out of " \
                   "memory?)"
     else:
@@ -184,7 +184,7 @@ def commit(job: Job, outcome: Outcome, dry_run: bool) -> JobResult:
     result = outcome.result
     if dry_run or result.status not in _EDITED or outcome.files is None:
         return result
-    from .job import write_files
+    from .fileio import write_files  # not .job: the batch's own process loads no editor
 
     try:
         write_files(outcome.files)

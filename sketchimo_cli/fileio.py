@@ -139,6 +139,14 @@ def output_set() -> Iterator[OutputSet]:
     out.commit()
 
 
+def write_files(files: list[tuple[str, str]]) -> None:
+    """Write a job's files as one set (`output_set`): all of them, or on any failure or
+    signal none (the previous files kept); `-` is stdout. Raises OutputError."""
+    with output_set() as out:
+        for path, text in files:
+            out.add(path, text)
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write one file as a set of one (temp file beside it, then a rename)."""
     with output_set() as out:

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .errors import InputError
-from .fileio import STDOUT, atomic_write_text, output_set
+from .fileio import STDOUT, atomic_write_text, write_files
 from .motion.bvh import format_bvh, parse_bvh, read_bvh
 from .motion.motion import Motion
 from .report.report import ReportContext, RunReport, report_json, run_report
@@ -303,10 +303,3 @@ def run_job(request: JobRequest, write: bool = True,
         write_files(files)
     return outcome
 
-
-def write_files(files: list[tuple[str, str]]) -> None:
-    """Write a job's files as one set (`fileio.output_set`): all of them, or on any failure
-    or signal none (the previous files kept); `-` is stdout. Raises fileio.OutputError."""
-    with output_set() as out:
-        for path, text in files:
-            out.add(path, text)

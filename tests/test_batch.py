@@ -563,3 +563,68 @@ def test_summary_json_keeps_every_timing_under_timings(work: Path):
     assert table[0].split() == ["job", "clip", "spec", "status", "residual", "px", "seconds"]
     assert table[1].split()[:4] == ["0", "wave.bvh", "wave_hand_path.yaml", "ok"]
     assert table[3].split()[3:] == ["skipped", "-", "-"]
+
+
+def test_the_pool_hands_out_in_order_each_spec_to_the_worker_that_ran_it():
+    """The local pool's hand-out (backends.pool._assign): manifest order; a job goes to the
+    worker handed its spec (then its clip) before while that one holds fewer than DEPTH jobs,
+    so a spec's one-time costs are paid once; a free worker takes a waiting job at the end."""
+    from collections import deque
+    from types import SimpleNamespace
+
+    from sketchimo_cli.backends import pool
+
+    class Stub:
+        def __init__(self):
+            self.waiting, self.keys, self.alive, self.job = deque(), set(), True, None
+
+        held = pool._Worker.held
+
+    jobs = [SimpleNamespace(index=i, spec=f"{s}.yaml", clip=f"{s[0]}.bvh")
+            for i, s in enumerate(["a1", "b1", "a1", "a2", "b1", "a1", "b2", "c1"])]
+    queue, one, two = deque(jobs), Stub(), Stub()
+    pool._assign(queue, one, [one, two])
+    one.job = one.waiting.popleft()              # job 0 (a1) runs on one
+    pool._assign(queue, two, [one, two])         # job 1 (b1) to two, the free one
+    assert [j.index for j in two.waiting] == [1] and not one.waiting
+    two.job = two.waiting.popleft()
+    one.job = None                               # one finished job 0
+    pool._assign(queue, one, [one, two])         # job 2: a1 again, one ran it
+    assert [j.index for j in one.waiting] == [2]
+    one.job, two.job = one.waiting.popleft(), None
+    pool._assign(queue, two, [one, two])         # job 3 (a2, clip a) waits for one; 4 (b1)
+    assert [j.index for j in one.waiting] == [3] and [j.index for j in two.waiting] == [4]
+    two.job = two.waiting.popleft()
+    one.job = None
+    one.job = one.waiting.popleft()              # one runs job 3, two runs job 4
+    one.job = None
+    pool._assign(queue, one, [one, two])         # job 5 (a1) to one
+    assert [j.index for j in one.waiting] == [5]
+    one.job = one.waiting.popleft()
+    two.job = None
+    pool._assign(queue, two, [one, two])         # job 6 (b2, clip b) to two
+    assert [j.index for j in two.waiting] == [6] and [j.index for j in queue] == [7]
+    handed = sorted(j.index for w in (one, two) for j in [w.job, *w.waiting] if j is not None)
+    assert handed == [5, 6]                      # nothing handed out of order
+    one.waiting.extend([queue.popleft()])        # at the end, a free worker takes a job
+    two.job = None                               # that waits for another
+    two.waiting.clear()
+    pool._steal(two, [one, two])
+    assert [j.index for j in two.waiting] == [7] and not one.waiting
+
+
+def test_the_batch_process_loads_no_editor_with_a_pool(work: Path):
+    """With --jobs 2 the batch's own process only hands out jobs and writes files: the
+    workers load the editor, this process does not (so it forks them in milliseconds)."""
+    import subprocess
+    import sys
+
+    path = _manifest(work, _good_jobs())
+    code = ("import sys\nfrom sketchimo_cli.batch import load_manifest, run_batch\n"
+            f"r = run_batch(load_manifest({str(path)!r}), jobs=2)\n"
+            "print(r.ok, r.workers, 'sketchimo_cli.pipeline' in sys.modules, "
+            "'casadi' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["True", "2", "False", "False"]
+    assert set(_outputs(work)) == {f"job{i}.{e}" for i in range(4) for e in ("bvh", "json")}

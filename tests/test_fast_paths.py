@@ -34,6 +34,83 @@ def test_rotation_helpers_match_scipy():
     assert np.allclose(prod, (p * q).as_matrix(), atol=1e-14)
 
 
+def test_slerp_composition_and_angle_match_scipy():
+    """The quaternion helpers a time stretch, a twist and a pin use, against scipy's Slerp,
+    Rotation products and magnitude()."""
+    from scipy.spatial.transform import Slerp
+
+    keys = Rotation.random(60, random_state=11)
+    keys = Rotation.concatenate([keys, keys[-1] * Rotation.from_rotvec([[1e-5, 0, 0]]),
+                                 Rotation.from_rotvec([[0, 3.1, 0]])])  # tiny, near-pi turns
+    times = np.arange(len(keys), dtype=float)
+    at = np.sort(np.random.default_rng(2).uniform(0, len(keys) - 1, 700))
+    at[:3] = [0.0, 5.0, len(keys) - 1.0]
+    key = np.searchsorted(times, at) - 1
+    key[at == 0.0] = 0
+    q = keys.as_quat()
+    mine = rot.matrix_from_quat(rot.quat_slerp(q[key], q[key + 1], at - times[key]))
+    assert np.allclose(mine, Slerp(times, keys)(at).as_matrix(), rtol=0, atol=1e-12)
+    p, r = Rotation.random(80, random_state=4), Rotation.random(80, random_state=5)
+    both = rot.quat_compose(rot.quat_conjugate(p.as_quat()), r.as_quat())
+    assert np.allclose(rot.matrix_from_quat(both), (p.inv() * r).as_matrix(), atol=1e-14)
+    assert np.allclose(np.linalg.norm(both, axis=1), 1.0, atol=1e-15)
+    assert np.allclose(rot.rotation_angle(both), (p.inv() * r).magnitude(), atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [4, 5, 9, 61])
+def test_spline_at_matches_scipy_cubic_spline_anywhere(n):
+    from scipy.interpolate import CubicSpline
+
+    from sketchimo_cli.sketch.curves import spline_at
+
+    y = np.cumsum(np.random.default_rng(n).normal(size=(n, 3)) * 20, axis=0)
+    t = np.r_[0.0, np.sort(np.random.default_rng(n + 1).uniform(0, n - 1, 300)), n - 1.0]
+    want = CubicSpline(np.arange(n, dtype=float), y, axis=0)(t)
+    assert np.allclose(spline_at(y, t), want, rtol=0, atol=1e-10)
+
+
+def test_resample_range_matches_scipy_slerp_and_spline():
+    """A time stretch's resampling (numpy) gives what scipy's Slerp and CubicSpline gave."""
+    from pathlib import Path
+
+    from scipy.interpolate import CubicSpline
+    from scipy.spatial.transform import Slerp
+
+    from sketchimo_cli.motion.bvh import read_bvh
+    from sketchimo_cli.motion.resample import resample_range
+
+    motion = read_bvh(Path(__file__).resolve().parents[1] / "sample_motions" / "walk.bvh")
+    sk = motion.skeleton
+    first, last = 20, 60
+    times = np.linspace(first, last, 97)
+    out = resample_range(motion, first, last, times)
+    old = motion.values[first:last + 1]
+    frames = np.arange(first, last + 1, dtype=float)
+    before, after = local_rotations(sk, old), local_rotations(sk, out.values[first:first + 97])
+    for j, joint in enumerate(sk.joints):
+        if len(joint.rotation_order) == 3:
+            want = Slerp(frames, Rotation.from_matrix(before[:, j]))(times).as_matrix()
+            assert np.allclose(after[:, j], want, rtol=0, atol=1e-9), joint.name
+        cols = sk.position_columns(j)
+        if cols:
+            idx = [cols[a] for a in sorted(cols)]
+            want = CubicSpline(frames, old[:, idx], axis=0)(times)
+            assert np.allclose(out.values[first:first + 97, idx], want, rtol=0, atol=1e-9)
+
+
+def test_gaussian_filter_matches_scipy_ndimage():
+    from scipy.ndimage import gaussian_filter1d
+
+    from sketchimo_cli.brushes.exaggerate import gaussian_filter_nearest
+
+    rng = np.random.default_rng(8)
+    for n in (2, 3, 17, 400):
+        for sigma in (0.3, 1.0, 2.5, 7.3, 30.0):  # radius beyond the path too
+            x = np.cumsum(rng.normal(size=(n, 3)), axis=0) * 10
+            want = gaussian_filter1d(x, sigma, axis=0, mode="nearest", truncate=4.0)
+            assert np.allclose(gaussian_filter_nearest(x, sigma), want, rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("order", ORDERS)
 def test_euler_round_trip_every_order(order):
     r = Rotation.random(300, random_state=7)
@@ -143,6 +220,21 @@ def test_a_path_edit_runs_without_scipy_or_the_pictures(tmp_path):
     assert not any(m == "scipy" or m.startswith("scipy.") for m in loaded)
     assert "sketchimo_cli.report.job_pictures" not in loaded
     assert "sketchimo_cli.solve.ik" in loaded
+
+
+@pytest.mark.parametrize("spec", ["walk_time_stretch", "wave_forearm_twist",
+                                  "wave_pinned_hand", "wave_hand_exaggerate"])
+def test_stretch_twist_pin_and_exaggerate_edits_load_no_scipy(spec):
+    """The edits whose rotations (slerp, turns about a bone, pins) and low-pass scipy once
+    did load none of it: 0.25-0.45 s of start-up each in a fresh process or batch worker."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    clip = root / "sample_motions" / f"{spec.split('_')[0]}.bvh"
+    loaded = _modules_after("from sketchimo_cli.job import edit_clip\n"
+                            f"edit_clip({str(clip)!r}, "
+                            f"{str(root / 'stroke_specs/examples' / (spec + '.yaml'))!r})")
+    assert not any(m == "scipy" or m.startswith("scipy.") for m in loaded)
 
 
 @pytest.mark.parametrize("n", [2, 3, 4, 5, 9, 61, 600])

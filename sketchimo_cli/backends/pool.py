@@ -1,14 +1,20 @@
-"""Batch backend `pool`: `--jobs N` jobs at a time on this machine, this process running jobs
-itself beside N-1 worker processes.
+"""Batch backend `pool`: `--jobs N` jobs at a time on this machine, in N worker processes.
 
-This process runs the first job itself, which loads everything a job needs (the editor,
-scipy's parts, the joint profiles, that layout's solver kernels), then forks the workers
-from itself: they start warm, in milliseconds, and share its memory. A process is forked
-only while it runs a single thread (BLAS is single-threaded in the editor; checked in
-/proc/self/task); otherwise, and where fork is not the platform's way (macOS, Windows), the
-workers come from a fork server started first thing (`prepare`) that preloads the editor
-(PRELOAD), or are spawned where there is none. Workers only compute; this process writes
-each job's files (`finish`).
+This process only hands out jobs (reading their inputs) and writes each finished job's files
+(`finish`); it never loads the editor, so it forks the workers in milliseconds and answers
+each one at once. A worker loads what its jobs need (the editor, scipy's parts, the joint
+profiles, a layout's solver kernels) when it first needs it, while the others compute.
+Jobs are handed out in manifest order, each to the worker that was handed its spec (or its
+clip) before if that one holds fewer than DEPTH jobs, else to the worker asking for one: a
+one-time cost (a brush's lazy modules, a spec's or a layout's kernels) is then paid by one
+worker, not by each. A worker that finishes a job starts the next one it holds at once; with
+nothing left to hand out, a free worker takes a job waiting for another.
+
+Workers are forked from this process while it runs a single thread (BLAS is single-threaded
+in the editor; checked in /proc/self/task); otherwise, and where fork is not the platform's
+way (macOS, Windows), they come from a fork server started first thing (`prepare`) that
+preloads the editor (PRELOAD), or are spawned where there is none. A worker that dies fails
+the job it was running (and only that one) and is replaced.
 """
 
 from __future__ import annotations
@@ -19,16 +25,17 @@ import os
 import signal
 import sys
 from collections import deque
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from multiprocessing import forkserver
+from multiprocessing import connection, forkserver
 
 from .. import signals
-from ..batch_jobs import Outcome, crashed, execute_job, prepare_job, run_here
+from ..batch_jobs import Outcome, crashed, execute_job, prepare_job
 from . import BatchRun, Finish
 
 PRELOAD = ["sketchimo_cli.backends.pool_preload"]
 """What the fork server imports before it forks a worker (see pool_preload)."""
+
+class WorkerDied(Exception):
+    """The worker process running a job ended before it sent the job's result."""
 
 
 def prepare(jobs: int) -> None:
@@ -40,94 +47,197 @@ def prepare(jobs: int) -> None:
 
 
 def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
-    """At most `run.jobs` jobs at a time, started in manifest order; none started after a
-    failure when stop_on_failure (those already handed out are finished). A pool whose
-    worker died is replaced. Returns the number of processes that ran jobs."""
+    """At most `run.jobs` jobs at a time, handed out in manifest order (`_assign`); none
+    handed out after a failure when stop_on_failure (those already handed out are run).
+    Returns the number of worker processes."""
     processes = min(run.jobs, len(jobs))
     if processes <= 1:
         from . import inprocess
 
         return inprocess.run_jobs(jobs, run, finish)
-    workers = processes - 1
-    ahead = workers + 1  # one job waits for each worker's next turn: none idles on us
     queue = deque(jobs)
-    first = queue.popleft()  # here, before the workers exist: they inherit what it loaded
-    failed = finish(first, run_here(first, run.dry_run))
-    if (failed and run.stop_on_failure) or not queue:
-        return processes
-    running: dict[Future, object] = {}
-    pool = _new_pool(workers)
+    workers: list[_Worker] = []
+    done: list[tuple] = []
     stopped = False
-
-    def collect(done) -> None:
-        nonlocal stopped
-        done = set(done)
-        if any(_broke(f) for f in done):  # a dead worker fails every job its pool holds:
-            wait(running)                 # the first `workers` of them (in submission
-            broken = [f for f in running if _broke(f)]  # order) were running, the rest
-            for fut in reversed(broken[workers:]):       # only waited: they run again
-                queue.appendleft(running.pop(fut))
-            done = set(running)
-        for fut in sorted(done, key=lambda f: running[f].index):
-            job = running.pop(fut)
-            try:
-                outcome = fut.result()
-            except Exception as exc:  # BrokenProcessPool, or an unpicklable result
-                outcome = crashed(job, exc)
-            if finish(job, outcome) and run.stop_on_failure:
-                stopped = True
-
     try:
+        for _ in range(processes):
+            workers.append(_Worker(workers))
         while True:
-            broken = False
-            while not stopped and queue and len(running) < ahead:
-                job = queue.popleft()
-                data = prepare_job(job)
-                if isinstance(data, Outcome):  # unreadable input: failed before it ran
-                    stopped = finish(job, data) and run.stop_on_failure
-                    continue
-                try:
-                    with _signals_held():  # the first submit forks the workers
-                        running[pool.submit(execute_job, job, run.dry_run, data)] = job
-                except BrokenProcessPool:
-                    queue.appendleft(job)
-                    broken = True
-                    break
-            collect(wait(running, timeout=0).done if running else ())
-            if not stopped and queue and not broken:  # this process takes the next job
-                job = queue.popleft()
-                stopped = finish(job, run_here(job, run.dry_run)) and run.stop_on_failure
-                continue
-            if not running:
-                if stopped or not queue:
-                    break
-                pool.shutdown(wait=True)  # broken: start over with a fresh pool
-                pool = _new_pool(workers)
-                continue
-            collect(wait(running, return_when=FIRST_COMPLETED).done)
+            for k, worker in enumerate(workers):  # hand out first: no worker waits on finish
+                while worker.job is None:
+                    if not worker.alive:
+                        workers[k] = worker = worker.replaced(workers)
+                    if not worker.waiting and not stopped:
+                        _assign(queue, worker, workers)
+                    if not worker.waiting:
+                        _steal(worker, workers)
+                    if not worker.waiting:
+                        break
+                    job = worker.waiting.popleft()
+                    data = prepare_job(job)
+                    if isinstance(data, Outcome):  # unreadable input: failed before it ran
+                        done.append((job, data))
+                        stopped |= run.stop_on_failure
+                        continue
+                    try:
+                        worker.start(job, run.dry_run, data)
+                    except OSError:  # it died after its last job: a new one runs this
+                        worker.waiting.appendleft(job)
+                        worker.alive = False
+            for job, outcome in done:
+                if finish(job, outcome) and run.stop_on_failure:
+                    stopped = True
+            done = []
+            busy = [w for w in workers if w.job is not None]
+            if not busy:
+                break
+            ready = set(connection.wait([w.conn for w in busy]
+                                        + [w.process.sentinel for w in busy]))
+            for worker in busy:
+                if ready & {worker.conn, worker.process.sentinel}:
+                    job, outcome = worker.collect()
+                    done.append((job, outcome))
+                    stopped |= run.stop_on_failure and _fails(job, outcome)
     except BaseException:
-        _stop_pool(pool)
+        _stop(workers)
         raise
-    pool.shutdown(wait=True)
+    for worker in workers:
+        worker.close()
     return processes
 
 
-def _broke(fut: Future) -> bool:
-    return fut.done() and isinstance(fut.exception(), BrokenProcessPool)
+def _fails(job, outcome: Outcome) -> bool:
+    """Whether a finished job counts as failed (as `finish` will judge it, writing aside)."""
+    result = outcome.result
+    return result.failed or (job.strict and result.status == "ok" and bool(result.warnings))
 
 
-def _new_pool(workers: int) -> ProcessPoolExecutor:
-    """A pool whose workers fork from this process when it runs one thread, else from the
-    preloaded fork server (started now, if it is not running yet), else spawned."""
-    methods = multiprocessing.get_all_start_methods()
+DEPTH = 3
+"""Jobs a worker holds at most (running + waiting) when it is handed one it is warm for."""
+
+KEY_WEIGHTS = {"spec": 2, "clip": 1}
+"""How much a worker having been handed a job's spec, and its clip, draws the job to it."""
+
+
+def _keys(job) -> set[tuple[str, str]]:
+    return {("spec", str(job.spec)), ("clip", str(job.clip))}
+
+
+def _assign(queue: deque, free: _Worker, workers: list[_Worker]) -> None:
+    """Hand out jobs in manifest order until the free worker has one: each to the worker
+    warmest for it (handed the same spec, the same clip before) that holds fewer than DEPTH
+    jobs, the free worker on a tie, so a one-time cost (a brush's lazy modules, a layout's
+    kernels) is paid by one worker, not by each."""
+    while queue and not free.waiting:
+        job = queue.popleft()
+        keys = _keys(job)
+        room = [w for w in workers if w is free or (w.alive and w.held() < DEPTH)]
+        target = max(room, key=lambda w: (_warmth(w, keys), w is free))
+        target.waiting.append(job)
+        target.keys |= keys
+
+
+def _warmth(worker: _Worker, keys: set[tuple[str, str]]) -> int:
+    return sum(KEY_WEIGHTS[kind] for kind, name in keys if (kind, name) in worker.keys)
+
+
+def _steal(free: _Worker, workers: list[_Worker]) -> None:
+    """With nothing left to hand out, a free worker takes the last job waiting for another
+    (the one holding most), so no worker idles while jobs wait."""
+    holder = max(workers, key=lambda w: len(w.waiting))
+    if holder is not free and holder.waiting:
+        job = holder.waiting.pop()
+        free.waiting.append(job)
+        free.keys |= _keys(job)
+
+
+class _Worker:
+    """One worker process and the pipe to it; `job` is the job it runs (None: free)."""
+
+    def __init__(self, others: list[_Worker]):
+        context = _context()
+        self.conn, child = context.Pipe()
+        # A forked worker closes the other ends it inherits (this process's ends of every
+        # pipe), so it sees the end of its own pipe when this process is gone.
+        close = [self.conn.fileno()] + [w.conn.fileno() for w in others if w.alive] \
+            if context.get_start_method() == "fork" else []
+        self.process = context.Process(target=_serve, args=(child, close), daemon=True)
+        with _signals_held():
+            self.process.start()
+        child.close()
+        self.job = None
+        self.waiting: deque = deque()  # handed out to this worker, not sent yet
+        self.keys: set[tuple[str, str]] = set()
+        self.alive = True
+
+    def held(self) -> int:
+        return len(self.waiting) + (self.job is not None)
+
+    def replaced(self, workers: list[_Worker]) -> _Worker:
+        """A new worker in place of this dead one, handed the jobs that waited for it."""
+        self.close()
+        new = _Worker([w for w in workers if w is not self])
+        new.waiting = self.waiting
+        for job in new.waiting:
+            new.keys |= _keys(job)
+        return new
+
+    def start(self, job, dry_run: bool, data: dict[str, bytes]) -> None:
+        self.conn.send((job, dry_run, data))
+        self.job = job
+        self.keys |= _keys(job)
+
+    def collect(self) -> tuple:
+        """The job it ran and its outcome; a worker that died fails that job alone."""
+        job, self.job = self.job, None
+        try:
+            return job, self.conn.recv()
+        except (EOFError, OSError):
+            self.alive = False
+            self.process.join(1)
+            return job, crashed(job, WorkerDied())
+
+    def close(self) -> None:
+        """Tell a live worker to end, and reap it."""
+        with contextlib.suppress(OSError):
+            if self.alive:
+                self.conn.send(None)
+            self.conn.close()
+        self.process.join(5)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(1)
+
+
+def _serve(conn, close: list[int]) -> None:
+    """A worker's life: run each job it is sent, send back its outcome; end on None."""
+    for fd in close:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _worker_init()
+    while True:
+        try:
+            task = conn.recv()
+        except EOFError:
+            return
+        if task is None:
+            return
+        job, dry_run, data = task
+        outcome = execute_job(job, dry_run, data)
+        try:
+            conn.send(outcome)
+        except Exception as exc:  # a result that cannot be pickled
+            conn.send(crashed(job, exc))
+
+
+def _context():
+    """Fork from this process when it runs one thread, else the preloaded fork server
+    (started now, if it is not running yet), else spawn."""
     if _fork_platform() and _single_threaded():
-        context = multiprocessing.get_context("fork")
-    elif "forkserver" in methods:
-        context = _start_fork_server()
-    else:
-        context = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                               initializer=_worker_init)
+        return multiprocessing.get_context("fork")
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        return _start_fork_server()
+    return multiprocessing.get_context("spawn")
 
 
 def _fork_platform() -> bool:
@@ -181,24 +291,23 @@ def _worker_init() -> None:
     warnings.simplefilter("ignore", RuntimeWarning)
 
 
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
+
+
+def _stop(workers: list[_Worker]) -> None:
     """Stop at once: workers terminated (and reaped), then the fork server, so no process of
     the batch outlives it."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    for proc in processes:
+    for worker in workers:
         with contextlib.suppress(Exception):
-            proc.terminate()
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
+            worker.process.terminate()
+    for worker in workers:
         with contextlib.suppress(Exception):
-            proc.join(2)
-            if proc.is_alive():
-                proc.kill()
-                proc.join(1)
+            worker.process.join(2)
+            if worker.process.is_alive():
+                worker.process.kill()
+                worker.process.join(1)
+            worker.conn.close()
     server = forkserver._forkserver
     with contextlib.suppress(Exception):  # killed: its interpreter teardown takes ~0.5 s
         if getattr(server, "_forkserver_pid", None):
             os.kill(server._forkserver_pid, signal.SIGKILL)
         server._stop()
-    # the resource tracker ends by itself once this process exits (no worker holds its pipe
-    # any more); stopping it here would unlink semaphores the pool's finalizers still own

@@ -35,8 +35,6 @@ def low_pass(points: np.ndarray, sigma_frames: float) -> np.ndarray:
     """The path smoothed by a Gaussian of `sigma_frames`. The path is extended past its ends
     by point reflection (2 x_end - x), so a path moving steadily at an end is its own low-pass
     there (edge padding would bend it towards a standstill)."""
-    from scipy.ndimage import gaussian_filter1d  # only exaggerate edits load scipy
-
     pts = check_points(points)
     n = len(pts)
     if sigma_frames <= 0 or n < 2:
@@ -45,8 +43,27 @@ def low_pass(points: np.ndarray, sigma_frames: float) -> np.ndarray:
     head = 2 * pts[0] - pts[1:pad + 1][::-1]
     tail = 2 * pts[-1] - pts[-pad - 1:-1][::-1]
     padded = np.concatenate([head, pts, tail])
-    smooth = gaussian_filter1d(padded, sigma_frames, axis=0, mode="nearest", truncate=4.0)
+    smooth = gaussian_filter_nearest(padded, sigma_frames, truncate=4.0)
     return smooth[pad:pad + n]
+
+
+def gaussian_filter_nearest(x: np.ndarray, sigma: float, truncate: float = 4.0) -> np.ndarray:
+    """x (n x d) filtered along its rows by a Gaussian of `sigma` rows cut at `truncate`
+    sigma, the ends extended by their edge rows: scipy.ndimage's gaussian_filter1d(x, sigma,
+    axis=0, mode="nearest", truncate=truncate), summed in its order (the same values), in
+    numpy (scipy.ndimage loads scipy.special with it: 0.2-0.3 s for a few sums)."""
+    radius = int(truncate * float(sigma) + 0.5)
+    offsets = np.arange(-radius, radius + 1)
+    weights = np.exp(-0.5 / (sigma * sigma) * offsets ** 2)
+    weights = weights / weights.sum()
+    n = len(x)
+    padded = np.concatenate([np.repeat(x[:1], radius, axis=0), x,
+                             np.repeat(x[-1:], radius, axis=0)])
+    out = padded[radius:radius + n] * weights[radius]
+    for k in range(radius, 0, -1):  # symmetric weights: the outermost pair first
+        out = out + (padded[radius - k:radius - k + n] + padded[radius + k:radius + k + n]) \
+            * weights[radius - k]
+    return out
 
 
 def exaggeration_window(brushed: np.ndarray, sigma_frames: float) -> np.ndarray:

@@ -1,14 +1,17 @@
 """Resampling a range of a clip at new (fractional) frame times: the clip's length changes by
-the range's, rotations are interpolated by slerp (scipy Slerp) and position channels by cubic
-splines (scipy CubicSpline); the frames before the range keep their source text, those after
-it move up or down by the change in length and keep theirs too."""
+the range's, rotations are interpolated by slerp and position channels by not-a-knot cubic
+splines (what scipy's Slerp and CubicSpline give, to rounding, in numpy: a time stretch loads
+no scipy); the frames before the range keep their source text, those after it move up or
+down by the change in length and keep theirs too."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..sketch.curves import spline_at
 from .kinematics import local_rotations
 from .motion import Motion, SourceText
+from .rotations import matrix_from_quat, quat_from_matrix, quat_slerp
 
 
 def resample_range(motion: Motion, first: int, last: int, times: np.ndarray) -> Motion:
@@ -18,9 +21,6 @@ def resample_range(motion: Motion, first: int, last: int, times: np.ndarray) -> 
     A new frame at a whole old frame is that frame's values exactly; a channel group that is
     the same on both frames around a new frame keeps that value exactly.
     """
-    from scipy.interpolate import CubicSpline  # only time stretches load scipy
-    from scipy.spatial.transform import Rotation, Slerp
-
     times = np.asarray(times, dtype=float)
     if len(times) == 0 or times[0] < first or times[-1] > last or np.any(np.diff(times) < 0):
         raise ValueError("resample times must increase within the range")
@@ -30,6 +30,9 @@ def resample_range(motion: Motion, first: int, last: int, times: np.ndarray) -> 
     lo = np.clip(np.floor(times).astype(int), first, last)
     hi = np.clip(lo + 1, first, last)
     frac = times - lo
+    key = np.searchsorted(frames, times) - 1   # Slerp's keys: (key, key + 1] holds a time
+    key[times == frames[0]] = 0
+    key_frac = times - frames[key]
     # Channel values linearly interpolated first: the Euler reference for continuity, and the
     # value of channels that are neither a 3-axis rotation nor a position.
     block = (1 - frac)[:, None] * motion.values[lo] + frac[:, None] * motion.values[hi]
@@ -44,11 +47,11 @@ def resample_range(motion: Motion, first: int, last: int, times: np.ndarray) -> 
         if cols and len(old) >= 2:
             idx = [cols[a] for a in sorted(cols)]
             if len(old) >= 4:
-                spline = CubicSpline(frames, old[:, idx], axis=0)
-                values[first:first + n_new, idx] = spline(times)
+                values[first:first + n_new, idx] = spline_at(old[:, idx], times - first)
         if len(joint.rotation_order) == 3 and rotations is not None:
-            slerp = Slerp(frames, Rotation.from_matrix(rotations[:, j]))
-            out.set_rotations(j, new_frames, slerp(times))
+            keys = quat_from_matrix(rotations[:, j])
+            out.set_rotations(j, new_frames, matrix_from_quat(
+                quat_slerp(keys[key], keys[key + 1], key_frac)))
     # Exact where nothing is interpolated: whole frames, and channels equal on both sides.
     same = motion.values[lo] == motion.values[hi]
     whole = frac == 0

@@ -145,6 +145,25 @@ def quat_conjugate(q: np.ndarray) -> np.ndarray:
     return np.asarray(q, dtype=float) * np.array([-1.0, -1.0, -1.0, 1.0])
 
 
+def quat_compose(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Unit quaternions of q then p, normalised (as scipy's Rotation p * q)."""
+    r = quat_multiply(p, q)
+    return r / np.linalg.norm(r, axis=-1, keepdims=True)
+
+
+def quat_slerp(p: np.ndarray, q: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Spherical interpolation from p (alpha 0) to q (alpha 1), n x 4 each: p exp(alpha
+    log(p^-1 q)), as scipy's Slerp between two key rotations."""
+    turn = rotvec_from_quat(quat_compose(quat_conjugate(p), q))
+    return quat_compose(p, quat_from_rotvec(turn * np.asarray(alpha, dtype=float)[:, None]))
+
+
+def rotation_angle(quats: np.ndarray) -> np.ndarray:
+    """Rotation angles (radians, in [0, pi]) of quaternions (n x 4), as scipy's magnitude()."""
+    q = np.asarray(quats, dtype=float).reshape(-1, 4)
+    return 2 * np.arctan2(np.linalg.norm(q[:, :3], axis=1), np.abs(q[:, 3]))
+
+
 def euler_from_matrix(matrices: np.ndarray, order: str, gimbal_cos: float = 1e-7) -> np.ndarray:
     """Intrinsic Euler angles (n x 3, radians) with R = R_a(t0) R_b(t1) R_c(t2) for an order
     like "ZXY" (Tait-Bryan) or "ZXZ" (proper). At gimbal lock the third angle is 0.

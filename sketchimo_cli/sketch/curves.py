@@ -11,9 +11,16 @@ def spline_through(values: np.ndarray, per_step: int) -> np.ndarray:
     """The not-a-knot cubic spline through points at parameters 0, 1, ..., n-1 (as scipy's
     CubicSpline(t, values, axis=0) with its default boundary), sampled `per_step` times per
     step: n x d in, (per_step (n-1) + 1) x d out."""
+    n = len(values)
+    return spline_at(values, np.linspace(0.0, n - 1.0, per_step * (n - 1) + 1))
+
+
+def spline_at(values: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The not-a-knot cubic spline through points at parameters 0, 1, ..., n-1 (as scipy's
+    CubicSpline(t, values, axis=0)), evaluated at parameters `t` in [0, n-1]: len(t) x d."""
     y = np.asarray(values, dtype=float)
     n = len(y)
-    t = np.linspace(0.0, n - 1.0, per_step * (n - 1) + 1)
+    t = np.asarray(t, dtype=float)
     if n < 3:
         return y[0] + t[:, None] * (y[-1] - y[0]) if n == 2 else y[:1].repeat(len(t), 0)
     slope = np.diff(y, axis=0)

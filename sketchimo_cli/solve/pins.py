@@ -22,13 +22,18 @@ import numpy as np
 from ..motion.kinematics import forward_kinematics, local_rotations, local_translations
 from ..motion.motion import Motion
 from ..motion.profiles import bone_direction, displacement_axes
+from ..motion.rotations import (
+    quat_compose,
+    quat_conjugate,
+    quat_from_matrix,
+    rotation_angle,
+    rotvec_from_matrix,
+)
 from ..spec.model import PinSpec
 from . import ik
 from .result import PinError, PinFigure
 
 if TYPE_CHECKING:
-    from scipy.spatial.transform import Rotation
-
     from ..motion.contacts import Contact
     from ..motion.profiles import Profile
     from ..sketch.plan import EditPlan
@@ -138,10 +143,8 @@ class PinProblem:
                        settings.w_root, sk.height()]
         self.input_positions = input_positions
         self.input_rotations = input_rotations
-        from scipy.spatial.transform import Rotation  # only pinned edits load scipy.spatial
-
         input_rot = local_rotations(sk, edited.values)
-        self.input_rotvecs = {j: Rotation.from_matrix(input_rot[:, j]).as_rotvec()
+        self.input_rotvecs = {j: rotvec_from_matrix(input_rot[:, j])
                               for j in self.moving if profile.dof(j).limits_deg}
 
     root_axes: tuple[int, ...] = ()
@@ -210,7 +213,8 @@ class PinProblem:
         EditProblem._limit_params(self, out, pl, lrot)
         return out
 
-    def within_limits(self, joint: int, frames: np.ndarray, rotations: Rotation) -> Rotation:
+    def within_limits(self, joint: int, frames: np.ndarray, rotations: np.ndarray
+                      ) -> np.ndarray:
         from .problem import EditProblem
 
         return EditProblem.within_limits(self, joint, frames, rotations)
@@ -313,11 +317,9 @@ def pin_report(pins: list[Pin], after: Motion, input_fk: tuple[np.ndarray, np.nd
         met = error.of_height <= PIN_TOLERANCE_OF_HEIGHT
         turned = None
         if pin.orientation:
-            from scipy.spatial.transform import Rotation
-
-            turn = Rotation.from_matrix(input_fk[1][frames, pin.joint]).inv() * \
-                Rotation.from_matrix(rot[:, pin.joint])
-            turned = float(np.degrees(turn.magnitude()).max(initial=0.0))
+            turn = quat_compose(quat_conjugate(quat_from_matrix(input_fk[1][frames, pin.joint])),
+                                quat_from_matrix(rot[:, pin.joint]))
+            turned = float(np.degrees(rotation_angle(turn)).max(initial=0.0))
             met &= turned <= PIN_ORIENT_TOLERANCE_DEG
         px = None
         if camera is not None:

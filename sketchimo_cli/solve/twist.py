@@ -19,11 +19,19 @@ joint limits further than the input already was.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..motion.kinematics import forward_kinematics, local_rotations
 from ..motion.motion import Motion
 from ..motion.profiles import bone_direction
+from ..motion.rotations import (
+    matrix_from_quat,
+    quat_compose,
+    quat_conjugate,
+    quat_from_matrix,
+    quat_from_rotvec,
+    rotvec_from_matrix,
+    rotvec_from_quat,
+)
 from ..sketch.plan import EditPlan, place_candidate
 from ..sketch.spaces import build_space
 from ..spec.camera import Camera
@@ -174,23 +182,24 @@ def apply_twist(motion: Motion, joint: int, frames: np.ndarray, degrees: np.ndar
     Returns the angles applied and the number of frames cut back."""
     sk = motion.skeleton
     bone = bone_direction(sk, joint)
-    base = Rotation.from_matrix(local_rotations(sk, motion.values[frames])[:, joint])
-    before = _excess(profile, joint, np.degrees(base.as_rotvec()))
+    base = quat_from_matrix(local_rotations(sk, motion.values[frames])[:, joint])
+    before = _excess(profile, joint, np.degrees(rotvec_from_quat(base)))
 
-    def turned(scale: np.ndarray) -> Rotation:
-        return base * Rotation.from_rotvec(np.outer(np.radians(degrees * scale), bone))
+    def turned(scale: np.ndarray) -> np.ndarray:
+        return quat_compose(base, quat_from_rotvec(np.outer(np.radians(degrees * scale), bone)))
 
     scale = np.ones(len(frames))
-    bad = _excess(profile, joint, np.degrees(turned(scale).as_rotvec())) > before + 1e-6
+    bad = _excess(profile, joint, np.degrees(rotvec_from_quat(turned(scale)))) > before + 1e-6
     if bad.any():
         lo, hi = np.zeros(len(frames)), np.ones(len(frames))
         for _ in range(LIMIT_BISECTIONS):
             mid = 0.5 * (lo + hi)
-            ok = _excess(profile, joint, np.degrees(turned(mid).as_rotvec())) <= before + 1e-6
+            ok = _excess(profile, joint, np.degrees(rotvec_from_quat(turned(mid)))) \
+                <= before + 1e-6
             lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
         scale = np.where(bad, lo, 1.0)
     changed = degrees * scale != 0
-    motion.set_rotations(joint, frames[changed], turned(scale)[changed])
+    motion.set_rotations(joint, frames[changed], matrix_from_quat(turned(scale)[changed]))
     return degrees * scale, int(bad.sum())
 
 
@@ -199,9 +208,9 @@ def measured_twist_deg(before: Motion, after: Motion, joint: int, frame: int) ->
     (degrees), from the output rotations as written."""
     sk = before.skeleton
     bone = bone_direction(sk, joint)
-    r0 = Rotation.from_matrix(local_rotations(sk, before.values[frame:frame + 1])[0, joint])
-    r1 = Rotation.from_matrix(local_rotations(sk, after.values[frame:frame + 1])[0, joint])
-    delta = (r0.inv() * r1).as_rotvec()
+    r0 = quat_from_matrix(local_rotations(sk, before.values[frame:frame + 1])[:, joint])
+    r1 = quat_from_matrix(local_rotations(sk, after.values[frame:frame + 1])[:, joint])
+    delta = rotvec_from_quat(quat_compose(quat_conjugate(r0), r1))[0]
     return float(np.degrees(delta @ bone))
 
 
@@ -301,10 +310,10 @@ def twist_report(before: Motion, after: Motion, plan: EditPlan, joint: int, cont
         if c.joint in subtree and c.last >= first and c.first <= last:
             held.append(ContactRun(sk.names[c.joint], c.first, c.last))
             drift = max(drift, float(moved[c.first:c.last + 1, c.joint].max(initial=0.0)))
-    exc_b = _excess(profile, joint, np.degrees(Rotation.from_matrix(
-        local_rotations(sk, before.values[frames])[:, joint]).as_rotvec()))
-    exc_a = _excess(profile, joint, np.degrees(Rotation.from_matrix(
-        local_rotations(sk, after.values[frames])[:, joint]).as_rotvec()))
+    exc_b = _excess(profile, joint, np.degrees(rotvec_from_matrix(
+        local_rotations(sk, before.values[frames])[:, joint])))
+    exc_a = _excess(profile, joint, np.degrees(rotvec_from_matrix(
+        local_rotations(sk, after.values[frames])[:, joint])))
     grew = exc_a - exc_b
     depth = float(np.max(np.abs(placed.depths - target.depths)))
     return EditFigures(
