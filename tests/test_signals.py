@@ -412,9 +412,9 @@ def test_ctrl_c_while_the_pool_starts_its_fork_server_stops_the_batch(tmp_path):
     assert proc.returncode == 130, proc.stderr  # it ran all 4 jobs, exit 0, before
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("sketchimo: interrupted (SIGINT)"), lines
-    assert _state(out) == ["e0.bvh", "r0.json"]  # the first job ran here before the pool
+    assert _state(out) == []  # the pool's workers run every job: none had started
     statuses = [j["status"] for j in json.loads(proc.stdout)["jobs"]]
-    assert statuses == ["ok", "skipped", "skipped", "skipped"]
+    assert statuses == ["skipped"] * 4
 
 
 def test_ctrl_c_while_the_dask_fork_server_imports_the_editor(tmp_path):
