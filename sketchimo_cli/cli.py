@@ -11,7 +11,14 @@ import click
 from . import __version__, signals
 from .cli_common import api, error_line, interrupted_line, non_negative, warn_lines
 from .errors import InputError
-from .fileio import STDOUT, forget_inputs, output_set, remove_live_temps
+from .fileio import (
+    STDOUT,
+    forget_inputs,
+    output_set,
+    remove_live_temps,
+    stdout_write_error,
+    write_stdout,
+)
 from .jsonout import strict_json
 from .numerics import quiet_numerics
 
@@ -78,9 +85,13 @@ class SketchimoGroup(click.Group):
             error_line(exc.one_line())
             code = 2
         except OSError as exc:  # an input that cannot be read (outputs raise OutputError)
-            remove_live_temps()
-            where = f"{exc.filename}: " if exc.filename else ""
-            error_line(f"{where}{exc.strerror or exc}")
+            remove_live_temps()  # or a printed line that stdout (full, closed) did not take
+            unwritten = stdout_write_error(exc)
+            if unwritten is not None:
+                error_line(unwritten.one_line())
+            else:
+                where = f"{exc.filename}: " if exc.filename else ""
+                error_line(f"{where}{exc.strerror or exc}")
             code = 2
         except MemoryError:
             remove_live_temps()
@@ -132,7 +143,7 @@ def info(clip: str, as_json: bool, lenient: bool) -> None:
     _warn(motion)
     summary = api.clip_info(motion, clip)
     if as_json:
-        click.echo(strict_json(summary, indent=2))
+        write_stdout(strict_json(summary, indent=2) + "\n")
         return
     click.echo(f"{clip}: {summary['num_joints']} joints, {summary['num_channels']} channels, "
                f"{summary['frames']} frames at {summary['fps']:.6g} fps "
@@ -178,7 +189,7 @@ def validate(spec: str, clip: str | None, as_json: bool, strict: bool) -> None:
     one line each. Exit 0: valid; 2: a problem; 4: a warning under --strict."""
     result = api.validation_report(spec, clip)
     if as_json:
-        click.echo(strict_json(result, indent=2))
+        write_stdout(strict_json(result, indent=2) + "\n")
     for error in result["errors"]:
         error_line(error["text"])
     warn_lines(result["warnings"])
@@ -324,9 +335,10 @@ def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> Non
         result = api.diff_clips(a, b, tol, lenient)
     except NotComparable as exc:
         if as_json:
-            click.echo(strict_json(exc.as_dict(), indent=2))
+            write_stdout(strict_json(exc.as_dict(), indent=2) + "\n")
         raise
-    click.echo(strict_json(result, indent=2) if as_json else format_diff(result).rstrip())
+    write_stdout((strict_json(result, indent=2) if as_json else format_diff(result).rstrip())
+                 + "\n")
     sys.exit(exit_code(result))
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -11,7 +12,7 @@ import click
 from .backends import BACKENDS
 from .cli_common import api, interrupted_line, manifest_errors, manifest_or_exit
 from .errors import InputError
-from .fileio import STDOUT, output_set
+from .fileio import STDOUT, OutputError, output_set, write_stdout
 
 _BACKEND_HELP = "; ".join(f"{b.name}: {b.summary}" for b in BACKENDS.values())
 
@@ -66,7 +67,8 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
         done = sum(job.status != "skipped" for job in result.jobs)
         interrupted_line(signal.Signals(result.interrupted).name,
                          f"{done} of {len(result.jobs)} jobs completed, the rest not run")
-        sys.stdout.write(batch_mod.summary_json_text(result))
+        with contextlib.suppress(OutputError):  # stdout gone too: the exit code says it
+            write_stdout(batch_mod.summary_json_text(result))
         sys.exit(result.exit_code)
     for job in result.jobs:
         for line in job.warnings:
@@ -78,7 +80,7 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
 
         with output_set() as out:
             out.add(junit_path, junit_xml(result))
-    sys.stdout.write(batch_mod.summary_json_text(result))
+    write_stdout(batch_mod.summary_json_text(result))
     sys.exit(result.exit_code)
 
 

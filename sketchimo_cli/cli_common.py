@@ -25,7 +25,8 @@ api = _LazyAPI()
 def error_line(message: str) -> None:
     """One `sketchimo: error:` line (a multi-line message is joined)."""
     text = " ".join(part.strip() for part in str(message).splitlines() if part.strip())
-    click.echo(f"sketchimo: error: {text}", err=True)
+    with contextlib.suppress(OSError):  # stderr full or gone: the exit code still says it
+        click.echo(f"sketchimo: error: {text}", err=True)
 
 
 def interrupted_line(name: str, what: str = "outputs not completed were not written") -> None:

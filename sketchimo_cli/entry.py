@@ -17,6 +17,7 @@ INTERRUPTED_CODES = {128 + s for s in signals.HANDLED}
 def run() -> None:
     """Install the SIGINT/SIGTERM handlers, then import and run the CLI."""
     signals.install()
+    _standard_streams()
     try:
         # held by the launcher until now (a signal already sent is raised here)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, signals.HANDLED)
@@ -36,6 +37,25 @@ def run() -> None:
         if exc.code is None or isinstance(exc.code, int):
             _finish(exc.code or 0)
         raise
+
+
+def _standard_streams() -> None:
+    """A standard stream closed at start (`>&-`) is opened on /dev/null so that no file this
+    run opens takes its number (a child process would write into it): stdin write-only and
+    stdout read-only, so reading or writing them fails (EBADF: one line, exit 2); stderr
+    write-only, so the messages are dropped and the exit code still says what happened."""
+    for fd, name, flags, mode in ((0, "stdin", os.O_WRONLY, "r"), (1, "stdout", os.O_RDONLY, "w"),
+                                  (2, "stderr", os.O_WRONLY, "w")):
+        try:
+            os.fstat(fd)
+            continue
+        except OSError:
+            pass
+        opened = os.open(os.devnull, flags)  # the lowest free number: fd itself
+        if opened != fd:
+            os.dup2(opened, fd)
+            os.close(opened)
+        setattr(sys, name, open(fd, mode, closefd=False))
 
 
 def _finish(code: int) -> None:

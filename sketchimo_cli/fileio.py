@@ -168,7 +168,11 @@ def read_input(path: str | os.PathLike, what: str, error: type[InputError] = Inp
     if name == STDOUT:
         if name in _STREAM_DIGESTS:
             raise error(name, "stdin is already read by another input (only one can be '-')")
-        return _digested(name, _read_stream(sys.stdin.buffer, "stdin", what, error, limit))
+        try:
+            return _digested(name, _read_stream(sys.stdin.buffer, "stdin", what, error, limit))
+        except (OSError, AttributeError) as exc:  # closed (`<&-`), or not readable
+            reason = getattr(exc, "strerror", None) or "stdin is closed"
+            raise error(name, f"cannot read stdin: {reason}") from None
     try:
         mode = os.stat(name).st_mode
         if stat.S_ISDIR(mode):
@@ -274,9 +278,7 @@ def _write_temp(target: str, data: bytes) -> str:
     try:
         fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(fd, view):]
+            _write_fd(fd, data)
             os.fchmod(fd, _final_mode(target))
         finally:
             os.close(fd)
@@ -304,23 +306,62 @@ def _backup(target: str) -> str | None:
     return backup
 
 
+def write_stdout(data: bytes | str) -> None:
+    """All of `data` on stdout after what was printed before, or OutputError."""
+    raw = data.encode(TEXT_ENCODING, TEXT_ERRORS) if isinstance(data, str) else data
+    _write_stream(STDOUT, raw)
+
+
 def _write_stream(target: str, data: bytes) -> None:
     try:
         if target == STDOUT:
             sys.stdout.flush()
-            sys.stdout.buffer.write(data)
-            sys.stdout.buffer.flush()
+            _write_all(sys.stdout.buffer, data)
         elif stat.S_ISSOCK(os.stat(target).st_mode):
             import socket  # only a socket output needs it (start-up, issue 16)
 
             with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
                 sock.connect(target)
                 sock.sendall(data)
-        else:
-            with open(target, "wb") as fh:  # FIFO or device: in place, no truncation/rename
-                fh.write(data)
+        else:  # FIFO or device: in place, no truncation or rename
+            fd = os.open(target, os.O_WRONLY)
+            try:
+                _write_fd(fd, data)
+            finally:
+                os.close(fd)
     except OSError as exc:
         raise _output_error("stdout" if target == STDOUT else target, exc) from None
+
+
+def _write_all(stream, data: bytes) -> None:
+    """Every byte to a binary stream: to its file descriptor when it has one (a buffered
+    writer returns quietly from a large write a closing pipe took only part of)."""
+    stream.flush()
+    try:
+        fd = stream.fileno()
+    except (OSError, ValueError):  # not a file (a stream captured in memory)
+        stream.write(data)
+        stream.flush()
+        return
+    _write_fd(fd, data)
+
+
+def _write_fd(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+# what a write to a full, closed or broken stdout raises (click.echo: with no file name)
+_STREAM_WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EBADF, errno.EIO,
+                        errno.EPIPE}
+
+
+def stdout_write_error(exc: OSError) -> OutputError | None:
+    """The OutputError of a printed line stdout did not take, or None for another error."""
+    if exc.filename is None and exc.errno in _STREAM_WRITE_ERRNOS:
+        return _output_error("stdout", exc)
+    return None
 
 
 def _discard(temp: str) -> None:

@@ -14,6 +14,8 @@ import json
 import os
 import re
 import stat
+import subprocess
+import sys
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -779,3 +781,54 @@ def test_every_json_output_is_strict_and_quiet_is_quiet(tmp_path, name):
                                                         "m.yaml": manifest}, codes=(0,)))
     strict_loads(result.stdout)
     assert result.stderr == ""
+
+
+# ------------------------------------------- standard streams closed, full or closing early
+
+SCRIPT = Path(sys.executable).with_name("sketchimo")
+WAVE_PATH = SAMPLES / "wave.bvh"
+STREAM_CASES = {  # shell redirection -> (exit code, the one line on stderr or None: none)
+    "stdout_closed": (f"info --json {WAVE_PATH} >&-", 2,
+                      "sketchimo: error: stdout: cannot write: Bad file descriptor"),
+    "stdout_full": (f"info --json {WAVE_PATH} >/dev/full", 2,
+                    "sketchimo: error: stdout: cannot write: no space left on the device"),
+    "version_stdout_full": ("--version >/dev/full", 2,
+                            "sketchimo: error: stdout: cannot write: no space left on the device"),
+    "stdin_closed": ("info - <&-", 2, "sketchimo: error: -: cannot read stdin: "),
+    "stderr_closed": ("info no-such.bvh 2>&-", 2, None),
+    "stderr_full": ("info no-such.bvh 2>/dev/full", 2, None),
+}
+
+
+@pytest.mark.parametrize("name", list(STREAM_CASES))
+def test_closed_or_full_standard_streams(tmp_path, name):
+    """A closed (`>&-`) or full standard stream: the documented exit code and at most one
+    line, never a traceback (a closed stdout was an AttributeError traceback, exit 1; a closed
+    stdin an internal error; a full or closed stderr turned exit 2 into 1)."""
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    command, code, line = STREAM_CASES[name]
+    proc = subprocess.run(["bash", "-c", f"'{SCRIPT}' {command}"], capture_output=True,
+                          text=True, cwd=tmp_path, timeout=60)
+    assert proc.returncode == code, (proc.returncode, proc.stderr)
+    if line is None:
+        assert proc.stderr == ""
+    else:
+        assert proc.stderr.splitlines() == [proc.stderr.strip()], proc.stderr
+        assert proc.stderr.startswith(line), proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_stdout_pipe_closed_early_is_an_error_not_a_short_output(tmp_path):
+    """A reader that leaves after the first bytes of a large output: Python's buffered
+    writer returned from the write having sent 64 KiB of 320 KiB, exit 0 (a silently short
+    output); now the lost rest is one line, exit 2."""
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    proc = subprocess.Popen([str(SCRIPT), "positions", str(WAVE_PATH)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=tmp_path)
+    assert proc.stdout.read(1) == b"{"
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 2, err
+    assert err == "sketchimo: error: stdout: cannot write: Broken pipe\n"
