@@ -15,8 +15,8 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.contacts import default_effectors, estimate_up
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.sketch.matching import arc_parameters, sample_at, timing_shift
-from sketchimo_cli.solve.figures import full_weight
+from sketchimo_cli.sketch.matching import arc_parameters, sample_at
+from sketchimo_cli.solve.figures import full_weight, timing_figure
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import SAMPLES, SHARED_MOCAP
@@ -236,9 +236,10 @@ def figures(outcome, motion) -> dict:
     if target.kind in ("joint_path", "average_path"):
         # The report's own figure, checked against the edited path the report shows.
         timing = e["shape_px"]["timing"]
-        inside, ends = timing_shift(target.px, np.asarray(e["edited_px"]),
-                                    full_weight(plan, motion.fps))
-        assert (inside, ends) == (timing["full"], timing["eased_ends"]), timing
+        shift = timing_figure(plan, np.asarray(e["edited_px"]), full_weight(plan, motion.fps),
+                              motion.fps)
+        assert (shift.full, shift.eased_ends) == (timing["full"], timing["eased_ends"]), timing
+        inside, ends = shift.full, shift.eased_ends
         out["timing_pct"], out["timing_eased_pct"] = 100 * inside, 100 * ends
     sk = motion.skeleton
     cols = [c for j in range(len(sk)) for c in sk.rotation_columns(j)]

@@ -149,9 +149,12 @@ def test_hand_drawn_path_edits_on_sample_motions(name, variant, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", ["both_hooks", "long_reversed"])
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
 @pytest.mark.parametrize("name", REAL_CASES)
 def test_hand_drawn_path_edits_on_real_clips(name, variant, tmp_path):
+    """Among them the elephant's trunk reaching down and back with a stroke 4% short at its
+    end: its frames kept their places along the stroke within 0.7% (the chords between the
+    edited frames read 2.85% when the timing figure was measured along them)."""
     if not available(name):
         pytest.skip(f"real clip not available: {CASES[name].path} is absent")
     _check_path_edit(*_run(name, variant, tmp_path))
@@ -293,6 +296,19 @@ def test_a_short_range_is_gated_on_its_full_weight_frames(name, variant, tmp_pat
     assert e["gate"] == {"figure": "per_frame.residual_px", "value": max(full), "limit": 3.0}
     assert f["status"] == "ok", (e["gate"], e["shape_px"]["eased_ends"], outcome.report["warnings"])
     assert f["new_euler_steps"] == 0 and f["outside_identical"], f
+    # Timing: the frames the stroke asks for in full keep their places along it (the fast
+    # LaFAN1 hand's had 3.4-5.4%: a frame moved onto the stroke's tip, then dragged along
+    # by a fit that also chased the eased ends; the hips' read 2.2% along the chords).
+    assert f["timing_pct"] <= 2.0, f
+    timing_notes = [w for w in outcome.report["warnings"] if "timing:" in w]
+    if name == "lafan1_hand_short":
+        # The stroke reaches 22 px from the path one frame before the range end: a map that
+        # vanishes there with two derivatives cannot blend back in time, and the report
+        # says so rather than pass it silently.
+        assert f["timing_eased_pct"] > 2.0 and len(timing_notes) == 1, (f, timing_notes)
+        assert "eased range ends" in timing_notes[0], timing_notes
+    else:
+        assert f["timing_eased_pct"] <= 2.0 and not timing_notes, (f, timing_notes)
 
 
 def test_relational_line_from_a_hand_drawn_stroke(tmp_path):
@@ -307,7 +323,7 @@ def test_relational_line_from_a_hand_drawn_stroke(tmp_path):
 
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 @pytest.mark.parametrize("name", [
-    "jump_spine_line", "walk_head_foot_line",
+    "jump_spine_line", "walk_head_foot_line", "walk_hand_foot_line",
     pytest.param("lafan1_spine_line", marks=pytest.mark.slow)])
 def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
     """Strokes 4% longer (drawn backwards) or shorter than the line, hooked, jittered: the
@@ -323,6 +339,12 @@ def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
     assert f["status"] == "ok", (e["residual_px"], outcome.report["warnings"])
     assert e["residual_px"]["after"]["max"] <= 1.5 and e["residual_px"]["after"]["mean"] <= 1.0
     assert f["hausdorff_px"] <= 3.0 and f["mean_px"] <= 1.0, f
+    if name == "walk_hand_foot_line":
+        # The arm hangs, so the line turns back at the shoulder over a 3.4 px clavicle: the
+        # shoulder goes onto the stroke's tip though its own-length place drifted 4.7 px
+        # past it (4.46 px, exit 3, before), and the bones take the stroke smoothed along
+        # them and fitted straight (2.8-2.9 px before, every variant near the gate).
+        assert f["hausdorff_px"] <= 2.2, f
     assert f["depth_mean_pct"] <= 0.25, f
     assert f["new_euler_steps"] == 0 and f["outside_identical"], f
     top = motion.skeleton.names[outcome.run.plans[0].top_joint]
@@ -403,6 +425,58 @@ def test_own_length_fit_of_a_body_line():
         np.testing.assert_allclose(goals[:-1], line[:-1], atol=1e-6)
         np.testing.assert_allclose(goals[-1], line[-1], atol=1e-6)  # a straight last bone
         assert fit_own_length(line, sample_at(line, np.linspace(0, 0.85, 40)), anchor) is None
+
+
+def test_a_joint_finds_its_corner_past_a_short_bone():
+    """A hairpin at a joint next to a 3 px bone (a shoulder over a clavicle seen end-on):
+    the stroke is 4% longer between the top joint and the turn, so the joint's own-length
+    place lies 5 px past the tip, beyond the 3 px bone; the corner is still found (within 5%
+    of its distance from the top joint) and the joint goes onto the tip."""
+    from sketchimo_cli.targets.body_line import fit_own_length
+
+    line = np.array([[0, 0], [0, 120], [3, 122], [20, 40]], float)   # top joint at 0
+    stretched = line.copy()
+    stretched[1:] = line[1:] + [0.0, 5.0]       # the tip drawn 5 px further down
+    stroke = np.vstack([sample_at(stretched[:2], np.linspace(0, 1, 120)),
+                        sample_at(stretched[1:], np.linspace(0, 1, 90))[1:]])
+    fit = fit_own_length(line, stroke, 0)
+    goals = sample_at(fit.points, fit.params)
+    assert np.linalg.norm(goals[1] - stretched[1]) < 0.6, goals[1]
+
+
+def test_joints_go_onto_the_lines_their_bones_draw():
+    """Jitter where a joint's stroke point lies (2 px) moves the joint; the line fitted to
+    the bone's whole stretch does not: each joint goes onto its bones' lines, by at most
+    STRAIGHTEN_PX."""
+    from sketchimo_cli.targets.body_line import STRAIGHTEN_PX, straight_goals
+
+    line = np.array([[0, 0], [0, 100], [60, 180]], float)
+    stroke = np.vstack([sample_at(line[:2], np.linspace(0, 1, 101)),
+                        sample_at(line[1:], np.linspace(0, 1, 101))[1:]])
+    params = arc_parameters(line)
+    bumped = stroke.copy()
+    bumped[98:103, 0] += 1.8                    # the hand wobbled at the elbow
+    goals = straight_goals(bumped, params, np.ones(3, dtype=bool))
+    assert np.linalg.norm(sample_at(bumped, params)[1] - line[1]) > 1.0
+    np.testing.assert_allclose(goals, line, atol=0.3)
+    far = stroke.copy()
+    far[:, 0] += 10.0                           # no jitter to remove: the line itself
+    moved = straight_goals(far, params, np.ones(3, dtype=bool)) - sample_at(far, params)
+    assert np.linalg.norm(moved, axis=1).max() <= STRAIGHTEN_PX + 1e-9
+
+
+def test_a_body_line_stroke_is_smoothed_along_its_bones_not_across_its_joints():
+    """The smoothing scale along a body line's stroke: small at a joint that turns or sits
+    next to a short bone (a third of it, at least 2 px), the stroke's own scale along long
+    straight bones, away from their joints."""
+    from sketchimo_cli.sketch.conditioning import LINE_SIGMA_MIN_PX, line_sigma_caps
+
+    line = np.array([[0, 0], [0, 150], [4, 154], [4, 300]], float)
+    stroke = np.vstack([sample_at(line[:2], np.linspace(0, 1, 151)),
+                        sample_at(line[1:], np.linspace(0, 1, 160))[1:]])
+    cap = line_sigma_caps(line)(stroke, np.array([0.25, 0.5, 0.51, 0.75]))
+    assert cap[0] > 15 and cap[3] > 15, cap          # mid-bone
+    assert cap[1] == pytest.approx(LINE_SIGMA_MIN_PX) and cap[2] < 3, cap
 
 
 def test_gate_names_its_figure_and_fails_a_far_stroke(tmp_path):

@@ -22,17 +22,19 @@ Three steps, all in pixels of the edit's camera:
    pushes frames along it, against the timing correspondence: sketch.matching).
    A stroke whose estimated jitter is under CLEAN_PX (an exported or synthetic polyline) is
    kept as drawn, corners included: smoothing it could only cut them.
-   A body line's stroke draws straight bones meeting at corners a bone apart: its scale is
-   at most LINE_SIGMA_SHARE of the line's shortest bone on screen (at least
-   LINE_SIGMA_MIN_PX), so the filter does not round off the corners of its shortest bone
-   (a hip under the hips of a head-to-foot line: sigma 8.5 -> 4.8 px, the line's shape
-   2.7-2.8 -> 2.3-2.5 px Hausdorff on the team's hand-drawn cases).
+   A body line's stroke draws straight bones meeting at corners a bone apart: its scale
+   varies along it (`line_sigma_caps`), at each joint at most LINE_SIGMA_SHARE of its
+   shorter bone and what rounds the joint's turn off by LINE_ROUND_PX (at least
+   LINE_SIGMA_MIN_PX), growing away from the joint, so long bones are smoothed at the
+   stroke's own scale (one cap for the line, a third of its shortest bone, smoothed a
+   hand-to-foot line at 2 px everywhere for a clavicle seen end-on: 2.8-2.9 px of shape).
 
 `settings.stroke.smooth_px = 0` turns step 3 off, `settings.stroke.hooks: false` step 2.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +51,9 @@ CORNER_DEG = 100.0       # a turn sharper than this (a reversal) is smoothed on 
 CORNER_REACH = 2.0       # ... read over chords this many smoothing scales long
 LINE_SIGMA_SHARE = 1 / 3  # a body line's stroke is smoothed at most this share of its shortest bone
 LINE_SIGMA_MIN_PX = 2.0   # ... but at least this scale (pixels)
+LINE_PLACE_WINDOW = 0.1   # of the stroke's length: a joint is looked for this near its fraction
+LINE_PLACE_SHARE = 0.015  # ... and may lie this far from where the stroke passes nearest it
+LINE_ROUND_PX = 0.5       # a body line's stroke is smoothed to round a joint's turn by at most this
 
 
 @dataclass
@@ -230,18 +235,17 @@ def _corners(samples: np.ndarray, sigma: float) -> list[int]:
     return sorted(found)
 
 
-def _smooth_between_corners(samples: np.ndarray, sigma: float) -> np.ndarray:
-    """Local-linear smoothing (sigma in samples) of each stretch between sharp turns on its
-    own, so a turn keeps its tip (smoothing across it would round it off, shortening the
-    stroke); each turn's point is the mean of the two stretches' fitted ends."""
-    cuts = _corners(samples, sigma)
-    if not cuts:
-        return _local_linear(samples, sigma)
+def _smooth_between_corners(samples: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Local-linear smoothing (sigma in samples, per sample) of each stretch between sharp
+    turns on its own, so a turn keeps its tip (smoothing across it would round it off,
+    shortening the stroke); each turn's point is the mean of the two stretches' fitted ends.
+    Turns are read at the smallest scale."""
+    cuts = _corners(samples, float(np.min(sigma)))
     bounds = [0, *cuts, len(samples) - 1]
     out = samples.copy()
     tips: dict[int, list[np.ndarray]] = {}
     for lo, hi in zip(bounds[:-1], bounds[1:]):
-        piece = _local_linear(samples[lo:hi + 1], sigma)
+        piece = _varying_local_linear(samples[lo:hi + 1], sigma[lo:hi + 1])
         out[lo:hi + 1] = piece
         tips.setdefault(lo, []).append(piece[0])
         tips.setdefault(hi, []).append(piece[-1])
@@ -250,12 +254,34 @@ def _smooth_between_corners(samples: np.ndarray, sigma: float) -> np.ndarray:
     return out
 
 
+def _varying_local_linear(values: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Local-linear smoothing whose scale varies along the samples: each sample blends the
+    fits at the two neighbouring scales of a grid a factor sqrt(2) apart (in log scale), so
+    a line stays a line and a sample's kernel is its own scale."""
+    lo, hi = float(np.min(sigma)), float(np.max(sigma))
+    if hi - lo <= 1e-9 * max(hi, 1.0):
+        return _local_linear(values, lo)
+    steps = int(np.ceil(np.log(hi / lo) / np.log(np.sqrt(2.0))))
+    grid = lo * (hi / lo) ** (np.arange(steps + 1) / steps)
+    fits = np.stack([_local_linear(values, g) for g in grid])
+    pos = np.interp(np.log(sigma), np.log(grid), np.arange(len(grid)))
+    k = np.minimum(np.floor(pos).astype(int), len(grid) - 2)
+    w = (pos - k)[:, None]
+    rows = np.arange(len(values))
+    return (1.0 - w) * fits[k, rows] + w * fits[k + 1, rows]
+
+
 def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
                      hooks: bool = True, keep: tuple[bool, bool] = (False, False),
-                     max_sigma_px: float = np.inf) -> Conditioned:
+                     max_sigma_px: float = np.inf,
+                     sigma_cap: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+                     ) -> Conditioned:
     """Condition a drawn stroke (n x 2 pixels): drop repeats and hooks (not at an end
     `keep` names: where the matched target turns as sharply itself), remove jitter at a
-    scale of at most `max_sigma_px` (a body line's: `line_sigma_cap`)."""
+    scale of at most `max_sigma_px`, and along the stroke at most `sigma_cap` of each
+    sample's arc-length fraction on the stroke its hooks left (px; `sigma_cap(points,
+    fractions)`, a body line's: `line_sigma_caps`). `sigma_px` reports
+    the largest scale used."""
     raw = np.asarray(stroke, dtype=float).reshape(-1, 2)
     pts = _dedupe(raw)
     if len(pts) < 2:
@@ -273,14 +299,64 @@ def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
         step = max(RESAMPLE_PX, total / MAX_POINTS)
         count = max(int(np.ceil(total / step)) + 1, 16)
         samples = _at(pts, arc, np.linspace(0.0, total, count))
-        pts = _smooth_between_corners(samples, sigma / (total / (count - 1)))
+        scale = np.full(count, sigma)
+        if sigma_cap is not None:
+            scale = np.minimum(scale, sigma_cap(pts, np.linspace(0.0, 1.0, count)))
+        pts = _smooth_between_corners(samples, scale / (total / (count - 1)))
         pts = _dedupe(pts)
+        sigma = float(scale.max())
     return Conditioned(pts, raw, float(sigma), jitter, hook)
 
 
-def line_sigma_cap(px: np.ndarray) -> float:
-    """The largest smoothing scale for a body line's stroke (pixels): a LINE_SIGMA_SHARE of
-    its shortest bone on screen (a bone's two corners are that far apart, and smoothing
-    wider would round them off), but at least LINE_SIGMA_MIN_PX (a bone seen end-on)."""
-    bones = np.linalg.norm(np.diff(np.asarray(px, dtype=float), axis=0), axis=1)
-    return max(LINE_SIGMA_SHARE * float(bones.min(initial=np.inf)), LINE_SIGMA_MIN_PX)
+def line_joint_sigmas(px: np.ndarray) -> np.ndarray:
+    """Per joint of a body line, the largest smoothing scale at its place on the stroke
+    (pixels): LINE_SIGMA_SHARE of its shorter bone, at most what rounds its turn off by
+    LINE_ROUND_PX, at least LINE_SIGMA_MIN_PX (see line_sigma_caps)."""
+    line = np.asarray(px, dtype=float)
+    v = np.diff(line, axis=0)
+    bones = np.linalg.norm(v, axis=1)
+    if len(bones) < 1:
+        return np.full(len(line), np.inf)
+    shorter = np.minimum(np.concatenate([[bones[0]], bones]), np.concatenate([bones, [bones[-1]]]))
+    unit = v / np.maximum(bones, 1e-12)[:, None]
+    cos = np.clip(np.einsum("ij,ij->i", unit[:-1], unit[1:]), -1.0, 1.0)
+    half_turn = np.concatenate([[0.0], 0.5 * np.arccos(cos), [0.0]])   # ends do not turn
+    rounding = LINE_ROUND_PX / np.maximum(0.8 * np.tan(np.minimum(half_turn, 1.5)), 1e-9)
+    return np.maximum(np.minimum(LINE_SIGMA_SHARE * shorter, rounding), LINE_SIGMA_MIN_PX)
+
+
+def line_sigma_caps(px: np.ndarray, reverse: bool = False
+                    ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The largest smoothing scale along a body line's stroke (pixels, at arc-length
+    fractions of a stroke drawn over the line, from its last joint when `reverse`): at each
+    joint, placed where the stroke passes nearest it within LINE_PLACE_WINDOW of its
+    arc-length fraction, its line_joint_sigmas scale (a local-linear fit cuts a corner
+    turning by theta by about 0.8 sigma tan(theta / 2)); away from the joint, growing by a
+    third of the distance (a kernel that narrow does not reach the corner) past
+    LINE_PLACE_SHARE of the stroke's length (how far the joint may lie from that place).
+    Along a bone, far from both its joints, the stroke is a straight line drawn by hand and
+    is smoothed at the stroke's own scale."""
+    line = np.asarray(px, dtype=float)
+    bones = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    if len(bones) < 1 or bones.sum() <= 0:
+        return lambda points, u: np.full(len(u), np.inf)
+    fractions = np.concatenate([[0.0], np.cumsum(bones)]) / bones.sum()
+    if reverse:
+        fractions = 1.0 - fractions
+    at_joint = line_joint_sigmas(line)
+
+    def cap(points: np.ndarray, u: np.ndarray) -> np.ndarray:
+        arc = _cumulative(points)
+        length = float(arc[-1])
+        grid = np.linspace(0.0, 1.0, max(int(length), 2) + 1)
+        dense = _at(points, arc, grid * length)
+        places = []
+        for joint, f in zip(line, fractions):
+            near = np.abs(grid - f) <= LINE_PLACE_WINDOW
+            dist = np.where(near, np.linalg.norm(dense - joint, axis=1), np.inf)
+            places.append(grid[int(np.argmin(dist))])
+        away = np.abs(np.asarray(u, dtype=float)[:, None] - np.array(places)[None, :]) * length
+        grown = (away - LINE_PLACE_SHARE * length) / 3.0
+        return np.maximum(at_joint[None, :], grown).min(axis=1)
+
+    return cap

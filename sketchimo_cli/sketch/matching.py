@@ -9,8 +9,9 @@ hand and the smoothing leave: a stroke is never quite the path's length, and a h
 held by planted feet cannot take the difference as a push along the walk; an exact polyline
 keeps its plain arc-length points); the slides are smoothed over the vertices (a Whittaker
 smoother whose cut-off is a tenth of the target, at least 4 vertices), pinned to 0 at both
-ends, and s is made monotone. The slack is small because what it slides is timing: the
-figure `timing_shift` measures (issue 10: at most 2% of the path's length).
+ends, and s is made monotone; the frame nearest a sharp turn of the stroke goes onto its
+tip where that moves it by at most SNAP_SHARE. The slack is small because what it slides is
+timing: the figure `timing_shift` measures (issue 10: at most 2% of the path's length).
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ END_GAP = 0.02           # of the length: a shorter gap at an end is left to the
 MEET_SHARE = 0.2         # ... and meets it nearer than this share of the ends' distance
 END_SHARE = 0.1          # of the length: how far a stroke may run past or stop short of an end
 TIMING_FLOOR_PX = 100.0  # the timing figure measures shorter paths against this length (px)
+SNAP_SHARE = 0.014       # of the stroke's length (at least TIMING_FLOOR_PX): how far a frame
+#                          may be moved onto a sharp turn (2% of timing less TIMING_SLACK)
 
 
 def arc_parameters(points: np.ndarray) -> np.ndarray:
@@ -104,32 +107,108 @@ def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reve
     slide = whittaker(slide, max(4.0, 0.1 * len(u)), pinned=True)
     s = np.clip(base + np.clip(slide, -slack, slack), s_b, s_e)
     s[0], s[-1] = base[0], base[-1]
-    return snap_to_corners(np.maximum.accumulate(s), stroke)
+    total = float(np.sum(np.linalg.norm(np.diff(stroke, axis=0), axis=1)))
+    most = SNAP_SHARE * max(total, TIMING_FLOOR_PX) / max(total, 1e-12)
+    return snap_to_corners(np.maximum.accumulate(s), stroke, most=most)
 
 
-def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray
+def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray,
+                 stroke: np.ndarray | None = None,
+                 ends: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0),
+                 covered: np.ndarray | None = None, ease: np.ndarray | None = None
                  ) -> tuple[float, float]:
     """How far a path's frames moved along it (issue 10's timing figure): the largest change
-    of a frame's normalised place along the path (arc length from the range's first frame
-    over the path's length; the input path against the edited one), over the frames the
-    stroke asks for in full, and apart over the eased range ends (where the edit blends
-    back to the input across the gap between path and stroke). Paths shorter than
-    TIMING_FLOOR_PX (both input and edited) are measured against that length: on a 1.6 px
-    path a 0.3 px shift, a fifth of a pixel of jitter, is no change of timing."""
-    shift = np.abs(arc_parameters(after_px) - arc_parameters(before_px))
-    lengths = [float(np.sum(np.linalg.norm(np.diff(np.asarray(p, dtype=float), axis=0),
-                                           axis=1))) for p in (before_px, after_px)]
-    shift = shift * max(lengths) / max(*lengths, TIMING_FLOOR_PX)
+    of a frame's normalised place along the path, over the frames the stroke asks for in
+    full, and apart over the eased range ends (where the edit blends back to the input).
+
+    With the `stroke` the edit followed (in the path's direction, `ends` its registration:
+    register_ends), a frame's place on the edited path is where it lies along the stroke
+    (the stroke parameter of its nearest point, looked for within PLACE_WINDOW of where its
+    input place asks it to be), against its input place (arc length from the range's first
+    frame over the path's length), both over the part of path and stroke that meet; frames
+    the stroke does not reach (`covered` false) are not measured. An eased frame (its `ease`
+    weight w under 1) is asked w of the way from its input point to its stroke point, so its
+    place is asked w of the way from where its input point lies along the stroke.
+    Without a stroke, both places are arc length along the chords between frames. Chords
+    are a poor ruler for an edited path: frames within a pixel of their stroke points on a
+    slow stretch add chord length of their own (a 61-frame arm path read 1.85% for frames
+    placed within 0.6%), and the eased ends add the bridge between path and stroke (a
+    9-frame hips path whose full frames sit on their stroke places read 2.2%).
+    Paths shorter than TIMING_FLOOR_PX are measured against that length: on a 1.6 px path
+    a 0.3 px shift, a fifth of a pixel of jitter, is no change of timing."""
     full = np.asarray(full, dtype=bool)
-    return float(shift[full].max(initial=0.0)), float(shift[~full].max(initial=0.0))
+    before = np.asarray(before_px, dtype=float)
+    after = np.asarray(after_px, dtype=float)
+    if stroke is None:
+        shift = np.abs(arc_parameters(after) - arc_parameters(before))
+        lengths = [_length(before), _length(after)]
+        shift = shift * max(lengths) / max(*lengths, TIMING_FLOOR_PX)
+        measured = np.ones(len(before), dtype=bool)
+    else:
+        u_b, u_e, s_b, s_e = ends
+        asked = (arc_parameters(before) - u_b) / max(u_e - u_b, 1e-12)
+        expected = s_b + (s_e - s_b) * np.clip(asked, 0.0, 1.0)
+        if ease is not None:  # eased frames: asked part of the way from the input frame
+            w = np.clip(np.asarray(ease, dtype=float), 0.0, 1.0)
+            expected = (1.0 - w) * stroke_places(stroke, before, expected) + w * expected
+        placed = stroke_places(stroke, after, expected)
+        part = (s_e - s_b) * _length(np.asarray(stroke, dtype=float))
+        shift = np.abs(placed - expected) * _length(np.asarray(stroke, dtype=float)) \
+            / max(part, TIMING_FLOOR_PX)
+        measured = np.ones(len(before), dtype=bool) if covered is None \
+            else np.asarray(covered, dtype=bool)
+    return (float(shift[full & measured].max(initial=0.0)),
+            float(shift[~full & measured].max(initial=0.0)))
 
 
-def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CORNER_DEG
-                    ) -> np.ndarray:
+PLACE_WINDOW = 0.1  # of the stroke's length: where a frame's place on the stroke is looked for
+PLACE_TIE_PX = 3.0  # stretches passing this much farther than the nearest are as near (the
+#                     gate's 3 px: a frame that near two stretches, at a crossing, meets both)
+
+
+def stroke_places(stroke: np.ndarray, points: np.ndarray, expected: np.ndarray,
+                  window: float = PLACE_WINDOW) -> np.ndarray:
+    """Each point's place along a polyline (the arc-length parameter of its nearest point
+    there; of stretches passing within PLACE_TIE_PX as near, the one nearest `expected`), looked
+    for within `window` of its `expected` parameter (a looping path passes the same spot
+    twice)."""
+    dense = densify(np.asarray(stroke, dtype=float))
+    u = arc_parameters(dense)
+    out = np.empty(len(points))
+    for i, (p, e) in enumerate(zip(np.asarray(points, dtype=float), expected)):
+        lo, hi = np.searchsorted(u, [e - window, e + window])
+        lo, hi = max(int(lo) - 1, 0), min(int(hi) + 1, len(u))
+        seg_a, seg_b = dense[lo:hi - 1], dense[lo + 1:hi]
+        if len(seg_a) == 0:
+            out[i] = float(np.clip(e, 0.0, 1.0))
+            continue
+        d = seg_b - seg_a
+        t = np.clip(np.einsum("ij,ij->i", p - seg_a, d)
+                    / np.maximum(np.einsum("ij,ij->i", d, d), 1e-24), 0.0, 1.0)
+        near = np.linalg.norm(seg_a + t[:, None] * d - p, axis=1)
+        at = u[lo:hi - 1] + t * (u[lo + 1:hi] - u[lo:hi - 1])
+        # Of the nearest points of the stroke's stretches (local minima of the distance),
+        # those within PLACE_TIE_PX of the nearest: the one nearest the expected place (a
+        # point off a sharp turn's tip or on a crossing is about as near to both stretches).
+        padded = np.concatenate([[np.inf], near, [np.inf]])
+        local = (near <= padded[:-2]) & (near <= padded[2:])
+        tied = local & (near <= near.min() + PLACE_TIE_PX)
+        out[i] = float(at[tied][np.argmin(np.abs(at[tied] - e))])
+    return out
+
+
+def _length(points: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CORNER_DEG,
+                    most: float = np.inf) -> np.ndarray:
     """Monotone parameters with the one nearest each sharp turn of the stroke moved onto it
-    (by under half a vertex's spacing), so that a fast path meets the stroke's turn with a
-    frame instead of cutting it. A turn: over +- twice the median vertex spacing along the
-    stroke, the direction changes by more than `turn_deg`, at its local maximum."""
+    (by under half a vertex's spacing and at most `most`: a frame of a short range pushed
+    along the path onto a turn is a change of timing), so that a fast path meets the
+    stroke's turn with a frame instead of cutting it. A turn: over +- twice the median
+    vertex spacing along the stroke, the direction changes by more than `turn_deg`, at its
+    local maximum."""
     out = params.copy()
     total = float(np.sum(np.linalg.norm(np.diff(stroke, axis=0), axis=1)))
     step = float(np.median(np.diff(params))) if len(params) > 1 else 0.0
@@ -149,7 +228,8 @@ def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CO
     for found in mid[sharp]:
         corner = _apex(stroke, found, reach)
         i = int(np.argmin(np.abs(out - corner)))
-        if 0 < i < len(out) - 1 and out[i - 1] <= corner <= out[i + 1]:
+        if 0 < i < len(out) - 1 and out[i - 1] <= corner <= out[i + 1] \
+                and abs(corner - out[i]) <= most:
             out[i] = corner
     return out
 

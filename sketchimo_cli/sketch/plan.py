@@ -14,7 +14,12 @@ from ..motion.speed import joint_speed
 from ..spec.camera import Camera
 from ..spec.model import EditSpec, Settings
 from ..targets import TargetKind, offered_targets, target_kind
-from ..targets.body_line import LENGTH_SLACK, bone_screen_range, fit_own_length
+from ..targets.body_line import (
+    LENGTH_SLACK,
+    bone_screen_range,
+    fit_own_length,
+    straight_goals,
+)
 from .bounds import speed_based_range, view_dependent_range
 from .conditioning import (
     HOOK_ANGLE_DEG,
@@ -22,7 +27,8 @@ from .conditioning import (
     condition_stroke,
     end_turn,
     hooks_follow,
-    line_sigma_cap,
+    line_joint_sigmas,
+    line_sigma_caps,
 )
 from .matching import (
     TIMING_SLACK,
@@ -31,7 +37,6 @@ from .matching import (
     covered_vertices,
     match_cost,
     register_ends,
-    sample_at,
     stroke_points,
 )
 from .selection import chain_top, drawn_joints, moving_joints, translation_joint
@@ -169,11 +174,12 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         candidates.append(cand)
     chosen = _chosen_index(edit, candidates, sk)
     target = candidates[chosen]
-    cap = line_sigma_cap(target.px) if target_kind(target.kind).rigid else np.inf
-    if settings.stroke_hooks or cap < conditioned.sigma_px:
+    caps = line_sigma_caps(target.px, target.reverse) if target_kind(target.kind).rigid \
+        else None
+    if settings.stroke_hooks or caps is not None:
         conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px,
                                        settings.stroke_hooks,
-                                       _target_turns(target, edit.stroke), cap)
+                                       _target_turns(target, edit.stroke), sigma_cap=caps)
         stroke = conditioned.points
     if np.any(target.depths <= 0):
         warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
@@ -211,7 +217,8 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
                             "bones keep their lengths, so it is met at arc-length fractions")
         else:
             oriented, params, covered = fit.points, fit.params, fit.covered
-            points = sample_at(oriented, params)
+            rough = line_joint_sigmas(target.px) < conditioned.sigma_px
+            points = straight_goals(oriented, params, covered, rough)
     plan = EditPlan(edit, camera, space, (first, last), candidates, chosen, points, top,
                     rotating, warnings, brushed, moved, conditioned, params, method, covered)
     plan.matched_stroke = oriented

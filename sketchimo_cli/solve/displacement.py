@@ -58,7 +58,8 @@ def basis_matrix(frames: np.ndarray, first: int, last: int, intervals: int) -> n
 
 def fit_displacement(frames: np.ndarray, values: np.ndarray, first: int, last: int,
                      intervals: int, fps: float = 60.0, smooth: bool = True,
-                     damping: np.ndarray | None = None) -> np.ndarray:
+                     damping: np.ndarray | None = None, weights: np.ndarray | None = None
+                     ) -> np.ndarray:
     """Penalised least-squares map (`intervals` knot intervals) through displacements (n x d) at
     `frames`, plus (when `smooth`) the curvature penalty on its second differences over the
     range, weighted per frame of the range by `damping` (0: undamped there; None: 1 all
@@ -71,9 +72,10 @@ def fit_displacement(frames: np.ndarray, values: np.ndarray, first: int, last: i
     # Ranges shorter than a few cut-off periods have no jaggies to damp: fit them freely.
     short = (last - first) < SHORT_RANGE_S * fps
     penalty = CURVATURE_PENALTY_60FPS * (fps / 60.0) ** 4 if smooth and not short else 0.0
-    lhs = basis.T @ basis + penalty * curvature.T @ curvature \
+    weighted = basis if weights is None else basis * np.asarray(weights, dtype=float)[:, None]
+    lhs = weighted.T @ basis + penalty * curvature.T @ curvature \
         + RIDGE * np.eye(basis.shape[1])
-    return np.linalg.solve(lhs, basis.T @ values)
+    return np.linalg.solve(lhs, weighted.T @ values)
 
 
 def evaluate_displacement(coefficients: np.ndarray, frames: np.ndarray, first: int, last: int,

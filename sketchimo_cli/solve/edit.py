@@ -14,7 +14,13 @@ from ..sketch.plan import EditPlan, place_candidate
 from ..spec.model import Settings
 from . import ik
 from .branches import hold_planted, keep_branches
-from .displacement import evaluate_displacement, fit_displacement, level_intervals
+from .displacement import (
+    EASE_MAX_S,
+    ease_in_out,
+    evaluate_displacement,
+    fit_displacement,
+    level_intervals,
+)
 from .figures import edit_report, full_weight
 from .pins import Pin, hold_pins, pin_report
 from .problem import EditProblem, apply_displacement
@@ -60,6 +66,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     level = 0
     z0, left = None, None
     damping = None          # per frame of the range, on stroke-refinement levels
+    fit_weights = _fit_weights(problem, motion.fps) if line else None
     while True:
         level += 1
         params = problem.parameters(edited.values)
@@ -87,7 +94,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             break
         intervals = level_intervals(level, first, last, motion.fps)
         coef = fit_displacement(problem.solve_frames, disp, first, last, intervals, motion.fps,
-                                smooth=line, damping=damping)
+                                smooth=line, damping=damping, weights=fit_weights)
         dense = evaluate_displacement(coef, interior, first, last, intervals)
         apply_displacement(edited, problem, dense, interior)
         left = disp - dense[np.searchsorted(interior, problem.solve_frames)]
@@ -121,6 +128,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
                            _undamped_spans(damping, first))
     figures = edit_report(motion, edited, plan, problem, positions, solver, fk_after, contacts)
     warnings += _end_contact_warnings(problem, figures.contacts or [], plan.edit.path)
+    warnings += _timing_warnings(figures, plan.edit.path)
     if pins:
         figures.pins = pin_report(pins, edited, (positions, rotations), plan.camera,
                                   plan.edit.frame)
@@ -129,6 +137,21 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         moved |= set(turned) if pins else set()
         figures.moving_joints = [sk.names[j] for j in sorted(moved)]
     return EditResult(edited, figures, warnings, EditTimings(**timings), fk_after)
+
+
+FIT_EASE_POWER = 4  # a line brush's fit weighs an eased frame by its ease weight to this power
+
+
+def _fit_weights(problem: EditProblem, fps: float) -> np.ndarray:
+    """Per solved frame, the weight of its displacement in a line brush's fit: 1 where the
+    stroke is asked for in full, the ease weight to FIT_EASE_POWER on the eased range ends.
+    A map too coarse for both (a 7-frame range keeps 3 basis functions, vanishing with two
+    derivatives at the range ends) meets the frames the stroke asks for rather than
+    dragging them along the path towards eased goals it cannot reach; on longer ranges the
+    eased goals are a smooth blend the map follows anyway."""
+    ease = ease_in_out(problem.solve_frames, problem.first, problem.last,
+                       longest=EASE_MAX_S * fps)
+    return ease ** FIT_EASE_POWER
 
 
 END_SLIP = 0.01  # of skeleton height: a contact below a line's drawn end slipping more is told
@@ -143,6 +166,29 @@ def _end_contact_warnings(problem: EditProblem, contacts: list, path: str) -> li
             f"the line slides {c.drift_of_height:.1%} of the height: the stroke moves its "
             "parent further than the parent's own turn can keep it planted"
             for c in contacts if (c.joint, c.first) in ends and c.drift_of_height > END_SLIP]
+
+
+TIMING_KEPT = 0.02  # of the path's length: the timing a line brush keeps (issue 10)
+
+
+def _timing_warnings(figures, path: str) -> list[str]:
+    """A line for each part of a path (the frames asked for in full, the eased range ends)
+    whose frames moved along it by more than TIMING_KEPT (shape_px.timing), so an edit that
+    changed timing never passes silently."""
+    timing = figures.shape_px.timing if figures.shape_px is not None else None
+    if timing is None:
+        return []
+    out = []
+    if timing.full > TIMING_KEPT:
+        out.append(f"{path}: timing: the frames asked for in full moved up to "
+                   f"{timing.full:.1%} of the path's length along it (over "
+                   f"{TIMING_KEPT:.0%})")
+    if timing.eased_ends > TIMING_KEPT:
+        out.append(f"{path}: timing: the eased range ends put frames up to "
+                   f"{timing.eased_ends:.1%} of the path's length from their places along it "
+                   f"(over {TIMING_KEPT:.0%}): the range is too short to blend back to the "
+                   "input in time; a longer `range` keeps them")
+    return out
 
 
 def _fk_after_edit(before: Motion, edited: Motion, fk_before: tuple[np.ndarray, np.ndarray]

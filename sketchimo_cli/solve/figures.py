@@ -15,6 +15,7 @@ from ..motion.rotations import rotvec_from_matrix
 from ..sketch.matching import (
     arc_parameters,
     curve_distances,
+    register_ends,
     sample_at,
     shape_distances,
     timing_shift,
@@ -108,11 +109,26 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatc
     eased = np.flatnonzero(~full)
     dist = curve_distances(edited_px[eased], stroke) if len(eased) else np.zeros(0)
     frames = plan.target.frames
-    timing = None if plan.target_kind.static else \
-        TimingShift(*timing_shift(plan.target.px, edited_px, full))
+    timing = None if plan.target_kind.static else timing_figure(plan, edited_px, full, fps)
     return ShapeMatch(out["hausdorff"], out["mean"], [int(frames[lo]), int(frames[hi])],
                       EasedEnds(int(len(eased)), float(dist.max(initial=0.0)),
                                 float(dist.mean()) if len(dist) else 0.0), timing)
+
+
+def timing_figure(plan: EditPlan, edited_px: np.ndarray, full: np.ndarray, fps: float
+                  ) -> TimingShift:
+    """A path's timing figure (sketch.matching.timing_shift): its frames' places along the
+    stroke it followed, over the part of path and stroke that meet (register_ends, with the
+    timing correspondence on a hand-drawn stroke)."""
+    stroke = plan.matched_stroke if plan.matched_stroke is not None else \
+        plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
+    registered = plan.correspondence == "timing" and plan.stroke.sigma_px > 0 \
+        and len(plan.target.px) >= 3
+    ends = register_ends(plan.target.px, stroke) if registered else (0.0, 1.0, 0.0, 1.0)
+    first, last = plan.frame_range
+    ease = ease_in_out(plan.target.frames, first, last, longest=EASE_MAX_S * fps)
+    return TimingShift(*timing_shift(plan.target.px, edited_px, full, stroke, ends,
+                                     plan.stroke_covered, np.where(full, 1.0, ease)))
 
 
 def contact_report(plan: EditPlan, problem: EditProblem, contacts: list[Contact],

@@ -26,6 +26,17 @@ CORNER_TOLERANCE_PX = 2.0
 DEPTH_FREEDOM = 0.02
 """Of the skeleton's height: how far out of its place in depth a bone may turn to look
 shorter on screen when a corner asks for it (bone_screen_range)."""
+CORNER_DRIFT = 0.05
+"""Of a joint's distance along the line from the nearest placed joint: how far its corner
+may lie from its own-length place (a hand-drawn stroke's length over a run differs from the
+line's by a few percent: jitter left after smoothing, a corner drawn round)."""
+BONE_FIT_PX = 12.0
+"""A bone at least this long on screen fits a straight line to its stretch of the stroke
+(straight_goals); shorter ones see too little of the stroke to say where it runs."""
+BONE_TRIM = 0.15
+"""Of a bone's stretch: left out at each end of the fit (where the corners lie)."""
+STRAIGHTEN_PX = 2.0
+"""At most this far (a hand's jitter) does a joint's stroke point move onto its bones' lines."""
 ANCHOR_WINDOW = 0.15
 """Of the stroke's length: where the top joint is looked for on the stroke, about its
 arc-length fraction along the line."""
@@ -121,6 +132,43 @@ def fit_own_length(line_px: np.ndarray, stroke: np.ndarray, anchor: int,
     return LengthFit(points, np.clip(s / total, 0.0, 1.0), covered, stroke_len, line_len)
 
 
+def straight_goals(points: np.ndarray, params: np.ndarray, covered: np.ndarray,
+                   rough: np.ndarray | None = None) -> np.ndarray:
+    """The joints' stroke points (on `points` at `params`) moved onto the straight lines
+    their bones draw: a hand draws a bone as a line with jitter, and a joint's own stroke
+    point carries the jitter there, where the line fitted to the bone's whole stretch of
+    the stroke does not. Each covered `rough` joint (all by default; the planner's: where
+    conditioning kept a small scale to keep the joint's corner, so its stroke point still
+    carries the jitter) goes to the mean of its projections onto the lines (total least
+    squares, the stretch's ends trimmed by BONE_TRIM) of its covered bones at least
+    BONE_FIT_PX long, by at most STRAIGHTEN_PX."""
+    goals = sample_at(points, params)
+    total = _length(points)
+    lines = []
+    for k in range(len(params) - 1):
+        lo, hi = float(params[k]), float(params[k + 1])
+        if not (covered[k] and covered[k + 1]) or (hi - lo) * total < BONE_FIT_PX:
+            lines.append(None)
+            continue
+        trim = BONE_TRIM * (hi - lo)
+        stretch = sample_at(points, np.linspace(lo + trim, hi - trim,
+                                                max(int((hi - lo) * total), 8)))
+        centre = stretch.mean(axis=0)
+        direction = np.linalg.svd(stretch - centre, full_matrices=False)[2][0]
+        lines.append((centre, direction))
+    out = goals.copy()
+    for k in range(len(goals)):
+        near = [ln for ln in (lines[k - 1] if k > 0 else None,
+                              lines[k] if k < len(lines) else None) if ln is not None]
+        if not near or not covered[k] or (rough is not None and not rough[k]):
+            continue
+        onto = np.mean([c + np.dot(goals[k] - c, d) * d for c, d in near], axis=0)
+        step = onto - goals[k]
+        size = float(np.linalg.norm(step))
+        out[k] = goals[k] + step * min(1.0, STRAIGHTEN_PX / max(size, 1e-12))
+    return out
+
+
 def _spans(placed: dict[int, float], k: int, at: float, bone_range: np.ndarray | None
            ) -> bool:
     """Whether the bones between joint k (at arc length `at`) and the placed joints next to
@@ -163,8 +211,9 @@ def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
     joints kept in order, and only where the bones between it and the placed joints next to
     it can span the stroke between them (`bone_range`, within CORNER_TOLERANCE_PX): an
     in-plane thigh cannot look shorter, so a knee drawn short of its own length is not
-    asked for. The joints between two placed ones share the stretch by their
-    own lengths; those past the last placed one keep their own lengths from it."""
+    asked for. The joints between two placed ones keep their bones' own lengths, and what
+    the stretch is longer or shorter goes to the bones that can look so (_shared); those
+    past the last placed one keep their own lengths from it."""
     total = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
     bones = np.diff(along)
     placed = dict(placed)
@@ -174,7 +223,8 @@ def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
             continue
         near = min(bones[k - 1], bones[k])
         chord = 0.5 * near
-        lo, hi = max(s[k] - near, drawn[0] + chord), min(s[k] + near, drawn[1] - chord)
+        reach = max(near, CORNER_DRIFT * min(abs(along[k] - along[j]) for j in placed))
+        lo, hi = max(s[k] - reach, drawn[0] + chord), min(s[k] + reach, drawn[1] - chord)
         if chord <= 0 or hi <= lo:
             continue
         grid = np.linspace(lo, hi, max(int(hi - lo) + 1, 3))
@@ -196,12 +246,31 @@ def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
             out[k] = placed[keys[0]] - (along[keys[0]] - along[k])
         elif k > keys[-1]:
             out[k] = placed[keys[-1]] + (along[k] - along[keys[-1]])
-        else:
-            i = max(j for j in keys if j < k)
-            m = min(j for j in keys if j > k)
-            w = (along[k] - along[i]) / max(along[m] - along[i], 1e-12)
-            out[k] = placed[i] + w * (placed[m] - placed[i])
+    for i, m in zip(keys[:-1], keys[1:]):
+        out[i:m + 1] = _shared(placed[i], placed[m], bones[i:m],
+                               None if bone_range is None else bone_range[i:m])
     return np.maximum.accumulate(out)
+
+
+def _shared(start: float, end: float, bones: np.ndarray, bone_range: np.ndarray | None
+            ) -> np.ndarray:
+    """Arc positions of the joints from one placed joint (at `start`) to the next (at
+    `end`): the bones keep their own screen lengths, and what the stroke between them is
+    longer or shorter goes to the bones that can look longer or shorter on screen, as far as
+    each can (`bone_range`: a clavicle seen end-on, not an in-plane spine bone); by their own
+    lengths where they cannot (or without `bone_range`)."""
+    need = (end - start) - float(bones.sum())
+    lengths = bones.astype(float).copy()
+    if bone_range is not None and abs(need) > 1e-12:
+        room = np.maximum(bone_range[:, 1] - bones if need > 0 else bones - bone_range[:, 0],
+                          0.0)
+        taken = min(abs(need), float(room.sum()))
+        if taken > 0:
+            lengths += np.sign(need) * taken * room / room.sum()
+        need -= np.sign(need) * taken
+    if abs(need) > 1e-12 and lengths.sum() > 0:
+        lengths *= 1.0 + need / lengths.sum()
+    return start + np.concatenate([[0.0], np.cumsum(lengths)])
 
 
 class BodyLine(TargetKind):
