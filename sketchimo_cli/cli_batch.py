@@ -53,7 +53,7 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
     if junit_path is not None:
         if junit_path == STDOUT:
             raise InputError("--junit", "give a file: stdout carries the JSON summary")
-        api.check_output_path(junit_path, [manifest_path])
+        _check_junit_path(junit_path, manifest_path, manifest.jobs)
     if html_dir is not None and not os.path.isdir(html_dir):
         raise InputError(html_dir, "--html-dir folder does not exist")
     with click.progressbar(length=len(manifest.jobs), label="batch", file=sys.stderr,
@@ -82,6 +82,18 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
             out.add(junit_path, junit_xml(result))
     write_stdout(batch_mod.summary_json_text(result))
     sys.exit(result.exit_code)
+
+
+def _check_junit_path(junit_path: str, manifest_path: str, jobs: list) -> None:
+    """--junit may replace neither an input (the manifest, a job's clip, spec or golden)
+    nor a file a job writes."""
+    api.check_output_path(junit_path, [manifest_path] + [
+        path for job in jobs for path in (job.clip, job.spec, job.golden) if path])
+    target = os.path.realpath(junit_path)
+    for job in jobs:
+        for path in (job.output, job.report, job.html, job.page):
+            if path and os.path.realpath(path) == target:
+                raise InputError(junit_path, f"--junit is also written by {job.path}")
 
 
 @click.command()

@@ -221,15 +221,16 @@ class JobOutcome:
 
 
 def check_output_path(output: str | os.PathLike, inputs: list[str | os.PathLike],
-                      overwrite: bool = False) -> None:
-    """Refuse to write over an input (unless asked) or into a folder that does not exist."""
+                      overwrite: bool = False, offer_overwrite: bool = False) -> None:
+    """Refuse to write over an input (unless asked) or into a folder that does not exist;
+    `offer_overwrite`: the message names --overwrite (only commands that have it)."""
     out = Path(output)
     if out.is_dir():
         raise InputError(str(output), "is a directory, not a file to write")
     for src in inputs:
         if not overwrite and out.exists() and Path(src).exists() and out.samefile(src):
-            raise InputError(str(output), "output would overwrite an input (use --overwrite "
-                             "to allow it)")
+            raise InputError(str(output), "output would overwrite an input" + (
+                " (use --overwrite to allow it)" if offer_overwrite else f" ('{src}')"))
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(str(output), f"output folder '{parent}' does not exist")
@@ -245,7 +246,8 @@ def check_outputs(request: JobRequest) -> None:
     files = request.paths
     inputs = [request.clip, request.spec] + ([request.golden] if request.golden else [])
     for path in files:
-        check_output_path(path, inputs, overwrite=request.overwrite and path == request.output)
+        check_output_path(path, inputs, overwrite=request.overwrite and path == request.output,
+                          offer_overwrite=path == request.output)
     if len(set(files)) != len(files):
         raise InputError(files[0], "two outputs would be the same file")
     if request.svg_dir is not None and not os.path.isdir(request.svg_dir):

@@ -832,3 +832,20 @@ def test_stdout_pipe_closed_early_is_an_error_not_a_short_output(tmp_path):
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=60) == 2, err
     assert err == "sketchimo: error: stdout: cannot write: Broken pipe\n"
+
+
+@pytest.mark.parametrize("target, expect", [
+    ("{i}/c.bvh", r"output would overwrite an input \('.*c\.bvh'\)$"),
+    ("{i}/s.yaml", r"output would overwrite an input \('.*s\.yaml'\)$"),
+    ("{o}/e.bvh", r"--junit is also written by jobs\[0\]"),
+    ("{o}/r.json", r"--junit is also written by jobs\[0\]"),
+])
+def test_batch_junit_replaces_no_input_and_no_job_output(tmp_path, target, expect):
+    """--junit over a job's clip or spec replaced it with XML (only the manifest was
+    checked); over a job's output it replaced the BVH. Nothing runs; no --overwrite hint
+    (batch has no such option)."""
+    manifest = _manifest(JOB).format(i=tmp_path / "in", o=tmp_path / "out")
+    result = run_case(tmp_path, Case(["batch", "-q", "{i}/m.yaml", "--junit", target],
+                                     {"c.bvh": WAVE, "s.yaml": SPEC, "m.yaml": manifest},
+                                     expect=expect))
+    assert "--overwrite" not in result.stderr
