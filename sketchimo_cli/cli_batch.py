@@ -75,12 +75,14 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
             click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)
     if not quiet:
         click.echo(batch_mod.summary_table(result), err=True, nl=False)
-    if junit_path is not None:
-        from .report.junit import junit_xml
+    try:
+        if junit_path is not None:
+            from .report.junit import junit_xml
 
-        with output_set() as out:
-            out.add(junit_path, junit_xml(result))
-    write_stdout(batch_mod.summary_json_text(result))
+            with output_set() as out:
+                out.add(junit_path, junit_xml(result))
+    finally:  # the jobs have run: their summary is printed even when --junit fails (exit 2)
+        write_stdout(batch_mod.summary_json_text(result))
     sys.exit(result.exit_code)
 
 

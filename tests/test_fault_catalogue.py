@@ -849,3 +849,23 @@ def test_batch_junit_replaces_no_input_and_no_job_output(tmp_path, target, expec
                                      {"c.bvh": WAVE, "s.yaml": SPEC, "m.yaml": manifest},
                                      expect=expect))
     assert "--overwrite" not in result.stderr
+
+
+def test_batch_junit_on_a_full_disk_still_prints_the_summary(tmp_path, small_tmpfs):
+    """The jobs ran and wrote their files; --junit does not fit: one line, exit 2, no temp
+    file, and the JSON summary of the jobs is still on stdout (it was lost)."""
+    with open(small_tmpfs / "filler", "wb") as fh, contextlib.suppress(OSError):
+        fh.write(b"x" * 70_000)  # the 64 KiB tmpfs: full
+    inp = tmp_path / "in"
+    inp.mkdir()
+    (inp / "c.bvh").write_bytes(WAVE)
+    (inp / "s.yaml").write_text(SPEC)
+    (inp / "m.yaml").write_text(_manifest(JOB.format(i=inp, o=tmp_path)))
+    result = CliRunner().invoke(main, ["batch", str(inp / "m.yaml"), "-q", "--junit",
+                                       str(small_tmpfs / "j.xml")])
+    assert result.exit_code == 2, result.stderr
+    assert result.stderr.splitlines() == [
+        f"sketchimo: error: {small_tmpfs / 'j.xml'}: cannot write: no space left on the device"]
+    assert [j["status"] for j in strict_loads(result.stdout)["jobs"]] == ["ok"]
+    assert sorted(p.name for p in small_tmpfs.iterdir()) == ["filler"]
+    assert (tmp_path / "e.bvh").is_file() and (tmp_path / "r.json").is_file()
