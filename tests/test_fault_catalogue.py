@@ -869,3 +869,71 @@ def test_batch_junit_on_a_full_disk_still_prints_the_summary(tmp_path, small_tmp
     assert [j["status"] for j in strict_loads(result.stdout)["jobs"]] == ["ok"]
     assert sorted(p.name for p in small_tmpfs.iterdir()) == ["filler"]
     assert (tmp_path / "e.bvh").is_file() and (tmp_path / "r.json").is_file()
+
+
+# --------------------------------------------------------------------- capture svg: hostile
+
+@pytest.fixture(scope="module")
+def drawn_template(tmp_path_factory) -> str:
+    """A `space --svg` drawing template with one stroke drawn on its strokes layer."""
+    out = tmp_path_factory.mktemp("tpl")
+    result = CliRunner().invoke(main, ["space", str(SAMPLES / "wave.bvh"),
+                                       str(ROOT / "stroke_specs/examples/wave_hand_path.yaml"),
+                                       "-o", str(out / "s.json"), "--svg", str(out / "t.svg")])
+    assert result.exit_code == 0, result.stderr
+    text = (out / "t.svg").read_text()
+    layer = text.rindex('<g id="strokes"')
+    end = text.index("/>", layer)
+    return (text[:end] + '><path d="M 900 500 C 950 450 1000 450 1050 500" fill="none" '
+            'stroke="black"/></g>' + text[end + 2:])
+
+
+def _svg_hostile(text: str) -> dict[str, str]:
+    head, tail = text[:text.rindex("<path")], text[text.rindex("</g>"):]
+    stroke = text[text.rindex("<path"):text.rindex("</g>")]
+    return {
+        "nested_5000_deep": head + "<g>" * 5000 + stroke + "</g>" * 5000 + tail,
+        "viewbox_of_zero": re.sub(r'viewBox="[^"]*"', 'viewBox="0 0 0 0"', text, count=1),
+        "template_format_2": text.replace('{"sketchimo_template": 1', '{"sketchimo_template": 2',
+                                          1),
+        "template_not_an_object": text.replace('{"sketchimo_template": 1,',
+                                               '[1, {"sketchimo_template": 1,', 1)
+                                      .replace("}</sketchimo:template>",
+                                               "}]</sketchimo:template>", 1),
+    }
+
+
+HOSTILE_SVG = {"nested_5000_deep": "nested too deeply",
+               "viewbox_of_zero": "geometry", "template_format_2": "format 2",
+               "template_not_an_object": "format None"}
+
+
+@pytest.mark.parametrize("name", list(HOSTILE_SVG))
+def test_hostile_drawings_are_one_line(tmp_path, drawn_template, name):
+    """Deep nesting was a RecursionError, a zero viewBox a ZeroDivisionError (internal
+    errors, exit 1); a template of another format version was read as if it were ours."""
+    svg = _svg_hostile(drawn_template)[name]
+    run_case(tmp_path, Case(["capture", "svg", "{i}/d.svg", "-o", "{o}/c.yaml"],
+                            {"d.svg": svg}, expect=HOSTILE_SVG[name]))
+
+
+@pytest.mark.parametrize("stdin_is", ["drawing", "base"])
+def test_capture_reads_a_drawing_or_base_spec_from_stdin(tmp_path, drawn_template, stdin_is):
+    """`capture svg -` and `--into -` read stdin once (the drawing was opened again for its
+    sha256 and the base spec read twice: '-: No such file or directory')."""
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    files = {"d.svg": drawn_template, "s.yaml": SPEC}
+    base = ["capture", "svg", "{i}/d.svg", "-o", "{o}/c.yaml", "--into", "{i}/s.yaml",
+            "--edit", "0"]
+    from_files = run_case(tmp_path / "a", Case(base, files, (0,)))
+    args = [("-" if a == "{i}/d.svg" and stdin_is == "drawing" else
+             "-" if a == "{i}/s.yaml" and stdin_is == "base" else a) for a in base]
+    stdin = drawn_template.encode() if stdin_is == "drawing" else SPEC.encode()
+    from_stdin = run_case(tmp_path / "b", Case(args, files, (0,), stdin=stdin))
+    assert from_files.stderr == from_stdin.stderr == ""
+
+    def body(folder):  # the capture block names the inputs: '-' or the path
+        text = (folder / "out" / "c.yaml").read_text()
+        return text[text.index("cameras:"):]
+    assert body(tmp_path / "b") == body(tmp_path / "a")

@@ -11,6 +11,7 @@ else the viewBox; it maps onto the camera image [0, w] x [0, h].
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
@@ -21,7 +22,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileio import read_input
-from .template import INKSCAPE_NS, STROKE_CLASS, STROKE_LAYER, TEMPLATE_NS
+from .template import INKSCAPE_NS, STROKE_CLASS, STROKE_LAYER, TEMPLATE_NS, TEMPLATE_VERSION
 
 FLATTEN_TOL_PX = 0.25
 _INNER_TOL = 0.1              # subdivide to this, so the bound holds with margin
@@ -68,20 +69,22 @@ def _mark_strokes(root: ET.Element) -> tuple[int, dict | None]:
             template = json.loads(el.text or "")
         except json.JSONDecodeError as exc:
             raise ValueError(f"sketchimo template metadata is not valid JSON ({exc})") from None
+        version = template.get("sketchimo_template") if isinstance(template, dict) else None
+        if version != TEMPLATE_VERSION:
+            raise ValueError(f"sketchimo template format {version!r} is not the one this "
+                             f"sketchimo reads ({TEMPLATE_VERSION})")
         break
     count = 0
 
-    def walk(el: ET.Element, inside: bool) -> None:
-        nonlocal count
+    stack = [(root, False)]  # in document order, iteratively (any nesting depth)
+    while stack:
+        el, inside = stack.pop()
         inside = inside or _is_stroke_layer(el)
         if _local(el.tag) in _SHAPES and (inside or STROKE_CLASS in (el.get("class") or "")
                                           .split()):
             el.set(_MARK, str(count))
             count += 1
-        for child in el:
-            walk(child, inside)
-
-    walk(root, False)
+        stack.extend((child, inside) for child in reversed(el))
     if count == 0 and template is None:  # a plain drawing: its one path is the stroke
         for el in root.iter():
             if _local(el.tag) in _SHAPES:
@@ -171,14 +174,27 @@ def _subpaths(shape, to_px) -> list[np.ndarray]:
     return out
 
 
-def read_drawing(path: str | os.PathLike, resolution: tuple[int, int] | None = None) -> Drawing:
+def read_drawing(path: str | os.PathLike, resolution: tuple[int, int] | None = None,
+                 data: bytes | None = None) -> Drawing:
     """Read the strokes of an SVG drawing in camera pixels.
 
     `resolution` is the camera image (w, h) for a plain SVG; a template carries its own.
+    `data`: the file's bytes when the caller has read them ('-' is stdin, read once).
     Raises InputError (one line) for an unreadable file or one without a usable stroke.
     """
     source = os.fspath(path)
-    data = read_input(source, "an SVG drawing")
+    if data is None:
+        data = read_input(source, "an SVG drawing")
+    try:
+        return _read_drawing(source, data, resolution)
+    except RecursionError:  # svgelements and ElementTree's writer recurse per level
+        raise InputError(source, "elements nested too deeply to read") from None
+    except ArithmeticError as exc:  # svgelements on a viewBox or size of zero
+        raise InputError(source, f"cannot read the SVG geometry ({exc}: a viewBox, image "
+                         "or size of zero?)") from None
+
+
+def _read_drawing(source: str, data: bytes, resolution: tuple[int, int] | None) -> Drawing:
     try:
         root = ET.fromstring(data)
     except ET.ParseError as exc:
@@ -196,6 +212,8 @@ def read_drawing(path: str | os.PathLike, resolution: tuple[int, int] | None = N
     se = _svgelements()
     try:
         svg = se.SVG.parse(io.BytesIO(ET.tostring(root)), reify=True)
+    except RecursionError:
+        raise
     except Exception as exc:  # svgelements raises many kinds on malformed geometry
         raise InputError(source, f"cannot read the SVG geometry: {exc}") from None
     viewport = se.Matrix(svg.viewbox_transform) if svg.viewbox_transform else se.Matrix()
@@ -286,13 +304,15 @@ def svg_spec(drawing_path: str | os.PathLike, into: str | os.PathLike | None = N
     (`into`) the base spec with edit `edit`'s stroke replaced (and its camera set to
     `camera` when given). Raises InputError for what does not fit."""
     from .specdoc import capture_block, stroke_list
-    from .template import camera_spec, file_sha256
+    from .template import camera_spec
 
     source = os.fspath(drawing_path)
+    if into is None and (edit is not None or camera is not None):
+        raise InputError("--edit", "--edit and --camera go with --into BASE.yaml")
+    data = read_input(source, "an SVG drawing")  # once: '-' (stdin) or a pipe reads once
+    sha = hashlib.sha256(data).hexdigest()
     if into is None:
-        if edit is not None or camera is not None:
-            raise InputError("--edit", "--edit and --camera go with --into BASE.yaml")
-        drawing = read_drawing(source)
+        drawing = read_drawing(source, data=data)
         meta = drawing.template
         if meta is None:
             raise InputError(source, "a plain SVG needs a camera: give --into BASE.yaml "
@@ -304,36 +324,36 @@ def svg_spec(drawing_path: str | os.PathLike, into: str | os.PathLike | None = N
                              "names no camera)")
         raw_edit["stroke"] = stroke_list(stroke)
         return {"sketchimo": 1,
-                "capture": capture_block("svg", source, source_sha256=file_sha256(source),
+                "capture": capture_block("svg", source, source_sha256=sha,
                                          clip_sha256=meta.get("clip_sha256"),
                                          template_edit=meta.get("edit")),
                 "cameras": {raw_edit["camera"]: meta["camera"]}, "edits": [raw_edit]}
-    import yaml
+    from ..errors import SpecError
+    from ..spec.schema import parse_spec
+    from ..spec.yaml_lines import decode_text, read_yaml
 
-    from ..spec.schema import load_spec
-
-    base = load_spec(into)
+    base_data = read_input(into, "a stroke spec", SpecError)
+    base = parse_spec(base_data, os.fspath(into))
     if edit is None:
         raise InputError("--edit", "--into needs --edit N: the edit whose stroke is drawn")
     if not 0 <= edit < len(base.edits):
         raise InputError("--edit", f"edit {edit} does not exist ({into} has "
                          f"{len(base.edits)} edits)")
-    with open(into, "rb") as fh:
-        doc = yaml.safe_load(fh)
+    doc = read_yaml(decode_text(base_data, os.fspath(into)), os.fspath(into))[0]
     raw_edit = doc["edits"][edit]
     name = camera if camera is not None else raw_edit["camera"]
     if name not in base.cameras:
         raise InputError("--camera", f"no camera '{name}' in {into} (defined: "
                          f"{', '.join(base.cameras) or 'none'})")
     cam = base.cameras[name]
-    drawing = read_drawing(source, (cam.width, cam.height))
+    drawing = read_drawing(source, (cam.width, cam.height), data)
     if drawing.template is not None and not _same_camera(drawing.template["camera"],
                                                          camera_spec(cam)):
         raise InputError(source, f"the template's camera is not camera '{name}' of {into}: "
                          "its stroke would be read in the wrong pixels")
     raw_edit["camera"] = name
     raw_edit["stroke"] = stroke_list(_one_stroke(drawing, source))
-    block = capture_block("svg", source, source_sha256=file_sha256(source), base=os.fspath(into),
+    block = capture_block("svg", source, source_sha256=sha, base=os.fspath(into),
                           edit=edit, pixel_frame=drawing.frame_from)
     out = {"sketchimo": doc["sketchimo"], "capture": block}
     out.update({k: v for k, v in doc.items() if k not in ("sketchimo", "capture")})

@@ -9,9 +9,7 @@ An empty layer `strokes` (Inkscape layer) is added on top for the artist to draw
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
 from xml.sax.saxutils import escape
 
 TEMPLATE_NS = "https://sketchimo.invalid/svg/template/1"
@@ -19,14 +17,6 @@ TEMPLATE_VERSION = 1
 INKSCAPE_NS = "http://www.inkscape.org/namespaces/inkscape"
 STROKE_LAYER = "strokes"
 STROKE_CLASS = "sketchimo-stroke"
-
-
-def file_sha256(path: str | os.PathLike) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def camera_spec(camera) -> dict:
