@@ -568,7 +568,7 @@ def test_summary_json_keeps_every_timing_under_timings(work: Path):
 def test_the_pool_hands_out_in_order_each_spec_to_the_worker_that_ran_it():
     """The local pool's hand-out (backends.pool._assign): manifest order; a job goes to the
     worker handed its spec (then its clip) before while that one holds fewer than DEPTH jobs,
-    so a spec's one-time costs are paid once; a free worker takes a waiting job at the end."""
+    so a spec's one-time costs are paid once; at the end a free worker takes a waiting job."""
     from collections import deque
     from types import SimpleNamespace
 
@@ -606,11 +606,20 @@ def test_the_pool_hands_out_in_order_each_spec_to_the_worker_that_ran_it():
     assert [j.index for j in two.waiting] == [6] and [j.index for j in queue] == [7]
     handed = sorted(j.index for w in (one, two) for j in [w.job, *w.waiting] if j is not None)
     assert handed == [5, 6]                      # nothing handed out of order
-    one.waiting.extend([queue.popleft()])        # at the end, a free worker takes a job
-    two.job = None                               # that waits for another
+    # At the end a free worker takes a job waiting for another if it ran its spec before
+    # (or the other holds DEPTH jobs), not one new to it.
+    one.waiting.append(queue.popleft())          # job 7 (c1): new to two
+    two.job = None
     two.waiting.clear()
     pool._steal(two, [one, two])
-    assert [j.index for j in two.waiting] == [7] and not one.waiting
+    assert not two.waiting and [j.index for j in one.waiting] == [7]
+    one.waiting.append(SimpleNamespace(index=8, spec="b2.yaml", clip="b.bvh"))  # two ran b2
+    pool._steal(two, [one, two])
+    assert [j.index for j in two.waiting] == [8] and [j.index for j in one.waiting] == [7]
+    one.waiting.append(SimpleNamespace(index=9, spec="c2.yaml", clip="c.bvh"))
+    two.waiting.clear()
+    pool._steal(two, [one, two])                 # one holds 3: its last goes to two
+    assert [j.index for j in two.waiting] == [9] and [j.index for j in one.waiting] == [7]
 
 
 def test_the_batch_process_loads_no_editor_with_a_pool(work: Path):

@@ -142,13 +142,20 @@ def _warmth(worker: _Worker, keys: set[tuple[str, str]]) -> int:
 
 
 def _steal(free: _Worker, workers: list[_Worker]) -> None:
-    """With nothing left to hand out, a free worker takes the last job waiting for another
-    (the one holding most), so no worker idles while jobs wait."""
-    holder = max(workers, key=lambda w: len(w.waiting))
-    if holder is not free and holder.waiting:
-        job = holder.waiting.pop()
-        free.waiting.append(job)
-        free.keys |= _keys(job)
+    """With nothing left to hand out, a free worker takes a job waiting for another: the
+    last of a spec it ran before, else the last of a worker holding DEPTH jobs (a spec new
+    to it may cost more than waiting for the others to finish)."""
+    for holder in sorted(workers, key=lambda w: -len(w.waiting)):
+        if holder is free or not holder.waiting:
+            continue
+        warm = [job for job in holder.waiting
+                if _warmth(free, _keys(job)) >= KEY_WEIGHTS["spec"]]
+        job = warm[-1] if warm else holder.waiting[-1] if holder.held() >= DEPTH else None
+        if job is not None:
+            holder.waiting.remove(job)
+            free.waiting.append(job)
+            free.keys |= _keys(job)
+            return
 
 
 class _Worker:
