@@ -46,9 +46,11 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
     """Run the edit jobs of a YAML manifest (stroke_specs/BATCH.md); print a JSON summary
     (exit 1: a job failed; 2: a bad manifest, nothing run)."""
     from . import backends
-    from . import batch as batch_mod
 
-    backends.choose(backend, jobs, scheduler).prepare(jobs)  # e.g. the pool's fork server
+    chosen = backends.choose(backend, jobs, scheduler)
+    chosen.prepare(jobs)  # e.g. the pool's workers
+    click.get_current_context().call_on_close(chosen.release)  # if no batch took them
+    from . import batch as batch_mod  # (while the pool's workers import the editor)
     manifest = manifest_or_exit(manifest_path)
     if junit_path is not None:
         if junit_path == STDOUT:

@@ -637,3 +637,35 @@ def test_the_batch_process_loads_no_editor_with_a_pool(work: Path):
                          check=True).stdout.split()
     assert out == ["True", "2", "False", "False"]
     assert set(_outputs(work)) == {f"job{i}.{e}" for i in range(4) for e in ("bvh", "json")}
+
+
+def test_a_bad_manifest_with_jobs_2_leaves_no_worker(tmp_path: Path):
+    """`batch --jobs 2` starts its workers before it reads the manifest (they import the
+    editor meanwhile); a bad manifest ends them with the command: exit 2, one line, no
+    process left."""
+    import subprocess
+    import time
+
+    from .test_signals import _script, _session_processes
+
+    (tmp_path / "m.yaml").write_text("sketchimo_batch: 1\njobs: 3\n")
+    proc = subprocess.Popen(_script() + ["batch", "m.yaml", "--jobs", "2"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and err.count("\n") == 1, err
+    deadline = time.time() + 3
+    while (left := _session_processes(proc.pid)) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not left, left
+
+
+def test_workers_started_for_a_bad_manifest_are_ended_with_the_command(tmp_path: Path):
+    """In-process (a script or test calling the CLI), no worker the bad manifest's batch
+    started lingers for the next batch to pick up."""
+    from sketchimo_cli.backends import pool
+
+    (tmp_path / "m.yaml").write_text("sketchimo_batch: 1\njobs: 3\n")
+    out = CliRunner().invoke(main, ["batch", str(tmp_path / "m.yaml"), "--jobs", "2"])
+    assert out.exit_code == 2
+    assert pool._started == []

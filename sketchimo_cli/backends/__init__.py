@@ -6,7 +6,9 @@ manifest order, none started after a failure when `run.stop_on_failure`) through
 `batch_jobs.execute_job`, calls `finish(job, outcome)` in this process as each one ends
 (True: the job failed) and returns the number of workers it used. `finish` writes the job's
 files, so a backend only computes. It may also have `prepare(jobs)`, called as early as
-possible (before the manifest is read) to start what takes a while (the pool's fork server).
+possible (before the manifest is read) to start what takes a while (the pool's workers or
+fork server), and then `release()`, called when the command ends, for whatever of it no
+batch took.
 A backend is imported only when a batch uses it.
 
 Adding a backend: its module here, a line in `BACKENDS`, a section in stroke_specs/BATCH.md.
@@ -55,6 +57,12 @@ class Backend:
         start = getattr(importlib.import_module(self.module), "prepare", None)
         if start is not None:
             start(jobs)
+
+    def release(self) -> None:
+        """End what `prepare` started and no batch took (the manifest was bad, say)."""
+        module = importlib.import_module(self.module)
+        if hasattr(module, "release"):
+            module.release()
 
 
 BACKENDS: dict[str, Backend] = {b.name: b for b in (

@@ -20,16 +20,20 @@ the job it was running (and only that one) and is replaced.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import multiprocessing
 import os
 import signal
 import sys
 from collections import deque
 from multiprocessing import connection, forkserver
+from typing import TYPE_CHECKING
 
 from .. import signals
-from ..batch_jobs import Outcome, crashed, execute_job, prepare_job
 from . import BatchRun, Finish
+
+if TYPE_CHECKING:  # imported on use: `prepare` forks the workers before the job modules load
+    from ..batch_jobs import Outcome
 
 PRELOAD = ["sketchimo_cli.backends.pool_preload"]
 """What the fork server imports before it forks a worker (see pool_preload)."""
@@ -38,29 +42,52 @@ class WorkerDied(Exception):
     """The worker process running a job ended before it sent the job's result."""
 
 
+EDITOR = ("sketchimo_cli.job", "sketchimo_cli.pipeline", "sketchimo_cli.solve.edit")
+"""What a worker imports as it starts, before its first job arrives."""
+
+_started: list[_Worker] = []  # forked by prepare, taken by run_jobs
+
+
 def prepare(jobs: int) -> None:
-    """Start the fork server now (it imports the editor meanwhile) where the workers cannot
-    be forked from this process."""
-    if jobs > 1 and not _fork_platform() \
-            and "forkserver" in multiprocessing.get_all_start_methods():
+    """Start the workers now (up to one per CPU; they import the editor while this process
+    reads the manifest), or the fork server where they cannot be forked from here."""
+    if jobs <= 1:
+        return
+    if _fork_platform():
+        if _single_threaded():
+            while len(_started) < min(jobs, os.cpu_count() or 1):
+                _started.append(_Worker(_started))
+    elif "forkserver" in multiprocessing.get_all_start_methods():
         _start_fork_server()
+
+
+def release() -> None:
+    """End the workers `prepare` started that no batch took (they hold no job: at once)."""
+    _stop(_started, server=False)
+    _started.clear()
 
 
 def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
     """At most `run.jobs` jobs at a time, handed out in manifest order (`_assign`); none
     handed out after a failure when stop_on_failure (those already handed out are run).
     Returns the number of worker processes."""
+    from ..batch_jobs import Outcome, prepare_job
+
     processes = min(run.jobs, len(jobs))
     if processes <= 1:
         from . import inprocess
 
+        release()
         return inprocess.run_jobs(jobs, run, finish)
     queue = deque(jobs)
     workers: list[_Worker] = []
     done: list[tuple] = []
     stopped = False
     try:
-        for _ in range(processes):
+        workers += _started[:processes]
+        _stop(_started[processes:], server=False)
+        _started.clear()
+        while len(workers) < processes:
             workers.append(_Worker(workers))
         while True:
             for k, worker in enumerate(workers):  # hand out first: no worker waits on finish
@@ -202,6 +229,8 @@ class _Worker:
         except (EOFError, OSError):
             self.alive = False
             self.process.join(1)
+            from ..batch_jobs import crashed
+
             return job, crashed(job, WorkerDied())
 
     def close(self) -> None:
@@ -222,6 +251,11 @@ def _serve(conn, close: list[int]) -> None:
         with contextlib.suppress(OSError):
             os.close(fd)
     _worker_init()
+    from ..batch_jobs import crashed, execute_job
+
+    for name in EDITOR:  # a job would import them first thing
+        with contextlib.suppress(Exception):
+            importlib.import_module(name)
     while True:
         try:
             task = conn.recv()
@@ -300,7 +334,7 @@ def _worker_init() -> None:
 
 
 
-def _stop(workers: list[_Worker]) -> None:
+def _stop(workers: list[_Worker], server: bool = True) -> None:
     """Stop at once: workers terminated (and reaped), then the fork server, so no process of
     the batch outlives it."""
     for worker in workers:
@@ -313,8 +347,10 @@ def _stop(workers: list[_Worker]) -> None:
                 worker.process.kill()
                 worker.process.join(1)
             worker.conn.close()
-    server = forkserver._forkserver
+    if not server:
+        return
+    fork_server = forkserver._forkserver
     with contextlib.suppress(Exception):  # killed: its interpreter teardown takes ~0.5 s
-        if getattr(server, "_forkserver_pid", None):
-            os.kill(server._forkserver_pid, signal.SIGKILL)
-        server._stop()
+        if getattr(fork_server, "_forkserver_pid", None):
+            os.kill(fork_server._forkserver_pid, signal.SIGKILL)
+        fork_server._stop()
