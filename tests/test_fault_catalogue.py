@@ -218,6 +218,10 @@ GOOD_ODD_BVH = {
     "frame_time_1e-6": tiny(a=("Frame Time: 0.0333333", "Frame Time: 0.000001")),
     "offsets_1e9": tiny(a=("OFFSET 0 20 0", "OFFSET 0 1e9 0")),
     "deep_chain_1500": deep_chain(1500),
+    # Blender reads the header words in any case, with any white space between them
+    "header_words_any_case_and_space": tiny(a=("Frames: 3", "FRAMES:\t3"),
+                                            b=("Frame Time: 0.0333333",
+                                               "frame\ttime:   0.0333333")),
 }
 
 
@@ -272,6 +276,8 @@ def test_zero_frame_clip_in_every_command(tmp_path, name, clip):
 # ------------------------------------------------------ specs: degenerate cameras, absurd values
 
 BAD_SPECS = {
+    # int() refuses over 4300 digits: a ValueError, an internal error, exit 1
+    "int_of_100000_digits": spec(a=("fov_y: 40.0", "fov_y: " + "9" * 100_000)),
     "fov_1e-300": spec(a=("fov_y: 40.0", "fov_y: 1.0e-300")),
     "fov_tiny": spec(a=("fov_y: 40.0", "fov_y: 1.0e-9")),
     "fov_almost_180": spec(a=("fov_y: 40.0", "fov_y: 179.9999999")),
@@ -326,7 +332,8 @@ def test_degenerate_specs_are_one_line_or_work(tmp_path, name):
                                   "stroke_point_nan", "stroke_point_inf", "dynamic_1e300",
                                   "frame_huge", "range_huge", "weights_1e300",
                                   "pose_weight_1e300", "non_utf8_spec", "nul_in_joint_name",
-                                  "deep_yaml_nesting", "yaml_alias_bomb"])
+                                  "deep_yaml_nesting", "yaml_alias_bomb",
+                                  "int_of_100000_digits"])
 def test_degenerate_specs_refused_up_front(tmp_path, name):
     run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": BAD_SPECS[name]}))
 
@@ -679,6 +686,7 @@ def _manifest(jobs: str, top: str = "") -> str:
 JOB = "  - {{clip: '{i}/c.bvh', spec: '{i}/s.yaml', output: '{o}/e.bvh', report: '{o}/r.json'}}\n"
 
 BAD_MANIFESTS = {
+    "output_is_a_dash": _manifest(JOB.replace("output: '{o}/e.bvh'", "output: '-'")),
     "nul_in_clip_path": _manifest(JOB.replace("c.bvh", "c\\0.bvh").replace("'{i}/c", '"{i}/c')
                                   .replace(".bvh', spec", '.bvh", spec')),
     "nul_in_output": _manifest(JOB.replace("output: '{o}/e.bvh'", 'output: "{o}/e\\0.bvh"')),
@@ -937,3 +945,20 @@ def test_capture_reads_a_drawing_or_base_spec_from_stdin(tmp_path, drawn_templat
         text = (folder / "out" / "c.yaml").read_text()
         return text[text.index("cameras:"):]
     assert body(tmp_path / "b") == body(tmp_path / "a")
+
+
+def test_a_time_stretch_updates_a_frames_line_in_any_case(tmp_path):
+    """'FRAMES:' (as Blender reads it) was refused; the count a time stretch changes must be
+    rewritten in the line as the file spells it, its white space kept."""
+    walk = (SAMPLES / "walk.bvh").read_text()
+    odd = walk.replace("Frames: ", "FRAMES:\t", 1).replace("Frame Time: ", "frame\ttime:  ", 1)
+    stretch = (ROOT / "stroke_specs" / "examples" / "walk_time_stretch.yaml").read_text()
+    args = ["edit", "{i}/c.bvh", "{i}/s.yaml", "-o", "{o}/e.bvh", "-q"]
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    run_case(tmp_path / "a", Case(args, {"c.bvh": walk, "s.yaml": stretch}, (0,)))
+    run_case(tmp_path / "b", Case(args, {"c.bvh": odd, "s.yaml": stretch}, (0,)))
+    plain = (tmp_path / "a" / "out" / "e.bvh").read_text()
+    assert (tmp_path / "b" / "out" / "e.bvh").read_text() == plain.replace(
+        "Frames: ", "FRAMES:\t", 1).replace("Frame Time: ", "frame\ttime:  ", 1)
+    assert "Frames: 340\n" in plain

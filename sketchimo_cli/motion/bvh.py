@@ -23,7 +23,7 @@ _RARE_BREAKS = re.compile("[\x0b\x0c\x1c-\x1e\x85\u2028\u2029]")
 _CONTROL_BYTES = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")
 _TOKEN = re.compile(r"\S+")
 _SEPARATOR = re.compile(r"\s+")
-_FRAMES_VALUE = re.compile(r"(Frames:\s*)(\d+)")
+_FRAMES_VALUE = re.compile(r"(Frames:\s*)(\d+)", re.IGNORECASE)
 _ASCII_DIGITS = re.compile(r"[0-9]+")
 _ASCII_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _NOT_NUMERIC = re.compile(r"[^0-9eE+\-.\s]")
@@ -252,12 +252,14 @@ def _header_value(lines: list[str], i: int, label: str, source: str) -> tuple[st
     if i >= len(lines):
         raise BVHError(source, f"truncated: missing '{label}' line", len(lines))
     stripped = lines[i].strip()
-    if not stripped.startswith(label):
+    words, label_words = stripped.split(), label.split()
+    # as Blender reads it: the label's words in any case, any white space between them
+    if [w.lower() for w in words[:len(label_words)]] != [w.lower() for w in label_words]:
         raise BVHError(source, f"expected '{label}', found '{stripped[:40]}'", i + 1)
-    value = stripped[len(label):].strip()
-    if len(value.split()) != 1:
-        raise BVHError(source, f"'{label}' needs one value, found '{value}'", i + 1)
-    return value, i
+    value = words[len(label_words):]
+    if len(value) != 1:
+        raise BVHError(source, f"'{label}' needs one value, found '{' '.join(value)}'", i + 1)
+    return value[0], i
 
 
 def _parse_motion(lines: list[str], motion_line: int, skeleton: Skeleton, source: str,

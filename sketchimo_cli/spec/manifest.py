@@ -244,6 +244,8 @@ def _input_problem(abs_path: str, text: str, key: str) -> str | None:
 
 
 def _output_problem(abs_path: str, text: str) -> str | None:
+    if text == "-":  # stdout carries the summary; a file named '-' is surely not meant
+        return "'-' (stdout) is not a job output: give a file name"
     if os.path.isdir(abs_path):
         return f"'{text}' is a directory"
     parent = os.path.dirname(abs_path)

@@ -191,6 +191,9 @@ def _read_yaml(text: str, source: str, loader_class) -> tuple[object, dict[str, 
         raise SpecError(source, f"invalid YAML: {exc}") from None
     except RecursionError:
         raise SpecError(source, "invalid YAML: nested too deeply") from None
+    except ValueError as exc:  # int() refuses a number of over 4300 digits
+        raise SpecError(source, "invalid YAML: a number with too many digits to read"
+                        if "digits" in str(exc) else f"invalid YAML: {exc}") from None
     finally:
         if loader is not None:
             loader.dispose()
