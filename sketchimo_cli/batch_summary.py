@@ -20,7 +20,7 @@ def _fmt(value: float | None, digits: int) -> str:
 
 def summary_table(result: BatchResult) -> str:
     """Aligned text: one row per job, then the failed jobs' messages and a count line."""
-    header = ("job", "clip", "spec", "status", "residual px", "seconds")
+    header = ("job", "clip", "spec", "status", "gated px", "seconds")
     rows = [header]
     for job, r in zip(result.manifest.jobs, result.jobs):
         rows.append((str(job.index), job.name("clip") or "", job.name("spec") or "",
@@ -84,16 +84,19 @@ def summary_json_text(result: BatchResult) -> str:
 def index_html(result: BatchResult) -> str:
     """The batch's HTML index: a row per job (thumbnail, status, residuals, time, link)."""
     from .report.pictures import index_page
+    from .report.report import gate_text
 
     rows = []
     for job, r in zip(result.manifest.jobs, result.jobs):
         edits = (r.report or {}).get("edits", [])
         before = [e["residual_px"]["before"]["max"] for e in edits]
+        gates = "; ".join(f"edit {e['edit']}: {gate_text(e['gate'])}, {e['status']}"
+                          for e in edits if "gate" in e) or None
         written = page_name(job) in r.written
         rows.append({"name": f"{job.index}: {job.given.get('output')}", "status": r.status,
                      "error": r.message if r.failed else None,
                      "residual_before": max(before) if before else None,
-                     "residual_after": r.residual_px, "seconds": r.seconds,
+                     "residual_after": r.residual_px, "gate": gates, "seconds": r.seconds,
                      "thumbnail": r.thumbnail if written else None,
                      "report": page_name(job) if written else None})
     return index_page(rows, f"SketchiMo batch: {result.manifest.path}")

@@ -177,16 +177,43 @@ def positions(clip: str, frames: str | None, joints: str | None, output: str,
         out.add(output, text)
 
 
+def _looks_like_bvh(path: str) -> bool:
+    if path.lower().endswith(".bvh"):
+        return True
+    try:
+        with open(path, "rb") as f:
+            return f.read(64).lstrip(b"\xef\xbb\xbf \t\r\n").upper().startswith(b"HIERARCHY")
+    except OSError:
+        return False
+
+
+def _spec_and_clip(first: str, second: str, clip: str | None) -> tuple[str, str]:
+    """`validate CLIP SPEC` (edit's order) or `validate SPEC CLIP`: the BVH one is the clip."""
+    if clip is not None:
+        raise click.UsageError("give the clip once: as --motion CLIP or as an argument")
+    if _looks_like_bvh(first) and not _looks_like_bvh(second):
+        return second, first
+    if _looks_like_bvh(second) and not _looks_like_bvh(first):
+        return first, second
+    return second, first   # as `edit CLIP SPEC`
+
+
 @main.command()
 @click.argument("spec", type=click.Path(dir_okay=True))
+@click.argument("second", required=False, default=None, metavar="[CLIP]",
+                type=click.Path(dir_okay=True))
 @click.option("--motion", "clip", default=None, type=click.Path(dir_okay=True),
-              help="Also check joints, frames and strokes against this clip.")
+              help="Also check joints, frames and strokes against this clip (or give the "
+                   "clip as an argument: `validate CLIP SPEC`, as `edit` takes them).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print every error and warning as JSON on stdout.")
 @click.option("--strict", is_flag=True, help="Any warning is a failure (exit 4).")
-def validate(spec: str, clip: str | None, as_json: bool, strict: bool) -> None:
+def validate(spec: str, second: str | None, clip: str | None, as_json: bool,
+             strict: bool) -> None:
     """Check a stroke spec against its schema (and against a clip), reporting every problem,
     one line each. Exit 0: valid; 2: a problem; 4: a warning under --strict."""
+    if second is not None:
+        spec, clip = _spec_and_clip(spec, second, clip)
     result = api.validation_report(spec, clip)
     if as_json:
         write_stdout(strict_json(result, indent=2) + "\n")
@@ -300,6 +327,8 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
 
 
 def _summarise(outcome, verbose: bool) -> None:
+    from .report.report import gate_text
+
     for e in outcome.report["edits"]:
         r = e["residual_px"]["after"]
         shape = e.get("shape_px")
@@ -307,7 +336,8 @@ def _summarise(outcome, verbose: bool) -> None:
                       if shape else "")
         click.echo(f"edit {e['edit']}: {e['target']['kind']} {','.join(e['target']['joints'])}"
                    f" frames {e['range'][0]}-{e['range'][1]}: residual mean {r['mean']:.3f} px,"
-                   f" max {r['max']:.3f} px{shape_text}, {e['status']}", err=True)
+                   f" max {r['max']:.3f} px{shape_text}; gate {gate_text(e['gate'])},"
+                   f" {e['status']}", err=True)
         if verbose:
             solver = e["solver"]
             times = outcome.report["timings"]["edits"][e["edit"]]

@@ -202,8 +202,9 @@ class JobOutcome:
         over = [e for e in summary.edits if e.status == "residual_over_limit"]
         if over:
             e = max(over, key=lambda e: e.gate.value)
+            where = f", worst {e.gate.worst}" if e.gate.worst is not None else ""
             return (f"edit {e.edit}: max stroke residual ({e.gate.figure}) "
-                    f"{e.gate.value:.3f} px is over {summary.max_residual_px:g} px")
+                    f"{e.gate.value:.3f} px is over {summary.max_residual_px:g} px{where}")
         missed = [(e, p) for e in summary.edits for p in e.figures.pins or [] if not p.met]
         if missed:
             e, pin = missed[0]

@@ -560,7 +560,7 @@ def test_summary_json_keeps_every_timing_under_timings(work: Path):
     assert not [k for k in keys(summary) if k.endswith("_s") or k == "seconds"]
     assert json.loads(batch.summary_json_text(result)) == batch.summary_json(result)
     table = batch.summary_table(result).splitlines()
-    assert table[0].split() == ["job", "clip", "spec", "status", "residual", "px", "seconds"]
+    assert table[0].split() == ["job", "clip", "spec", "status", "gated", "px", "seconds"]
     assert table[1].split()[:4] == ["0", "wave.bvh", "wave_hand_path.yaml", "ok"]
     assert table[3].split()[3:] == ["skipped", "-", "-"]
 

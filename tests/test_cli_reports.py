@@ -206,3 +206,73 @@ def test_space_of_a_later_edit_is_built_on_the_earlier_edits_result(tmp_path):
     moved = [abs(a[1] - b[1]) for a, b in zip(after["candidates"][0]["points_px"],
                                              before["candidates"][0]["points_px"])]
     assert max(moved) > 1.0  # edit 0 lowered the hips under edit 1's frames
+
+
+def _plain(html: str) -> str:
+    """The page's text as a reader sees it (tags dropped, white space collapsed)."""
+    text = re.sub(r"<script>.*?</script>|<style>.*?</style>", " ", html, flags=re.S)
+    return " ".join(re.sub(r"<[^>]+>", " ", text).replace("&lt;", "<")
+                    .replace("&gt;", ">").split())
+
+
+def test_html_and_svg_judge_the_edit_as_its_exit_code_does(tmp_path):
+    """Issue 10 judge, bug 3: the HTML verdict re-read the largest per-vertex residual
+    against the limit. The walk's arm swing leaves 2.8 px at its eased ends while its gated
+    Hausdorff distance is 0.64 px: at --max-residual-px 1 it exits 0, and the page, picture
+    and status line all say pass, naming the Hausdorff distance."""
+    spec = ROOT / "stroke_specs" / "examples" / "walk_arm_swing.yaml"
+    result = run("edit", clip_of(spec), spec, "-o", tmp_path / "o.bvh", "--report",
+                 tmp_path / "r.json", "--html", tmp_path / "r.html", "--svg-dir", tmp_path,
+                 "--max-residual-px", "1")
+    assert result.exit_code == 0, result.output
+    edit = json.loads((tmp_path / "r.json").read_text())["edits"][0]
+    assert edit["residual_px"]["after"]["max"] > 1.0 >= edit["gate"]["value"]
+    assert edit["gate"]["figure"] == "shape_px.hausdorff" and "worst" not in edit["gate"]
+    text = _plain((tmp_path / "r.html").read_text())
+    assert "1 edit, 0 failing" in text and "exit 0" in text and "FAIL" not in text
+    assert re.search(r"gate: Hausdorff distance 0\.\d\d px <= 1 px", text)
+    svg = _plain((tmp_path / "edit-0.svg").read_text())
+    assert "gate: Hausdorff distance" in svg and "stroke as drawn" in svg
+    assert "conditioned stroke" in svg
+    assert re.search(r"gate Hausdorff distance 0\.\d\d px <= 1 px, ok", result.stderr)
+
+
+def test_a_missed_stroke_names_where_it_is_worst(tmp_path):
+    """Exit 3: the warning and the status line name the gated figure and where the miss is
+    worst (the frames of the path), in one line each; the report's gate says the same."""
+    spec = ROOT / "stroke_specs" / "examples" / "walk_arm_swing.yaml"
+    result = run("edit", clip_of(spec), spec, "-o", tmp_path / "o.bvh", "--report",
+                 tmp_path / "r.json", "--html", tmp_path / "r.html",
+                 "--max-residual-px", "0.3")
+    assert result.exit_code == 3, result.output
+    gate = json.loads((tmp_path / "r.json").read_text())["edits"][0]["gate"]
+    worst = gate["worst"]
+    assert worst["joint"] is None and worst["frames"][0] <= worst["frame"] <= worst["frames"][1]
+    where = f"worst at frame {worst['frame']}"
+    lines = result.stderr.splitlines()
+    assert any(line.startswith("sketchimo: warning: edits[0]: stroke not reached: Hausdorff "
+                               "distance") and where in line for line in lines), lines
+    assert any(line.startswith("sketchimo: residual over limit: edit 0:") and where in line
+               for line in lines), lines
+    text = _plain((tmp_path / "r.html").read_text())
+    assert "1 edit, 1 failing" in text and "exit 3" in text and where in text
+
+
+def test_validate_takes_the_clip_as_edit_does(tmp_path):
+    """`validate CLIP SPEC` (edit's order) and `validate SPEC CLIP` check against the clip as
+    `validate SPEC --motion CLIP` does (it was "Got unexpected extra argument")."""
+    spec = ROOT / "stroke_specs" / "examples" / "walk_arm_swing.yaml"
+    doc = yaml.safe_load(spec.read_text())
+    doc["edits"][0].update(frame=5000, range=[4990, 5010])
+    late = tmp_path / "late.yaml"
+    late.write_text(yaml.safe_dump(doc))
+    clip = clip_of(spec)
+    assert run("validate", late).exit_code == 0  # only the clip can tell
+    for args in ([clip, spec], [spec, clip], [spec, "--motion", clip]):
+        ok = run("validate", *args)
+        assert ok.exit_code == 0 and "valid" in ok.stdout, ok.output
+    for args in ([clip, late], [late, clip], [late, "--motion", clip]):
+        bad = run("validate", *args)
+        assert bad.exit_code == 2 and "outside the clip" in bad.stderr, bad.output
+    twice = run("validate", spec, clip, "--motion", clip)
+    assert twice.exit_code == 2 and "give the clip once" in twice.stderr

@@ -489,8 +489,11 @@ def test_gate_names_its_figure_and_fails_a_far_stroke(tmp_path):
     spec.write_text(yaml.safe_dump(draft))
     out = api.edit_clip(CASES["walk_arm_path"].path, spec)
     e = out.report["edits"][0]
-    assert e["gate"] == {"figure": "shape_px.hausdorff", "value": e["shape_px"]["hausdorff"],
-                         "limit": 3.0}
+    gate = dict(e["gate"])
+    worst = gate.pop("worst")  # where the miss is worst: a frame of the path
+    assert gate == {"figure": "shape_px.hausdorff", "value": e["shape_px"]["hausdorff"],
+                    "limit": 3.0}
+    assert worst["joint"] is None and e["range"][0] <= worst["frame"] <= e["range"][1]
     assert e["status"] == "residual_over_limit"
     assert any("Hausdorff" in w for w in out.report["warnings"])
 

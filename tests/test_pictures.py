@@ -21,10 +21,19 @@ from sketchimo_cli import api
 from sketchimo_cli.brushes.line import LineFigures
 from sketchimo_cli.brushes.retime import RetimeFigures
 from sketchimo_cli.report.edit_picture import EditPicture
+from sketchimo_cli.report.html_page import _contacts_table
 from sketchimo_cli.report.labels import LabelPlacer
 from sketchimo_cli.report.pictures import edit_svg, html_report, index_page, space_svg
 from sketchimo_cli.report.player import player_html, quantise
-from sketchimo_cli.report.report import EditReport, Gate, RunReport
+from sketchimo_cli.report.report import (
+    EditReport,
+    Gate,
+    RunReport,
+    _slid_warnings,
+    edit_status,
+    gate_worst,
+    gated_residual,
+)
 from sketchimo_cli.report.svg import Style, nice_step, tick_text
 from sketchimo_cli.solve import result as figs
 
@@ -84,9 +93,9 @@ def _figures(i: int, after_max: float, kind: str = "joint_path", joints=(ODD_NAM
 
 
 def _entry(i: int, figures: figs.EditFigures, threshold: float = 3.0) -> EditReport:
-    return EditReport(i, 120, "side", {"frame_joint": None, "dynamic": 0.0}, "ok",
-                      LineFigures(kind="line", level=3), figures,
-                      Gate("residual_px.after.max", figures.residual_px.after.max, threshold))
+    return EditReport(i, 120, "side", {"frame_joint": None, "dynamic": 0.0},
+                      edit_status(figures, threshold), LineFigures(kind="line", level=3),
+                      figures, Gate(*gated_residual(figures), threshold))
 
 
 def _typed_report(figures: list[figs.EditFigures], threshold: float = 3.0,
@@ -312,11 +321,118 @@ def test_html_summary_marks_fails_and_says_what_each_edit_was_solved_on():
     rows = _summary_rows(html_report(_report(), []))
     assert [r.get("class") for r in rows] == ["pass", "fail"]  # default threshold 3 px
     cells = ["".join(c.itertext()) for c in rows[1]]
-    assert cells[0] == "1" and cells[-1] == "FAIL" and cells[-2] == "converged-1"
+    assert cells[0] == "1" and cells[-1] == "FAIL" and cells[-3] == "converged-1"
+    assert cells[-2] == "residual over limit"
+    assert cells[9:12] == ["max residual (residual_px.after.max)", "5.50", "3.00"]
     assert cells[4] == "the result of edit 0"
     assert cells[5:9] == ["40.00", "41.25", "2.75", "5.50"]
     rows = _summary_rows(html_report(_report(threshold=6.0), []))
     assert [r.get("class") for r in rows] == ["pass", "pass"]
+
+
+def _shaped(after_max: float, hausdorff: float) -> figs.EditFigures:
+    """A line-brush path of 9 full-weight frames: gated on its Hausdorff distance, whatever
+    its largest per-vertex residual (the eased range ends)."""
+    figures = _figures(0, after_max)
+    figures.shape_px = figs.ShapeMatch(hausdorff, hausdorff / 3, [116, 124],
+                                       figs.EasedEnds(0, 0.0, 0.0))
+    return figures
+
+
+def _page_text(page: str) -> str:
+    return " ".join("".join(ET.fromstring(page.split("\n", 1)[1]).itertext()).split())
+
+
+def test_html_verdict_is_the_gate_the_exit_code_judges_not_the_residual():
+    """Bug 3 of the hand-drawn judge: an edit at exit 0 (Hausdorff 1.31 px against 3 px)
+    whose eased ends leave a per-vertex residual of 18.55 px was shown FAIL ("1 failing
+    (after max residual above 3.00 px)"); the page never said Hausdorff."""
+    report = _typed_report([_shaped(18.55, 1.31)])
+    assert report.edits[0].status == "ok"
+    page = html_report(report, [])
+    rows = _summary_rows(page)
+    assert [r.get("class") for r in rows] == ["pass"]
+    text = _page_text(page)
+    assert "1 edit, 0 failing" in text and "FAIL" not in text
+    assert "Hausdorff distance 1.31 px <= 3 px" in text and "exit 0" in text
+    assert "Hausdorff distance (shape_px.hausdorff)" in text
+    # and the other way: residuals under the limit, the shape missed
+    report = _typed_report([_shaped(2.0, 4.9)])
+    assert report.edits[0].status == "residual_over_limit"
+    page = html_report(report, [])
+    assert [r.get("class") for r in _summary_rows(page)] == ["fail"]
+    text = _page_text(page)
+    assert "1 edit, 1 failing" in text and "Hausdorff distance 4.90 px > 3 px" in text
+    svg = edit_svg(EditPicture(_space(), _entry(0, _shaped(2.0, 4.9))))
+    head = " ".join(_texts(_root(svg)))
+    assert "gate: Hausdorff distance 4.90 px > 3 px" in head and "FAIL" in head
+
+
+def test_a_nan_gated_figure_fails():
+    assert edit_status(_figures(0, float("nan")), 3.0) == "residual_over_limit"
+
+
+def test_gate_worst_names_the_frames_where_the_stroke_is_missed():
+    figures = _shaped(7.0, 6.0)
+    frames = list(range(116, 125))
+    figures.per_frame = figs.PerFrame(frames, [0.0] * 9, [0.0] * 9)
+    lifted = {119: 4.0, 120: 6.0, 121: 3.5}
+    figures.edited_px = [[10.0 * k, lifted.get(f, 0.0)] for k, f in enumerate(frames)]
+    figures.stroke = figs.StrokeFigures([], [[0.0, 0.0], [80.0, 0.0]], 0.0, 0.0,
+                                        figs.HookLengths(0.0, 0.0), "timing")
+    worst = gate_worst(figures, "shape_px.hausdorff", 3.0, 120)
+    assert (worst.frame, worst.frames, worst.joint) == (120, [119, 121], None)
+    assert str(worst) == "at frame 120, frames 119-121 over the limit"
+    line = _figures(0, 9.0, "relational_line", ["LeftHand", "RightHand"])
+    line.residual_px.per_vertex_after = [2.0, 9.0]
+    worst = gate_worst(line, "residual_px.after.max", 3.0, 120)
+    assert (worst.frame, worst.joint, str(worst)) == (120, "RightHand",
+                                                      "near RightHand (frame 120)")
+
+
+class _Centimetres:
+    def units_guess(self) -> str:
+        return "centimetres"
+
+
+def test_a_held_contact_that_slid_is_told_not_called_held():
+    """Bug 12: toe contacts `held: true` slid 4.4-7.3% of the height at exit 0. Each listed
+    contact says whether it was held and whether it stayed; a held one that slid warns."""
+    figures = _figures(0, 1.0)
+    figures.contacts = [figs.ContactFigure("LeftToeBase", 654, 774, True, 12.7, 0.0728),
+                        figs.ContactFigure("RightToeBase", 652, 772, True, 0.1, 0.0006),
+                        figs.ContactFigure("LeftFoot", 654, 769, False, 16.6, 0.095)]
+    assert [c.stayed for c in figures.contacts] == [False, True, False]
+    assert _slid_warnings("edits[0]", figures, _Centimetres(), []) == [
+        "edits[0]: contact LeftToeBase 654-774 is held but slid 12.7 cm (7.3% of height, "
+        "over the 1% a contact may move and stay): the stroke pulls the held foot"]
+    told = ["edits[0]: LeftToeBase's contact (frames 654-774) below the drawn end of the "
+            "line slides 7.3% of the height: ..."]
+    assert _slid_warnings("edits[0]", figures, _Centimetres(), told) == []
+    rows = _contacts_table({"contacts": [
+        {"joint": "LeftToeBase", "first": 654, "last": 774, "held": True, "state": "held",
+         "drift": 12.7, "drift_of_height": 0.0728, "stayed": False, "drift_text": "12.7 cm"},
+        {"joint": "RightToeBase", "first": 652, "last": 772, "held": True, "state": "held",
+         "drift": 0.1, "drift_of_height": 0.0006, "stayed": True, "drift_text": "0.1 cm"}]})
+    table = ET.fromstring("".join(rows))
+    cells = [["".join(td.itertext()) for td in tr] for tr in table.find("tbody")]
+    assert cells[0][2:] == ["held (constrained) by the solve, but it did not stay",
+                            "12.7 cm (7.28% of height)",
+                            "no: slid over 1% of height while held"]
+    assert cells[1][2:] == ["held in place by the solve", "0.1 cm (0.06% of height)", "yes"]
+
+
+def test_edit_svg_legend_names_the_stroke_as_drawn_and_as_conditioned():
+    picture = _edit()
+    legend = " ".join(_texts(_root(edit_svg(picture))))
+    assert "stroke as drawn" in legend and "conditioned stroke" not in legend
+    picture.space["conditioned_stroke_px"] = [[x, y + 2.0] for x, y in
+                                              picture.space["stroke_px"]]
+    root = _root(edit_svg(picture))
+    legend = " ".join(_texts(root))
+    assert "stroke as drawn" in legend and "conditioned stroke" in legend
+    assert _groups(root, "conditioned-stroke")
+    assert "conditioned stroke" in " ".join(_texts(_root(space_svg(picture.space))))
 
 
 def test_html_report_without_inputs_or_figures():
@@ -368,6 +484,16 @@ def test_batch_index_has_a_row_per_job_with_its_link():
     assert len(rows) == 2
     assert [a.get("href") for a in rows[0].iter("a")] == ["a/report.html"]
     assert "b<" in "".join(rows[1].itertext()) and "bad spec" in "".join(rows[1].itertext())
+
+
+def test_batch_index_shows_each_edits_gate():
+    page = index_page([{"name": "a", "status": "ok", "report": None, "residual_before": 30.0,
+                        "residual_after": 1.31,
+                        "gate": "edit 0: Hausdorff distance 1.31 px <= 3 px, ok"}])
+    root = ET.fromstring(page.split("\n", 1)[1])
+    heads = ["".join(th.itertext()) for th in root.iter("th")]
+    assert "largest gated figure after px" in heads and "gate per edit" in heads
+    assert "Hausdorff distance 1.31 px <= 3 px" in _page_text(page)
 
 
 # --------------------------------------------------------------------------------------------

@@ -116,6 +116,23 @@ def test_arrow_keys_step_the_frame(browser, demo):
     page.close()
 
 
+def test_the_rendered_verdict_is_the_exit_codes(browser, tmp_path):
+    """The walk's arm swing at --max-residual-px 1: exit 0 on its Hausdorff distance (0.64
+    px) although its eased ends leave 2.8 px; the page as rendered says pass and names the
+    gated figure (it said FAIL, judging the residual)."""
+    done = _cli("edit", SAMPLES / "walk.bvh", EXAMPLES / "walk_arm_swing.yaml",
+                "-o", tmp_path / "o.bvh", "--html", tmp_path / "r.html", "-q",
+                "--max-residual-px", "1")
+    assert done.returncode == 0, done.stderr
+    page, errors = _open(browser, tmp_path / "r.html")
+    assert page.inner_text("table.summary tbody tr td:last-child") == "PASS"
+    assert "0 failing" in page.inner_text("p.verdict")
+    assert "Hausdorff distance" in page.inner_text("table.summary tbody td.gate")
+    assert "Hausdorff distance" in page.inner_text("p.gate")
+    assert errors == []
+    page.close()
+
+
 @pytest.mark.parametrize("frame", [100, 120, 140])
 def test_slider_draws_the_edited_pose_where_positions_projects_it(browser, demo, frame):
     from sketchimo_cli.spec.schema import load_spec

@@ -32,6 +32,16 @@ class Joint:
         return "".join(c[0] for c in self.channels if c in ROTATION_CHANNELS)
 
 
+UNIT_METRES = {
+    "metres": 1.0,
+    "centimetres": 0.01,
+    "millimetres": 0.001,
+    "inches": 0.0254,
+    "CMU/ASF units (about 5.6 cm)": 0.056,
+}
+"""The length units `Skeleton.units_guess` tells apart, in metres."""
+
+
 class Skeleton:
     """Joints in file order (every parent precedes its children) and the motion's column layout."""
 
@@ -133,12 +143,6 @@ class Skeleton:
 
     def units_guess(self) -> str:
         """Guess the file's length unit by comparing the rest-pose size with a 1.7 m human."""
-        scales = {
-            "metres": 1.0,
-            "centimetres": 0.01,
-            "millimetres": 0.001,
-            "inches": 0.0254,
-            "CMU/ASF units (about 5.6 cm)": 0.056,
-        }
+        scales = UNIT_METRES
         h = self.height()
         return min(scales, key=lambda unit: abs(np.log(h * scales[unit] / 1.7)))

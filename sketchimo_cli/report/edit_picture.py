@@ -30,6 +30,7 @@ from .space_picture import (
     is_warped,
     space_explanation,
     speed_note,
+    stroke_legend,
     views_block,
     world_path,
 )
@@ -93,6 +94,17 @@ def residual_caption(res: Residuals) -> str:
 
     return (f"stroke residual before: {pair(res.before.mean, res.before.max)}; "
             f"after: {pair(res.after.mean, res.after.max)}")
+
+
+def gate_caption(edit: EditReport) -> str:
+    """The edit's verdict as its exit code gives it: the gated figure, value and limit."""
+    from .report import edit_passed, gate_text
+
+    verdict = "pass" if edit_passed(edit.status) else "FAIL"
+    worst = getattr(edit.gate, "worst", None)
+    where = f", worst {worst}" if worst else ""
+    return (f"gate: {gate_text(edit.gate)}{where}; status {edit.status.replace('_', ' ')}: "
+            f"{verdict}")
 
 
 def _scene(picture: EditPicture, fig: dict):
@@ -223,7 +235,7 @@ def edit_svg(picture: EditPicture) -> str:
     if is_warped(space):
         cam = as_dict(fig.get("camera"))
         focus += [points(cam.get("world_input")), points(cam.get("world_edited"))]
-    extra = [residual_caption(picture.edit.figures.residual_px)]
+    extra = [residual_caption(picture.edit.figures.residual_px), gate_caption(picture.edit)]
     if picture.solved_on:
         extra.insert(0, f"solved on {picture.solved_on}")
     extra.append(space_explanation(space))
@@ -237,10 +249,9 @@ def edit_svg(picture: EditPicture) -> str:
                          dashed=kind == "relational_line"),
               LegendLine(f"edited {joints}{speed_note(None)}",
                          swatch=CHOSEN, bold=True, dashed=kind == "relational_line"),
-              LegendLine("stroke (dot = start, arrow = end)"
-                         + ("; path width ~ joint speed; a frame is a dot on the edited path, "
-                            "a bar beside the original" if kind in PATH_KINDS else ""),
-                         swatch=STROKE)]
+              *stroke_legend(space, "; path width ~ joint speed; a frame is a dot on the "
+                             "edited path, a bar beside the original"
+                             if kind in PATH_KINDS else "")]
     if is_warped(space):
         legend.append(LegendLine("dashed: the target joint in the world (input grey, edited "
                                  "blue)", swatch=INPUT_POSE, dashed=True))

@@ -12,8 +12,10 @@ import math
 from typing import TYPE_CHECKING
 
 from .. import __version__
+from ..solve.result import CONTACT_STAY_TOL
 from .edit_picture import edit_svg
 from .player import PLAYER_JS, player_html
+from .report import EXIT_CODES, edit_passed, gate_text, gate_words
 from .space_picture import (
     chosen_candidate,
     contact_words,
@@ -36,6 +38,8 @@ body { font-family: DejaVu Sans, Helvetica, Arial, sans-serif; margin: 24px; col
 h1 { font-size: 22px; margin: 0 0 12px 0; }
 h2 { font-size: 18px; margin: 28px 0 8px 0; }
 p.note { margin: 4px 0; }
+p.gate.pass { color: #17742b; }
+p.gate.fail { color: #c0141c; font-weight: bold; }
 table { border-collapse: collapse; margin: 8px 0 16px 0; font-size: 14px; }
 th, td { border: 1px solid #c8c8c8; padding: 4px 8px; text-align: left; vertical-align: top; }
 th { background: #efefef; }
@@ -60,11 +64,11 @@ img.thumb { width: 240px; border: 1px solid #d0d0d0; }
 SKIP_FIGURES = ("per_vertex_after", "edited_px", "per_frame")
 
 
-def residual_figures(edit: EditReport) -> tuple[list[float | None], float | None]:
-    """[before mean, before max, after mean, after max] and the after max (for pass/fail)."""
+def residual_figures(edit: EditReport) -> list[float | None]:
+    """[before mean, before max, after mean, after max] (figures, not the verdict: an edit
+    passes or fails by its gate, `edit_passed`)."""
     res = edit.figures.residual_px
-    vals = [finite(v) for v in (res.before.mean, res.before.max, res.after.mean, res.after.max)]
-    return vals, vals[3]
+    return [finite(v) for v in (res.before.mean, res.before.max, res.after.mean, res.after.max)]
 
 
 def esc(value: object) -> str:
@@ -126,29 +130,47 @@ def _head(title: str) -> list[str]:
             f"<h1>{esc(title)}</h1>"]
 
 
-def _summary(edits: list[EditReport], pictures: list[EditPicture],
-             threshold: float) -> tuple[list[str], int]:
+def _summary(edits: list[EditReport], pictures: list[EditPicture]) -> tuple[list[str], int]:
+    """The summary table, each edit judged as the exit code judges it: by its status (its
+    gate, the figure the gate names against the limit; the solver; the pins), never by a
+    residual re-judged here."""
     n_fail = 0
     table = ['<table class="summary">', "<thead><tr><th>edit</th><th>target</th>"
              "<th>range</th><th>space</th><th>solved on</th><th>before mean px</th>"
              "<th>before max px</th><th>after mean px</th><th>after max px</th>"
-             "<th>solver</th><th>result</th></tr></thead>", "<tbody>"]
+             "<th>gated figure</th><th>gated px</th><th>limit px</th>"
+             "<th>solver</th><th>status</th><th>result</th></tr></thead>", "<tbody>"]
     for i, edit in enumerate(edits):
-        vals, after_max = residual_figures(edit)
-        ok = after_max is not None and after_max <= threshold
+        vals = residual_figures(edit)
+        ok = edit_passed(edit.status)
         n_fail += 0 if ok else 1
         rng = edit.figures.range
         rng_text = f"{rng[0]}-{rng[1]}"
         cells = "".join(f'<td class="num">{num(v) if v is not None else "-"}</td>'
                         for v in vals)
+        gate = edit.gate
+        gate_cells = (f'<td class="gate" title="{esc(gate.figure)}">'
+                      f"{esc(gate_words(gate.figure))} ({esc(gate.figure)})</td>"
+                      + "".join(f'<td class="num">{num(v) if v is not None else "-"}</td>'
+                                for v in (finite(gate.value), finite(gate.limit))))
         verdict = "pass" if ok else "fail"
         table.append(f'<tr class="{verdict}"><td><a href="#edit-{i}">'
                      f'{esc(edit.edit)}</a></td><td>{esc(target_text(edit))}</td>'
                      f"<td>{esc(rng_text)}</td><td>{esc(space_name(_space(edit)))}</td>"
-                     f"<td>{esc(_solved_on(pictures, i))}</td>{cells}"
+                     f"<td>{esc(_solved_on(pictures, i))}</td>{cells}{gate_cells}"
                      f"<td>{esc(edit.figures.solver.status)}</td>"
+                     f"<td>{esc(edit.status.replace('_', ' '))}</td>"
                      f'<td class="{verdict}">{verdict.upper()}</td></tr>')
     return table + ["</tbody>", "</table>"], n_fail
+
+
+def gate_line(edit: EditReport) -> str:
+    """An edit's verdict in one sentence: the gated figure, its value against the limit and
+    the edit's status (what its exit code says)."""
+    verdict = "pass" if edit_passed(edit.status) else "FAIL"
+    where = f"; worst {edit.gate.worst}" if getattr(edit.gate, "worst", None) else ""
+    return (f"gate: {gate_text(edit.gate)} ({edit.gate.figure}){where}; status "
+            f"{edit.status.replace('_', ' ')}: {verdict}")
 
 
 def _solved_on(pictures: list[EditPicture], i: int) -> str:
@@ -164,12 +186,24 @@ def _contacts_table(fig: dict) -> list[str]:
     if not kept:
         return ['<p class="note">No foot contact overlaps this edit\'s range.</p>']
     out = ['<table class="contacts"><thead><tr><th>contact joint</th><th>frames</th>'
-           "<th>during the edit</th></tr></thead><tbody>"]
+           "<th>during the edit</th><th>drift</th><th>stayed</th></tr></thead><tbody>"]
     for c in kept:
         held = bool(c.get("held"))
-        out.append(f"<tr><td>{esc(c.get('joint'))}</td><td>{esc(c.get('first'))}-"
-                   f"{esc(c.get('last'))}</td><td class=\"{'ok' if held else ''}\">"
-                   f"{esc(contact_words(c))}</td></tr>")
+        stayed = c.get("stayed")
+        slid = held and stayed is False
+        drift = finite(c.get("drift_of_height"))
+        drift_cell = (f"{c.get('drift_text')} ({100 * drift:.2f}% of height)"
+                      if drift is not None else "-")
+        stay_cell = ("-" if stayed is None else "yes" if stayed else
+                     f"no: slid over {100 * CONTACT_STAY_TOL:g}% of height while held" if held
+                     else f"no: moved over {100 * CONTACT_STAY_TOL:g}% of height")
+        words = ("held (constrained) by the solve, but it did not stay" if slid
+                 else contact_words(c))
+        out.append(f'<tr class="{"fail" if slid else ""}"><td>{esc(c.get("joint"))}</td>'
+                   f"<td>{esc(c.get('first'))}-{esc(c.get('last'))}</td>"
+                   f"<td class=\"{'ok' if held and not slid else ''}\">"
+                   f"{esc(words)}</td><td>{esc(drift_cell)}</td>"
+                   f'<td class="{"fail" if slid else ""}">{esc(stay_cell)}</td></tr>')
     return out + ["</tbody></table>"]
 
 
@@ -188,15 +222,17 @@ def _edit_player(picture: EditPicture, i: int) -> str:
     return player_html(fig, f"edit-{i}", space.get("stroke_px"), before, after,
                        resolution(space),
                        f"Edit {space.get('edit', i)} played back: input (grey) and edited "
-                       "(blue) poses; stroke in red, target path before (grey-blue) and after "
+                       "(blue) poses; stroke as drawn in red (the picture below also draws the "
+                       "conditioned stroke, purple), target path before (grey-blue) and after "
                        f"(blue){where}")
 
 
 def html_report(report: RunReport, pictures: list[EditPicture],
                 result: dict | None = None) -> str:
     """One self-contained HTML page for a run: inputs with their sha256, a summary table
-    (one row per edit: target, range, space, what it was solved on, residuals, solver status,
-    pass/fail against `max_residual_px`), for several edits the final result against the
+    (one row per edit: target, range, space, what it was solved on, residuals, the gated
+    figure with its value and limit, solver status, the edit's status and pass/fail as the
+    exit code judges it), for several edits the final result against the
     input played back, then per edit what it was solved on, its space explained, the contacts
     that touch its range, a player, its still picture and a table of its figures.
 
@@ -214,14 +250,18 @@ def html_report(report: RunReport, pictures: list[EditPicture],
     rows = [("tool version", __version__), ("clip", clip),
             ("clip sha256", inputs.get("clip_sha256")), ("spec", inputs.get("spec")),
             ("spec sha256", inputs.get("spec_sha256")),
-            ("max residual", f"{num(threshold)} px")]
+            ("gate limit (--max-residual-px)", f"{num(threshold)} px")]
     for key, value in rows:
         if value is not None and value != "":
             out.append(f"<dt>{esc(key)}</dt><dd>{esc(value)}</dd>")
     out.append("</dl>")
-    table, n_fail = _summary(edits, pictures, threshold)
-    out.append(f"<p>{len(edits)} edit{'s' if len(edits) != 1 else ''}, {n_fail} failing "
-               f"(after max residual above {num(threshold)} px).</p>")
+    table, n_fail = _summary(edits, pictures)
+    gated = sorted({gate_words(e.gate.figure) for e in edits})
+    out.append(f'<p class="verdict">{len(edits)} edit{"s" if len(edits) != 1 else ""}, '
+               f"{n_fail} failing (each edit judged by its gate: "
+               f"{esc(', '.join(gated) or 'no figure')} against {num(threshold)} px; the "
+               f"solver; its pins). Run status {esc(report.status.replace('_', ' '))}, exit "
+               f"{EXIT_CODES.get(report.status, 3)}.</p>")
     out += table
     players = []
     if result and len(edits) > 1:
@@ -245,6 +285,9 @@ def html_report(report: RunReport, pictures: list[EditPicture],
                    f"{esc(_solved_on(pictures, i))}"
                    f". <b>{esc(space_name(picture.space if picture else _space(edit)))}</b>: "
                    f"{esc(space_explanation(picture.space if picture else _space(edit)))}</p>")
+        if edit is not None:
+            verdict = "pass" if edit_passed(edit.status) else "fail"
+            out.append(f'<p class="note gate {verdict}">{esc(gate_line(edit))}</p>')
         out += _contacts_table(as_dict(picture.figure) if picture else {})
         player = _edit_player(picture, i) if picture else ""
         players.append(player)
@@ -269,17 +312,19 @@ def html_report(report: RunReport, pictures: list[EditPicture],
 
 def index_page(rows: list[dict], title: str = "SketchiMo batch") -> str:
     """The index of a batch: one row per job with a thumbnail (inline SVG of its first edit,
-    or none), status, the largest residual before/after, time and a link to its report.
+    or none), status (the job's, as its exit code), the largest residual before, the largest
+    gated figure after, each edit's gate in words, time and a link to its report.
 
     Each row is a dict: name, status, report (relative link or None), thumbnail (SVG text or
-    ""), residual_before, residual_after (px or None), seconds (or None), error."""
+    ""), residual_before, residual_after (the largest gated value, px, or None), gate (text
+    or None), seconds (or None), error."""
     out = _head(title)
     ok = sum(1 for r in rows if r.get("status") == "ok")
     out.append(f"<p>{len(rows)} job{'s' if len(rows) != 1 else ''}, {ok} ok, "
                f"{len(rows) - ok} not ok.</p>")
     out.append('<table class="jobs"><thead><tr><th>job</th><th>picture</th><th>status</th>'
-               "<th>max residual before px</th><th>max residual after px</th>"
-               "<th>time s</th><th>report</th></tr></thead><tbody>")
+               "<th>max residual before px</th><th>largest gated figure after px</th>"
+               "<th>gate per edit</th><th>time s</th><th>report</th></tr></thead><tbody>")
     for r in rows:
         status = str(r.get("status", "?"))
         cls = "pass" if status == "ok" else "fail"
@@ -289,7 +334,10 @@ def index_page(rows: list[dict], title: str = "SketchiMo batch") -> str:
                  f'<td class="thumb">{thumb if thumb else "-"}</td>',
                  f'<td class="{cls}">{esc(status)}'
                  + (f"<br/>{esc(r['error'])}" if r.get("error") else "") + "</td>"]
-        for key in ("residual_before", "residual_after", "seconds"):
+        for key in ("residual_before", "residual_after", "gate", "seconds"):
+            if key == "gate":  # each edit's gated figure against its limit, as it was judged
+                cells.append(f'<td class="gate">{esc(r.get("gate") or "-")}</td>')
+                continue
             v = finite(r.get(key))
             cells.append(f'<td class="num">{num(v) if v is not None else "-"}</td>')
         cells.append(f'<td><a class="report" href="{esc(link)}">{esc(link)}</a></td>' if link

@@ -71,8 +71,13 @@ def _distinct(motions: list[Motion]) -> list[Motion]:
 
 def _contact_dicts(outcome: EditOutcome, figures: EditFigures | None) -> list[dict]:
     """The clip's contact runs, each marked `held` when the edit (any edit, without one)
-    held it, and `state`: held, free (its limb moves with the edit) or untouched."""
+    held it, and `state`: held, free (its limb moves with the edit) or untouched; for one
+    edit, the contacts its range overlaps also carry their drift and whether they stayed."""
+    from .report import drift_text
+
     sk = outcome.run.motion.skeleton
+    measured = {(c.joint, c.first, c.last): c for c in
+                (figures.contacts or [] if figures is not None else [])}
     edits = [figures] if figures is not None else [e.figures for e in outcome.summary.edits]
     held = {(c.joint, c.first, c.last) for e in edits for c in e.held_contacts}
     moved = {sk.index[n] for e in edits for n in [*e.moving_joints, e.translated_joint]
@@ -82,8 +87,13 @@ def _contact_dicts(outcome: EditOutcome, figures: EditFigures | None) -> list[di
         key = (sk.names[c.joint], int(c.first), int(c.last))
         state = ("held" if key in held else
                  "free" if moved & {c.joint, *sk.ancestors(c.joint)} else "untouched")
-        out.append({"joint": key[0], "first": key[1], "last": key[2], "held": key in held,
-                    "state": state})
+        entry = {"joint": key[0], "first": key[1], "last": key[2], "held": key in held,
+                 "state": state}
+        if key in measured:
+            c = measured[key]
+            entry.update(drift=c.drift, drift_of_height=c.drift_of_height, stayed=c.stayed,
+                         drift_text=drift_text(c.drift, sk))
+        out.append(entry)
     return out
 
 

@@ -100,8 +100,16 @@ def _job_properties(job, r) -> list[tuple[str, str]]:
                 (f"edit{edit['edit']}.residual_px.mean", _number(after["mean"])),
                 (f"edit{edit['edit']}.status", edit["status"])]
         if "gate" in edit:  # the figure --max-residual-px gates (issue 10)
-            out += [(f"edit{edit['edit']}.gate.figure", edit["gate"]["figure"]),
-                    (f"edit{edit['edit']}.gate.value", _number(edit["gate"]["value"]))]
+            gate = edit["gate"]
+            out += [(f"edit{edit['edit']}.gate.figure", gate["figure"]),
+                    (f"edit{edit['edit']}.gate.value", _number(gate["value"])),
+                    (f"edit{edit['edit']}.gate.limit", _number(gate["limit"]))]
+            if "worst" in gate:
+                worst = gate["worst"]
+                out += [(f"edit{edit['edit']}.gate.worst.frames",
+                         f"{worst['frames'][0]}-{worst['frames'][1]}")]
+                if worst["joint"] is not None:
+                    out.append((f"edit{edit['edit']}.gate.worst.joint", worst["joint"]))
     if r.golden is not None:
         out += [("golden.max", _number(r.golden["max"])), ("golden.tol", _number(r.golden["tol"]))]
     out.append(("time.job_s", _seconds(r.seconds)))

@@ -13,11 +13,14 @@ import os
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from importlib import resources
 
+import numpy as np
+
 from .. import __version__
 from ..brushes import brush
 from ..fileio import input_sha256
 from ..jsonout import strict_json
-from ..solve.result import BrushFigures, EditFigures
+from ..motion.skeleton import UNIT_METRES
+from ..solve.result import CONTACT_STAY_TOL, BrushFigures, EditFigures
 
 REPORT_SCHEMA_VERSION = 1
 PATH_KINDS = ("joint_path", "average_path")
@@ -49,11 +52,39 @@ def gated_residual(figures: EditFigures) -> tuple[str, float]:
     return "residual_px.after.max", float(figures.residual_px.after.max)
 
 
+GATE_WORDS = {"shape_px.hausdorff": "Hausdorff distance",
+              "per_frame.residual_px": "max residual (full-weight frames)",
+              "residual_px.after.max": "max residual"}
+"""The gated figures in words, as the status lines, the HTML and SVG reports name them."""
+
+EXIT_CODES = {"ok": 0, "regression": 1, "warned": 4}
+"""A run status's exit code (any other status exits 3), as `job.JobOutcome.exit_code`."""
+
+
+def gate_words(figure: str) -> str:
+    return GATE_WORDS.get(figure, figure)
+
+
+def gate_text(gate) -> str:
+    """A gate in one phrase: `Hausdorff distance 1.31 px <= 3 px` (or `> 3 px`); `gate` is a
+    `Gate` or its JSON dict."""
+    get = gate.get if isinstance(gate, dict) else lambda k: getattr(gate, k)
+    value, limit = float(get("value")), float(get("limit"))
+    return (f"{gate_words(str(get('figure')))} {value:.2f} px "
+            f"{'<=' if value <= limit else '>'} {limit:g} px")
+
+
+def edit_passed(status: str) -> bool:
+    """Whether an edit passed, exactly as the exit code judges it: its status (the gate, the
+    solver, the pins), never a figure re-judged against the limit."""
+    return status == "ok"
+
+
 def edit_status(figures: EditFigures, max_residual_px: float) -> str:
     """`ok`, `solver_failed`, `residual_over_limit` or `pin_missed` for one edit."""
     if not figures.solver.success:
         return "solver_failed"
-    if gated_residual(figures)[1] > max_residual_px:
+    if not gated_residual(figures)[1] <= max_residual_px:  # a NaN figure is no pass
         return "residual_over_limit"
     if not all(p.met for p in figures.pins or []):
         return "pin_missed"
@@ -95,12 +126,103 @@ class ReportContext:
 
 
 @dataclass
+class GateWorst:
+    """Where a failed gate's distance is largest: the frame (a line: t_c), the run of frames
+    around it whose own distance is over the limit, and for a line the joint nearest it."""
+
+    frame: int
+    frames: list[int]
+    joint: str | None
+
+    def __str__(self) -> str:
+        first, last = self.frames
+        if self.joint is not None:
+            return f"near {self.joint} (frame {self.frame})"
+        run = f", frames {first}-{last} over the limit" if last > first else ""
+        return f"at frame {self.frame}{run}"
+
+
+@dataclass
 class Gate:
-    """The figure `--max-residual-px` gates (`gated_residual`), its value and the limit."""
+    """The figure `--max-residual-px` gates (`gated_residual`), its value and the limit; when
+    it failed, where the miss is worst (`gate_worst`)."""
 
     figure: str
     value: float
     limit: float
+    worst: GateWorst | None = field(default=None, metadata={"optional": True})
+
+
+def _finite_points(raw) -> np.ndarray:
+    pts = np.asarray([p if p is not None else (np.nan, np.nan) for p in raw or []],
+                     dtype=float).reshape(-1, 2)
+    return pts
+
+
+def _local_distances(pts: np.ndarray, stroke: np.ndarray) -> np.ndarray:
+    """Per vertex, the larger of its distance to the stroke and the distance to the vertices'
+    polyline of the stroke points nearest it: how far the two curves are apart there, the
+    Hausdorff distance's two directions told per vertex."""
+    from ..sketch.matching import curve_distances, densify
+
+    out = np.full(len(pts), -1.0)
+    ok = np.flatnonzero(np.isfinite(pts).all(axis=1))
+    if len(ok) == 0 or len(stroke) < 2:
+        return out
+    dense = densify(stroke)
+    if len(ok) >= 2:
+        # the stroke between the points nearest the two end vertices, as the shape figure
+        # takes the stroke between their matched places (not its overshoot past them)
+        ends = [int(np.argmin(np.linalg.norm(dense - pts[i], axis=1))) for i in (ok[0], ok[-1])]
+        dense = dense[min(ends):max(ends) + 1]
+    out[ok] = curve_distances(pts[ok], dense) if len(dense) >= 2 else \
+        np.linalg.norm(pts[ok] - dense[0], axis=1)
+    if len(ok) >= 2:
+        back = curve_distances(dense, pts[ok])
+        step = max(1, 4_000_000 // (2 * len(ok)))   # bounded memory on long ranges
+        nearest = np.concatenate([
+            np.argmin(np.linalg.norm(dense[i:i + step, None, :] - pts[ok][None], axis=2),
+                      axis=1) for i in range(0, len(dense), step)])
+        np.maximum.at(out, ok[nearest], back)
+    return out
+
+
+def gate_worst(figures: EditFigures, figure: str, limit: float,
+               t_c: int) -> GateWorst | None:
+    """Where the gated figure is largest: per vertex of the gated part of the target (a
+    path's frames, a line's joints) its own distance (`per_frame.residual_px`,
+    `residual_px.per_vertex_after`, or for `shape_px.hausdorff` `_local_distances` to the
+    conditioned stroke), the largest taken. None when not known."""
+    target = figures.target
+    range_frames = list(figures.per_frame.frames)
+    path = target.kind in PATH_KINDS
+    dist = None   # the Hausdorff distance's, taken on the gated part below
+    if figure == "per_frame.residual_px":
+        dist = np.asarray(figures.per_frame.residual_px, dtype=float)
+    elif figure != "shape_px.hausdorff" or figures.stroke is None:
+        dist = np.asarray(figures.residual_px.per_vertex_after, dtype=float)
+    n = len(figures.edited_px) if dist is None else len(dist)
+    lo, hi = 0, n - 1
+    if path and figure != "residual_px.after.max" and figures.shape_px is not None \
+            and len(range_frames) == n and set(figures.shape_px.frames) <= set(range_frames):
+        lo, hi = (range_frames.index(f) for f in figures.shape_px.frames)
+    if dist is None:
+        dist = np.full(n, -1.0)
+        dist[lo:hi + 1] = _local_distances(_finite_points(figures.edited_px[lo:hi + 1]),
+                                           _finite_points(figures.stroke.conditioned_px))
+    dist = np.where(np.isfinite(dist), dist, -1.0)
+    if n == 0 or hi < lo or dist[lo:hi + 1].max() < 0:
+        return None
+    k = lo + int(np.argmax(dist[lo:hi + 1]))
+    if not path or len(range_frames) != n:
+        joint = target.joints[k] if not path and k < len(target.joints) else None
+        return GateWorst(int(t_c), [int(t_c)] * 2, joint)
+    a = b = k
+    while a > lo and dist[a - 1] > limit:
+        a -= 1
+    while b < hi and dist[b + 1] > limit:
+        b += 1
+    return GateWorst(range_frames[k], [range_frames[a], range_frames[b]], None)
 
 
 @dataclass
@@ -173,16 +295,20 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
     edits, warnings = [], list(context.input_warnings) + list(run.warnings)
     for plan, figures in zip(run.plans, run.figures):
         status = edit_status(figures, limit)
-        warnings += _failure_warnings(plan.edit.path, status, figures, limit)
+        figure, value = gated_residual(figures)
+        worst = gate_worst(figures, figure, limit, plan.edit.frame) \
+            if status == "residual_over_limit" else None
+        warnings += _failure_warnings(plan.edit.path, status, figures, limit, worst)
         fixed = figures.residual_px.fixed
         if fixed is not None and fixed.max > limit:
             warnings.append(f"{plan.edit.path}: the stroke passes {fixed.max:.1f} px from "
                             f"{', '.join(fixed.joints)}, which the edit keeps in place (the "
                             "top joint keeps its world position; not gated)")
+        warnings += _slid_warnings(plan.edit.path, figures, skeleton, warnings)
         space = {"frame_joint": (skeleton.names[plan.space.frame_joint]
                                  if plan.space.frame_joint is not None else None),
                  "dynamic": plan.space.alpha}
-        gate = Gate(*gated_residual(figures), limit)
+        gate = Gate(figure, value, limit, worst)
         edits.append(EditReport(plan.edit.index, plan.edit.frame, plan.camera.name, space,
                                 status, brush_entry(plan.edit.brush, figures), figures, gate))
     statuses = [e.status for e in edits]
@@ -205,14 +331,37 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
                      edits, warnings, check, {"total_s": total_s, "edits": run.timings})
 
 
-def _failure_warnings(path: str, status: str, figures: EditFigures, limit: float) -> list[str]:
-    """The warning lines of an edit that failed."""
+def drift_text(drift: float, skeleton) -> str:
+    """A contact's drift in centimetres, as the file's guessed unit makes it (and in the
+    file's own units when that guess is not metric)."""
+    unit = skeleton.units_guess()
+    cm = 100.0 * drift * UNIT_METRES[unit]
+    if unit in ("metres", "centimetres", "millimetres"):
+        return f"{cm:.1f} cm"
+    return f"{drift:.3g} file units (~{cm:.1f} cm)"
+
+
+def _slid_warnings(path: str, figures: EditFigures, skeleton, told: list[str]) -> list[str]:
+    """A warning per contact the edit held that did not stay (it slid past CONTACT_STAY_TOL
+    of the height), unless a warning of the solve (`told`) already names that contact: the
+    report must not let `held` read as `stayed`."""
+    return [f"{path}: contact {c.joint} {c.first}-{c.last} is held but slid "
+            f"{drift_text(c.drift, skeleton)} ({100 * c.drift_of_height:.1f}% of height, over "
+            f"the {100 * CONTACT_STAY_TOL:g}% a contact may move and stay): the stroke pulls "
+            "the held foot"
+            for c in figures.contacts or [] if c.held and not c.stayed
+            and not any(w.startswith(f"{path}: {c.joint}'s contact (frames {c.first}-{c.last})")
+                        for w in told)]
+
+
+def _failure_warnings(path: str, status: str, figures: EditFigures, limit: float,
+                      worst: GateWorst | None = None) -> list[str]:
+    """The warning lines of an edit that failed (a missed stroke: where it is worst)."""
     if status == "residual_over_limit":
         figure, value = gated_residual(figures)
-        what = {"shape_px.hausdorff": "Hausdorff distance",
-                "per_frame.residual_px": "max residual (full-weight frames)"}.get(figure,
-                                                                                  "max residual")
-        return [f"{path}: stroke not reached: {what} {value:.1f} px > {limit:g} px"]
+        where = f", worst {worst}" if worst is not None else ""
+        return [f"{path}: stroke not reached: {gate_words(figure)} {value:.1f} px > "
+                f"{limit:g} px{where}"]
     if status == "solver_failed":
         return [f"{path}: IPOPT failed ({figures.solver.status})"]
     if status == "pin_missed":

@@ -168,7 +168,12 @@ CONTACT_SHORT = {"held": "held", "free": "not held (limb moves)",
 
 def _short_state(contact: dict) -> str:
     fallback = "held" if contact.get("held") else "not held"
-    return CONTACT_SHORT.get(str(contact.get("state")), fallback)
+    words = CONTACT_SHORT.get(str(contact.get("state")), fallback)
+    share = finite(contact.get("drift_of_height"))
+    if contact.get("stayed") is False and share is not None:  # it did not stay: say so
+        words += (" but slid" if contact.get("held") else ", moved") + \
+            f" {contact.get('drift_text') or ''} ({100 * share:.1f}% H)"
+    return words
 
 
 def contact_words(contact: dict) -> str:
@@ -348,13 +353,28 @@ def _space_scene(space: dict, fig: dict) -> Scene:
     return scene
 
 
-def conditioned_stroke(data: dict, st: Style) -> list[str]:
-    """The conditioned stroke (what the solver was given), when the report carries one."""
+def _conditioned_points(data: dict) -> list:
     raw = data.get("conditioned_stroke_px")
     if raw is None:
         raw = as_dict(data.get("stroke")).get("conditioned_px")
-    pts = points(raw)
+    return points(raw)
+
+
+def conditioned_stroke(data: dict, st: Style) -> list[str]:
+    """The conditioned stroke (what the solver was given), when the report carries one."""
+    pts = _conditioned_points(data)
     return stroke_lines(pts, st, 0.6, CONDITIONED, "conditioned-stroke") if pts else []
+
+
+def stroke_legend(data: dict, note: str = "") -> list[LegendLine]:
+    """Legend rows of the strokes drawn: the stroke as drawn (red) and, when the picture
+    draws it, the conditioned stroke (purple) the solver matched."""
+    rows = [LegendLine("stroke as drawn (dot = start, arrow = end)" + note, swatch=STROKE)]
+    if _conditioned_points(data):
+        rows.append(LegendLine("conditioned stroke: the drawn stroke smoothed, its hooks cut "
+                               "(what the edit was matched and gated against)",
+                               swatch=CONDITIONED))
+    return rows
 
 
 def brushed_band(space: dict, cands: list[dict], chosen: int | None, st: Style) -> list[str]:
@@ -444,8 +464,7 @@ def space_svg(space: dict) -> str:
                                  dashed=cand.get("kind") == "relational_line"))
     if not cands:
         legend.append(LegendLine("no candidates"))
-    legend.append(LegendLine("stroke (dot = start, arrow = end); path width ~ joint speed, "
-                             "a dot per frame", swatch=STROKE))
+    legend += stroke_legend(space, "; path width ~ joint speed, a dot per frame")
     legend += figure_legend(fig, edited=False)
     leg_x = MARGIN + (SIDE_W + MARGIN if side_lines else 0.0)
     leg_lines, leg_h = legend_rows(legend, leg_x, top, page_w - leg_x - MARGIN)

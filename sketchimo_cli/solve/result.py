@@ -138,9 +138,17 @@ class ContactRun:
     last: int
 
 
+CONTACT_STAY_TOL = 0.01
+"""A contact stayed when its joint moved at most this share of the skeleton height from its
+input position over its run (1 %: 1.8 cm on a 1.8 m figure, the solve's END_SLIP; a held
+contact nothing pulls moves 0.1 % or less, a toe held by its foot's own turn under a body
+line's drawn end up to about 0.6 %)."""
+
+
 @dataclass
 class ContactFigure:
-    """A contact overlapping the range: whether the edit held it, how far its joint drifted."""
+    """A contact overlapping the range: whether the edit held it (constrained it), how far
+    its joint drifted, and whether it stayed (drift within CONTACT_STAY_TOL of the height)."""
 
     joint: str
     first: int
@@ -148,6 +156,10 @@ class ContactFigure:
     held: bool
     drift: float
     drift_of_height: float
+    stayed: bool = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.stayed = bool(self.drift_of_height <= CONTACT_STAY_TOL)
 
 
 @dataclass
