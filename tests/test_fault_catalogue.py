@@ -962,3 +962,34 @@ def test_a_time_stretch_updates_a_frames_line_in_any_case(tmp_path):
     assert (tmp_path / "b" / "out" / "e.bvh").read_text() == plain.replace(
         "Frames: ", "FRAMES:\t", 1).replace("Frame Time: ", "frame\ttime:  ", 1)
     assert "Frames: 340\n" in plain
+
+
+@pytest.mark.parametrize("scheduler, expect", [
+    ("{i}/c.bvh", "is not a Dask scheduler file"),   # Dask: an AssertionError, exit 1
+    ("{i}/s.json", "is not a Dask scheduler file"),  # {"address": 5}: a TypeError
+    ("local:²", "needs a whole number of workers"),  # isdigit(), then int(): a ValueError
+])
+def test_bad_dask_schedulers_are_one_line(tmp_path, scheduler, expect):
+    manifest = _manifest(JOB).format(i=tmp_path / "in", o=tmp_path / "out")
+    run_case(tmp_path, Case(["batch", "-q", "{i}/m.yaml", "--scheduler", scheduler],
+                            {"c.bvh": WAVE, "s.yaml": SPEC, "m.yaml": manifest,
+                             "s.json": '{"address": 5}'}, expect=expect))
+
+
+def test_a_local_cluster_has_no_more_workers_than_jobs(monkeypatch):
+    """local:10^50 tried to start 10^50 worker processes (a hang); like the pool, the
+    cluster gets no more workers than there are jobs."""
+    pytest.importorskip("distributed", reason="Dask is not installed (sketchimo-cli[dask])")
+    from sketchimo_cli.backends import dask as dask_backend
+
+    asked = []
+
+    def cluster(workers):
+        asked.append(workers)
+        raise OSError("not started in this test")
+
+    monkeypatch.setattr(dask_backend, "local_cluster", cluster)
+    with pytest.raises(Exception, match="cannot reach the Dask scheduler"):
+        with dask_backend.connect("local:" + "9" * 50, 3):
+            pass
+    assert asked == [3]

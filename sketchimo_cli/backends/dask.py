@@ -33,16 +33,36 @@ def parse_scheduler(text: str) -> tuple[str, object]:
     value = text.strip()
     if value == "local" or value.startswith("local:"):
         count = value.partition(":")[2] or str(os.cpu_count() or 1)
-        if not count.isdigit() or int(count) < 1:
+        if not (count.isascii() and count.isdigit()) or int(count) < 1:
             raise InputError("--scheduler", f"local:N needs a whole number of workers >= 1, "
                              f"got '{count}'")
         return "local", int(count)
     if "://" in value:
         return "address", value
     if os.path.isfile(value):
+        _scheduler_file_address(value)
         return "file", value
     raise InputError("--scheduler", f"'{text}' is not local[:N], a scheduler address "
                      "(tcp://HOST:PORT) or an existing scheduler file")
+
+
+def _scheduler_file_address(path: str) -> str:
+    """The address in a scheduler file (`dask scheduler --scheduler-file`), or InputError
+    (Dask fails on another file with an AssertionError or a TypeError)."""
+    import json
+
+    try:
+        with open(path, "rb") as fh:
+            info = json.loads(fh.read(1 << 20))
+    except (OSError, ValueError) as exc:
+        info, why = None, f": {exc}"
+    else:
+        why = ""
+    address = info.get("address") if isinstance(info, dict) else None
+    if not isinstance(address, str) or "://" not in address:
+        raise InputError("--scheduler", f"'{path}' is not a Dask scheduler file (JSON naming "
+                         f"the scheduler's address){why}")
+    return address
 
 
 FORKSERVER_PRELOAD = ["distributed", "sketchimo_cli.dask_worker", "sketchimo_cli.api",
@@ -93,10 +113,13 @@ def _import_distributed():
 
 
 @contextlib.contextmanager
-def connect(scheduler: str):
+def connect(scheduler: str, most_workers: int | None = None):
     """A distributed.Client for the scheduler text (a local cluster is closed, its worker
-    processes ended, when the block ends, however it ends)."""
+    processes ended, when the block ends, however it ends; it has at most `most_workers`
+    workers, as the pool has no more processes than jobs)."""
     kind, value = parse_scheduler(scheduler)
+    if kind == "local" and most_workers is not None:  # as the pool: no more than the jobs
+        value = min(value, max(1, most_workers))
     distributed = _import_distributed()
     with contextlib.ExitStack() as stack:
         import dask
@@ -159,7 +182,7 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
 
     scheduler = run.scheduler if run.scheduler is not None else f"local:{run.jobs}"
     dry_run, stop_on_failure = run.dry_run, run.stop_on_failure
-    with connect(scheduler) as client:
+    with connect(scheduler, len(jobs)) as client:
         distributed = _import_distributed()
         workers = worker_count(client)
         threads = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
