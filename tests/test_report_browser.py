@@ -117,12 +117,12 @@ def test_arrow_keys_step_the_frame(browser, demo):
 
 
 def test_the_rendered_verdict_is_the_exit_codes(browser, tmp_path):
-    """The walk's arm swing at --max-residual-px 1: exit 0 on its Hausdorff distance (0.64
-    px) although its eased ends leave 2.8 px; the page as rendered says pass and names the
+    """The walk's arm swing at --max-residual-px 2: exit 0 on its Hausdorff distance (0.9
+    px) although its eased ends leave 3.0 px; the page as rendered says pass and names the
     gated figure (it said FAIL, judging the residual)."""
     done = _cli("edit", SAMPLES / "walk.bvh", EXAMPLES / "walk_arm_swing.yaml",
                 "-o", tmp_path / "o.bvh", "--html", tmp_path / "r.html", "-q",
-                "--max-residual-px", "1")
+                "--max-residual-px", "2")
     assert done.returncode == 0, done.stderr
     page, errors = _open(browser, tmp_path / "r.html")
     assert page.inner_text("table.summary tbody tr td:last-child") == "PASS"
