@@ -228,6 +228,18 @@ def _identity(path: str) -> set[tuple]:
     return keys
 
 
+def _note(seen: dict[tuple, tuple[int, str]], keys: set[tuple], name: str) -> None:
+    """Remember `name` (in order) under each identity key no earlier path had."""
+    for key in keys:
+        seen.setdefault(key, (len(seen), name))
+
+
+def _seen(seen: dict[tuple, tuple[int, str]], keys: set[tuple]) -> str | None:
+    """The earliest path remembered under any of `keys`, or None."""
+    hits = [seen[key] for key in keys if key in seen]
+    return min(hits)[1] if hits else None
+
+
 def _input_problem(abs_path: str, text: str, key: str) -> str | None:
     if not os.path.exists(abs_path):
         hint = ""
@@ -287,9 +299,11 @@ def _check_files(manifest: Manifest, manifest_file: str | os.PathLike | None) \
         problems.append((line if line is not None else 0, len(problems),
                          SpecError(manifest.path, f"{path}: {message}", line)))
 
-    inputs: list[tuple[set[tuple], str]] = []
+    # identity key -> the first path with it (dicts: a manifest of thousands of jobs is
+    # checked in linear time)
+    inputs: dict[tuple, tuple[int, str]] = {}
     if manifest_file is not None:
-        inputs.append((_identity(os.path.abspath(manifest_file)), "the manifest itself"))
+        _note(inputs, _identity(os.path.abspath(manifest_file)), "the manifest itself")
     for job in manifest.jobs:
         for key in INPUT_KEYS:
             abs_path = getattr(job, key)
@@ -300,21 +314,21 @@ def _check_files(manifest: Manifest, manifest_file: str | os.PathLike | None) \
             if problem:
                 fail(where, problem)
             line = manifest.line_of(where)
-            inputs.append((_identity(abs_path), f"{where} (line {line})"))
+            _note(inputs, _identity(abs_path), f"{where} (line {line})")
 
-    outputs: list[tuple[set[tuple], str]] = []
-    folders: list[tuple[set[tuple], str]] = []
+    outputs: dict[tuple, tuple[int, str]] = {}
+    folders: dict[tuple, tuple[int, str]] = {}
     for job in manifest.jobs:
         if job.svg_dir is not None:
             where = join_path(job.path, "svg_dir")
             problem = _folder_problem(job.svg_dir, job.given["svg_dir"])
             ids = _identity(job.svg_dir)
-            hit = next((name for keys, name in folders if keys & ids), None)
+            hit = _seen(folders, ids)
             if problem is None and hit is not None:
                 problem = f"'{job.given['svg_dir']}' is also the SVG folder of {hit}"
             if problem:
                 fail(where, problem)
-            folders.append((ids, f"{where} (line {manifest.line_of(where)})"))
+            _note(folders, ids, f"{where} (line {manifest.line_of(where)})")
         for key in OUTPUT_KEYS:
             abs_path = getattr(job, key)
             if abs_path is None:
@@ -324,17 +338,17 @@ def _check_files(manifest: Manifest, manifest_file: str | os.PathLike | None) \
             ids = _identity(abs_path)
             problem = _output_problem(abs_path, text)
             if problem is None:
-                hit = next((name for keys, name in inputs if keys & ids), None)
+                hit = _seen(inputs, ids)
                 if hit is not None:
                     problem = f"'{text}' would overwrite the input {hit}"
             if problem is None:
-                hit = next((name for keys, name in outputs if keys & ids), None)
+                hit = _seen(outputs, ids)
                 if hit is not None:
                     problem = (f"'{text}' is also written by {hit} (every output and report "
                                "must be a different file)")
             if problem:
                 fail(where, problem)
-            outputs.append((ids, f"{where} (line {manifest.line_of(where)})"))
+            _note(outputs, ids, f"{where} (line {manifest.line_of(where)})")
     return [p for _, _, p in sorted(problems, key=lambda t: (t[0], t[1]))]
 
 
