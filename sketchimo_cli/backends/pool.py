@@ -93,6 +93,8 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
             for k, worker in enumerate(workers):  # hand out first: no worker waits on finish
                 while worker.job is None:
                     if not worker.alive:
+                        if not (worker.waiting or (queue and not stopped)):
+                            break  # nothing left for it: no new worker
                         workers[k] = worker = worker.replaced(workers)
                     if not worker.waiting and not stopped:
                         _assign(queue, worker, workers)
