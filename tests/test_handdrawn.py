@@ -353,6 +353,28 @@ def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
                    for w in outcome.report["warnings"])
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_a_cmu_hand_to_foot_line_keeps_its_elbow(variant, tmp_path, monkeypatch):
+    """LeftHand -> RightFoot on a CMU walk (joints at the same place: LowerBack, Hips and
+    RHipJoint): the hand's sparse points cut the elbow's and the shoulder's corners, so the
+    upper arm between them reads 4% short of what it can look; within 5% of one bone's
+    length the elbow still goes onto its corner (it fell back to its own-length place, 3 px
+    inside it: 3.2-5.4 px, exit 3 on some variants)."""
+    from .handdrawn import Case
+
+    case = Case("cmu_01_01.bvh", {"frame": 700, "select": ["LeftHand", "RightFoot"],
+                                  "target": "body_line", "range": [690, 710]}, "side",
+                (("RightUpLeg", (0, 0, 1), -5.0),))
+    if not case.path.is_file():
+        pytest.skip(f"real clip not available: {case.path} is absent")
+    monkeypatch.setitem(CASES, "cmu_hand_foot_line", case)
+    outcome, motion = _run("cmu_hand_foot_line", variant, tmp_path)
+    f = figures(outcome, motion)
+    assert f["status"] == "ok" and f["hausdorff_px"] <= 2.7, f
+    assert f["new_euler_steps"] == 0 and f["outside_identical"], f
+
+
 def test_a_body_line_stroke_beside_the_line_is_not_reached(tmp_path):
     """A stroke drawn 25 px beside the spine cannot be met with the top joint in place: the
     gate fails and a warning says how far the stroke passes from the top joint."""

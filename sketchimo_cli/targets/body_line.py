@@ -22,7 +22,8 @@ fractions, as the paper does, and the residual shows the miss)."""
 CORNER_DEG = 30.0
 """A stroke turning this sharply near a joint puts that joint on the turn (_onto_corners)."""
 CORNER_TOLERANCE_PX = 2.0
-"""A corner is taken where the bones reach it within this much (jitter, smoothing)."""
+"""A corner is taken where the bones reach it within this much (jitter, smoothing), or,
+for one bone between two corners, within CORNER_DRIFT of its length where that is more."""
 DEPTH_FREEDOM = 0.02
 """Of the skeleton's height: how far out of its place in depth a bone may turn to look
 shorter on screen when a corner asks for it (bone_screen_range)."""
@@ -182,7 +183,9 @@ def _spans(placed: dict[int, float], k: int, at: float, bone_range: np.ndarray |
         lo, hi = sorted((j, k))
         span = abs(at - placed[j])
         shortest, longest = bone_range[lo:hi].sum(axis=0)
-        if not shortest - CORNER_TOLERANCE_PX <= span <= longest + CORNER_TOLERANCE_PX:
+        # One bone between two corners: the hand's sparse points cut both its corners.
+        slack = max(CORNER_TOLERANCE_PX, CORNER_DRIFT * longest if hi - lo == 1 else 0.0)
+        if not shortest - slack <= span <= longest + slack:
             return False
     return True
 
