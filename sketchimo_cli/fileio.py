@@ -53,6 +53,7 @@ class _Staged:
     target: str      # the path as the user gave it (used in messages)
     temp: str | None  # the complete temporary file (None for a stream target)
     data: bytes | None = None  # the bytes for a stream target (stdout, FIFO, device)
+    path: str = ""   # the file the rename replaces (a symlink's target), else `target`
 
 
 class OutputSet:
@@ -75,8 +76,11 @@ class OutputSet:
         if name == STDOUT or _is_stream(name):
             self._staged.append(_Staged(name, None, raw))
             return
-        _check_target(name)
-        self._staged.append(_Staged(name, _write_temp(name, raw)))
+        # a symlink is written through, the link kept (`-o /dev/stdout > file` replaced the
+        # /dev/stdout link itself with a regular file, and the file stayed empty)
+        real = os.path.realpath(name) if os.path.islink(name) else name
+        _check_target(real, name)
+        self._staged.append(_Staged(name, _write_temp(real, raw, name), path=real))
 
     @property
     def targets(self) -> list[str]:
@@ -105,9 +109,9 @@ class OutputSet:
         done: list[tuple[_Staged, str | None]] = []
         try:
             for item in [s for s in self._staged if s.temp is not None]:
-                backup = _backup(item.target)
+                backup = _backup(item.path)
                 try:
-                    os.replace(item.temp, item.target)
+                    os.replace(item.temp, item.path)
                 except BaseException:
                     if backup:
                         _discard(backup)
@@ -117,10 +121,10 @@ class OutputSet:
         except OSError as exc:
             for item, backup in reversed(done):  # put the previous state back
                 if backup:
-                    os.replace(backup, item.target)
+                    os.replace(backup, item.path)
                     _LIVE.discard(backup)
                 else:
-                    Path(item.target).unlink(missing_ok=True)
+                    Path(item.path).unlink(missing_ok=True)
             raise _output_error(item.target, exc) from None
         for _item, backup in done:
             if backup:
@@ -240,17 +244,19 @@ def _is_stream(path: str) -> bool:
     return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISSOCK(mode)
 
 
-def _check_target(path: str) -> None:
-    """Refuse up front what a rename would fail on, so a set fails before any rename."""
+def _check_target(path: str, shown: str | None = None) -> None:
+    """Refuse up front what a rename would fail on, so a set fails before any rename
+    (`shown`: the name the user gave, when `path` is what a symlink points to)."""
+    shown = path if shown is None else shown
     parent = os.path.dirname(path) or "."
     base = os.path.basename(path)
     if not base or os.path.isdir(path):
-        raise OutputError(path, "is a directory, not a file to write")
+        raise OutputError(shown, "is a directory, not a file to write")
     if not os.path.isdir(parent):
-        raise OutputError(path, f"output folder '{parent}' does not exist")
+        raise OutputError(shown, f"output folder '{parent}' does not exist")
     problem = name_too_long(path)
     if problem:
-        raise OutputError(path, problem)
+        raise OutputError(shown, problem)
 
 
 def name_too_long(path: str | os.PathLike) -> str | None:
@@ -272,7 +278,7 @@ def _temp_name(target: str) -> str:
     return os.path.join(parent, f"{TEMP_PREFIX}{os.urandom(4).hex()}{TEMP_SUFFIX}")
 
 
-def _write_temp(target: str, data: bytes) -> str:
+def _write_temp(target: str, data: bytes, shown: str | None = None) -> str:
     temp = _temp_name(target)
     _LIVE.add(temp)  # registered before it exists: a signal at any point finds it
     try:
@@ -284,7 +290,7 @@ def _write_temp(target: str, data: bytes) -> str:
             os.close(fd)
     except OSError as exc:
         _discard(temp)
-        raise _output_error(target, exc) from None
+        raise _output_error(target if shown is None else shown, exc) from None
     except BaseException:
         _discard(temp)
         raise

@@ -993,3 +993,27 @@ def test_a_local_cluster_has_no_more_workers_than_jobs(monkeypatch):
         with dask_backend.connect("local:" + "9" * 50, 3):
             pass
     assert asked == [3]
+
+
+def test_output_through_a_symlink_keeps_the_link(tmp_path):
+    """`-o /dev/stdout > file`: /dev/stdout is a link to /proc/self/fd/1; the rename replaced
+    the link itself with a regular file (as root, the machine's /dev/stdout) and the file
+    stayed empty. A link is written through: here one of our own to /proc/self/fd/1."""
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    link = tmp_path / "stdout-link"
+    link.symlink_to("/proc/self/fd/1")
+    with open(tmp_path / "redirected.json", "wb") as fh:
+        proc = subprocess.run([str(SCRIPT), "positions", str(WAVE_PATH), "--frames", "0-1",
+                               "-o", str(link)], stdout=fh, stderr=subprocess.PIPE, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert link.is_symlink() and os.readlink(link) == "/proc/self/fd/1"
+    assert strict_loads((tmp_path / "redirected.json").read_text())["frames"] == [0, 1]
+    other = tmp_path / "other.json"  # a link to a file: that file is replaced, the link kept
+    (tmp_path / "alias.json").symlink_to(other)
+    result = CliRunner().invoke(main, ["positions", str(WAVE_PATH), "--frames", "2", "-o",
+                                       str(tmp_path / "alias.json")])
+    assert result.exit_code == 0, result.stderr
+    assert (tmp_path / "alias.json").is_symlink()
+    assert strict_loads(other.read_text())["frames"] == [2]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".sketchimo-")]
