@@ -268,8 +268,9 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
               callback=lambda ctx, param, value: non_negative(param, value),
               help="Exit 3 when an edit's stroke residual stays over this: the figure the "
                    "report's `gate` names (Hausdorff distance for a line-brush path of 8+ "
-                   "full-weight frames and body lines, largest per-frame residual for a "
-                   "shorter path, per-vertex max for relational lines and path brushes).")
+                   "full-weight frames, body lines and relational lines of 3+ joints, "
+                   "largest per-frame residual for a shorter path, per-vertex max for "
+                   "two-joint relational lines and path brushes).")
 @click.option("--strict", is_flag=True,
               help="Any warning fails the edit (status warned, exit 4); no BVH unless ok.")
 @click.option("--dry-run", is_flag=True,

@@ -36,10 +36,12 @@ def gated_residual(figures: EditFigures) -> tuple[str, float]:
     least SHAPE_MIN_FRAMES full-weight frames) or on a body line, the symmetric Hausdorff
     distance to the conditioned stroke; on a shorter path (too few frames to show the stroke's
     shape between them), the largest per-frame residual over its full-weight frames; either way
-    the eased range ends are apart (`shape_px.eased_ends`). For a relational line (two points)
-    and for the path brushes, the largest per-vertex distance to the goals."""
+    the eased range ends are apart (`shape_px.eased_ends`); likewise for a relational line of
+    three or more joints (a polyline: its shape). For a two-joint relational line (two
+    points) and for the path brushes, the largest per-vertex distance to the goals."""
     shape = figures.shape_px
-    if shape and figures.target.kind == "body_line":
+    if shape and (figures.target.kind == "body_line" or (
+            figures.target.kind == "relational_line" and len(figures.target.joints) >= 3)):
         return "shape_px.hausdorff", float(shape.hausdorff)
     if shape and figures.target.kind in PATH_KINDS:
         first, last = shape.frames

@@ -174,8 +174,8 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         candidates.append(cand)
     chosen = _chosen_index(edit, candidates, sk)
     target = candidates[chosen]
-    caps = line_sigma_caps(target.px, target.reverse) if target_kind(target.kind).rigid \
-        else None
+    caps = line_sigma_caps(target.px, target.reverse) \
+        if target_kind(target.kind).cornered(target.joints) else None
     if settings.stroke_hooks or caps is not None:
         conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px,
                                        settings.stroke_hooks,
@@ -192,6 +192,8 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     moved = translation_joint(sk, motion.values, edit.select)
     top = moved if moved is not None else chain_top(sk, edit.select)
     rotating = [] if moved is not None else moving_joints(sk, edit.select)
+    warnings.extend(f"{edit.path}: {note}" for note in target_kind(target.kind).plan_notes(
+        sk, target.joints, rotating, top))
     method = edit.correspondence or settings.correspondence
     # Line targets are rigid chains of bones: they take the paper's arc-length parameters.
     params = correspondence_parameters(
@@ -204,6 +206,7 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         method if target_kind(target.kind).is_path else "arc_length",
         TIMING_SLACK if conditioned.sigma_px > 0 else 0.0)
     points = stroke_points(target.px, oriented, params, covered)
+    params, points = target_kind(target.kind).stroke_goals(target.px, oriented, params, points)
     if target_kind(target.kind).is_path and method == "timing" and conditioned.sigma_px > 0:
         warnings.extend(f"{edit.path}: {w}" for w in _registration_notes(target.px, oriented))
     if target_kind(target.kind).rigid and top in target.joints:

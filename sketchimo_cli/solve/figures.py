@@ -103,7 +103,7 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatc
     part = _stroke_between(stroke, float(plan.stroke_params[lo]), float(plan.stroke_params[hi]))
     edited = edited_px[lo:hi + 1]
     curves = [edited]
-    if not plan.target_kind.static and len(edited) >= 3:
+    if plan.target_kind.is_path and len(edited) >= 3:   # a line is its polyline
         curves.append(_through_frames(edited))
     out = shape_distances(curves, part)
     eased = np.flatnonzero(~full)

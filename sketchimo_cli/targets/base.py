@@ -44,6 +44,12 @@ class TargetKind:
     selections: tuple[str, ...] = ()
     """The selection kinds (`chain`, `single`, `average`, `relational`) that offer it."""
 
+    def cornered(self, joints: tuple[int, ...]) -> bool:
+        """Whether the target is a polyline of straight stretches meeting at corners at its
+        joints, so its stroke is smoothed no wider than keeps them (a body line:
+        sketch.conditioning.line_sigma_caps)."""
+        return self.rigid
+
     def offers(self, skeleton: Skeleton, selection: Selection) -> list[TargetDefinition]:
         """The candidates of this kind a selection offers, in a fixed order."""
         raise NotImplementedError
@@ -52,6 +58,19 @@ class TargetKind:
               joints: tuple[int, ...], frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The vertices as shown in the space (n x 3) and the frame of each."""
         raise NotImplementedError
+
+    def plan_notes(self, skeleton: Skeleton, joints: tuple[int, ...], moving: list[int],
+                   top: int) -> list[str]:
+        """Lines the plan warns with for this target (the joints the edit turns: `moving`;
+        its top joint, which keeps its world position: `top`)."""
+        return []
+
+    def stroke_goals(self, line_px: np.ndarray, stroke: np.ndarray, params: np.ndarray,
+                     points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each vertex's parameter along the stroke (drawn in the target's direction) and its
+        stroke point c_i, given the correspondence's (`params`, `points`); a kind that reads
+        a stroke by its shape overrides this."""
+        return params, points
 
     def vertex_targets(self, problem: EditProblem, t: int
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
