@@ -522,10 +522,10 @@ def test_a_job_that_cannot_write_its_report_leaves_nothing(work: Path, monkeypat
 
     real = fileio._write_temp
 
-    def failing(target, data):
+    def failing(target, data, *rest):
         if str(target).endswith(".json"):
             raise fileio._output_error(target, OSError(28, "No space left on device"))
-        return real(target, data)
+        return real(target, data, *rest)
 
     monkeypatch.setattr(fileio, "_write_temp", failing)
     result = run_batch(load_manifest(_manifest(work, [_job("wave_hand_path.yaml", "a")])))
