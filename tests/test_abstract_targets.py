@@ -110,6 +110,9 @@ def test_relational_line_of_three_joints_takes_the_stroke_shape(space, style, se
     assert e["shape_px"]["hausdorff"] < (1.5 if style == "exact" else 3.0)
     stroke = np.asarray(e["stroke"]["conditioned_px"])
     assert curve_distances(edited, stroke).max() < limit
+    # A line has no timing: the head's place along it changes as drawn (main warned of it).
+    assert "timing" not in e["shape_px"]
+    assert not [w for w in outcome.report["warnings"] if "timing" in w]
 
 
 @pytest.mark.parametrize("clip,edit,view,turns,seed", [

@@ -109,7 +109,7 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatc
     eased = np.flatnonzero(~full)
     dist = curve_distances(edited_px[eased], stroke) if len(eased) else np.zeros(0)
     frames = plan.target.frames
-    timing = None if plan.target_kind.static else timing_figure(plan, edited_px, full, fps)
+    timing = timing_figure(plan, edited_px, full, fps) if plan.target_kind.is_path else None
     return ShapeMatch(out["hausdorff"], out["mean"], [int(frames[lo]), int(frames[hi])],
                       EasedEnds(int(len(eased)), float(dist.max(initial=0.0)),
                                 float(dist.mean()) if len(dist) else 0.0), timing)
