@@ -23,7 +23,13 @@ from sketchimo_cli.brushes.retime import RetimeFigures
 from sketchimo_cli.report.edit_picture import EditPicture
 from sketchimo_cli.report.html_page import _contacts_table
 from sketchimo_cli.report.labels import LabelPlacer
-from sketchimo_cli.report.pictures import edit_svg, html_report, index_page, space_svg
+from sketchimo_cli.report.pictures import (
+    edit_svg,
+    html_report,
+    index_page,
+    space_svg,
+    thumbnail_svg,
+)
 from sketchimo_cli.report.player import player_html, quantise
 from sketchimo_cli.report.report import (
     EditReport,
@@ -366,6 +372,9 @@ def test_html_verdict_is_the_gate_the_exit_code_judges_not_the_residual():
     svg = edit_svg(EditPicture(_space(), _entry(0, _shaped(2.0, 4.9))))
     head = " ".join(_texts(_root(svg)))
     assert "gate: Hausdorff distance 4.90 px > 3 px" in head and "FAIL" in head
+    thumb = _root(thumbnail_svg(EditPicture(_space(), _entry(0, _shaped(18.55, 1.31)))))
+    assert thumb.find(NS + "title").text == ("edit 0: gate: Hausdorff distance 1.31 px <= 3 px;"
+                                             " status ok: pass")
 
 
 def test_a_nan_gated_figure_fails():

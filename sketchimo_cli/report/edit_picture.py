@@ -279,7 +279,8 @@ def thumbnail_svg(picture: EditPicture, width: float = 240.0, height: float = 16
     box = camera_box(fig, focus, 0.12 * h) or (0.0, 0.0, w, h)
     view = View(box, (0.0, 0.0, width, height), uid)
     st = view.style
-    out = svg_open(width, height, f"edit {space.get('edit', '?')}")
+    out = svg_open(width, height, f"edit {space.get('edit', '?')}: "
+                   f"{gate_caption(picture.edit)}")   # its verdict, as the exit code's
     out += view.open("camera-view", "#e9e9e4")
     out += character(fig, "camera", st, box, labels=False)
     kind = str(cand.get("kind", ""))
