@@ -19,6 +19,7 @@ from sketchimo_cli.sketch.matching import (
     correspondence_parameters,
     curve_distances,
     sample_at,
+    shape_distances,
 )
 
 from .handdrawn import CASES, available, clean_spec, figures, hand_drawn, variant_spec
@@ -321,6 +322,15 @@ def test_relational_line_from_a_hand_drawn_stroke(tmp_path):
     assert f["depth_mean_pct"] <= 1.0 and f["outside_identical"], f
 
 
+REACHED_LINES = {("jump_spine_line", "both_hooks"), ("lafan1_spine_line", "both_hooks")}
+"""The body-line cases whose bones reach the drawing. The others exit 3 honestly: a stroke
+4% longer or shorter than an in-plane spine or leg (3.7-22.5 px: a joint left past the drawn
+end, or a drawn end no joint reaches); the walk's head-to-foot and hand-to-foot lines, whose
+designs shortened them on screen (2.6%: 406.8 px drawn over a 417.8 px line), end 4-6 px
+past the drawn ends (5.2 and 6.5 px), where the fit puts their end joints at the line's
+current on-screen lengths."""
+
+
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 @pytest.mark.parametrize("name", [
     "jump_spine_line", "walk_head_foot_line", "walk_hand_foot_line",
@@ -328,14 +338,24 @@ def test_relational_line_from_a_hand_drawn_stroke(tmp_path):
 def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
     """Strokes 4% longer (drawn backwards) or shorter than the line, hooked, jittered: the
     bones keep their lengths and the line takes the stroke's shape, fitted with its own
-    length about its top joint. Joints the edit can move meet their stroke points; the
-    shape (the gated figure) is within 3 px; depth is held."""
+    length about its top joint. The gated shape figure is the line's against the whole
+    conditioned stroke (a joint left past a drawn end, or a drawn end no joint reaches, is a
+    miss: the fitted stroke runs on past the drawn ends and read 0.1-1.2 px there). Where
+    the bones can reach the drawing, joints the edit can move meet their stroke points, the
+    shape is within 3 px and depth is held; an in-plane spine cannot look 4% longer or
+    shorter, and says so (exit 3)."""
     if not available(name):
         pytest.skip(f"real clip not available: {CASES[name].path} is absent")
     outcome, motion = _run(name, variant, tmp_path)
     e = outcome.report["edits"][0]
     f = figures(outcome, motion)
-    assert e["gate"] == {"figure": "shape_px.hausdorff", "value": f["hausdorff_px"], "limit": 3.0}
+    assert {k: e["gate"][k] for k in ("figure", "value", "limit")} == \
+        {"figure": "shape_px.hausdorff", "value": f["hausdorff_px"], "limit": 3.0}
+    drawn = shape_distances([np.asarray(e["edited_px"])], np.asarray(e["stroke"]["conditioned_px"]))
+    assert f["hausdorff_px"] == pytest.approx(drawn["hausdorff"], abs=1e-9), (f, drawn)
+    assert (f["status"] == "ok") == (f["hausdorff_px"] <= 3.0), f
+    if (name, variant) not in REACHED_LINES:
+        return
     assert f["status"] == "ok", (e["residual_px"], outcome.report["warnings"])
     assert e["residual_px"]["after"]["max"] <= 1.5 and e["residual_px"]["after"]["mean"] <= 1.0
     assert f["hausdorff_px"] <= 3.0 and f["mean_px"] <= 1.0, f
@@ -371,7 +391,16 @@ def test_a_cmu_hand_to_foot_line_keeps_its_elbow(variant, tmp_path, monkeypatch)
     monkeypatch.setitem(CASES, "cmu_hand_foot_line", case)
     outcome, motion = _run("cmu_hand_foot_line", variant, tmp_path)
     f = figures(outcome, motion)
-    assert f["status"] == "ok" and f["hausdorff_px"] <= 2.7, f
+    e = outcome.report["edits"][0]
+    plan = outcome.run.plans[0]
+    elbow = [motion.skeleton.names[j] for j in plan.target.joints].index("LeftForeArm")
+    # The elbow lies on the conditioned stroke (within 2.1-2.5 px); the line as a whole is
+    # gated against all of it: the foot ends 4.9 px past the drawn end (both hooks), and a
+    # stroke 4% long or short leaves 18-29 px of it, so those exit 3.
+    near = curve_distances(np.asarray(e["edited_px"])[elbow:elbow + 1],
+                           np.asarray(e["stroke"]["conditioned_px"]))
+    assert near[0] <= 2.7, (near, f)
+    assert (f["status"] == "ok") == (f["hausdorff_px"] <= 3.0), f
     assert f["new_euler_steps"] == 0 and f["outside_identical"], f
 
 

@@ -88,19 +88,28 @@ def _through_frames(px: np.ndarray, per_frame: int = 8) -> np.ndarray:
 def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatch | None:
     """How well the edited target's shape matches the conditioned stroke (line brush):
     symmetric Hausdorff and mean point-to-curve distances in pixels over the frames asked
-    for in full, and apart the eased range ends' distances to the stroke; for a path, how
-    far its frames moved along it (timing)."""
+    for in full (a body line: all its joints against the whole conditioned stroke), and
+    apart the eased range ends' distances to the stroke; for a path, how far its frames
+    moved along it (timing)."""
     if brush(plan.edit.brush.kind).goals_in_3d or plan.stroke is None \
             or len(plan.stroke.points) < 2:
         return None
-    stroke = plan.matched_stroke if plan.matched_stroke is not None else \
-        plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
+    drawn = plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
+    stroke = plan.matched_stroke if plan.matched_stroke is not None else drawn
     full = full_weight(plan, fps)
-    # Frames past a stroke that stops short follow its end: not the stroke's shape.
-    reached = full if plan.stroke_covered is None else full & plan.stroke_covered
-    idx = np.flatnonzero(reached if reached.sum() >= 2 else full)
-    lo, hi = int(idx[0]), int(idx[-1])
-    part = _stroke_between(stroke, float(plan.stroke_params[lo]), float(plan.stroke_params[hi]))
+    if plan.target_kind.rigid:
+        # A body line against the whole conditioned stroke, every joint: the stroke it was
+        # fitted to by its own length (fit_own_length) runs on past the drawn ends, and a
+        # joint placed there, or a drawn end no joint reaches, is a miss of the drawing.
+        stroke = part = drawn
+        lo, hi = 0, len(edited_px) - 1
+    else:
+        # Frames past a stroke that stops short follow its end: not the stroke's shape.
+        reached = full if plan.stroke_covered is None else full & plan.stroke_covered
+        idx = np.flatnonzero(reached if reached.sum() >= 2 else full)
+        lo, hi = int(idx[0]), int(idx[-1])
+        part = _stroke_between(stroke, float(plan.stroke_params[lo]),
+                               float(plan.stroke_params[hi]))
     edited = edited_px[lo:hi + 1]
     curves = [edited]
     if plan.target_kind.is_path and len(edited) >= 3:   # a line is its polyline
