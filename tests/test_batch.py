@@ -446,10 +446,14 @@ def test_workers_from_the_fork_server_give_the_same_files(work: Path, monkeypatc
 
 
 def test_a_worker_killed_mid_job_fails_that_job_alone(work: Path, monkeypatch):
-    """The job whose worker dies is an error; the job waiting for that worker runs again in a
-    fresh pool; the rest is untouched."""
+    """The job whose worker dies is an error (and only that one); a new worker runs the jobs
+    that waited for it; the rest is untouched."""
     from sketchimo_cli import batch_jobs
+    from sketchimo_cli.backends import pool
 
+    # Workers forked from this process (they see the patch below), even where an earlier
+    # test left a native thread here (the fork server's workers would not see it).
+    monkeypatch.setattr(pool, "_single_threaded", lambda: True)
     parent, real = os.getpid(), batch_jobs._edit_job
 
     def dying(job, data):
