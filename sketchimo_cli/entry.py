@@ -5,6 +5,7 @@ Makefile): a signal during the interpreter's own start-up waits until `run` hand
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -35,8 +36,32 @@ def run() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         if exc.code is None or isinstance(exc.code, int):
-            _finish(exc.code or 0)
+            code = _flush_streams(exc.code or 0)
+            _finish(code)
+            raise SystemExit(code) from None
         raise
+
+
+def _flush_streams(code: int) -> int:
+    """Flush stdout and stderr; what stdout did not take (full, closed) makes a successful
+    run exit 2 with one line. A stream that failed is pointed at /dev/null, so the
+    interpreter's own flush at exit has nothing to report ('Exception ignored ...', exit
+    120)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError) as exc:
+            if stream is sys.stdout and code == 0:
+                code = 2
+                reason = getattr(exc, "strerror", None) or str(exc)
+                with contextlib.suppress(OSError, ValueError):
+                    sys.stderr.write(f"sketchimo: error: stdout: cannot write: {reason}\n")
+            with contextlib.suppress(OSError, ValueError):
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, stream.fileno())
+                os.close(devnull)
+                stream.flush()
+    return code
 
 
 def _standard_streams() -> None:

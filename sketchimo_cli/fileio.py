@@ -80,7 +80,13 @@ class OutputSet:
         # /dev/stdout link itself with a regular file, and the file stayed empty)
         real = os.path.realpath(name) if os.path.islink(name) else name
         _check_target(real, name)
-        self._staged.append(_Staged(name, _write_temp(real, raw, name), path=real))
+        try:
+            temp = _write_temp(real, raw)
+        except OutputError as exc:  # named as the user gave it
+            if real == name:
+                raise
+            raise OutputError(name, exc.message) from None
+        self._staged.append(_Staged(name, temp, path=real))
 
     @property
     def targets(self) -> list[str]:
@@ -278,7 +284,7 @@ def _temp_name(target: str) -> str:
     return os.path.join(parent, f"{TEMP_PREFIX}{os.urandom(4).hex()}{TEMP_SUFFIX}")
 
 
-def _write_temp(target: str, data: bytes, shown: str | None = None) -> str:
+def _write_temp(target: str, data: bytes) -> str:
     temp = _temp_name(target)
     _LIVE.add(temp)  # registered before it exists: a signal at any point finds it
     try:
@@ -290,7 +296,7 @@ def _write_temp(target: str, data: bytes, shown: str | None = None) -> str:
             os.close(fd)
     except OSError as exc:
         _discard(temp)
-        raise _output_error(target if shown is None else shown, exc) from None
+        raise _output_error(target, exc) from None
     except BaseException:
         _discard(temp)
         raise

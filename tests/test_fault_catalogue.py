@@ -798,6 +798,9 @@ WAVE_PATH = SAMPLES / "wave.bvh"
 STREAM_CASES = {  # shell redirection -> (exit code, the one line on stderr or None: none)
     "stdout_closed": (f"info --json {WAVE_PATH} >&-", 2,
                       "sketchimo: error: stdout: cannot write: Bad file descriptor"),
+    # text through click: the interpreter's own flush at exit said 'Exception ignored', 120
+    "stdout_closed_text": (f"info {WAVE_PATH} >&-", 2,
+                           "sketchimo: error: stdout: cannot write: Bad file descriptor"),
     "stdout_full": (f"info --json {WAVE_PATH} >/dev/full", 2,
                     "sketchimo: error: stdout: cannot write: no space left on the device"),
     "version_stdout_full": ("--version >/dev/full", 2,
