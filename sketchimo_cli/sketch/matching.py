@@ -10,8 +10,11 @@ held by planted feet cannot take the difference as a push along the walk; an exa
 keeps its plain arc-length points); the slides are smoothed over the vertices (a Whittaker
 smoother whose cut-off is a tenth of the target, at least 4 vertices), pinned to 0 at both
 ends, and s is made monotone; the frame nearest a sharp turn of the stroke goes onto its
-tip where that moves it by at most SNAP_SHARE. The slack is small because what it slides is
-timing: the figure `timing_shift` measures (issue 10: at most 2% of the path's length).
+tip where that moves it by at most SNAP_SHARE (an exact polyline's too: a redrawn path's
+frames do not keep their arc-length places, so its tip would fall between two frames'
+places, both cutting it: a 400-frame LaFAN1 hand path's hairpin read 3.6 px). The slack
+is small because what it slides is timing: the figure `timing_shift` measures (issue 10:
+at most 2% of the path's length).
 """
 
 from __future__ import annotations
@@ -88,11 +91,15 @@ def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reve
     `reverse`), by `method` (see the module docstring); `slack` is how far (of the stroke's
     length) `timing` may slide a vertex."""
     u = arc_parameters(target_px)
-    if method == "arc_length" or len(u) < 3 or slack <= 0:
+    if method == "arc_length" or len(u) < 3:
         return u
     stroke = np.asarray(stroke_px, dtype=float)
     if reverse:
         stroke = stroke[::-1]
+    total = float(np.sum(np.linalg.norm(np.diff(stroke, axis=0), axis=1)))
+    most = SNAP_SHARE * max(total, TIMING_FLOOR_PX) / max(total, 1e-12)
+    if slack <= 0:  # an exact polyline: arc length, but a sharp turn still gets its frame
+        return snap_to_corners(u, stroke, most=most)
     u_b, u_e, s_b, s_e = register_ends(target_px, stroke)
     # Frames the stroke covers keep their place along the part of the stroke that meets
     # the target; frames past a stroke that stops short sit at its end (see covered_frames).
@@ -107,8 +114,6 @@ def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reve
     slide = whittaker(slide, max(4.0, 0.1 * len(u)), pinned=True)
     s = np.clip(base + np.clip(slide, -slack, slack), s_b, s_e)
     s[0], s[-1] = base[0], base[-1]
-    total = float(np.sum(np.linalg.norm(np.diff(stroke, axis=0), axis=1)))
-    most = SNAP_SHARE * max(total, TIMING_FLOOR_PX) / max(total, 1e-12)
     return snap_to_corners(np.maximum.accumulate(s), stroke, most=most)
 
 
@@ -371,12 +376,17 @@ def curve_distances(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
 
 def shape_distances(curves_a: list[np.ndarray], curve_b: np.ndarray) -> dict:
     """Symmetric Hausdorff distance between a curve (given as one or more polylines that
-    may each represent it: b's points take the nearest) and polyline b, and the mean
-    distance of the first polyline's vertices to b (all in the same units)."""
+    may each represent it: b's points take the nearest; a's own farthest point is read on
+    the representation that lies nearer b) and polyline b, and the mean distance of the
+    first polyline's vertices to b (all in the same units). A path's representations (its
+    frames' chords, a spline through them) share its frame points, so every frame counts
+    either way; they differ only between frames, where a fast path's chord cuts a turn
+    the motion and a stroke drawn from it follow."""
     b = np.asarray(curve_b, dtype=float)
     first = np.asarray(curves_a[0], dtype=float)
     dense_b = densify(b)
-    a_to_b = farthest_distance(densify(first), [dense_b])
-    b_to_a = farthest_distance(dense_b, [densify(np.asarray(c, dtype=float)) for c in curves_a])
+    dense_a = [densify(np.asarray(c, dtype=float)) for c in curves_a]
+    a_to_b = min(farthest_distance(a, [dense_b]) for a in dense_a)
+    b_to_a = farthest_distance(dense_b, dense_a)
     return {"hausdorff": float(max(a_to_b, b_to_a)),
             "mean": float(curve_distances(first, b).mean())}

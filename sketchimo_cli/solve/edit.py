@@ -24,6 +24,7 @@ from .displacement import (
 from .figures import edit_report, full_weight
 from .pins import Pin, hold_pins, pin_report
 from .problem import EditProblem, apply_displacement
+from .reach import SLIDE_ROUNDS, slide_missed_goals
 from .result import EditResult, EditTimings, SolverFigures
 
 if TYPE_CHECKING:
@@ -67,6 +68,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     z0, left = None, None
     damping = None          # per frame of the range, on stroke-refinement levels
     fit_weights = _fit_weights(problem, motion.fps) if line else None
+    slides = 0              # dynamic space: rounds of goals re-placed along the stroke
     while True:
         level += 1
         params = problem.parameters(edited.values)
@@ -101,6 +103,11 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         timings["fit_s"] += time.perf_counter() - start
         if level < levels:
             continue
+        if slides < SLIDE_ROUNDS and slide_missed_goals(problem, edited, motion.fps,
+                                                        STROKE_REFINE_PX):
+            slides += 1     # the same level again, towards goals the joint can reach
+            level -= 1
+            continue
         finer = _refine_for_contacts(problem, edited, positions, level)
         missed = _stroke_missed(problem, edited) if level < levels + STROKE_EXTRA_LEVELS \
             else np.zeros(0, dtype=int)
@@ -123,9 +130,10 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     fk_after = _fk_after_edit(motion, edited, (positions, rotations))
     failed = [st for st, ok in zip(statuses, level_ok) if not ok]
     solver = SolverFigures((failed[0] if failed else statuses[-1]) if statuses
-                           else "nothing to solve", bool(success), iterations, len(statuses),
-                           paths, max(0, len(statuses) - levels) if not direct else 0,
-                           _undamped_spans(damping, first))
+                           else "nothing to solve", bool(success), iterations,
+                           len(statuses) - slides, paths,
+                           max(0, len(statuses) - slides - levels) if not direct else 0,
+                           _undamped_spans(damping, first), slides or None)
     figures = edit_report(motion, edited, plan, problem, positions, solver, fk_after, contacts)
     warnings += _end_contact_warnings(problem, figures.contacts or [], plan.edit.path)
     warnings += _timing_warnings(figures, plan.edit.path)

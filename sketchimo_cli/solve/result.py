@@ -190,6 +190,7 @@ class SolverFigures:
     paths: list | None = field(default=None, metadata=OPTIONAL)
     stroke_refinement_levels: int | None = field(default=None, metadata=OPTIONAL)
     stroke_refined_frames: list | None = field(default=None, metadata=OPTIONAL)
+    stroke_slides: int | None = field(default=None, metadata=OPTIONAL)
 
 
 @dataclass
