@@ -31,6 +31,7 @@ END_GAP = 0.02           # of the length: a shorter gap at an end is left to the
 MEET_SHARE = 0.2         # ... and meets it nearer than this share of the ends' distance
 END_SHARE = 0.1          # of the length: how far a stroke may run past or stop short of an end
 TIMING_FLOOR_PX = 100.0  # the timing figure measures shorter paths against this length (px)
+SNAP_SAMPLES = 20000     # at most this many places along a stroke are looked at for turns
 SNAP_SHARE = 0.014       # of the stroke's length (at least TIMING_FLOOR_PX): how far a frame
 #                          may be moved onto a sharp turn (2% of timing less TIMING_SLACK)
 
@@ -217,10 +218,12 @@ def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CO
     out = params.copy()
     total = float(np.sum(np.linalg.norm(np.diff(stroke, axis=0), axis=1)))
     step = float(np.median(np.diff(params))) if len(params) > 1 else 0.0
-    if total <= 0 or step <= 0 or len(params) < 3:
+    if not np.isfinite(total) or total <= 0 or step <= 0 or len(params) < 3:
         return out
     reach = 2.0 * step
-    grid = np.linspace(0.0, 1.0, max(int(total), 16) + 1)
+    # a sample per pixel of the stroke, at most SNAP_SAMPLES (an absurd stroke millions of
+    # pixels long is looked at no closer than a 20000-px one)
+    grid = np.linspace(0.0, 1.0, int(min(max(total, 16.0), SNAP_SAMPLES)) + 1)
     mid = grid[(grid > params[0] + reach) & (grid < params[-1] - reach)]
     if not len(mid):
         return out
@@ -386,7 +389,9 @@ def shape_distances(curves_a: list[np.ndarray], curve_b: np.ndarray) -> dict:
     first = np.asarray(curves_a[0], dtype=float)
     dense_b = densify(b)
     dense_a = [densify(np.asarray(c, dtype=float)) for c in curves_a]
-    a_to_b = min(farthest_distance(a, [dense_b]) for a in dense_a)
+    a_to_b = farthest_distance(dense_a[0], [dense_b])
     b_to_a = farthest_distance(dense_b, dense_a)
+    if a_to_b > b_to_a:  # only then can another reading change the figure
+        a_to_b = min([a_to_b] + [farthest_distance(a, [dense_b]) for a in dense_a[1:]])
     return {"hausdorff": float(max(a_to_b, b_to_a)),
             "mean": float(curve_distances(first, b).mean())}
