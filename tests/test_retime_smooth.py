@@ -252,6 +252,44 @@ def test_smooth_ends_fixed_when_brushed_and_trivial_cases():
     np.testing.assert_array_equal(smooth_path(short, np.ones(2, bool), 3.0), short)
 
 
+def _smooth_by_sparse_lu(points, mask, w):
+    """Eq. 25's normal equations assembled and solved with scipy.sparse (the reference)."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    n = len(points)
+    rows = np.repeat(np.arange(n - 2), 3)
+    cols = (np.arange(n - 2)[:, None] + np.arange(3)[None, :]).ravel()
+    lap = sp.csr_matrix((np.tile([-0.5, 1.0, -0.5], n - 2), (rows, cols)), shape=(n - 2, n))
+    inner = mask[1:-1]
+    w2 = np.where(inner, 1.0 + w * w, 1.0)
+    target = (lap @ points) / w2[:, None]
+    w2 = np.where(~inner & (mask[:-2] | mask[2:]), 1.0 + w * w, w2)
+    free = np.flatnonzero(mask & (np.arange(n) > 0) & (np.arange(n) < n - 1))
+    fixed = np.setdiff1d(np.arange(n), free)
+    lf, lx = lap[:, free], lap[:, fixed]
+    normal = (lf.T @ sp.diags(w2) @ lf).tocsc()
+    rhs = lf.T @ (w2[:, None] * (target - lx @ points[fixed]))
+    out = points.copy()
+    out[free] = splu(normal).solve(np.asarray(rhs))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_smooth_banded_solve_equals_a_sparse_lu(seed):
+    """The banded Cholesky over the brushed vertices (gaps in the mask included: its free
+    vertices are then 2 or more apart) gives the sparse LU's solution."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 400))
+    pts = np.cumsum(rng.normal(size=(n, 3)), axis=0) * 10.0
+    mask = rng.random(n) < rng.uniform(0.2, 0.95)
+    if not mask[1:-1].any():
+        mask[n // 2] = True
+    w = float(rng.uniform(0.3, 6.0))
+    np.testing.assert_allclose(smooth_path(pts, mask, w), _smooth_by_sparse_lu(pts, mask, w),
+                               rtol=1e-10, atol=1e-9)
+
+
 def test_smooth_leaves_a_straight_evenly_sampled_line():
     pts = line(np.arange(12.0) * 2)
     np.testing.assert_allclose(smooth_path(pts, mask_of(12, 3, 8), 5.0), pts, atol=1e-9)

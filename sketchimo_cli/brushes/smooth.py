@@ -4,16 +4,16 @@ The brushed stretch of a joint path (n x 3 per-frame positions) is smoothed by a
 least squares in 3D: the detail (Laplacian coordinates) of the brushed points is damped by the
 brush weight while the unbrushed points are held to their original positions, and the range's
 two end frames are fixed exactly. The smoothed positions become soft constraints for the IK
-optimisation (the solver does that; this module is pure numpy / scipy.sparse).
+optimisation (the solver does that; this module is pure numpy).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..sketch.curves import solve_banded_spd
 from .base import PathBrush, PathFigures, path_figures
 from .mask import check_mask, check_points, check_positive
 
@@ -26,21 +26,35 @@ outside the stretch do not move (they are held). w = 1 only halves the detail (e
 position term inside the stretch, so a large w also flattens the stretch's own large-scale
 bend towards the chord between its neighbours (~21 units off the clean sine at w = 3)."""
 
-if TYPE_CHECKING:
-    import scipy.sparse as sp
+LAPLACIAN_ROW = (-0.5, 1.0, -0.5)
+"""The uniform path Laplacian's row: L(s(t)) = s(t) - (s(t - 1) + s(t + 1)) / 2."""
 
 
-def laplacian_matrix(n: int) -> sp.csr_matrix:
-    """The (n - 2) x n uniform path Laplacian: row t - 1 gives
-    L(s(t)) = s(t) - (s(t - 1) + s(t + 1)) / 2 for the interior vertices t = 1 .. n - 2."""
-    import scipy.sparse as sp  # only smoothing edits pay for loading scipy.sparse
+def laplacian(points: np.ndarray) -> np.ndarray:
+    """L(s(t)) of the interior vertices t = 1 .. n - 2 of an n x d path ((n - 2) x d)."""
+    a, b, c = LAPLACIAN_ROW
+    return a * points[:-2] + b * points[1:-1] + c * points[2:]
 
-    if n < 3:
-        return sp.csr_matrix((0, n))
-    rows = np.repeat(np.arange(n - 2), 3)
-    cols = (np.arange(n - 2)[:, None] + np.arange(3)[None, :]).ravel()
-    vals = np.tile([-0.5, 1.0, -0.5], n - 2)
-    return sp.csr_matrix((vals, (rows, cols)), shape=(n - 2, n))
+
+def laplacian_transpose(values: np.ndarray, n: int) -> np.ndarray:
+    """L^T v (n x d) for (n - 2) x d values v on the interior vertices."""
+    out = np.zeros((n, *values.shape[1:]))
+    for offset, coef in enumerate(LAPLACIAN_ROW):
+        out[offset:offset + n - 2] += coef * values
+    return out
+
+
+def normal_bands(row_weights: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The diagonal and the two upper off-diagonals of L^T diag(row_weights) L (n x n,
+    pentadiagonal)."""
+    c = LAPLACIAN_ROW
+    diag, off1, off2 = np.zeros(n), np.zeros(n - 1), np.zeros(n - 2)
+    for a in range(3):
+        diag[a:a + n - 2] += row_weights * c[a] * c[a]
+    for a in range(2):
+        off1[a:a + n - 2] += row_weights * c[a] * c[a + 1]
+    off2 += row_weights * c[0] * c[2]
+    return diag, off1, off2
 
 
 def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.ndarray:
@@ -73,10 +87,10 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
     join (peak acceleration 2.8x -> 1.0x the input's on a Mixamo hand, 2.6x -> 1.0x on a walk's
     hips). The price: on a clean path the stretch's large-scale bend is flattened less.
 
-    The normal equations over the brushed interior points (pentadiagonal, sparse) are solved
-    once with a sparse LU for the three coordinates; they are positive definite (each unknown
-    has its own Laplacian row). Paths of fewer than three points, and a mask without interior
-    points, come back unchanged (copied).
+    The normal equations over the brushed interior points (pentadiagonal) are solved by a
+    banded Cholesky (curves.solve_banded_spd, no scipy.sparse to load) for each coordinate;
+    they are positive definite (each unknown has its own Laplacian row). Paths of fewer than
+    three points, and a mask without interior points, come back unchanged (copied).
 
     Recommended weight: DEFAULT_SMOOTH_WEIGHT (3). Raises ValueError for weight <= 0.
     """
@@ -87,11 +101,7 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
     if n < 3 or not mask.any():
         return pts.copy()
 
-    import scipy.sparse as sp
-    from scipy.sparse.linalg import splu
-
-    lap = laplacian_matrix(n)                       # (n-2) x n
-    sigma = lap @ pts                               # original Laplacian coordinates
+    sigma = laplacian(pts)                          # original Laplacian coordinates
     inner_brushed = mask[1:-1]
     # Per interior row: weight^2 of the Laplacian term, and its target.
     #   unbrushed: |L - sigma|^2;  brushed: |L - sigma|^2 + w^2 |L|^2
@@ -107,13 +117,21 @@ def smooth_path(points: np.ndarray, brushed: np.ndarray, weight: float) -> np.nd
     free = np.flatnonzero(mask & (np.arange(n) > 0) & (np.arange(n) < n - 1))
     if not len(free):
         return pts.copy()
-    fixed = np.setdiff1d(np.arange(n), free)
-    lap_free = lap[:, free]
-    lap_fixed = lap[:, fixed]
-    dw = sp.diags(lap_w2)
-    normal = (lap_free.T @ dw @ lap_free).tocsc()
-    rhs = lap_free.T @ (lap_w2[:, None] * (lap_target - lap_fixed @ pts[fixed]))
-    solved = splu(normal).solve(np.asarray(rhs))
+    held = pts.copy()
+    held[free] = 0.0
+    rhs = laplacian_transpose(lap_w2[:, None] * (lap_target - laplacian(held)), n)[free]
+    # L^T W L couples vertices at most 2 apart, so over the free vertices (in order) it is
+    # banded too: an entry is the full matrix's where the two free vertices are 1 or 2 apart.
+    diag, off1, off2 = normal_bands(lap_w2, n)
+    gap1, gap2 = np.diff(free), free[2:] - free[:-2]
+    upper1 = np.where(gap1 == 1, off1[free[:-1]],
+                      np.where(gap1 == 2, off2[free[:-1]], 0.0))
+    upper2 = np.where(gap2 == 2, off2[free[:-2]], 0.0)
+    bands = np.zeros((3, len(free)))       # upper form: bands[2 + i - j, j] = A[i, j]
+    bands[2] = diag[free]
+    bands[1, 1:] = upper1
+    bands[0, 2:] = upper2
+    solved = np.column_stack([solve_banded_spd(bands, rhs[:, k]) for k in range(rhs.shape[1])])
 
     out = pts.copy()
     out[free] = solved
