@@ -223,10 +223,11 @@ def test_a_path_edit_runs_without_scipy_or_the_pictures(tmp_path):
 
 
 @pytest.mark.parametrize("spec", ["walk_time_stretch", "wave_forearm_twist",
-                                  "wave_pinned_hand", "wave_hand_exaggerate"])
-def test_stretch_twist_pin_and_exaggerate_edits_load_no_scipy(spec):
-    """The edits whose rotations (slerp, turns about a bone, pins) and low-pass scipy once
-    did load none of it: 0.25-0.45 s of start-up each in a fresh process or batch worker."""
+                                  "wave_pinned_hand", "wave_hand_exaggerate", "wave_hand_smooth"])
+def test_stretch_twist_pin_exaggerate_and_smooth_edits_load_no_scipy(spec):
+    """The edits whose rotations (slerp, turns about a bone, pins), low-pass and sparse solve
+    scipy once did load none of it: 0.15-0.45 s of start-up each in a fresh process or batch
+    worker."""
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
