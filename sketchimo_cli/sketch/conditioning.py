@@ -20,8 +20,11 @@ Three steps, all in pixels of the edit's camera:
    not smoothed across: each stretch between turns is fitted on its own, so the turn keeps
    its tip and the stroke its length (rounding a reversal off shortens the stroke and
    pushes frames along it, against the timing correspondence: sketch.matching).
-   A stroke whose estimated jitter is under CLEAN_PX (an exported or synthetic polyline) is
-   kept as drawn, corners included: smoothing it could only cut them.
+   A stroke whose estimated jitter (`estimate_jitter`, read at a fixed pixel scale, so a
+   stroke with a point every 0.5 px reads the jitter one with a point every 10 px does) is
+   under `clean_limit` (CLEAN_PX, more where the drawn points lie further apart than the
+   estimate's window) is an exported or synthetic polyline and is kept as drawn, corners
+   included: smoothing it could only cut them.
    A body line's stroke draws straight bones meeting at corners a bone apart: its scale
    varies along it (`line_sigma_caps`), at each joint at most LINE_SIGMA_SHARE of its
    shorter bone and what rounds the joint's turn off by LINE_ROUND_PX (at least
@@ -44,6 +47,8 @@ HOOK_MIN_PX = 2.0        # ... and at least this long (pixels)
 HOOK_ANGLE_DEG = 75.0    # the turn at a hook's corner is sharper than this
 TURN_TIE_DEG = 15.0      # corners turning within this of the sharpest: the farthest out is it
 CLEAN_PX = 0.1          # estimated jitter (pixels) under which a stroke is not smoothed
+JITTER_WINDOW_PX = 2.0  # the jitter estimate reads the drawn points this near on each side
+JITTER_MAX_SIDE = 16    # ... at most this many on each side
 RESAMPLE_PX = 1.0        # spacing of the resampled stroke (pixels) ...
 MAX_POINTS = 4000        # ... but at most this many points
 DEFAULT_SMOOTH_PX = 4.0
@@ -88,28 +93,59 @@ def _at(points: np.ndarray, arc: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 def estimate_jitter(points: np.ndarray) -> float:
-    """Robust jitter estimate (pixels): each interior drawn point's distance from the
-    quadratic (in arc length) through its two neighbours on either side, median-based and
-    scaled to a per-point standard deviation. A smooth curve, however sparsely sampled,
-    reads about 0 (its curvature is in the quadratic); hand jitter does not."""
+    """Robust jitter estimate (pixels, the standard deviation of a drawn point's offset
+    across the stroke), read at a fixed pixel scale: each interior drawn point's distance
+    from the quadratic (in arc length) fitted to the drawn points within JITTER_WINDOW_PX of
+    it along the stroke on either side (at least its two neighbours on each side where the
+    points lie further apart), leaving the point out; each distance over the spread a
+    leave-one-out fit gives a point's own deviation (sqrt(1 + h), h its fitted value's
+    variance factor), and the median of those over that of a normal deviation's size. A
+    smooth curve reads about 0 (its curvature is in the quadratic) however it is sampled;
+    hand jitter reads its size whether the pen left a point every 0.5 px (a tablet, Grease
+    Pencil) or every 14 px (the estimate once read the two neighbours on each side only, so
+    0.3 px of noise a point every 0.5 px, which lengthens the stroke by 11-15%, read
+    0.09-0.106 px, under CLEAN_PX, on 8 of 10 such strokes)."""
     pts = np.asarray(points, dtype=float)
     n = len(pts)
     if n < 5:
         return 0.0
     arc = _cumulative(pts)
     idx = np.arange(2, n - 2)
-    offsets = np.array([-2, -1, 1, 2])
-    s = arc[idx[:, None] + offsets] - arc[idx][:, None]          # m x 4, centred at s_i
+    # Neighbours within the window on each side (at least 2, at most JITTER_MAX_SIDE).
+    back = np.clip(idx - np.searchsorted(arc, arc[idx] - JITTER_WINDOW_PX, "left"),
+                   2, JITTER_MAX_SIDE)
+    ahead = np.clip(np.searchsorted(arc, arc[idx] + JITTER_WINDOW_PX, "right") - 1 - idx,
+                    2, JITTER_MAX_SIDE)
+    back, ahead = np.minimum(back, idx), np.minimum(ahead, n - 1 - idx)
+    offsets = np.concatenate([np.arange(-JITTER_MAX_SIDE, 0), np.arange(1, JITTER_MAX_SIDE + 1)])
+    use = ((offsets[None, :] < 0) & (-offsets[None, :] <= back[:, None])) | \
+        ((offsets[None, :] > 0) & (offsets[None, :] <= ahead[:, None]))
+    near_idx = np.clip(idx[:, None] + offsets[None, :], 0, n - 1)
+    s = np.where(use, arc[near_idx] - arc[idx][:, None], 0.0)      # m x k, centred at s_i
     scale = np.maximum(np.abs(s).max(axis=1, keepdims=True), 1e-9)
     u = s / scale
-    basis = np.stack([np.ones_like(u), u, u * u], axis=2)       # m x 4 x 3
-    gram = np.einsum("mka,mkb->mab", basis, basis) + 1e-9 * np.eye(3)
-    near = pts[idx[:, None] + offsets]                          # m x 4 x 2
-    coef = np.linalg.solve(gram, np.einsum("mka,mkd->mad", basis, near))
-    residual = np.linalg.norm(pts[idx] - coef[:, 0, :], axis=1)  # prediction at u = 0
-    # Leave-one-out prediction from 4 jittered neighbours has about 1.6 x the point's
-    # deviation; 1.4826 x median of a 2D distance ~ 1.18 sigma for Gaussian jitter.
-    return float(np.median(residual) / 1.6 / 1.18)
+    w = use.astype(float)
+    basis = np.stack([np.ones_like(u), u, u * u], axis=2)       # m x k x 3
+    gram = np.einsum("mk,mka,mkb->mab", w, basis, basis) + 1e-9 * np.eye(3)
+    near = pts[near_idx]                                        # m x k x 2
+    coef = np.linalg.solve(gram, np.einsum("mk,mka,mkd->mad", w, basis, near))
+    h = np.linalg.inv(gram)[:, 0, 0]                            # variance of the fit at u = 0
+    residual = np.linalg.norm(pts[idx] - coef[:, 0, :], axis=1) / np.sqrt(1.0 + h)
+    # The offset across the stroke (along it the arc length takes it up) is normal-like:
+    # its size's median is 0.6745 of its standard deviation.
+    return float(np.median(residual) / 0.6745)
+
+
+def clean_limit(points: np.ndarray) -> float:
+    """The jitter (pixels) under which a stroke is kept as drawn: CLEAN_PX where its points
+    lie within the estimate's window, rising to 2 x CLEAN_PX where they lie 2 windows or
+    more apart (the estimate reads them over their own spacing, where a smooth curve sampled
+    that sparsely reads up to about 0.18 px: the frames of a fast kick 8-20 px apart)."""
+    pts = np.asarray(points, dtype=float)
+    if len(pts) < 2:
+        return CLEAN_PX
+    spacing = float(np.median(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    return CLEAN_PX * float(np.clip(spacing / JITTER_WINDOW_PX, 1.0, 2.0))
 
 
 def end_turn(points: np.ndarray) -> tuple[float, float]:
@@ -287,13 +323,14 @@ def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
     if len(pts) < 2:
         return Conditioned(pts.copy(), raw, 0.0, 0.0, (0.0, 0.0))
     jitter = estimate_jitter(pts)
+    drawn = jitter >= clean_limit(pts)
     hook = (0.0, 0.0)
     if hooks:
         pts, hook = drop_hooks(pts, keep)
     arc = _cumulative(pts)
     total = float(arc[-1])
     sigma = 0.0
-    if smooth_px > 0 and jitter >= CLEAN_PX and total > 0:
+    if smooth_px > 0 and drawn and total > 0:
         spacing = float(np.median(np.diff(arc)))
         sigma = min(max(smooth_px, spacing), total / 20.0, max_sigma_px)
         step = max(RESAMPLE_PX, total / MAX_POINTS)
