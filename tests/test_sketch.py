@@ -712,3 +712,53 @@ def test_plan_to_dict_local_dynamic_space():
     np.testing.assert_allclose([c["stroke_px"] for c in out["correspondence"]],
                                [[106, 22], [107.5, 22], [109, 22]], atol=EXACT)
     assert out["warnings"] == []
+
+
+def _places_one_by_one(stroke, points, expected, window=0.1):
+    """stroke_places point by point: the per-point loop the vectorised pass replaced."""
+    from sketchimo_cli.sketch.matching import (
+        PLACE_SPACING_PX,
+        PLACE_TIE_PX,
+        arc_parameters,
+        densify,
+    )
+
+    dense = densify(np.asarray(stroke, dtype=float), PLACE_SPACING_PX)
+    u = arc_parameters(dense)
+    out = np.empty(len(points))
+    for i, (p, e) in enumerate(zip(np.asarray(points, dtype=float), expected)):
+        lo, hi = np.searchsorted(u, [e - window, e + window])
+        lo, hi = max(int(lo) - 1, 0), min(int(hi) + 1, len(u))
+        seg_a, seg_b = dense[lo:hi - 1], dense[lo + 1:hi]
+        if len(seg_a) == 0:
+            out[i] = float(np.clip(e, 0.0, 1.0))
+            continue
+        d = seg_b - seg_a
+        t = np.clip(np.einsum("ij,ij->i", p - seg_a, d)
+                    / np.maximum(np.einsum("ij,ij->i", d, d), 1e-24), 0.0, 1.0)
+        near = np.linalg.norm(seg_a + t[:, None] * d - p, axis=1)
+        at = u[lo:hi - 1] + t * (u[lo + 1:hi] - u[lo:hi - 1])
+        padded = np.concatenate([[np.inf], near, [np.inf]])
+        local = (near <= padded[:-2]) & (near <= padded[2:])
+        tied = local & (near <= near.min() + PLACE_TIE_PX)
+        out[i] = float(at[tied][np.argmin(np.abs(at[tied] - e))])
+    return out
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_stroke_places_all_at_once_equal_one_by_one(seed):
+    """The timing figure's places, all points in one pass, are the per-point search's
+    exactly (loops, hairpins, windows past the stroke's ends, far points)."""
+    from sketchimo_cli.sketch.matching import stroke_places
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 80))
+    stroke = np.cumsum(rng.normal(size=(n, 2)) * rng.uniform(1.0, 40.0), axis=0)
+    if seed % 2:
+        stroke = np.concatenate([stroke, stroke[::-1] + [0.0, 4.0]])   # a hairpin
+    m = int(rng.integers(1, 400))
+    points = stroke[rng.integers(0, len(stroke), m)] + rng.normal(size=(m, 2)) * 3.0
+    expected = rng.uniform(-0.2, 1.2, m)
+    for window in (0.02, 0.1, 0.5):
+        np.testing.assert_array_equal(stroke_places(stroke, points, expected, window),
+                                      _places_one_by_one(stroke, points, expected, window))

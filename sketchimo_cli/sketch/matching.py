@@ -170,6 +170,9 @@ def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray,
 PLACE_WINDOW = 0.1  # of the stroke's length: where a frame's place on the stroke is looked for
 PLACE_TIE_PX = 3.0  # stretches passing this much farther than the nearest are as near (the
 #                     gate's 3 px: a frame that near two stretches, at a crossing, meets both)
+PLACE_CHUNK = 1 << 18  # points x stretches looked at in one numpy pass (memory, not results)
+PLACE_SPACING_PX = 1.0  # the stroke's segments cut this fine for its stretches (the
+#                         conditioned stroke's own spacing: conditioning.RESAMPLE_PX)
 
 
 def stroke_places(stroke: np.ndarray, points: np.ndarray, expected: np.ndarray,
@@ -178,28 +181,41 @@ def stroke_places(stroke: np.ndarray, points: np.ndarray, expected: np.ndarray,
     there; of stretches passing within PLACE_TIE_PX as near, the one nearest `expected`), looked
     for within `window` of its `expected` parameter (a looping path passes the same spot
     twice)."""
-    dense = densify(np.asarray(stroke, dtype=float))
+    dense = densify(np.asarray(stroke, dtype=float), PLACE_SPACING_PX)
     u = arc_parameters(dense)
-    out = np.empty(len(points))
-    for i, (p, e) in enumerate(zip(np.asarray(points, dtype=float), expected)):
-        lo, hi = np.searchsorted(u, [e - window, e + window])
-        lo, hi = max(int(lo) - 1, 0), min(int(hi) + 1, len(u))
-        seg_a, seg_b = dense[lo:hi - 1], dense[lo + 1:hi]
-        if len(seg_a) == 0:
-            out[i] = float(np.clip(e, 0.0, 1.0))
-            continue
-        d = seg_b - seg_a
-        t = np.clip(np.einsum("ij,ij->i", p - seg_a, d)
-                    / np.maximum(np.einsum("ij,ij->i", d, d), 1e-24), 0.0, 1.0)
-        near = np.linalg.norm(seg_a + t[:, None] * d - p, axis=1)
-        at = u[lo:hi - 1] + t * (u[lo + 1:hi] - u[lo:hi - 1])
+    points = np.asarray(points, dtype=float)
+    expected = np.asarray(expected, dtype=float)
+    lo = np.maximum(np.searchsorted(u, expected - window) - 1, 0)
+    hi = np.minimum(np.searchsorted(u, expected + window) + 1, len(u))
+    count = hi - 1 - lo                          # each point's stretches of the stroke
+    out = np.clip(expected, 0.0, 1.0)            # (none: the expected place itself)
+    width = int(count.max(initial=0))
+    if width <= 0:
+        return out
+    chunk = max(1, PLACE_CHUNK // width)
+    xs, ys = dense[:, 0].copy(), dense[:, 1].copy()
+    for start in range(0, len(points), chunk):   # all points at once, a chunk at a time
+        rows = slice(start, start + chunk)
+        idx = np.minimum(lo[rows, None] + np.arange(width), len(u) - 2)
+        inside = np.arange(width) < count[rows, None]
+        ax, ay = xs[idx], ys[idx]
+        dx, dy = xs[idx + 1] - ax, ys[idx + 1] - ay
+        px, py = points[rows, 0, None], points[rows, 1, None]
+        t = np.clip(((px - ax) * dx + (py - ay) * dy)
+                    / np.maximum(dx * dx + dy * dy, 1e-24), 0.0, 1.0)
+        ex, ey = ax + t * dx - px, ay + t * dy - py
+        near = np.where(inside, np.sqrt(ex * ex + ey * ey), np.inf)
+        at = u[idx] + t * (u[idx + 1] - u[idx])
         # Of the nearest points of the stroke's stretches (local minima of the distance),
         # those within PLACE_TIE_PX of the nearest: the one nearest the expected place (a
         # point off a sharp turn's tip or on a crossing is about as near to both stretches).
-        padded = np.concatenate([[np.inf], near, [np.inf]])
-        local = (near <= padded[:-2]) & (near <= padded[2:])
-        tied = local & (near <= near.min() + PLACE_TIE_PX)
-        out[i] = float(at[tied][np.argmin(np.abs(at[tied] - e))])
+        edge = np.full((len(near), 1), np.inf)
+        padded = np.concatenate([edge, near, edge], axis=1)
+        local = (near <= padded[:, :-2]) & (near <= padded[:, 2:])
+        tied = local & (near <= near.min(axis=1, keepdims=True) + PLACE_TIE_PX)
+        cost = np.where(tied, np.abs(at - expected[rows, None]), np.inf)
+        pick = at[np.arange(len(at)), np.argmin(cost, axis=1)]
+        out[rows] = np.where(count[rows] > 0, pick, out[rows])
     return out
 
 
