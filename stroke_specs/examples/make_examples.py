@@ -88,8 +88,10 @@ EXAMPLES = {
                  "space": {"local": "LeftShoulder"}, "target": {"joint_path": "LeftHand"},
                  "range": [120, 180], "brush": {"retime": {"weight": 2.0, "radius_px": 6}}},
         "brush_part": (0.35, 0.65),
-        "about": ("Speed up the middle of the left hand's swing 2x, relative to the torso "
-                  "(re-timing brush in local space)"),
+        "about": ("Ask for the middle of the left hand's swing 2x faster, relative to the torso "
+                  "(re-timing brush in local space); the swing turns there, where 2x the speed "
+                  "is 4x the acceleration, so the brush stops near 1.06x to keep the joints' "
+                  "peak acceleration within 1.5x the input's, and says so in a warning"),
     },
     "wave_hand_linearize": {
         "clip": "wave.bvh", "view": "front",
