@@ -310,19 +310,20 @@ def _varying_local_linear(values: np.ndarray, sigma: np.ndarray) -> np.ndarray:
 def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
                      hooks: bool = True, keep: tuple[bool, bool] = (False, False),
                      max_sigma_px: float = np.inf,
-                     sigma_cap: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
-                     ) -> Conditioned:
+                     sigma_cap: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+                     jitter_px: float | None = None) -> Conditioned:
     """Condition a drawn stroke (n x 2 pixels): drop repeats and hooks (not at an end
     `keep` names: where the matched target turns as sharply itself), remove jitter at a
     scale of at most `max_sigma_px`, and along the stroke at most `sigma_cap` of each
     sample's arc-length fraction on the stroke its hooks left (px; `sigma_cap(points,
     fractions)`, a body line's: `line_sigma_caps`). `sigma_px` reports
-    the largest scale used."""
+    the largest scale used. `jitter_px`: the same stroke's estimate_jitter, already read
+    (a stroke conditioned again for its target need not be read twice)."""
     raw = np.asarray(stroke, dtype=float).reshape(-1, 2)
     pts = _dedupe(raw)
     if len(pts) < 2:
         return Conditioned(pts.copy(), raw, 0.0, 0.0, (0.0, 0.0))
-    jitter = estimate_jitter(pts)
+    jitter = estimate_jitter(pts) if jitter_px is None else jitter_px
     drawn = jitter >= clean_limit(pts)
     hook = (0.0, 0.0)
     if hooks:

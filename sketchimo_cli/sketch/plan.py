@@ -179,7 +179,8 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     if settings.stroke_hooks or caps is not None:
         conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px,
                                        settings.stroke_hooks,
-                                       _target_turns(target, edit.stroke), sigma_cap=caps)
+                                       _target_turns(target, edit.stroke), sigma_cap=caps,
+                                       jitter_px=conditioned.jitter_px)
         stroke = conditioned.points
     if np.any(target.depths <= 0):
         warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
