@@ -67,3 +67,24 @@ def socket_sink(tmp_path):
 
     yield path, finish
     server.close()
+
+
+@pytest.fixture(autouse=True)
+def _schema_fast_cross_checked(monkeypatch):
+    """Every document a loader in this process finds valid without jsonschema
+    (spec.schema_fast) is checked by jsonschema too: the suite's specs, manifests and
+    profiles, valid and invalid, all cross-check the fast path."""
+    from sketchimo_cli.spec import schema_fast
+
+    real = schema_fast.valid
+
+    def checked(schema, instance):
+        verdict = real(schema, instance)
+        if verdict:
+            import jsonschema
+
+            assert jsonschema.Draft202012Validator(schema).is_valid(instance), \
+                "schema_fast found valid a document jsonschema does not"
+        return verdict
+
+    monkeypatch.setattr(schema_fast, "valid", checked)

@@ -12,13 +12,16 @@ import os
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-
-import jsonschema
+from typing import TYPE_CHECKING
 
 from ..errors import SpecError
 from ..fileio import name_too_long, read_input
 from .schema_errors import explain, number_text, raise_first_error
+from .schema_fast import Validator
 from .yaml_lines import decode_text, join_path, line_of, read_yaml
+
+if TYPE_CHECKING:
+    import jsonschema
 
 BATCH_VERSION = 1
 SCHEMA_FILE = "batch_v1.schema.json"
@@ -96,8 +99,8 @@ def batch_schema() -> dict:
 
 
 @functools.lru_cache(maxsize=1)
-def _validator() -> jsonschema.Draft202012Validator:
-    return jsonschema.Draft202012Validator(batch_schema())
+def _validator() -> Validator:
+    return Validator(batch_schema())
 
 
 def load_manifest(path: str | os.PathLike) -> Manifest:

@@ -16,14 +16,13 @@ import math
 import os
 from importlib import resources
 
-import jsonschema
-
 from ..errors import SpecError
 from ..fileio import read_input
 from .build import build_spec
 from .clip_checks import check_spec_against_motion, spec_motion_problems
 from .model import Spec
 from .schema_errors import explain, raise_first_error, schema_errors
+from .schema_fast import Validator
 from .yaml_lines import decode_text, read_yaml
 
 __all__ = ["SCHEMA_FILE", "spec_schema", "load_spec", "parse_spec", "spec_problems",
@@ -74,8 +73,8 @@ def spec_problems(data: bytes | str, source: str = "<spec>"
 
 
 @functools.lru_cache(maxsize=1)
-def _validator() -> jsonschema.Draft202012Validator:
-    return jsonschema.Draft202012Validator(spec_schema())
+def _validator() -> Validator:
+    return Validator(spec_schema())
 
 
 def _validate(data, lines: dict[str, int], root_line: int, source: str) -> None:

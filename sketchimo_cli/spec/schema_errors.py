@@ -6,12 +6,14 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Callable
-
-import jsonschema
+from typing import TYPE_CHECKING
 
 from ..errors import SpecError
-from .model import SPEC_VERSION
+from . import schema_fast
 from .yaml_lines import join_path, line_of, path_text
+
+if TYPE_CHECKING:  # imported only to word a problem (schema_fast.Validator)
+    import jsonschema
 
 # Bare words that only work as a mapping key, and how to write them.
 _NEEDS_MAPPING = {
@@ -164,6 +166,8 @@ def explain(error: jsonschema.ValidationError) -> tuple[str, str]:
     if kind in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
         return path, f"{number_text(value)} is out of range: must be {_bounds(schema)}"
     if kind == "const" and path == "sketchimo":
+        from .model import SPEC_VERSION  # (model loads numpy: a manifest's check does not)
+
         shown = number_text(value) if isinstance(value, (int, float)) and not isinstance(
             value, bool) else _describe_value(value)
         return path, f"unsupported format version {shown}: this sketchimo reads version " \
@@ -195,7 +199,7 @@ def explain(error: jsonschema.ValidationError) -> tuple[str, str]:
     return path, error.message
 
 
-def raise_first_error(validator: jsonschema.Draft202012Validator, data,
+def raise_first_error(validator: schema_fast.Validator | jsonschema.Draft202012Validator, data,
                       lines: dict[str, int], root_line: int, source: str,
                       explain: Callable[[jsonschema.ValidationError], tuple[str, str]]) -> None:
     """Raise a SpecError for the first schema problem in file order, in plain words (the
@@ -205,11 +209,15 @@ def raise_first_error(validator: jsonschema.Draft202012Validator, data,
         raise errors[0]
 
 
-def schema_errors(validator: jsonschema.Draft202012Validator, data,
+def schema_errors(validator: schema_fast.Validator | jsonschema.Draft202012Validator, data,
                   lines: dict[str, int], root_line: int, source: str,
                   explain: Callable[[jsonschema.ValidationError], tuple[str, str]]
                   ) -> list[SpecError]:
-    """Every schema problem as a SpecError, in file order, one per YAML path and message."""
+    """Every schema problem as a SpecError, in file order, one per YAML path and message.
+    A document schema_fast finds valid has none (jsonschema is not run); any other is
+    walked by jsonschema, which finds and words its problems."""
+    if schema_fast.valid(validator.schema, data):
+        return []
     errors = list(validator.iter_errors(data))
     if not errors:
         return []

@@ -41,9 +41,9 @@ def profile_schema() -> dict:
 
 @lru_cache(maxsize=1)
 def _validator():
-    import jsonschema
+    from ...spec.schema_fast import Validator
 
-    return jsonschema.Draft202012Validator(profile_schema())
+    return Validator(profile_schema())
 
 
 @lru_cache(maxsize=64)
