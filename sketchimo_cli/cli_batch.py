@@ -48,6 +48,8 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
     from . import backends
 
     chosen = backends.choose(backend, jobs, scheduler)
+    if chosen.name != "pool":
+        backends.release_early()  # started from the command line's words (entry)
     chosen.prepare(jobs)  # e.g. the pool's workers
     click.get_current_context().call_on_close(chosen.release)  # if no batch took them
     from . import batch as batch_mod  # (while the pool's workers import the editor)

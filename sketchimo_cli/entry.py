@@ -22,6 +22,9 @@ def run() -> None:
     try:
         # held by the launcher until now (a signal already sent is raised here)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, signals.HANDLED)
+        from .backends import start_early
+
+        start_early(sys.argv[1:])  # `batch --jobs N`: the workers start before the CLI loads
         from .cli import main
 
         main()

@@ -673,3 +673,53 @@ def test_workers_started_for_a_bad_manifest_are_ended_with_the_command(tmp_path:
     out = CliRunner().invoke(main, ["batch", str(tmp_path / "m.yaml"), "--jobs", "2"])
     assert out.exit_code == 2
     assert pool._started == []
+
+
+@pytest.mark.parametrize("words,started", [
+    (["batch", "m.yaml", "--jobs", "2", "-q"], 2),
+    (["batch", "-j2", "m.yaml"], 2),
+    (["batch", "m.yaml", "-j", "3"], 3),
+    (["batch", "--jobs=4", "m.yaml", "--backend", "pool"], 4),
+    (["batch", "m.yaml", "--junit", "-j", "--jobs", "2"], 2),   # -j is --junit's file name
+    (["batch", "m.yaml"], None),
+    (["batch", "m.yaml", "--jobs", "1"], None),
+    (["batch", "m.yaml", "--jobs", "2", "--backend", "inprocess"], None),
+    (["batch", "m.yaml", "--jobs", "2", "--backend=dask"], None),
+    (["batch", "m.yaml", "--jobs", "2", "--scheduler", "local:2"], None),
+    (["batch", "m.yaml", "--jobs", "two"], None),
+    (["batch", "--help", "--jobs", "2"], None),
+    (["batch", "--", "-j2"], None),
+    (["edit", "--jobs", "2"], None),
+    ([], None),
+])
+def test_the_pool_starts_from_the_command_lines_words(monkeypatch, words, started):
+    """entry starts a `batch --jobs N` pool's workers before the CLI loads (a guess from the
+    words; the command starts or ends them itself where the guess was wrong)."""
+    from sketchimo_cli import backends
+
+    calls = []
+    monkeypatch.setattr(backends.Backend, "prepare", lambda self, jobs: calls.append(
+        (self.name, jobs)))
+    backends.start_early(words)
+    assert calls == ([("pool", started)] if started else [])
+
+
+@pytest.mark.parametrize("extra", [["--backend", "inprocess"], ["--bogus"]])
+def test_workers_started_from_the_words_end_when_no_pool_takes_them(work: Path, extra):
+    """`--jobs 2` on another backend, or a usage error: the workers the words started are
+    ended with the command (no process left)."""
+    import subprocess
+    import time
+
+    from .test_signals import _script, _session_processes
+
+    path = _manifest(work, _good_jobs()[:1])
+    proc = subprocess.Popen(_script() + ["batch", str(path), "--jobs", "2", "-q"] + extra,
+                            cwd=work, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    proc.communicate(timeout=120)
+    assert proc.returncode == (0 if extra[0] == "--backend" else 2)
+    deadline = time.time() + 3
+    while (left := _session_processes(proc.pid)) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not left, left

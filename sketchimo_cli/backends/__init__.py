@@ -17,6 +17,7 @@ Adding a backend: its module here, a line in `BACKENDS`, a section in stroke_spe
 from __future__ import annotations
 
 import importlib
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -71,7 +72,8 @@ BACKENDS: dict[str, Backend] = {b.name: b for b in (
     Backend("dask", f"{__name__}.dask", "a Dask cluster (--scheduler; default local:JOBS)"),
 )}
 
-__all__ = ["BACKENDS", "Backend", "BatchRun", "Finish", "backend", "choose"]
+__all__ = ["BACKENDS", "Backend", "BatchRun", "Finish", "backend", "choose", "release_early",
+           "start_early"]
 
 
 def backend(name: str) -> Backend:
@@ -91,3 +93,41 @@ def choose(name: str | None, jobs: int, scheduler: str | None) -> Backend:
     if scheduler is not None and name != "dask":
         raise InputError("--scheduler", f"is for the dask backend, not '{name}'")
     return backend(name)
+
+
+_VALUED = {"-j", "--jobs", "--backend", "--scheduler", "--junit", "--html-dir", "--html"}
+
+
+def start_early(argv: list[str]) -> None:
+    """For `sketchimo batch ... --jobs N` (N > 1, the pool): start the pool's workers before
+    the CLI itself loads (click and the commands), so they import the editor meanwhile. Read
+    from the words alone, as a guess: `sketchimo batch` starts the workers itself when this
+    did not, and ends those it started when no batch takes them (`release`)."""
+    if argv[:1] != ["batch"]:
+        return
+    jobs, name = 1, None
+    words = iter(argv[1:])
+    for word in words:
+        if word == "--" or word in ("-h", "--help", "--scheduler") or \
+                word.startswith("--scheduler="):
+            return
+        option, eq, value = word.partition("=")
+        if option in _VALUED and not eq:
+            value = next(words, None)
+        elif word.startswith("-j") and not word.startswith("--") and len(word) > 2:
+            option, value = "-j", word[2:]
+        if option in ("-j", "--jobs"):
+            if value is None or not value.isdigit() or not value.isascii():
+                return
+            jobs = int(value)
+        elif option == "--backend":
+            name = value
+    if jobs > 1 and name in (None, "pool"):
+        BACKENDS["pool"].prepare(jobs)
+
+
+def release_early() -> None:
+    """End the workers `start_early` started (the batch runs on another backend)."""
+    pool = sys.modules.get(f"{__name__}.pool")
+    if pool is not None:
+        pool.release()
