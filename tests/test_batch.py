@@ -610,20 +610,77 @@ def test_the_pool_hands_out_in_order_each_spec_to_the_worker_that_ran_it():
     assert [j.index for j in two.waiting] == [6] and [j.index for j in queue] == [7]
     handed = sorted(j.index for w in (one, two) for j in [w.job, *w.waiting] if j is not None)
     assert handed == [5, 6]                      # nothing handed out of order
-    # At the end a free worker takes a job waiting for another if it ran its spec before
-    # (or the other holds DEPTH jobs), not one new to it.
+    # At the end a free worker takes a job waiting for another: the last of a spec it ran
+    # before, else the last one.
     one.waiting.append(queue.popleft())          # job 7 (c1): new to two
+    one.waiting.append(SimpleNamespace(index=8, spec="b2.yaml", clip="b.bvh"))  # two ran b2
+    one.waiting.append(SimpleNamespace(index=9, spec="c2.yaml", clip="c.bvh"))
     two.job = None
     two.waiting.clear()
     pool._steal(two, [one, two])
-    assert not two.waiting and [j.index for j in one.waiting] == [7]
-    one.waiting.append(SimpleNamespace(index=8, spec="b2.yaml", clip="b.bvh"))  # two ran b2
-    pool._steal(two, [one, two])
-    assert [j.index for j in two.waiting] == [8] and [j.index for j in one.waiting] == [7]
-    one.waiting.append(SimpleNamespace(index=9, spec="c2.yaml", clip="c.bvh"))
+    assert [j.index for j in two.waiting] == [8] and [j.index for j in one.waiting] == [7, 9]
     two.waiting.clear()
-    pool._steal(two, [one, two])                 # one holds 3: its last goes to two
+    pool._steal(two, [one, two])                 # none it ran: the last
     assert [j.index for j in two.waiting] == [9] and [j.index for j in one.waiting] == [7]
+
+
+def test_the_pool_hands_out_each_kind_once_then_the_longest_kinds_first():
+    """backends.pool._Queue: each spec + clip's first job in manifest order, then by the
+    mean seconds its jobs took (a kind with none finished yet first), ties in manifest
+    order."""
+    from types import SimpleNamespace
+
+    from sketchimo_cli.backends import pool
+
+    jobs = [SimpleNamespace(index=i, spec=f"{s}.yaml", clip="c.bvh")
+            for i, s in enumerate("abcabcabca")]
+    queue = pool._Queue(jobs)
+    assert len(queue) == 10
+    first = [queue.popleft() for _ in range(3)]
+    assert [j.index for j in first] == [0, 1, 2]
+    for job, seconds in zip(first[:2], (0.05, 0.2)):  # c (job 2) is still running
+        queue.learn(job, seconds)
+    assert queue.popleft().index == 5               # c: none finished, the longest
+    queue.learn(jobs[2], 0.01)
+    assert queue.popleft().index == 4               # b (0.2 s)
+    queue.learn(jobs[4], 0.3)
+    assert [queue.popleft().index for _ in range(5)] == [7, 3, 6, 9, 8]   # b, a, a, a, c
+    assert not queue and len(queue) == 0
+
+
+def test_pool_outputs_do_not_depend_on_the_order_jobs_ran(work: Path, monkeypatch):
+    """The same files byte for byte and the same summary, whatever order the pool ran the
+    jobs in (here: manifest order reversed) and in one process."""
+    from sketchimo_cli.backends import pool
+
+    jobs = _good_jobs() + [_job(s, f"again{i}") for i, s in enumerate(GOOD_SPECS[:2])]
+    path = _manifest(work, jobs)
+    ones = run_batch(load_manifest(path), jobs=1)
+    first = _outputs(work)
+    shutil.rmtree(work / "out")
+    (work / "out").mkdir()
+    real = pool._Queue.popleft
+    order = []
+
+    def last_first(self):  # every kind's first job, then the rest from the manifest's end
+        job = real(self) if self.fresh else self._take(
+            max(self.kinds, key=lambda k: self.kinds[k][-1].index))
+        order.append(job.index)
+        return job
+
+    monkeypatch.setattr(pool._Queue, "popleft", last_first)
+    pooled = run_batch(load_manifest(path), jobs=2)
+    again = _outputs(work)
+    assert sorted(again) == sorted(first)
+    for name in first:
+        if name.endswith(".bvh"):
+            assert again[name] == first[name], name
+        else:
+            assert _without_timings(again[name]) == _without_timings(first[name]), name
+    a, b = batch.summary_json(ones), batch.summary_json(pooled)
+    assert a.pop("timings")["workers"] == 1 and b.pop("timings")["workers"] == 2
+    assert a == b
+    assert order == [0, 1, 2, 3, 5, 4]
 
 
 def test_the_batch_process_loads_no_editor_with_a_pool(work: Path):

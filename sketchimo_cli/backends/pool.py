@@ -4,11 +4,12 @@ This process only hands out jobs (reading their inputs) and writes each finished
 (`finish`); it never loads the editor, so it forks the workers in milliseconds and answers
 each one at once. A worker loads what its jobs need (the editor, scipy's parts, the joint
 profiles, a layout's solver kernels) when it first needs it, while the others compute.
-Jobs are handed out in manifest order, each to the worker that was handed its spec (or its
-clip) before if that one holds fewer than DEPTH jobs, else to the worker asking for one: a
-one-time cost (a brush's lazy modules, a spec's or a layout's kernels) is then paid by one
-worker, not by each. A worker that finishes a job starts the next one it holds at once; with
-nothing left to hand out, a free worker takes a job waiting for another.
+Jobs are handed out each spec + clip's first job first (manifest order), then longest
+kind first (`_Queue`), each to the worker that was handed its spec (or its clip) before if
+that one holds fewer than DEPTH jobs, else to the worker asking for one: a one-time cost (a
+brush's lazy modules, a spec's or a layout's kernels) is then paid by one worker, not by
+each. A worker that finishes a job starts the next one it holds at once; with nothing left
+to hand out, a free worker takes a job waiting for another.
 
 Workers are forked from this process while it runs a single thread (BLAS is single-threaded
 in the editor; checked in /proc/self/task); otherwise, and where fork is not the platform's
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import math
 import multiprocessing
 import os
 import signal
@@ -79,7 +81,7 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
 
         release()
         return inprocess.run_jobs(jobs, run, finish)
-    queue = deque(jobs)
+    queue = _Queue(jobs)
     workers: list[_Worker] = []
     done: list[tuple] = []
     stopped = False
@@ -125,6 +127,7 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
             for worker in busy:
                 if ready & {worker.conn, worker.process.sentinel}:
                     job, outcome = worker.collect()
+                    queue.learn(job, outcome.result.seconds)
                     done.append((job, outcome))
                     stopped |= run.stop_on_failure and _fails(job, outcome)
     except BaseException:
@@ -153,7 +156,7 @@ def _keys(job) -> set[tuple[str, str]]:
 
 
 def _assign(queue: deque, free: _Worker, workers: list[_Worker]) -> None:
-    """Hand out jobs in manifest order until the free worker has one: each to the worker
+    """Hand out jobs in the queue's order until the free worker has one: each to the worker
     warmest for it (handed the same spec, the same clip before) that holds fewer than DEPTH
     jobs, the free worker on a tie, so a one-time cost (a brush's lazy modules, a layout's
     kernels) is paid by one worker, not by each."""
@@ -171,20 +174,74 @@ def _warmth(worker: _Worker, keys: set[tuple[str, str]]) -> int:
 
 
 def _steal(free: _Worker, workers: list[_Worker]) -> None:
-    """With nothing left to hand out, a free worker takes a job waiting for another: the
-    last of a spec it ran before, else the last of a worker holding DEPTH jobs (a spec new
-    to it may cost more than waiting for the others to finish)."""
+    """With nothing left to hand out, a free worker takes a job waiting for another (the
+    one with most waiting): the last of a spec it ran before, else its last. A spec new to a
+    worker costs it a few milliseconds at most; waiting idle for the other to finish its
+    running job costs half a job on average."""
     for holder in sorted(workers, key=lambda w: -len(w.waiting)):
         if holder is free or not holder.waiting:
             continue
         warm = [job for job in holder.waiting
                 if _warmth(free, _keys(job)) >= KEY_WEIGHTS["spec"]]
-        job = warm[-1] if warm else holder.waiting[-1] if holder.held() >= DEPTH else None
-        if job is not None:
-            holder.waiting.remove(job)
-            free.waiting.append(job)
-            free.keys |= _keys(job)
-            return
+        job = warm[-1] if warm else holder.waiting[-1]
+        holder.waiting.remove(job)
+        free.waiting.append(job)
+        free.keys |= _keys(job)
+        return
+
+
+class _Queue:
+    """The jobs not handed out yet, in the order they are handed out: first each spec +
+    clip's first job, in manifest order (so every kind of job has run once early, and its
+    one-time costs are paid early), then the remaining jobs of the kind whose jobs ran
+    longest so far (mean seconds; a kind still running counts as the longest), so the
+    batch ends on its shortest jobs and no worker idles long while another finishes a long
+    one. The order only decides when a job runs: every job's files and its place in the
+    summary are the same whatever the order."""
+
+    SCAN = 256  # with more kinds still waiting than this, the rest in manifest order
+
+    def __init__(self, jobs: list):
+        self.kinds: dict[tuple[str, str], deque] = {}
+        for job in jobs:
+            self.kinds.setdefault(self.kind(job), deque()).append(job)
+        self.fresh = deque(self.kinds)  # kinds none of whose jobs is handed out yet
+        self.seconds: dict[tuple[str, str], list[float]] = {}
+        self.left = len(jobs)
+
+    @staticmethod
+    def kind(job) -> tuple[str, str]:
+        return str(job.spec), str(job.clip)
+
+    def __len__(self) -> int:
+        return self.left
+
+    def popleft(self):
+        while self.fresh:
+            kind = self.fresh.popleft()
+            if self.kinds[kind]:
+                return self._take(kind)
+        live = [k for k, waiting in self.kinds.items() if waiting]
+        if len(live) > self.SCAN:
+            kind = min(live, key=lambda k: self.kinds[k][0].index)
+        else:
+            kind = max(live, key=lambda k: (self.estimate(k), -self.kinds[k][0].index))
+        return self._take(kind)
+
+    def _take(self, kind):
+        self.left -= 1
+        job = self.kinds[kind].popleft()
+        if not self.kinds[kind]:
+            del self.kinds[kind]
+        return job
+
+    def estimate(self, kind) -> float:
+        times = self.seconds.get(kind)
+        return sum(times) / len(times) if times else math.inf
+
+    def learn(self, job, seconds: float | None) -> None:
+        if seconds is not None:
+            self.seconds.setdefault(self.kind(job), []).append(seconds)
 
 
 class _Worker:
