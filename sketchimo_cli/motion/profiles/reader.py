@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import InputError
+from .cache import builtin_entry
 from .model import AXIS_NAMES, SCHEMA_FILE, JointDoF, Profile, strip_namespace
 
 
@@ -48,10 +49,24 @@ def _validator():
 
 @lru_cache(maxsize=64)
 def _parse_yaml(path: Path, mtime_ns: int | None, size: int | None) -> _Doc:
+    source = str(path)
+    cached = builtin_entry(path)  # a built-in as read and checked before (cache.py)
+    if cached is not None:
+        data, lines = cached
+    else:
+        data, lines = _read_checked(path, source)
+    doc = _Doc(data=data, lines=lines, source=source)
+    if data.get("joints") is None:
+        data["joints"] = []
+    for i, entry in enumerate(data["joints"]):
+        _prepare_entry(doc, i, entry)
+    return doc
+
+
+def _read_checked(path: Path, source: str) -> tuple[dict, dict[str, int]]:
     from ...spec.schema_errors import raise_first_error
     from ...spec.yaml_lines import read_yaml
 
-    source = str(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
@@ -69,12 +84,7 @@ def _parse_yaml(path: Path, mtime_ns: int | None, size: int | None) -> _Doc:
         raise InputError(source, "a profile must be a YAML mapping with 'profile', 'name' and "
                          "'joints'", 1)
     raise_first_error(_validator(), data, lines, root_line, source, _explain)
-    doc = _Doc(data=data, lines=lines, source=source)
-    if data.get("joints") is None:
-        data["joints"] = []
-    for i, entry in enumerate(data["joints"]):
-        _prepare_entry(doc, i, entry)
-    return doc
+    return data, lines
 
 
 def _explain(error) -> tuple[str, str]:
@@ -203,6 +213,10 @@ def detect_rule(path: Path) -> dict:
     entries' preparation that the whole profile gets when it is chosen."""
     from ...spec.yaml_lines import read_yaml
 
-    data = read_yaml(path.read_text(encoding="utf-8"), str(path))[0]
+    cached = builtin_entry(path)
+    if cached is not None:
+        data = cached[0]
+    else:
+        data = read_yaml(path.read_text(encoding="utf-8"), str(path))[0]
     detect = data.get("detect") if isinstance(data, dict) else None
     return detect if isinstance(detect, dict) else {}
