@@ -133,6 +133,8 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
     except BaseException:
         _stop(workers)
         raise
+    for worker in workers:  # all told first: they end at the same time
+        worker.tell_end()
     for worker in workers:
         worker.close()
     return processes
@@ -292,11 +294,17 @@ class _Worker:
 
             return job, crashed(job, WorkerDied())
 
+    def tell_end(self) -> None:
+        """Tell a live worker to end (once)."""
+        with contextlib.suppress(OSError):
+            if self.alive and not self.conn.closed:
+                self.conn.send(None)
+        self.alive = False
+
     def close(self) -> None:
         """Tell a live worker to end, and reap it."""
+        self.tell_end()
         with contextlib.suppress(OSError):
-            if self.alive:
-                self.conn.send(None)
             self.conn.close()
         self.process.join(5)
         if self.process.is_alive():
