@@ -31,7 +31,9 @@ def test_warm_fills_the_kernel_cache_and_a_fresh_edit_compiles_nothing(tmp_path)
     assert warm.stdout == ""
     kernels = set(os.listdir(cache))
     assert any(k.endswith(".so") for k in kernels) and "new kernel file(s)" in warm.stderr
-    assert not [k for k in kernels if not k.endswith(".so")], kernels  # nothing half-built
+    # nothing half-built (beside the kernels: the built-in profiles' file, profiles/cache.py)
+    assert not [k for k in kernels if not k.endswith(".so")
+                and not (k.startswith("profiles_") and k.endswith(".json"))], kernels
     edit = subprocess.run([sys.executable, "-c", "from sketchimo_cli.cli import main; main()",
                            "edit", str(CLIP), str(SPEC), "-o", str(tmp_path / "o.bvh"), "-q"],
                           env=env, capture_output=True, text=True, timeout=600)
