@@ -115,8 +115,11 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     def finish(job: Job, outcome: Outcome) -> bool:
         if job.strict and outcome.result.status == "ok" and outcome.result.warnings:
             warned(outcome.result)  # a dry run (an edit job is judged by run_job)
-        result = commit(job, outcome, dry_run)
-        results[job.index] = result
+        def record(result: JobResult) -> None:
+            results[job.index] = result
+
+        result = commit(job, outcome, dry_run, record)  # recorded as its files land
+        record(result)
         if progress is not None:
             progress(len(results), total, result)
         return result.failed

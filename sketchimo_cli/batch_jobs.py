@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -178,21 +179,27 @@ def crashed(job: Job, exc: BaseException) -> Outcome:
     return Outcome(JobResult(job.index, "error", message=message))
 
 
-def commit(job: Job, outcome: Outcome, dry_run: bool) -> JobResult:
+def commit(job: Job, outcome: Outcome, dry_run: bool,
+           record: Callable[[JobResult], None] | None = None) -> JobResult:
     """Write a finished job's files (in this process, as one set); a job that cannot write
-    all of them leaves none of its new files."""
+    all of them leaves none of its new files. `record(result)` runs as soon as the files are
+    renamed, before a signal held during the renames stops the batch (so the summary counts
+    a job whose files are there)."""
     result = outcome.result
     if dry_run or result.status not in _EDITED or outcome.files is None:
         return result
     from .fileio import write_files  # not .job: the batch's own process loads no editor
 
+    def written() -> None:
+        result.written = [_given_name(job, path) for path, _ in outcome.files]
+        if record is not None:
+            record(result)
+
     try:
-        write_files(outcome.files)
+        write_files(outcome.files, written)
     except InputError as exc:  # fileio.OutputError: nothing of the job was written
         result.status = "error"
         result.message = exc.one_line()
-        return result
-    result.written = [_given_name(job, path) for path, _ in outcome.files]
     return result
 
 

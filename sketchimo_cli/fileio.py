@@ -19,7 +19,7 @@ import hashlib
 import os
 import stat
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -92,15 +92,18 @@ class OutputSet:
     def targets(self) -> list[str]:
         return [s.target for s in self._staged]
 
-    def commit(self) -> None:
+    def commit(self, then: Callable[[], None] | None = None) -> None:
         """Write the streams, then rename every staged file over its target (signals are
-        held until the renames are done; a failed rename puts back what was replaced)."""
+        held until the renames are done, and `then`, the caller's record of them, has run;
+        a failed rename puts back what was replaced)."""
         try:
             for item in self._staged:
                 if item.temp is None:
                     _write_stream(item.target, item.data or b"")
             with signals.deferred():
                 self._rename_all()
+                if then is not None:
+                    then()
         finally:
             self.abort()
 
@@ -149,12 +152,19 @@ def output_set() -> Iterator[OutputSet]:
     out.commit()
 
 
-def write_files(files: list[tuple[str, str]]) -> None:
-    """Write a job's files as one set (`output_set`): all of them, or on any failure or
-    signal none (the previous files kept); `-` is stdout. Raises OutputError."""
-    with output_set() as out:
+def write_files(files: list[tuple[str, str]], then: Callable[[], None] | None = None) -> None:
+    """Write a job's files as one set: all of them, or on any failure or signal none (the
+    previous files kept); `-` is stdout. `then` runs right after the renames, before a
+    signal held during them is raised (so the caller can record that they happened).
+    Raises OutputError."""
+    out = OutputSet()
+    try:
         for path, text in files:
             out.add(path, text)
+    except BaseException:
+        out.abort()
+        raise
+    out.commit(then)
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:

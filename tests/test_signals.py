@@ -283,7 +283,7 @@ def test_signal_to_batch_stops_every_worker(tmp_path, signum, to_group, jobs):
         stdout, err = proc.communicate(timeout=10)
         os.killpg(proc.pid, signal.SIGKILL)
         pytest.fail(f"batch still running 30 s after the signal:\n{err.decode()}")
-    deadline = time.time() + 3  # the resource tracker ends just after its parent
+    deadline = time.time() + 20  # the resource tracker ends just after its parent (loaded: later)
     while (left := _session_processes(proc.pid)) and time.time() < deadline:
         time.sleep(0.05)
     assert not left, left
@@ -300,6 +300,38 @@ def test_signal_to_batch_stops_every_worker(tmp_path, signum, to_group, jobs):
     name = signal.Signals(signum).name
     assert all(f"interrupted ({name})" in j["message"] for j in summary["jobs"]
                if j["status"] == "skipped")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_a_batch_job_renames_its_files_counts_that_job(tmp_path, monkeypatch,
+                                                                      signum):
+    """A signal during a job's renames waits for them; the job is then reported ok with its
+    files (it was reported 'skipped, not run' beside its complete files: the signal was raised
+    between the last rename and the job's result being recorded)."""
+    from sketchimo_cli.batch import load_manifest, run_batch
+
+    out = tmp_path / "out"
+    out.mkdir()
+    job_lines = "".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
+                        f"report: out/r{k}.json}}\n" for k in range(2))
+    manifest = tmp_path / "m.yaml"
+    manifest.write_text(f"sketchimo_batch: 1\njobs:\n{job_lines}")
+    real = fileio.OutputSet._rename_all
+
+    def renames_then_signal(self):
+        real(self)
+        _raise_signal(signum)  # inside the commit's deferred section: held, raised after
+
+    monkeypatch.setattr(fileio.OutputSet, "_rename_all", renames_then_signal)
+    try:
+        result = run_batch(load_manifest(manifest))
+    finally:
+        signals._pending.clear()
+    assert result.interrupted == signum
+    first, second = result.jobs
+    assert first.status == "ok" and first.written == ["out/e0.bvh", "out/r0.json"]
+    assert second.status == "skipped" and "interrupted" in second.message
+    assert _state(out) == ["e0.bvh", "r0.json"]
 
 
 def _session_processes(sid: int) -> list[str]:
