@@ -29,7 +29,7 @@ from .backends import BatchRun, choose
 from .batch_jobs import FAILED_STATUSES, STATUSES, JobResult, Outcome, commit, warned
 from .batch_summary import index_html, summary_json, summary_json_text, summary_table
 from .errors import InputError
-from .fileio import atomic_write_text
+from .fileio import OutputError, atomic_write_text
 from .spec.manifest import (
     BATCH_VERSION,
     Job,
@@ -42,8 +42,8 @@ from .spec.manifest import (
 )
 
 __all__ = ["BATCH_VERSION", "STATUSES", "FAILED_STATUSES", "Job", "Manifest", "ManifestError",
-           "JobResult", "BatchResult", "batch_schema", "load_manifest", "parse_manifest",
-           "run_batch", "summary_table", "summary_json", "summary_json_text"]
+           "JobResult", "BatchResult", "IndexWriteError", "batch_schema", "load_manifest",
+           "parse_manifest", "run_batch", "summary_table", "summary_json", "summary_json_text"]
 
 
 @dataclass
@@ -96,9 +96,10 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     The outputs are the same on every backend.
 
     `html_dir` (or the manifest's `html_dir`) is a folder for each job's HTML report and an
-    `index.html` linking them all. Where the pool's workers come from a fork server or are
-    spawned (not on Linux, see backends.pool), a script calling this with jobs > 1 needs the
-    usual `if __name__ == "__main__":` guard.
+    `index.html` linking them all (IndexWriteError, holding the result, when that one
+    file cannot be written after the jobs ran). Where the pool's workers come from a fork
+    server or are spawned (not on Linux, see backends.pool), a script calling this with
+    jobs > 1 needs the usual `if __name__ == "__main__":` guard.
     """
     if html_dir is not None:
         manifest = with_html_dir(manifest, html_dir)
@@ -149,6 +150,18 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     result = BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start,
                          chosen.name, interrupted)
     if manifest.html_dir is not None and not dry_run and interrupted is None:
-        atomic_write_text(os.path.join(manifest.html_dir, "index.html"), index_html(result))
+        try:
+            atomic_write_text(os.path.join(manifest.html_dir, "index.html"), index_html(result))
+        except OutputError as exc:  # the jobs ran and wrote their files: keep their results
+            raise IndexWriteError(exc, result) from None
     return result
+
+
+class IndexWriteError(OutputError):
+    """The batch's index.html could not be written after its jobs ran (a full disk):
+    `result` holds every job's result, so the summary can still be given."""
+
+    def __init__(self, error: OutputError, result: BatchResult):
+        super().__init__(error.source, error.message, error.line)
+        self.result = result
 

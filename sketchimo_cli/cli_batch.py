@@ -65,8 +65,12 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
         def progress(done: int, total: int, result) -> None:
             bar.update(1)
 
-        result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress, strict,
-                                     scheduler, html_dir=html_dir, backend=backend)
+        index_error = None
+        try:
+            result = batch_mod.run_batch(manifest, jobs, keep_going, dry_run, progress, strict,
+                                         scheduler, html_dir=html_dir, backend=backend)
+        except batch_mod.IndexWriteError as exc:  # raised below, after the summary
+            result, index_error = exc.result, exc
     if result.interrupted is not None:  # one line; the summary says which jobs completed
         done = sum(job.status != "skipped" for job in result.jobs)
         interrupted_line(signal.Signals(result.interrupted).name,
@@ -85,7 +89,10 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
 
             with output_set() as out:
                 out.add(junit_path, junit_xml(result))
-    finally:  # the jobs have run: their summary is printed even when --junit fails (exit 2)
+        if index_error is not None:
+            raise index_error
+    finally:  # the jobs have run: their summary is printed even when --junit or the HTML
+        # index fails (exit 2)
         write_stdout(batch_mod.summary_json_text(result))
     sys.exit(result.exit_code)
 

@@ -460,6 +460,11 @@ def small_tmpfs(tmp_path):
 
 
 @pytest.fixture
+def roomy_tmpfs(tmp_path):
+    yield from _tmpfs(tmp_path, ",size=1m", "1 MiB")
+
+
+@pytest.fixture
 def readonly_tmpfs(tmp_path):
     yield from _tmpfs(tmp_path, ",ro", "read-only")
 
@@ -621,6 +626,8 @@ USAGE = {
     "max_residual_inf": ["edit", "a.bvh", "b.yaml", "-o", "x.bvh", "--max-residual-px", "inf"],
     "max_residual_negative": ["edit", "a.bvh", "b.yaml", "-o", "x.bvh",
                               "--max-residual-px", "-1"],
+    # one rule with a manifest's max_residual_px (> 0): 0 px fails every edit
+    "max_residual_zero": ["edit", "a.bvh", "b.yaml", "-o", "x.bvh", "--max-residual-px", "0"],
     "tol_word": ["edit", "a.bvh", "b.yaml", "-o", "x.bvh", "--tol", "abc"],
     "tol_nan": ["diff", "a.bvh", "b.bvh", "--tol", "nan"],
     "tol_negative": ["diff", "a.bvh", "b.bvh", "--tol", "-1"],
@@ -1020,3 +1027,46 @@ def test_output_through_a_symlink_keeps_the_link(tmp_path):
     assert (tmp_path / "alias.json").is_symlink()
     assert strict_loads(other.read_text())["frames"] == [2]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".sketchimo-")]
+
+
+@pytest.mark.parametrize("fill", ["full", "index_only"])
+def test_batch_html_dir_on_a_full_disk_still_prints_the_summary(tmp_path, roomy_tmpfs,
+                                                                monkeypatch, fill):
+    """--html-dir on a full disk: the jobs ran (each job's files whole or absent), index.html
+    does not fit: one line naming it, exit 2, no temp file, and the JSON summary of the jobs
+    still on stdout (it was lost: the index's error ended the command first)."""
+    from sketchimo_cli import batch as batch_mod
+
+    inp = tmp_path / "in"
+    inp.mkdir()
+    (inp / "c.bvh").write_bytes(WAVE)
+    (inp / "s.yaml").write_text(SPEC)
+    (inp / "m.yaml").write_text(_manifest(JOB.format(i=inp, o=tmp_path)))
+    if fill == "full":
+        with open(roomy_tmpfs / "filler", "wb") as fh, contextlib.suppress(OSError):
+            fh.write(b"x" * 1_100_000)  # the 1 MiB tmpfs: full
+        statuses = ["error"]  # the job's own page does not fit either: it fails alone
+    else:  # the job's page fits; the disk is full when the index is written
+        real = batch_mod.atomic_write_text
+
+        def full(path, text):
+            with open(roomy_tmpfs / "filler", "wb") as fh, contextlib.suppress(OSError):
+                fh.write(b"x" * 1_100_000)
+            real(path, text)
+        monkeypatch.setattr(batch_mod, "atomic_write_text", full)
+        statuses = ["ok"]
+    result = CliRunner().invoke(main, ["batch", str(inp / "m.yaml"), "-q", "--html-dir",
+                                       str(roomy_tmpfs)])
+    assert result.exit_code == 2, result.stderr
+    assert result.stderr.splitlines() == [
+        f"sketchimo: error: {roomy_tmpfs / 'index.html'}: cannot write: no space left on the "
+        "device"]
+    summary = strict_loads(result.stdout)
+    assert [j["status"] for j in summary["jobs"]] == statuses
+    left = sorted(p.name for p in roomy_tmpfs.iterdir())
+    if fill == "full":
+        assert left == ["filler"]
+        assert not (tmp_path / "e.bvh").exists() and not (tmp_path / "r.json").exists()
+    else:
+        assert left == ["filler", "job-000-e.html"]
+        assert (tmp_path / "e.bvh").is_file() and (tmp_path / "r.json").is_file()
