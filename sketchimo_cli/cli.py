@@ -9,7 +9,7 @@ import sys
 import click
 
 from . import __version__, signals
-from .cli_common import api, error_line, interrupted_line, non_negative, warn_lines
+from .cli_common import api, error_line, interrupted_line, residual_limit, warn_lines
 from .errors import InputError
 from .fileio import (
     STDOUT,
@@ -265,8 +265,8 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
 @click.option("--tol", type=float, default=None,
               help="Tolerance of --check, a world-position distance in the clip's units.")
 @click.option("--max-residual-px", type=float, default=3.0, show_default=True,
-              callback=lambda ctx, param, value: non_negative(param, value),
-              help="Exit 3 when an edit's stroke residual stays over this: the figure the "
+              callback=lambda ctx, param, value: residual_limit(param, value),
+              help="Exit 3 when an edit's stroke residual stays over this (> 0): the figure the "
                    "report's `gate` names (Hausdorff distance for a line-brush path of 8+ "
                    "full-weight frames, body lines and relational lines of 3+ joints, "
                    "largest per-frame residual for a shorter path, per-vertex max for "

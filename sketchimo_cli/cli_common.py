@@ -36,10 +36,12 @@ def interrupted_line(name: str, what: str = "outputs not completed were not writ
         pass
 
 
-def non_negative(param, value: float) -> float:
-    """A finite, non-negative number (NaN would silently turn the check off)."""
-    if value is None or not (value >= 0.0) or value == float("inf"):
-        raise click.BadParameter(f"must be a finite number >= 0, got {value}")
+def residual_limit(param, value: float) -> float:
+    """A residual limit: a finite number > 0, the rule of a batch manifest's max_residual_px
+    too (NaN would silently turn the check off; 0 px fails every edit, as no solve lands on
+    a stroke exactly)."""
+    if value is None or not (value > 0.0) or value == float("inf"):
+        raise click.BadParameter(f"must be a finite number > 0, got {value}")
     return value
 
 

@@ -68,7 +68,7 @@ class OutputSet:
         commit. Raises OutputError when it cannot be written."""
         raw = data.encode(TEXT_ENCODING, TEXT_ERRORS) if isinstance(data, str) else bytes(data)
         name = os.fspath(path)
-        key = STDOUT if name == STDOUT else os.path.realpath(name)
+        key = STDOUT if name == STDOUT else resolved_output(name)
         if key in self._keys:
             raise OutputError(name, "two outputs would be the same file"
                               if name != STDOUT else "only one output can be '-' (stdout)")
@@ -152,6 +152,27 @@ def output_set() -> Iterator[OutputSet]:
     out.commit()
 
 
+CWD_GONE = "the working folder no longer exists (deleted?): a relative path has nowhere to go"
+
+
+def working_folder_gone() -> bool:
+    """Whether the current working folder was deleted (relative paths cannot resolve)."""
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        return True
+    return False
+
+
+def resolved_output(name: str) -> str:
+    """os.path.realpath of an output, or OutputError naming it when the working folder was
+    deleted (realpath's os.getcwd() raised a FileNotFoundError that named no file)."""
+    try:
+        return os.path.realpath(name)
+    except FileNotFoundError:
+        raise OutputError(name, f"cannot write: {CWD_GONE}") from None
+
+
 def write_files(files: list[tuple[str, str]], then: Callable[[], None] | None = None) -> None:
     """Write a job's files as one set: all of them, or on any failure or signal none (the
     previous files kept); `-` is stdout. `then` runs right after the renames, before a
@@ -203,7 +224,8 @@ def read_input(path: str | os.PathLike, what: str, error: type[InputError] = Inp
         with open(name, "rb") as fh:
             return _digested(name, _read_stream(fh, name, what, error, limit))
     except FileNotFoundError:
-        raise error(name, "no such file") from None
+        gone = not os.path.isabs(name) and working_folder_gone()
+        raise error(name, f"no such file ({CWD_GONE})" if gone else "no such file") from None
     except OSError as exc:
         raise error(name, f"cannot read: {exc.strerror or exc}") from None
     except ValueError:  # a NUL byte in the name

@@ -8,6 +8,7 @@ and writes them as one set through `write_files` (or leaves that to the caller).
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable
@@ -16,7 +17,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .errors import InputError
-from .fileio import STDOUT, atomic_write_text, write_files
+from .fileio import (
+    CWD_GONE,
+    STDOUT,
+    OutputError,
+    atomic_write_text,
+    working_folder_gone,
+    write_files,
+)
 from .motion.bvh import format_bvh, parse_bvh, read_bvh
 from .motion.motion import Motion
 from .report.report import ReportContext, RunReport, report_json, run_report
@@ -81,6 +89,17 @@ def solve_inputs(clip, spec_path, lenient: bool = False, progress=None,
     return run, format_bvh(run.motion), warnings
 
 
+def check_residual_limit(value: float) -> None:
+    """A residual limit is a finite number > 0 (`--max-residual-px`, a manifest's
+    max_residual_px): NaN would turn the check off, 0 px fails every edit."""
+    try:
+        ok = 0.0 < float(value) < math.inf
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InputError("max_residual_px", f"must be a finite number > 0 (got {value!r})")
+
+
 def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
               output: str | os.PathLike | None = None, max_residual_px: float = 3.0,
               lenient: bool = False, progress=None,
@@ -90,6 +109,7 @@ def edit_clip(clip: str | os.PathLike, spec_path: str | os.PathLike,
     `data`, when given, holds the clip's and the spec's bytes (keys "clip", "spec") already
     read, e.g. on a batch client: nothing is then read from disk and the paths only name them.
     """
+    check_residual_limit(max_residual_px)
     start = time.perf_counter()
     run, text, warnings = solve_inputs(clip, spec_path, lenient, progress, data)
     context = ReportContext(str(clip), str(spec_path),
@@ -226,6 +246,8 @@ def check_output_path(output: str | os.PathLike, inputs: list[str | os.PathLike]
     """Refuse to write over an input (unless asked) or into a folder that does not exist;
     `offer_overwrite`: the message names --overwrite (only commands that have it)."""
     out = Path(output)
+    if not out.is_absolute() and working_folder_gone():
+        raise OutputError(str(output), f"cannot write: {CWD_GONE}")
     if out.is_dir():
         raise InputError(str(output), "is a directory, not a file to write")
     for src in inputs:
@@ -263,6 +285,7 @@ def run_job(request: JobRequest, write: bool = True,
     if request.golden is not None and request.tol is None:
         raise InputError(request.golden, "a golden clip needs a tolerance (tol, in the "
                          "clip's units)")
+    check_residual_limit(request.max_residual_px)
     start = time.perf_counter()
     run, text, warnings = solve_inputs(request.clip, request.spec, request.lenient, progress,
                                        request.data)

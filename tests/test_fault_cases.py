@@ -1,0 +1,93 @@
+"""More hostile inputs and faults, through the CLI: a deleted working folder, ... Each case
+asserts the standard of tests/test_fault_catalogue.py: the exit code, one `sketchimo: error:`
+line naming the file, nothing written, no temporary file, inputs untouched."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from sketchimo_cli.cli import main
+
+from .conftest import ROOT, SAMPLES
+
+WAVE = SAMPLES / "wave.bvh"
+SPEC = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
+
+
+def _one_error_line(result) -> str:
+    lines = result.stderr.splitlines()
+    assert result.exit_code == 2, (result.exit_code, result.stderr)
+    assert len(lines) == 1 and lines[0].startswith("sketchimo: error: "), lines
+    return lines[0]
+
+
+def _temps(folder: Path) -> list[str]:
+    return [p.name for p in folder.rglob("*") if ".sketchimo-" in p.name]
+
+
+# ------------------------------------------------------------- a deleted working folder
+
+GONE_RUNS = {
+    "edit_output": (["edit", str(WAVE), str(SPEC), "-q", "-o", "e.bvh"], "e.bvh"),
+    "edit_report": (["edit", str(WAVE), str(SPEC), "-q", "-o", "{t}/e.bvh", "--report",
+                     "r.json"], "r.json"),
+    "edit_html": (["edit", str(WAVE), str(SPEC), "-q", "-o", "{t}/e.bvh", "--html", "r.html"],
+                  "r.html"),
+    "positions": (["positions", str(WAVE), "-o", "p.json"], "p.json"),
+    "space": (["space", str(WAVE), str(SPEC), "-o", "s.json"], "s.json"),
+    "space_svg": (["space", str(WAVE), str(SPEC), "-o", "{t}/s.json", "--svg", "s.svg"],
+                  "s.svg"),
+    "batch_junit": (["batch", "-q", "{t}/m.yaml", "--junit", "j.xml"], "j.xml"),
+    "clip_input": (["info", "wave.bvh"], "wave.bvh"),
+}
+
+
+@pytest.mark.parametrize("name", list(GONE_RUNS))
+def test_relative_paths_in_a_deleted_working_folder_name_the_file(tmp_path, monkeypatch, name):
+    """The working folder was deleted under the run: a relative output was 'sketchimo:
+    error: No such file or directory' (no file named), after the whole edit had run."""
+    args, named = GONE_RUNS[name]
+    keep = tmp_path / "keep"
+    keep.mkdir()
+    (keep / "m.yaml").write_text(f"sketchimo_batch: 1\njobs:\n  - {{clip: {WAVE}, spec: {SPEC},"
+                                 f" output: {keep}/b.bvh}}\n")
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    monkeypatch.chdir(gone)
+    gone.rmdir()
+    result = CliRunner().invoke(main, [a.format(t=keep) for a in args])
+    line = _one_error_line(result)
+    assert line.startswith(f"sketchimo: error: {named}: "), line
+    assert "working folder" in line, line
+    assert sorted(p.name for p in keep.iterdir()) == ["m.yaml"]
+
+
+# ------------------------------------------- the residual limit: one rule, CLI, manifest, API
+
+@pytest.mark.parametrize("value, yaml_number", [(0, "0"), (0.0, "0.0"), (-1.0, "-1"),
+                                                (float("nan"), ".nan"), (float("inf"), ".inf")])
+def test_a_residual_limit_is_a_finite_number_over_zero_everywhere(tmp_path, value,
+                                                                  yaml_number):
+    """A manifest's max_residual_px: 0 was refused ('must be > 0') while `edit
+    --max-residual-px 0` and the API ran (and failed every edit): one rule, > 0."""
+    from sketchimo_cli import api
+    from sketchimo_cli.errors import InputError
+
+    result = CliRunner().invoke(main, ["edit", str(WAVE), str(SPEC), "-o",
+                                       str(tmp_path / "e.bvh"), "--max-residual-px",
+                                       str(value)])
+    assert "must be a finite number > 0" in _one_error_line(result)
+    with pytest.raises(InputError, match="max_residual_px: must be a finite number > 0"):
+        api.edit_clip(WAVE, SPEC, tmp_path / "e.bvh", max_residual_px=value)
+    with pytest.raises(InputError, match="max_residual_px: must be a finite number > 0"):
+        api.run_job(api.JobRequest(WAVE, SPEC, tmp_path / "e.bvh", max_residual_px=value))
+    manifest = tmp_path / "m.yaml"
+    manifest.write_text(f"sketchimo_batch: 1\nmax_residual_px: {yaml_number}\njobs:\n  - {{clip: "
+                        f"{WAVE}, spec: {SPEC}, output: {tmp_path}/b.bvh}}\n")
+    result = CliRunner().invoke(main, ["batch", "-q", str(manifest)])
+    line = _one_error_line(result)
+    assert "max_residual_px" in line and ("> 0" in line or "finite" in line), line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.yaml"]
