@@ -134,7 +134,7 @@ def _warn(motion) -> None:
 
 
 @main.command()
-@click.argument("clip", type=click.Path(dir_okay=True))
+@click.argument("clip", type=click.Path(dir_okay=True, readable=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @click.option("--lenient", is_flag=True, help="Read the data lines when Frames: disagrees.")
 def info(clip: str, as_json: bool, lenient: bool) -> None:
@@ -157,7 +157,7 @@ def info(clip: str, as_json: bool, lenient: bool) -> None:
 
 
 @main.command()
-@click.argument("clip", type=click.Path(dir_okay=True))
+@click.argument("clip", type=click.Path(dir_okay=True, readable=False))
 @click.option("--frames", default=None, help="Frames like 0-99,120 (0-based; default all).")
 @click.option("--joints", default=None, help="Comma-separated joint names (default all).")
 @click.option("-o", "--output", default="-", help="OUT.json or OUT.csv; '-' prints JSON.")
@@ -199,10 +199,10 @@ def _spec_and_clip(first: str, second: str, clip: str | None) -> tuple[str, str]
 
 
 @main.command()
-@click.argument("spec", type=click.Path(dir_okay=True))
+@click.argument("spec", type=click.Path(dir_okay=True, readable=False))
 @click.argument("second", required=False, default=None, metavar="[CLIP]",
-                type=click.Path(dir_okay=True))
-@click.option("--motion", "clip", default=None, type=click.Path(dir_okay=True),
+                type=click.Path(dir_okay=True, readable=False))
+@click.option("--motion", "clip", default=None, type=click.Path(dir_okay=True, readable=False),
               help="Also check joints, frames and strokes against this clip (or give the "
                    "clip as an argument: `validate CLIP SPEC`, as `edit` takes them).")
 @click.option("--json", "as_json", is_flag=True,
@@ -231,8 +231,8 @@ def validate(spec: str, second: str | None, clip: str | None, as_json: bool,
 
 
 @main.command()
-@click.argument("clip", type=click.Path(dir_okay=True))
-@click.argument("spec", type=click.Path(dir_okay=True))
+@click.argument("clip", type=click.Path(dir_okay=True, readable=False))
+@click.argument("spec", type=click.Path(dir_okay=True, readable=False))
 @click.option("--edit", "edit_index", type=int, default=None,
               help="Only this edit (0-based); earlier edits are solved first.")
 @click.option("-o", "--output", required=True, help="OUT.json ('-' prints it).")
@@ -252,8 +252,8 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
 
 
 @main.command()
-@click.argument("clip", type=click.Path(dir_okay=True))
-@click.argument("spec", type=click.Path(dir_okay=True))
+@click.argument("clip", type=click.Path(dir_okay=True, readable=False))
+@click.argument("spec", type=click.Path(dir_okay=True, readable=False))
 @click.option("-o", "--output", default=None, help="The edited BVH (required unless --dry-run).")
 @click.option("--report", "report_path", default=None, help="REPORT.json ('-' is stdout).")
 @click.option("--html", "html_path", default=None,
@@ -350,8 +350,8 @@ def _summarise(outcome, verbose: bool) -> None:
 
 
 @main.command()
-@click.argument("a", type=click.Path(dir_okay=True))
-@click.argument("b", type=click.Path(dir_okay=True))
+@click.argument("a", type=click.Path(dir_okay=True, readable=False))
+@click.argument("b", type=click.Path(dir_okay=True, readable=False))
 @click.option("--tol", type=float, default=None,
               help="World-position tolerance in the clip's units (default 1e-4 of the "
                    "skeleton height).")

@@ -18,7 +18,7 @@ _BACKEND_HELP = "; ".join(f"{b.name}: {b.summary}" for b in BACKENDS.values())
 
 
 @click.command("batch")
-@click.argument("manifest_path", metavar="MANIFEST", type=click.Path(dir_okay=True))
+@click.argument("manifest_path", metavar="MANIFEST", type=click.Path(dir_okay=True, readable=False))
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Jobs at a time (1: in this process, one after another).")
 @click.option("--keep-going", is_flag=True, help="Run every job even after one fails.")

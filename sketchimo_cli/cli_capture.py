@@ -9,7 +9,7 @@ from .cli_common import api
 
 
 @click.command("svg")
-@click.argument("drawing", type=click.Path(dir_okay=True))
+@click.argument("drawing", type=click.Path(dir_okay=True, readable=False))
 @click.option("-o", "--output", required=True, help="SPEC.yaml to write.")
 @click.option("--into", default=None, help="BASE.yaml: replace one of its edits' stroke.")
 @click.option("--edit", "edit_index", type=int, default=None, help="With --into: that edit.")
@@ -26,7 +26,7 @@ def capture_svg(drawing: str, output: str, into: str | None, edit_index: int | N
 
 
 @click.command("blender")
-@click.argument("blend", type=click.Path(dir_okay=True))
+@click.argument("blend", type=click.Path(dir_okay=True, readable=False))
 @click.option("-o", "--output", required=True, help="SPEC.yaml to write.")
 @click.option("--blender", "blender_path", default=None,
               help="Blender executable, or a Python with the bpy module (pip install bpy).")

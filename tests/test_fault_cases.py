@@ -4,6 +4,10 @@ line naming the file, nothing written, no temporary file, inputs untouched."""
 
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -91,3 +95,95 @@ def test_a_residual_limit_is_a_finite_number_over_zero_everywhere(tmp_path, valu
     line = _one_error_line(result)
     assert "max_residual_px" in line and ("> 0" in line or "finite" in line), line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.yaml"]
+
+
+# ------------------------------------------------ unreadable inputs, unwritable output folders
+
+SCRIPT = Path(sys.executable).with_name("sketchimo")
+NO_DAC = ["setpriv", "--bounding-set=-dac_override,-dac_read_search"]
+
+
+def _without_root_file_access() -> list[str]:
+    """A prefix that runs a command without root's power over file modes (chmod 000 then
+    means unreadable), or a skip saying why it cannot be had here."""
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    if os.geteuid() != 0:
+        return []  # chmod 000 already stops this user
+    if shutil.which("setpriv") is None:
+        pytest.skip("running as root and setpriv (util-linux) is absent: chmod 000 would not "
+                    "stop the reads")
+    probe = subprocess.run(NO_DAC + ["true"], capture_output=True)
+    if probe.returncode != 0:
+        pytest.skip(f"setpriv cannot drop CAP_DAC_OVERRIDE here: {probe.stderr.decode()[:200]}")
+    return NO_DAC
+
+
+UNREADABLE_RUNS = {
+    "info": ["info", "{x}"],
+    "positions": ["positions", "{x}", "-o", "{o}/p.json"],
+    "diff": ["diff", "{x}", str(WAVE)],
+    "edit_clip": ["edit", "{x}", str(SPEC), "-q", "-o", "{o}/e.bvh"],
+    "edit_spec": ["edit", str(WAVE), "{x}", "-q", "-o", "{o}/e.bvh"],
+    "validate": ["validate", "{x}"],
+    "space": ["space", str(WAVE), "{x}", "-o", "{o}/s.json"],
+    "batch": ["batch", "-q", "{x}"],
+    "capture_svg": ["capture", "svg", "{x}", "-o", "{o}/c.yaml"],
+}
+
+
+@pytest.mark.parametrize("name", list(UNREADABLE_RUNS))
+def test_an_unreadable_input_is_one_line_naming_it(tmp_path, name):
+    """chmod 000: 'x: cannot read: Permission denied' from every command (click's own check
+    said "sketchimo info: Invalid value for 'CLIP': Path 'x' is not readable.")."""
+    prefix = _without_root_file_access()
+    locked = tmp_path / "locked"
+    locked.write_text("anything")
+    locked.chmod(0)
+    out = tmp_path / "out"
+    out.mkdir()
+    args = [a.format(x=locked, o=out) for a in UNREADABLE_RUNS[name]]
+    proc = subprocess.run(prefix + [str(SCRIPT)] + args, capture_output=True, text=True,
+                          cwd=tmp_path, timeout=120, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert proc.stderr == f"sketchimo: error: {locked}: cannot read: Permission denied\n"
+    assert list(out.iterdir()) == []
+
+
+@pytest.mark.parametrize("mode", [0o555, 0o000])
+def test_an_output_folder_without_write_permission_is_one_line(tmp_path, mode):
+    prefix = _without_root_file_access()
+    folder = tmp_path / "locked"
+    folder.mkdir()
+    folder.chmod(mode)
+    try:
+        proc = subprocess.run(prefix + [str(SCRIPT), "edit", str(WAVE), str(SPEC), "-q", "-o",
+                                        str(folder / "e.bvh")], capture_output=True,
+                              text=True, cwd=tmp_path, timeout=120, stdin=subprocess.DEVNULL)
+    finally:
+        folder.chmod(0o755)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"sketchimo: error: {folder / 'e.bvh'}: ")
+    assert list(folder.iterdir()) == []
+
+
+# ------------------------------------------------------------- text encodings the reader refuses
+
+TINY = (SAMPLES / "wave.bvh").read_text()
+
+
+@pytest.mark.parametrize("name, data, expect", [
+    # the mark is invisible: "expected HIERARCHY, found 'HIERARCHY'" read as nonsense
+    ("utf8_bom", b"\xef\xbb\xbf" + TINY.encode(), ":1: a UTF-8 byte-order mark before HIERARCHY"),
+    ("utf16_bom", TINY.encode("utf-16"), ":1: UTF-16 or UTF-32 text"),
+    ("utf32_bom", TINY.encode("utf-32"), ":1: UTF-16 or UTF-32 text"),
+])
+def test_a_clip_in_another_encoding_says_which(tmp_path, name, data, expect):
+    clip = tmp_path / "c.bvh"
+    clip.write_bytes(data)
+    for args in (["info", str(clip)], ["edit", str(clip), str(SPEC), "-q", "-o",
+                                        str(tmp_path / "e.bvh")]):
+        line = _one_error_line(CliRunner().invoke(main, args))
+        assert line.startswith(f"sketchimo: error: {clip}{expect}"), line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.bvh"]

@@ -191,7 +191,7 @@ BAD_BVH = {
     "empty": ("", "empty"),
     "only_whitespace": ("  \n\t\n", "empty"),
     "binary_junk": (b"\x89PNG\r\n\x1a\n\x00\x00", "binary"),
-    "utf16_bom": (TINY.encode("utf-16"), "binary|HIERARCHY"),
+    "utf16_bom": (TINY.encode("utf-16"), "UTF-16 or UTF-32 text"),
 }
 
 BVH_COMMANDS = {

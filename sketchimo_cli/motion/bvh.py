@@ -32,6 +32,7 @@ ASCII_RARE_BREAKS = "\x0b\x0c\x1c\x1d\x1e"
 NUMERIC_ASCII = b"0123456789eE+-. \t\n\r\x0b\x0c\x1c\x1d\x1e\x1f"
 _NON_FINITE = ("nan", "inf", "infinity")
 MAX_COUNT_DIGITS = 9
+_UTF16_BOMS = (b"\xff\xfe", b"\xfe\xff")
 # Values past these make no sense in a clip and would overflow world positions and rates.
 MAX_ABS_VALUE = 1e9
 MIN_FRAME_TIME = 1e-6
@@ -51,6 +52,9 @@ def parse_bvh(data: bytes | str, source: str = "<string>", lenient: bool = False
             raise BVHError(source, "empty file", 1)
         bad = _first_binary_byte(data)
         if bad is not None:
+            if data.startswith(_UTF16_BOMS):
+                raise BVHError(source, "UTF-16 or UTF-32 text (it starts with a byte-order "
+                               "mark): save the clip as ASCII or UTF-8", 1)
             line = data.count(b"\n", 0, bad) + 1
             raise BVHError(source, f"binary data (byte 0x{data[bad]:02x} at offset {bad}), "
                            "not a BVH text file", line)
@@ -120,6 +124,9 @@ def _parse_hierarchy(lines: list[str], source: str) -> tuple[list[Joint], int]:
     """Parse HIERARCHY up to MOTION; return the joints and the index of the MOTION line."""
     i = _skip_blank(lines, 0)
     if i >= len(lines) or lines[i].strip() != "HIERARCHY":
+        if i < len(lines) and lines[i].lstrip().startswith("\ufeff"):
+            raise BVHError(source, "a UTF-8 byte-order mark before HIERARCHY (Blender does "
+                           "not read such a clip either): save it without the mark", i + 1)
         found = lines[i].strip()[:40] if i < len(lines) else "end of file"
         raise BVHError(source, f"expected HIERARCHY, found '{found}'", i + 1)
     joints: list[Joint] = []
