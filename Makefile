@@ -10,14 +10,14 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev,dask]'
-# The console script holds SIGINT/SIGTERM from before Python starts until the CLI's handlers
+# The console script holds SIGINT/SIGTERM/SIGHUP from before Python starts until the CLI's handlers
 # run (sketchimo_cli/entry.py): a Ctrl-C in the interpreter's own start-up (site.py, 5-20 ms)
 # printed a traceback. Through env --block-signal (GNU coreutils 8.31+); where env lacks it
 # or the interpreter line is not a plain path, the script starts Python directly.
 	@line=$$(head -n 1 $(BIN)/sketchimo); env=$$(command -v env); \
 	case "$$line" in *block-signal*|*" "*) ;; "#!/"*) \
-	  if $$env --block-signal=INT,TERM true 2>/dev/null && [ $${#line} -lt 200 ]; then \
-	    sed -i "1s|^#!|#!$$env -S --block-signal=INT,TERM |" $(BIN)/sketchimo; fi;; esac
+	  if $$env --block-signal=INT,TERM,HUP true 2>/dev/null && [ $${#line} -lt 200 ]; then \
+	    sed -i "1s|^#!|#!$$env -S --block-signal=INT,TERM,HUP |" $(BIN)/sketchimo; fi;; esac
 # bytecode now, as pip does for an installed package: with PYTHONDONTWRITEBYTECODE set
 # (common in containers) every run would compile the package from source (~80 ms)
 	$(BIN)/python -m compileall -q sketchimo_cli

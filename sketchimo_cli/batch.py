@@ -56,7 +56,7 @@ class BatchResult:
     workers: int
     seconds: float
     backend: str = "inprocess"  # the backend's registered name (backends.BACKENDS)
-    interrupted: int | None = None  # the signal that stopped the batch (SIGINT, SIGTERM)
+    interrupted: int | None = None  # the signal that stopped the batch (SIGINT, SIGTERM, SIGHUP)
 
     @property
     def counts(self) -> dict[str, int]:

@@ -45,7 +45,8 @@ def _conventions(command: click.Command, prefix: str) -> None:
 
 class SketchimoGroup(click.Group):
     """Every InputError and click usage error is one line on stderr with exit code 2; a
-    SIGINT/SIGTERM removes the run's temporary files and exits 130/143 with one line.
+    SIGINT/SIGTERM/SIGHUP removes the run's temporary files and exits 130/143/129 with one
+    line.
     Every (sub)command gets -h, --version and SKETCHIMO_<COMMAND>_<OPTION> variables."""
 
     group_class = type  # subgroups are SketchimoGroups too

@@ -1,6 +1,6 @@
 """The `sketchimo` console script: signal handling is in place before the heavy imports,
 so a Ctrl-C during start-up is one line too, not a traceback. `make` installs the script
-with SIGINT/SIGTERM blocked from before Python starts (env --block-signal, see the
+with SIGINT/SIGTERM/SIGHUP blocked from before Python starts (env --block-signal, see the
 Makefile): a signal during the interpreter's own start-up waits until `run` handles it."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ INTERRUPTED_CODES = {128 + s for s in signals.HANDLED}
 
 
 def run() -> None:
-    """Install the SIGINT/SIGTERM handlers, then import and run the CLI."""
+    """Install the SIGINT/SIGTERM/SIGHUP handlers, then import and run the CLI."""
     signals.install()
     _standard_streams()
     try:
@@ -38,6 +38,7 @@ def run() -> None:
         # must not print a traceback
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
         if exc.code is None or isinstance(exc.code, int):
             code = _flush_streams(exc.code or 0)
             _finish(code)

@@ -1,5 +1,6 @@
-"""SIGINT/SIGTERM as an exception: a run stops at the next Python step, cleans up its
-temporary files and exits 130/143 with one line. Commits of an output set defer the signal
+"""SIGINT/SIGTERM/SIGHUP as an exception: a run stops at the next Python step, cleans up its
+temporary files and exits 130/143/129 with one line (SIGPIPE stays ignored, as Python sets
+it: a closed stdout is a write error, one line, exit 2). Commits of an output set defer the signal
 so a set of renames is never cut in half."""
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ import contextlib
 import signal
 from collections.abc import Iterator
 
-HANDLED = (signal.SIGINT, signal.SIGTERM)
+HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # HUP: a closed terminal
 
 
 class Interrupted(BaseException):
@@ -37,7 +38,7 @@ def _handler(signum: int, frame) -> None:
 
 
 def install() -> dict[int, object]:
-    """Turn SIGINT and SIGTERM into `Interrupted` in this process; returns the previous
+    """Turn SIGINT, SIGTERM and SIGHUP into `Interrupted` in this process; returns the previous
     handlers for `restore` (nothing is changed outside the main thread)."""
     previous: dict[int, object] = {}
     _pending.clear()

@@ -148,7 +148,7 @@ def test_reports_cover_each_brush_and_target_kind():
 
 
 def test_status_residual_over_limit_validates():
-    report = fresh_report("wave_hand_path", max_residual_px=0.0)
+    report = fresh_report("wave_hand_path", max_residual_px=1e-6)
     assert report["status"] == "residual_over_limit"
     assert report["edits"][0]["status"] == "residual_over_limit"
     assert not errors(report), "\n".join(errors(report))

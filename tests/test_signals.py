@@ -220,17 +220,22 @@ def test_real_signal_at_any_moment(tmp_path, delay, signum):
         assert elapsed < 3.0  # ~0.5 s typical; the machine is shared
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_signal_during_the_interpreters_own_start_up(tmp_path, signum):
     """A signal in the first milliseconds, while Python itself starts (site.py and the .pth
     files run before any of our code; Python's own SIGINT handler turned a Ctrl-C there into
     a 'Fatal Python error' traceback, exit 1): the console script holds it until the CLI
-    handles it, one line and exit 130/143."""
+    handles it, one line and exit 130/143/129."""
     script = _script()
     with open(script[0], "rb") as fh:
-        if b"--block-signal" not in fh.readline():
-            pytest.skip("console script not installed by `make` (it starts Python directly, "
-                        "not through env --block-signal)")
+        line = fh.readline()
+    if b"--block-signal" not in line:
+        pytest.skip("console script not installed by `make` (it starts Python directly, "
+                    "not through env --block-signal)")
+    held = line.split(b"--block-signal=")[1].split()[0].decode().split(",")
+    if signal.Signals(signum).name[3:] not in held:
+        pytest.skip(f"console script installed by an older `make`: it holds no "
+                    f"{signal.Signals(signum).name} ({line.decode().strip()})")
     out = tmp_path / "out"
     out.mkdir()
     outcomes = []
@@ -491,3 +496,34 @@ def _session_cmdlines(sid: int) -> list[bytes]:
             except (OSError, IndexError, ValueError):
                 pass
     return found
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_while_the_outputs_are_written_leaves_no_temporary_file(tmp_path, signum):
+    """The run is held in its commit (its report is a FIFO no one reads yet) with the BVH's
+    and the page's temporary files written beside their targets: a signal then removes them,
+    one line, exit 128 + signal. SIGHUP (a closed terminal, an ssh session that dropped)
+    killed the run there and left both temporary files."""
+    out = tmp_path / "out"
+    out.mkdir()
+    fifo = out / "r.fifo"
+    os.mkfifo(fifo)
+    args = ["edit", str(CLIP), str(SPEC), "-o", str(out / "e.bvh"), "--html",
+            str(out / "r.html"), "--report", str(fifo), "-q"]
+    proc = subprocess.Popen(_script() + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            cwd=tmp_path, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None and \
+            len([p for p in out.iterdir() if p.name.startswith(".sketchimo-")]) < 2:
+        time.sleep(0.02)
+    time.sleep(0.1)  # into the FIFO's open (it waits there for a reader)
+    proc.send_signal(signum)
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        raise
+    assert proc.returncode == 128 + signum, (proc.returncode, err)
+    assert err.decode() == (f"sketchimo: interrupted ({signal.Signals(signum).name}): outputs "
+                            "not completed were not written\n")
+    assert sorted(p.name for p in out.iterdir()) == ["r.fifo"]

@@ -370,12 +370,12 @@ def _start_fork_server():
     return context
 
 
-HELD = {signal.SIGINT, signal.SIGTERM}
+HELD = set(signals.HANDLED)
 
 
 @contextlib.contextmanager
 def _signals_held():
-    """SIGINT and SIGTERM wait while workers fork: neither this process's handler (which
+    """SIGINT, SIGTERM and SIGHUP wait while workers fork: neither this process's handler (which
     raises) nor a worker's inherited copy of it may run in the middle of a fork."""
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, HELD)
     try:
@@ -385,7 +385,8 @@ def _signals_held():
 
 
 def _worker_init() -> None:
-    """A worker leaves SIGINT to the parent (which stops it), ends on SIGTERM (the parent's
+    """A worker leaves SIGINT and SIGHUP (a terminal's, sent to the whole group) to the
+    parent (which stops it), ends on SIGTERM (the parent's
     handlers, inherited by a fork, are not its own) and keeps numerical warnings off the
     terminal, as the CLI does in its own process."""
     import warnings
@@ -393,6 +394,7 @@ def _worker_init() -> None:
     import numpy as np
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD)  # forked with them held
     np.seterr(all="ignore")
