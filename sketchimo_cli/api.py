@@ -88,7 +88,10 @@ def clip_info(motion: Motion, source: str = "") -> dict:
     """A summary of a clip: joint tree, channels and orders, frame count, fps, size, units."""
     sk = motion.skeleton
     joints = []
+    depths: dict[int, int] = {}  # from the parent's (a chain of 20000 joints: linear)
     for j, joint in enumerate(sk.joints):
+        p = joint.parent
+        depths[j] = 0 if p < 0 else depths[p] + 1 if p in depths else len(sk.ancestors(j))
         joints.append({
             "name": joint.name,
             "parent": sk.names[joint.parent] if joint.parent >= 0 else None,
@@ -96,7 +99,7 @@ def clip_info(motion: Motion, source: str = "") -> dict:
             "rotation_order": joint.rotation_order,
             "offset": [float(v) for v in joint.offset],
             "end_sites": len(joint.end_sites),
-            "depth": len(sk.ancestors(j)),
+            "depth": depths[j],
         })
     return {
         "file": source,

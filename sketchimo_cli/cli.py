@@ -134,6 +134,10 @@ def _warn(motion) -> None:
     warn_lines(motion.warnings)
 
 
+MAX_INDENT = 40
+"""How deep `info` indents the joint tree; deeper joints say their depth."""
+
+
 @main.command()
 @click.argument("clip", type=click.Path(dir_okay=True, readable=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
@@ -154,7 +158,10 @@ def info(clip: str, as_json: bool, lenient: bool) -> None:
     for joint in summary["joints"]:
         channels = " ".join(joint["channels"]) or "no channels"
         ends = f", {joint['end_sites']} End Site" if joint["end_sites"] else ""
-        click.echo(f"{'  ' * joint['depth']}{joint['name']}  [{channels}]{ends}")
+        depth = joint["depth"]  # indented up to MAX_INDENT (a 20000-joint chain: 400 MB)
+        indent = "  " * min(depth, MAX_INDENT) + (f"[depth {depth}] " if depth > MAX_INDENT
+                                                  else "")
+        click.echo(f"{indent}{joint['name']}  [{channels}]{ends}")
 
 
 @main.command()

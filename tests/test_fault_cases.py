@@ -187,3 +187,32 @@ def test_a_clip_in_another_encoding_says_which(tmp_path, name, data, expect):
         line = _one_error_line(CliRunner().invoke(main, args))
         assert line.startswith(f"sketchimo: error: {clip}{expect}"), line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.bvh"]
+
+
+# ------------------------------------------------------------------------ very deep skeletons
+
+def _chain(depth: int) -> str:
+    head = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"
+    body = "".join(f"JOINT J{k}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"
+                   for k in range(1, depth))
+    tail = "End Site\n{\nOFFSET 0 1 0\n}\n" + "}\n" * depth
+    return head + body + tail + "MOTION\nFrames: 1\nFrame Time: 0.04\n" + \
+        " ".join(["0"] * (3 * depth)) + "\n"
+
+
+def test_info_on_a_very_deep_chain_is_linear_in_its_output(tmp_path):
+    """`info` indented each joint by its depth: a 20000-joint chain printed 400 MB of spaces
+    (28 s of CPU; --json took 26 s working out each depth from its ancestors). The tree is
+    indented up to 40 levels; deeper joints say their depth."""
+    import json
+
+    clip = tmp_path / "deep.bvh"
+    clip.write_text(_chain(5000))
+    text = CliRunner().invoke(main, ["info", str(clip)])
+    assert text.exit_code == 0, text.stderr
+    assert len(text.stdout) < 1 << 20  # ~260 KB (25 MB of indentation before)
+    lines = text.stdout.splitlines()
+    assert lines[-1].strip() == "[depth 4999] J4999  [Zrotation Xrotation Yrotation], 1 End Site"
+    assert lines[43].startswith(" " * 80 + "[depth 41] J41  ")
+    as_json = CliRunner().invoke(main, ["info", "--json", str(clip)])
+    assert [j["depth"] for j in json.loads(as_json.stdout)["joints"]] == list(range(5000))
