@@ -16,10 +16,18 @@ Three steps, all in pixels of the edit's camera:
    LOESS of degree 1: no shrinkage on straight runs, the end points are fitted too) after
    resampling by arc length to RESAMPLE_PX spacing. Its scale sigma is
    max(smooth_px, median spacing of the drawn points), at most a twentieth of the length.
-   A sharp turn (over CORNER_DEG, read over CORNER_REACH x sigma: a path that reverses) is
-   not smoothed across: each stretch between turns is fitted on its own, so the turn keeps
-   its tip and the stroke its length (rounding a reversal off shortens the stroke and
-   pushes frames along it, against the timing correspondence: sketch.matching).
+   A sharp turn (over CORNER_DEG, read over CORNER_REACH x sigma) is not smoothed across:
+   each stretch between turns is fitted on its own, so the turn keeps its tip and the
+   stroke its length (rounding a reversal off shortens the stroke and pushes frames along
+   it, against the timing correspondence: sketch.matching). CORNER_DEG is 60 degrees (far
+   over what +-2 px of jitter turns chords 2 sigma long): on a stroke of uneven spacing
+   sigma reaches 8-9 px, and a kick's 89-degree turn smoothed across came out 4.5 px
+   inside its tip; fitted on either side it lies 1.8 px off. A turn short of a reversal
+   (LINE_CORNER_DEG) is taken for a corner only END_REACH x sigma or more from the
+   stroke's ends (nearer, one side would be fitted to a few drawn points and their jitter
+   alone) and ALONE_REACH x sigma from any other turn (two such turns that near are one
+   round bend read twice, which a fast path's frames follow better smoothed across). A
+   body line's stroke, smoothed at its caps (below), is cut at reversals only.
    A stroke whose estimated jitter (`estimate_jitter`, read at a fixed pixel scale, so a
    stroke with a point every 0.5 px reads the jitter one with a point every 10 px does) is
    under `clean_limit` (CLEAN_PX, more where the drawn points lie further apart than the
@@ -52,8 +60,11 @@ JITTER_MAX_SIDE = 16    # ... at most this many on each side
 RESAMPLE_PX = 1.0        # spacing of the resampled stroke (pixels) ...
 MAX_POINTS = 4000        # ... but at most this many points
 DEFAULT_SMOOTH_PX = 4.0
-CORNER_DEG = 100.0       # a turn sharper than this (a reversal) is smoothed on each side apart
+CORNER_DEG = 60.0        # a turn sharper than this is smoothed on each side apart ...
 CORNER_REACH = 2.0       # ... read over chords this many smoothing scales long
+LINE_CORNER_DEG = 100.0  # ... on a body line's stroke (smoothed at its own caps), a reversal
+END_REACH = 4.0          # ... one short of a reversal no nearer an end than this many scales
+ALONE_REACH = 4.0        # ... nor, under a reversal, this near another such turn
 LINE_SIGMA_SHARE = 1 / 3  # a body line's stroke is smoothed at most this share of its shortest bone
 LINE_SIGMA_MIN_PX = 2.0   # ... but at least this scale (pixels)
 LINE_PLACE_WINDOW = 0.1   # of the stroke's length: a joint is looked for this near its fraction
@@ -244,10 +255,10 @@ def _local_linear(values: np.ndarray, sigma: float) -> np.ndarray:
     return out
 
 
-def _corners(samples: np.ndarray, sigma: float) -> list[int]:
+def _corners(samples: np.ndarray, sigma: float, corner_deg: float = CORNER_DEG) -> list[int]:
     """Sharp turns of a stroke resampled at unit spacing (sigma in samples): where the chords
     CORNER_REACH x sigma back and ahead (on the stroke lightly smoothed, to read directions
-    through the jitter) turn by more than CORNER_DEG, the sharpest first, one per reach."""
+    through the jitter) turn by more than `corner_deg`, the sharpest first, one per reach."""
     n = len(samples)
     reach = max(int(round(CORNER_REACH * sigma)), 2)
     if n < 2 * reach + 3:
@@ -260,23 +271,34 @@ def _corners(samples: np.ndarray, sigma: float) -> list[int]:
     cosine = np.einsum("ij,ij->i", inc, out) / np.maximum(norms, 1e-12)
     turn = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
     taken = np.zeros(n, dtype=bool)
-    found = []
+    found = {}
     for k in np.argsort(-turn, kind="stable"):
-        if turn[k] <= CORNER_DEG:
+        if turn[k] <= corner_deg:
             break
         j = int(idx[k])
         if not taken[max(0, j - reach):j + reach + 1].any():
             taken[j] = True
-            found.append(j)
-    return sorted(found)
+            found[j] = float(turn[k])
+    # A turn under a reversal is a corner only away from the stroke's ends (END_REACH x
+    # sigma: a stretch shorter fitted on its own would be the few drawn points there and
+    # their jitter) and from other turns (ALONE_REACH x sigma: two turns that near are a
+    # round bend read twice, a fast hand's 120-degree U-turn 60 degrees at either side of
+    # it, which a path's frames follow smoothed across).
+    alone = max(int(np.ceil(ALONE_REACH * sigma)), reach)
+    margin = int(np.ceil(END_REACH * sigma))
+    keys = sorted(found)
+    return [j for j in keys if found[j] > LINE_CORNER_DEG
+            or (margin <= j < n - margin
+                and not any(0 < abs(i - j) <= alone for i in keys))]
 
 
-def _smooth_between_corners(samples: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+def _smooth_between_corners(samples: np.ndarray, sigma: np.ndarray,
+                            corner_deg: float = CORNER_DEG) -> np.ndarray:
     """Local-linear smoothing (sigma in samples, per sample) of each stretch between sharp
     turns on its own, so a turn keeps its tip (smoothing across it would round it off,
     shortening the stroke); each turn's point is the mean of the two stretches' fitted ends.
     Turns are read at the smallest scale."""
-    cuts = _corners(samples, float(np.min(sigma)))
+    cuts = _corners(samples, float(np.min(sigma)), corner_deg)
     bounds = [0, *cuts, len(samples) - 1]
     out = samples.copy()
     tips: dict[int, list[np.ndarray]] = {}
@@ -340,7 +362,8 @@ def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
         scale = np.full(count, sigma)
         if sigma_cap is not None:
             scale = np.minimum(scale, sigma_cap(pts, np.linspace(0.0, 1.0, count)))
-        pts = _smooth_between_corners(samples, scale / (total / (count - 1)))
+        pts = _smooth_between_corners(samples, scale / (total / (count - 1)),
+                                      CORNER_DEG if sigma_cap is None else LINE_CORNER_DEG)
         pts = _dedupe(pts)
         sigma = float(scale.max())
     return Conditioned(pts, raw, float(sigma), jitter, hook)
