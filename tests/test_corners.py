@@ -15,7 +15,7 @@ from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
 from sketchimo_cli.sketch.conditioning import condition_stroke
-from sketchimo_cli.sketch.matching import arc_parameters, curve_distances
+from sketchimo_cli.sketch.matching import arc_parameters, curve_distances, sample_at
 from sketchimo_cli.spec.schema import parse_spec
 
 from .conftest import SHARED_MOCAP
@@ -54,11 +54,11 @@ def test_a_hand_drawn_corner_keeps_its_tip(turn):
 KICK = SHARED_MOCAP / "bandai_dataset-1_kick_normal_001.bvh"
 
 
-def _oblique_kick() -> tuple[dict, object]:
+def _oblique_kick(axis: tuple | None = None) -> tuple[dict, object]:
     """The Bandai kick's right foot path seen by a camera 45 degrees between the side and the
     front views and 30 degrees above, the design turning the thigh 6 degrees about the
-    camera's view axis (so the foot's depth barely changes): the spec with its exact stroke,
-    and the clip."""
+    camera's view axis (so the foot's depth barely changes), or about its own `axis`: the
+    spec with its exact stroke, and the clip."""
     motion = read_bvh(KICK)
     frame = 180
     side, front = framing_camera(motion, frame, "side"), framing_camera(motion, frame, "front")
@@ -76,7 +76,8 @@ def _oblique_kick() -> tuple[dict, object]:
     plan = run_spec(motion, parse_spec(yaml.safe_dump(draft), "kick"), solve=False).plans[0]
     view = (centre - eye) / np.linalg.norm(centre - eye)
     _, rot = forward_kinematics(motion.skeleton, motion.values[frame:frame + 1])
-    axis = rot[0, motion.skeleton.index["UpperLeg_R"]].T @ view
+    if axis is None:
+        axis = tuple(rot[0, motion.skeleton.index["UpperLeg_R"]].T @ view)
     stroke = synthetic_stroke(motion, plan, [("UpperLeg_R", tuple(axis), 6.0)], (0.0, 0.0, 0.0),
                               3, through_joints=True)
     draft["edits"][0]["stroke"] = stroke.tolist()
@@ -102,3 +103,54 @@ def test_a_kicks_turn_survives_conditioning(seed, tmp_path):
     inside = (u > 0.05) & (u < 0.95)
     assert off[inside].max() <= 2.5, (off[inside].max(), u[inside][np.argmax(off[inside])])
     assert e["status"] == "ok", e["gate"]
+
+
+def _flicked(clean: np.ndarray, seed: int, flick_px: float = 11.0) -> np.ndarray:
+    """A stroke drawn over `clean` whose pen lands flick_px beyond its start, on the far side
+    along its first stretch, and comes straight back to it (a hook turned about 170
+    degrees); +-0.3 px on every point."""
+    rng = np.random.default_rng(seed)
+    start = clean[0]
+    ahead = clean[np.argmax(np.linalg.norm(clean - start, axis=1) > 3.0)] - start
+    side = np.array([-ahead[1], ahead[0]]) / np.linalg.norm(ahead)
+    land = start + flick_px * ahead / np.linalg.norm(ahead) + 3.0 * side
+    drawn = np.vstack([np.linspace(land, start, 8)[:-1],
+                       sample_at(clean, np.linspace(0.0, 1.0, 600))])
+    return np.round(drawn + rng.uniform(-0.3, 0.3, drawn.shape), 2)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_hook_straight_back_before_a_turn_is_dropped(seed):
+    """A stroke that runs 15 px, then turns 130 degrees and runs 800 px, its pen landing
+    11 px beyond the start and flicking straight back: the chord over 6% of the length
+    from the hook's corner already follows the turn (52 degrees, no hook), read over twice
+    the flick it turns back (127+): the hook is dropped and the stroke starts within 1 px
+    of the clean start (kept: 11 px off it)."""
+    a = np.radians(50.0)
+    clean = np.array([[600.0, 400.0], [615.0, 400.0],
+                      [615.0 - 800 * np.cos(a), 400.0 - 800 * np.sin(a)]])
+    cond = condition_stroke(_flicked(clean, seed))
+    assert cond.hooks_px[0] > 8.0, cond.hooks_px
+    assert np.linalg.norm(cond.points[0] - clean[0]) <= 1.0, cond.points[0]
+
+
+@pytest.mark.slow
+def test_a_dense_kick_stroke_with_a_flick_back(tmp_path):
+    """The oblique kick (the thigh turned about its own axis: the foot's path runs 13 px
+    and turns back up) drawn as Grease Pencil gives it (a point every 0.5 px, a slow
+    +-1.6 px wobble), its pen landing 12 px beyond the start and flicking back: the hook is
+    dropped (11 px) and the edit meets the stroke, 2.05 px (kept, it carried the frames
+    along the stroke: 3.23 px, exit 3; the tester's such stroke read 6.29 px)."""
+    if not KICK.is_file():
+        pytest.skip(f"real clip not available: {KICK} is absent")
+    from .test_conditioning import dense_drawn
+
+    draft, _ = _oblique_kick((0.0, 1.0, 0.0))
+    clean = np.asarray(draft["edits"][0]["stroke"], dtype=float)
+    drawn = dense_drawn(clean, 4)
+    draft["edits"][0]["stroke"] = np.vstack([_flicked(clean, 4, 12.0)[:7], drawn]).tolist()
+    spec = tmp_path / "kick.yaml"
+    spec.write_text(yaml.safe_dump(draft, default_flow_style=None, width=100))
+    e = api.edit_clip(KICK, spec).report["edits"][0]
+    assert e["stroke"]["hook_removed_px"]["start"] > 8.0, e["stroke"]["hook_removed_px"]
+    assert e["status"] == "ok" and e["gate"]["value"] <= 3.0, e["gate"]

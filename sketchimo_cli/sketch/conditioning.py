@@ -6,7 +6,9 @@ Three steps, all in pixels of the edit's camera:
 2. A *hook* at either end is dropped: where the pen lands or lifts it often flicks a few
    pixels in another direction. A start (end) hook is the stretch before (after) the sharpest
    corner within the first (last) HOOK_SHARE of the stroke's length, when that corner turns
-   by more than HOOK_ANGLE_DEG (`end_turn`), unless the target the stroke is matched to
+   by more than HOOK_ANGLE_DEG (`end_turn`; where none does, a flick turning back by more
+   than HOOK_BACK_DEG against the chord over twice its own length: the long chord misses a
+   flick before the stroke's own turn), unless the target the stroke is matched to
    turns that sharply itself within the same share of its own length at that end and the
    hook follows it there: the stroke's end lies nearer the target's end than the hook's
    corner does (a hand path that reverses near its end is drawn so on purpose; a looping
@@ -53,6 +55,7 @@ import numpy as np
 HOOK_SHARE = 0.03        # of the stroke's length: a hook is at most this long ...
 HOOK_MIN_PX = 2.0        # ... and at least this long (pixels)
 HOOK_ANGLE_DEG = 75.0    # the turn at a hook's corner is sharper than this
+HOOK_BACK_DEG = 120.0    # ... or, read over twice the hook's own length, than this
 TURN_TIE_DEG = 15.0      # corners turning within this of the sharpest: the farthest out is it
 CLEAN_PX = 0.1          # estimated jitter (pixels) under which a stroke is not smoothed
 JITTER_WINDOW_PX = 2.0  # the jitter estimate reads the drawn points this near on each side
@@ -175,21 +178,37 @@ def end_turn(points: np.ndarray) -> tuple[float, float]:
     cuts = arc[(arc >= HOOK_MIN_PX) & (arc <= longest)]
     if not len(cuts):
         return 0.0, 0.0
-    reach = np.maximum(2 * longest, 3 * cuts)
     corner = _at(pts, arc, cuts)
-    ahead = _at(pts, arc, cuts + reach)
-    inc, out = corner - pts[0], ahead - corner
-    norms = np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1)
-    cosine = np.einsum("ij,ij->i", inc, out) / np.maximum(norms, 1e-12)
-    valid = (np.linalg.norm(inc, axis=1) >= 0.5 * cuts) & (norms > 0)
+    inc = corner - pts[0]
+
+    def turn_over(reach):
+        out = _at(pts, arc, cuts + reach) - corner
+        norms = np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1)
+        cosine = np.einsum("ij,ij->i", inc, out) / np.maximum(norms, 1e-12)
+        return np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))), norms > 0
+
+    turn, valid = turn_over(np.maximum(2 * longest, 3 * cuts))
+    valid &= np.linalg.norm(inc, axis=1) >= 0.5 * cuts
     if not valid.any():
         return 0.0, 0.0
-    turn = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
-    sharpest = float(np.max(np.where(valid, turn, -np.inf)))
-    # Cuts on a straight flick all see its turn: the corner is the one farthest out.
-    near = valid & (turn >= sharpest - TURN_TIE_DEG)
-    best = int(np.argmax(np.where(near, np.linalg.norm(inc, axis=1), -np.inf)))
-    return float(cuts[best]), float(np.degrees(np.arccos(np.clip(cosine[best], -1.0, 1.0))))
+
+    def corner_of(turn):
+        sharpest = float(np.max(np.where(valid, turn, -np.inf)))
+        # Cuts on a straight flick all see its turn: the corner is the one farthest out.
+        near = valid & (turn >= sharpest - TURN_TIE_DEG)
+        best = int(np.argmax(np.where(near, np.linalg.norm(inc, axis=1), -np.inf)))
+        return float(cuts[best]), float(turn[best])
+
+    found = corner_of(turn)
+    if found[1] > HOOK_ANGLE_DEG:
+        return found
+    # A flick straight back, read over twice its own length: the long chord misses it where
+    # the stroke itself turns soon after (a kick's foot path turning up 15 px after the
+    # start: 52 degrees over 6% of the length, 127 over twice the flick).
+    back, _ = turn_over(np.maximum(2 * cuts, 4 * HOOK_MIN_PX))
+    back = np.where(back > HOOK_BACK_DEG, back, 0.0)
+    flick = corner_of(back)
+    return flick if flick[1] > HOOK_BACK_DEG else found
 
 
 def hook_lengths(points: np.ndarray) -> tuple[float, float]:
