@@ -299,3 +299,57 @@ def test_planner_on_absurd_numbers(changes):
             assert "\n" not in exc.one_line()
             return
     strict_json(spaces)
+
+
+# ------------------------------------------------- through the CLI: exit 0, or one line exit 2
+
+CLI_NASTY = NASTY + ["1" + "0" * 400, "1e308", "\r\n", "0", "-1", "&x [1, 2]", "*x",
+                     "<<: {a: 1}", "\udce9", "\u00a0", "CHANNELS 0", "Frames: 0",
+                     "Frame Time: 0", "End Site\n{\nOFFSET 0 1 0\n}\n"]
+
+
+@st.composite
+def cli_mutated(draw, base: str) -> str:
+    """`base` with up to four pieces of CLI_NASTY (or short text) put in, or a stretch cut."""
+    text = base
+    for _ in range(draw(st.integers(1, 4))):
+        at = draw(st.integers(0, len(text)))
+        piece = draw(st.one_of(st.sampled_from(CLI_NASTY), st.text(max_size=6)))
+        if draw(st.booleans()):
+            text = text[:at] + piece + text[at:]
+        else:
+            text = text[:at] + text[at + draw(st.integers(1, 60)):]
+    return text
+
+
+def _cli_verdict(args: list[str]) -> None:
+    from click.testing import CliRunner
+
+    from sketchimo_cli.cli import main
+
+    result = CliRunner().invoke(main, args)
+    lines = result.stderr.splitlines()
+    assert result.exit_code in (0, 2), (result.exit_code, result.stderr)
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    if result.exit_code == 2:
+        assert len(lines) == 1 and lines[0].startswith("sketchimo: error: "), lines
+    else:
+        assert all(line.startswith("sketchimo: warning: ") for line in lines), lines
+        if result.stdout.startswith("{"):
+            json.loads(result.stdout, parse_constant=lambda name: 1 / 0)  # no NaN/Infinity
+
+
+@given(cli_mutated(TINY))
+def test_cli_info_on_a_mutated_clip_is_a_summary_or_one_line(text):
+    with tempfile.TemporaryDirectory() as folder:
+        clip = Path(folder) / "c.bvh"
+        clip.write_bytes(_bytes(text))
+        _cli_verdict(["info", "--json", str(clip)])
+
+
+@given(cli_mutated(SPEC_TEXT))
+def test_cli_dry_run_on_a_mutated_spec_is_valid_or_one_line(text):
+    with tempfile.TemporaryDirectory() as folder:
+        spec = Path(folder) / "s.yaml"
+        spec.write_bytes(_bytes(text))
+        _cli_verdict(["edit", str(SAMPLES / "wave.bvh"), str(spec), "--dry-run", "-q"])

@@ -261,6 +261,7 @@ def test_signal_during_the_interpreters_own_start_up(tmp_path, signum):
     (signal.SIGINT, True, 2),     # Ctrl-C in a terminal: the whole process group
     (signal.SIGTERM, True, 2),
     (signal.SIGINT, True, 1),
+    (signal.SIGHUP, True, 2),     # the terminal closed: the whole process group
 ])
 def test_signal_to_batch_stops_every_worker(tmp_path, signum, to_group, jobs):
     """A signal to `batch`: no process left, no traceback, completed jobs keep both files, the
