@@ -35,6 +35,10 @@ TEMP_SUFFIX = ".tmp"
 
 # A clip or spec that is not a regular file (a pipe, a device, stdin) is read up to this.
 MAX_STREAM_INPUT = 256 << 20
+# A regular file is read whole up to this (a 20 GB sparse file would fill the memory); past
+# BIG_FILE bytes its first _CHUNK is looked at first, so a file of zeros is refused unread.
+MAX_FILE_INPUT = 2 << 30
+BIG_FILE = 64 << 20
 _CHUNK = 1 << 20
 
 # Temporary files of this process not yet renamed or removed (the CLI removes what is left
@@ -220,6 +224,7 @@ def read_input(path: str | os.PathLike, what: str, error: type[InputError] = Inp
             raise error(name, f"is a directory, not {what}")
         if stat.S_ISREG(mode):
             with open(name, "rb") as fh:
+                _check_file_size(fh.fileno(), name, what, error)
                 return fh.read()
         with open(name, "rb") as fh:
             return _digested(name, _read_stream(fh, name, what, error, limit))
@@ -252,6 +257,17 @@ def forget_inputs() -> None:
 def _digested(name: str, data: bytes) -> bytes:
     _STREAM_DIGESTS[name] = hashlib.sha256(data).hexdigest()
     return data
+
+
+def _check_file_size(fd: int, name: str, what: str, error: type[InputError]) -> None:
+    """Refuse a regular file over MAX_FILE_INPUT, or a big one whose start holds a NUL byte,
+    before it is read."""
+    size = os.fstat(fd).st_size
+    if size > MAX_FILE_INPUT:
+        raise error(name, f"{size / (1 << 30):.1f} GiB: more than the {MAX_FILE_INPUT >> 30} "
+                    f"GiB a file can be, not {what}")
+    if size > BIG_FILE and b"\0" in os.pread(fd, _CHUNK, 0):
+        raise error(name, f"binary data (a NUL byte), not {what}")
 
 
 def _read_stream(fh, name: str, what: str, error: type[InputError], limit: int) -> bytes:

@@ -216,3 +216,33 @@ def test_info_on_a_very_deep_chain_is_linear_in_its_output(tmp_path):
     assert lines[43].startswith(" " * 80 + "[depth 41] J41  ")
     as_json = CliRunner().invoke(main, ["info", "--json", str(clip)])
     assert [j["depth"] for j in json.loads(as_json.stdout)["joints"]] == list(range(5000))
+
+
+# ------------------------------------------------------------- huge files are refused unread
+
+def _with_a_memory_ceiling() -> None:  # a run that tried to read a huge file fails, not the box
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (3 << 29, 3 << 29))  # 1.5 GiB
+
+
+@pytest.mark.parametrize("size, head, expect", [
+    (3 << 30, b"HIERARCHY\n", "3.0 GiB: more than the 2 GiB a file can be, not a BVH file"),
+    (100 << 20, b"", "binary data (a NUL byte), not a BVH file"),
+])
+def test_a_huge_or_sparse_clip_is_refused_before_it_is_read(tmp_path, size, head, expect):
+    """A 3 GiB sparse file was read whole (a 20 GiB one would fill the machine's memory)
+    before the reader looked at it; a big file of NUL bytes is refused from its first MiB."""
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    clip = tmp_path / "huge.bvh"
+    with open(clip, "wb") as fh:
+        fh.write(head)
+        fh.truncate(size)  # sparse: no disk space used
+    for args in (["info", str(clip)], ["edit", str(clip), str(SPEC), "-q", "-o",
+                                        str(tmp_path / "e.bvh")]):
+        proc = subprocess.run([str(SCRIPT)] + args, capture_output=True, text=True,
+                              timeout=120, preexec_fn=_with_a_memory_ceiling,
+                              stdin=subprocess.DEVNULL)
+        assert (proc.returncode, proc.stderr) == (2, f"sketchimo: error: {clip}: {expect}\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.bvh"]
