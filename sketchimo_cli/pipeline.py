@@ -73,7 +73,7 @@ def run_spec(motion: Motion, spec: Spec, solve: bool = True,
             plan, twisted = run_twist(current, edit, spec.cameras[edit.camera], spec.settings,
                                       profile, edit_contacts, fk)
         else:
-            plan = plan_edit_checked(current, spec, edit, fk)
+            plan = plan_edit_checked(current, spec, edit, fk, profile)
         plan_s = time.perf_counter() - start
         plans.append(plan)
         warnings.extend(plan.warnings)
@@ -124,9 +124,10 @@ def check_stretch(spec: Spec, edit: EditSpec, plan: EditPlan) -> None:
                         f"{MAX_STRETCH} times as many are allowed", spec.line_of(path))
 
 
-def plan_edit_checked(motion: Motion, spec: Spec, edit: EditSpec, fk=None) -> EditPlan:
+def plan_edit_checked(motion: Motion, spec: Spec, edit: EditSpec, fk=None,
+                      profile: Profile | None = None) -> EditPlan:
     """Build one edit's sketch plan; a target the selection does not offer is a SpecError."""
     try:
-        return plan_edit(motion, edit, spec.cameras[edit.camera], spec.settings, fk)
+        return plan_edit(motion, edit, spec.cameras[edit.camera], spec.settings, fk, profile)
     except ValueError as exc:
         raise SpecError(spec.source, f"{edit.path}: {exc}", spec.line_of(edit.path)) from None

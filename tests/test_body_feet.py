@@ -73,8 +73,9 @@ def test_hand_to_foot_line_holds_the_toe_below_its_end_foot(seed, tmp_path):
     orientation, carried within 1% of the height."""
     out, motion, before, after = _edit("walk_hand_foot_line", seed, tmp_path)
     e = out.report["edits"][0]
-    # The line ends 4-6 px past the drawn hand (its design shortened it on screen): its shape
-    # is gated against the whole conditioned stroke (test_handdrawn), not the contacts here.
+    # Its design shortened the line on screen by turning the spine in depth, which would
+    # carry the head 2% of the height: the hand's end is read longer where the arm alone
+    # cannot shorten (test_handdrawn gates its shape), and the head stays within 1% here.
     assert e["status"] in ("ok", "residual_over_limit"), e["residual_px"]
     contacts = _check_contacts(e)
     assert not contacts["RightFoot"]["held"]

@@ -322,28 +322,30 @@ def test_relational_line_from_a_hand_drawn_stroke(tmp_path):
     assert f["depth_mean_pct"] <= 1.0 and f["outside_identical"], f
 
 
-REACHED_LINES = {("jump_spine_line", "both_hooks"), ("lafan1_spine_line", "both_hooks")}
-"""The body-line cases whose bones reach the drawing. The others exit 3 honestly: a stroke
-4% longer or shorter than an in-plane spine or leg (3.7-22.5 px: a joint left past the drawn
-end, or a drawn end no joint reaches); the walk's head-to-foot and hand-to-foot lines, whose
-designs shortened them on screen (2.6%: 406.8 px drawn over a 417.8 px line), end 4-6 px
-past the drawn ends (5.2 and 6.5 px), where the fit puts their end joints at the line's
-current on-screen lengths."""
+IN_PLANE_LINES = {"jump_spine_line", "lafan1_spine_line", "walk_head_foot_line",
+                  "walk_hand_foot_line"}
+"""Body lines whose bones lie about in the view plane: a stroke 4% longer or shorter than
+them is more than they can show with their joints' depths held, so its free end is read
+trimmed or continued (the elephant's neck bone, turned out of the plane, can look 14% longer
+for a small turn: its strokes are met by the bones)."""
 
 
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 @pytest.mark.parametrize("name", [
     "jump_spine_line", "walk_head_foot_line", "walk_hand_foot_line",
-    pytest.param("lafan1_spine_line", marks=pytest.mark.slow)])
+    pytest.param("lafan1_spine_line", marks=pytest.mark.slow),
+    pytest.param("elephant_neck_line", marks=pytest.mark.slow)])
 def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
     """Strokes 4% longer (drawn backwards) or shorter than the line, hooked, jittered: the
     bones keep their lengths and the line takes the stroke's shape, fitted with its own
-    length about its top joint. The gated shape figure is the line's against the whole
-    conditioned stroke (a joint left past a drawn end, or a drawn end no joint reaches, is a
-    miss: the fitted stroke runs on past the drawn ends and read 0.1-1.2 px there). Where
-    the bones can reach the drawing, joints the edit can move meet their stroke points, the
-    shape is within 3 px and depth is held; an in-plane spine cannot look 4% longer or
-    shorter, and says so (exit 3)."""
+    length about its top joint, its free ends on the stroke's ends as far as the bones can
+    look longer or shorter with their depths held; what the stroke is longer or shorter
+    than that is read trimmed or continued at its free end (stroke.line_ends, a warning).
+    The gated shape figure is the line's against the whole conditioned stroke so read. On
+    main these 15 edits gave 11 exits 3 at 3.7-22.5 px (means up to 3.6 px): the stroke's
+    free end 4% past or short of an in-plane line, and the walk's head-to-foot and
+    hand-to-foot lines, whose designs shorten them on screen 2.6% by turning bones in depth,
+    left 5.2 and 6.5 px past the drawn ends at the lines' current on-screen lengths."""
     if not available(name):
         pytest.skip(f"real clip not available: {CASES[name].path} is absent")
     outcome, motion = _run(name, variant, tmp_path)
@@ -351,26 +353,127 @@ def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
     f = figures(outcome, motion)
     assert {k: e["gate"][k] for k in ("figure", "value", "limit")} == \
         {"figure": "shape_px.hausdorff", "value": f["hausdorff_px"], "limit": 3.0}
-    drawn = shape_distances([np.asarray(e["edited_px"])], np.asarray(e["stroke"]["conditioned_px"]))
+    read = np.asarray(e["stroke"]["conditioned_px"])
+    drawn = shape_distances([np.asarray(e["edited_px"])], read)
     assert f["hausdorff_px"] == pytest.approx(drawn["hausdorff"], abs=1e-9), (f, drawn)
-    assert (f["status"] == "ok") == (f["hausdorff_px"] <= 3.0), f
-    if (name, variant) not in REACHED_LINES:
-        return
     assert f["status"] == "ok", (e["residual_px"], outcome.report["warnings"])
-    assert e["residual_px"]["after"]["max"] <= 1.5 and e["residual_px"]["after"]["mean"] <= 1.0
     assert f["hausdorff_px"] <= 3.0 and f["mean_px"] <= 1.0, f
-    if name == "walk_hand_foot_line":
-        # The arm hangs, so the line turns back at the shoulder over a 3.4 px clavicle: the
-        # shoulder goes onto the stroke's tip though its own-length place drifted 4.7 px
-        # past it (4.46 px, exit 3, before), and the bones take the stroke smoothed along
-        # them and fitted straight (2.8-2.9 px before, every variant near the gate).
-        assert f["hausdorff_px"] <= 2.2, f
-    assert f["depth_mean_pct"] <= 0.25, f
+    assert e["residual_px"]["after"]["mean"] <= 1.5, e["residual_px"]
+    assert f["depth_mean_pct"] <= 1.0, f
+    assert f["held_drift_pct"] <= 1.0, f
     assert f["new_euler_steps"] == 0 and f["outside_identical"], f
-    top = motion.skeleton.names[outcome.run.plans[0].top_joint]
+    plan = outcome.run.plans[0]
+    top = motion.skeleton.names[plan.top_joint]
     assert top in e["residual_px"]["fixed"]["joints"]
-    assert not any("longer than the body line" in w or "shorter than the body line" in w
-                   for w in outcome.report["warnings"])
+    # The reading of the stroke's ends: signed pixels and their share of the line.
+    ends = e["stroke"]["line_ends"]
+    line_px = np.linalg.norm(np.diff(plan.target.px, axis=0), axis=1).sum()
+    for end in ("start", "end"):
+        assert ends[f"{end}_of_line"] == pytest.approx(ends[f"{end}_px"] / line_px)
+    notes = [w for w in outcome.report["warnings"] if "can show (bones keep their lengths" in w]
+    assert len(notes) == (1 if any(abs(ends[k]) >= 0.05 for k in ("start_px", "end_px"))
+                          else 0), outcome.report["warnings"]
+    free = {"long_reversed": "start_px", "short": "end_px"}.get(variant)
+    if free is None:
+        return
+    if name in IN_PLANE_LINES:
+        # long_reversed: extended at its drawn start, trimmed there; short: continued.
+        sign = -1.0 if variant == "long_reversed" else 1.0
+        assert sign * ends[free] >= 0.01 * line_px, ends
+        assert f"{abs(ends[free]):.1f} px" in notes[0], notes
+        # The stroke as read ends on the line's free end joint.
+        at_start = free == "start_px"   # the drawn start is the line's last joint if reversed
+        joint_end = np.asarray(e["edited_px"])[-1 if plan.target.reverse == at_start else 0]
+        assert np.linalg.norm(read[0 if at_start else -1] - joint_end) <= 3.0
+    else:
+        assert abs(ends[free]) <= 0.05, ends
+
+
+def test_a_body_line_stroke_as_drawn_is_gated_whole(tmp_path):
+    """settings.stroke.line_length: as_drawn keeps the stroke's ends as drawn: a stroke 4%
+    shorter than the jump's in-plane spine is gated whole, so its drawn end that no joint
+    reaches fails the edit (exit 3), with no ends read and no warning about them."""
+    text, _ = variant_spec("jump_spine_line", **VARIANTS["short"])
+    doc = yaml.safe_load(text)
+    doc["settings"] = {"stroke": {"line_length": "as_drawn"}}
+    spec = tmp_path / "as_drawn.yaml"
+    spec.write_text(yaml.safe_dump(doc, default_flow_style=None, width=100))
+    out = api.edit_clip(CASES["jump_spine_line"].path, spec)
+    e = out.report["edits"][0]
+    assert e["status"] == "residual_over_limit" and e["gate"]["value"] > 3.0, e["gate"]
+    assert e["stroke"]["line_ends"] == {"start_px": 0.0, "end_px": 0.0, "start_of_line": 0.0,
+                                        "end_of_line": 0.0}
+    assert not any("can show (bones keep" in w for w in out.report["warnings"])
+    doc["settings"] = {"stroke": {"line_length": "stretch"}}
+    from sketchimo_cli.errors import SpecError
+    from sketchimo_cli.spec.schema import parse_spec
+
+    with pytest.raises(SpecError) as err:
+        parse_spec(yaml.safe_dump(doc), "spec.yaml")
+    assert "settings.stroke.line_length" in err.value.one_line()
+
+
+def test_a_body_lines_free_end_goes_onto_the_drawn_end_as_far_as_its_bones_reach():
+    """A two-bone line, top joint at its start, and a stroke 3% shorter: bones that can look
+    4% shorter (turned a little in depth) put the end joint on the drawn end and nothing is
+    read; in-plane bones cannot, so the stroke's end is read continued by the 6 px they
+    cannot shorten (and one 3% longer trimmed by 6 px); with `reconcile=False` the end joint
+    stays at the bones' own length past the drawn end (not covered), the stroke as drawn;
+    12% off is past the slack."""
+    from sketchimo_cli.targets.body_line import fit_own_length
+
+    line = np.array([[0, 0], [0, 100], [10, 199.5]], float)
+    bones = np.linalg.norm(np.diff(line, axis=0), axis=1)
+    length = bones.sum()
+    shorter = sample_at(line, np.union1d(np.linspace(0, 0.97, 60), arc_parameters(line)[:2]))
+    turned = np.column_stack([0.96 * bones, bones])
+    fit = fit_own_length(line, shorter, 0, reach=turned)
+    goals = sample_at(fit.points, fit.params)
+    np.testing.assert_allclose(goals[-1], shorter[-1], atol=1e-6)
+    assert fit.ends == pytest.approx((0.0, 0.0), abs=1e-9) and fit.covered.all()
+    in_plane = np.column_stack([bones, bones])
+    fit = fit_own_length(line, shorter, 0, reach=in_plane)
+    assert fit.ends[0] == pytest.approx(0.0, abs=1e-9)
+    assert fit.ends[1] == pytest.approx(0.03 * length, abs=1e-6)
+    read = fit.read_stroke()
+    assert np.linalg.norm(np.diff(read, axis=0), axis=1).sum() == pytest.approx(length)
+    goals = sample_at(fit.points, fit.params)
+    np.testing.assert_allclose(goals[-1], read[-1], atol=1e-6)
+    assert fit.covered.all()
+    tangent = (line[-1] - line[-2]) / bones[-1]
+    longer = np.vstack([line, line[-1] + np.outer(np.linspace(1, 0.03 * length, 10), tangent)])
+    fit = fit_own_length(line, longer, 0, reach=in_plane)
+    assert fit.ends[1] == pytest.approx(-0.03 * length, abs=1e-6)
+    np.testing.assert_allclose(sample_at(fit.points, fit.params), line, atol=1e-6)
+    kept = fit_own_length(line, shorter, 0, reach=in_plane, reconcile=False)
+    assert kept.ends == (0.0, 0.0) and not kept.covered[-1]
+    np.testing.assert_allclose(kept.read_stroke()[-1], shorter[-1], atol=1e-6)
+    np.testing.assert_allclose(sample_at(kept.points, kept.params)[-1], line[-1], atol=1e-6)
+    assert fit_own_length(line, sample_at(line, np.linspace(0, 0.88, 60)), 0,
+                          reach=in_plane) is None
+
+
+def test_what_a_bone_can_look_on_screen_with_its_depth_held():
+    """bone_reach: an in-plane bone looks hardly shorter for its far end 1% of the height
+    out of its depth; one seen nearly end-on looks several times longer; held_bones keeps a
+    bone no turned joint moves (the hip bone under the hips) at its own length."""
+    from types import SimpleNamespace
+
+    from sketchimo_cli.targets.body_line import bone_reach, held_bones
+
+    camera = SimpleNamespace(pixels_per_unit=lambda depth: 1000.0 / depth)
+    points = np.array([[0.0, 0.0, 0.0], [0.0, 0.4, 0.0], [0.05, 0.4, 0.12]])
+    depths = np.array([5.0, 5.0, 5.12])
+    reach = bone_reach(points, depths, camera, 1.7)
+    in_plane = 0.4 * 1000.0 / 5.0
+    assert in_plane * 0.99 < reach[0, 0] < in_plane < reach[0, 1] < in_plane * 1.01
+    end_on = 0.05 * 1000.0 / 5.06
+    assert reach[1, 0] < end_on and reach[1, 1] > 1.4 * end_on
+    sk = SimpleNamespace(parents=[-1, 0, 1], descends=lambda j, m: j >= m)
+    px = points[:, :2] * 200.0
+    kept = held_bones(reach, px, sk, [0, 1, 2], rotating=[1])
+    np.testing.assert_allclose(kept[0], [80.0, 80.0])
+    np.testing.assert_allclose(kept[1], reach[1])
 
 
 @pytest.mark.slow
@@ -380,7 +483,9 @@ def test_a_cmu_hand_to_foot_line_keeps_its_elbow(variant, tmp_path, monkeypatch)
     RHipJoint): the hand's sparse points cut the elbow's and the shoulder's corners, so the
     upper arm between them reads 4% short of what it can look; within 5% of one bone's
     length the elbow still goes onto its corner (it fell back to its own-length place, 3 px
-    inside it: 3.2-5.4 px, exit 3 on some variants)."""
+    inside it: 3.2-5.4 px, exit 3 on some variants). A joint the profile locks (RHipJoint)
+    turns no bone: the fit neither reaches a free end with it nor shares a stroke's extra
+    length with it (it asked RightUpLeg 4.3 px off its place: 4.1 px, exit 3)."""
     from .handdrawn import Case
 
     case = Case("cmu_01_01.bvh", {"frame": 700, "select": ["LeftHand", "RightFoot"],
@@ -394,13 +499,16 @@ def test_a_cmu_hand_to_foot_line_keeps_its_elbow(variant, tmp_path, monkeypatch)
     e = outcome.report["edits"][0]
     plan = outcome.run.plans[0]
     elbow = [motion.skeleton.names[j] for j in plan.target.joints].index("LeftForeArm")
-    # The elbow lies on the conditioned stroke (within 2.1-2.5 px); the line as a whole is
-    # gated against all of it: the foot ends 4.9 px past the drawn end (both hooks), and a
-    # stroke 4% long or short leaves 18-29 px of it, so those exit 3.
+    # The elbow lies on the conditioned stroke (within 1.5-2.9 px); the line as a whole is
+    # gated against all of it, its free ends read to what the line can show: the leg cannot
+    # look shorter (the hip joint under the hips is locked in the CMU profile), so the foot's
+    # end reads 4.8 px longer (both hooks; on main it ended 4.9 px past it and a stroke 4%
+    # long or short left 18-29 px, all three exit 3); every variant exits 0 at 2.5-2.9 px.
     near = curve_distances(np.asarray(e["edited_px"])[elbow:elbow + 1],
                            np.asarray(e["stroke"]["conditioned_px"]))
-    assert near[0] <= 2.7, (near, f)
-    assert (f["status"] == "ok") == (f["hausdorff_px"] <= 3.0), f
+    assert near[0] <= 3.0, (near, f)
+    assert f["status"] == "ok" and f["hausdorff_px"] <= 3.0, f
+    assert f["depth_mean_pct"] <= 1.0, f
     assert f["new_euler_steps"] == 0 and f["outside_identical"], f
 
 
@@ -422,8 +530,8 @@ def test_a_body_line_stroke_beside_the_line_is_not_reached(tmp_path):
 
 def test_a_bone_drawn_bent_fails_the_shape_gate(tmp_path):
     """A head-to-foot stroke through the walk's joints whose thigh bows 15 px out between
-    hip and knee: every joint can meet its stroke point, but no straight bone can take the bow,
-    so the gated shape figure (Hausdorff, not the per-joint residual) fails."""
+    hip and knee: the joints come near their stroke points, but no straight bone can take
+    the bow, so the gated shape figure (Hausdorff, not the per-joint residual) fails."""
     draft, _ = clean_spec("walk_head_foot_line")
     stroke = np.asarray(draft["edits"][0]["stroke"])
     stroke = sample_at(stroke, np.union1d(np.linspace(0, 1, 200), arc_parameters(stroke)))
@@ -434,7 +542,10 @@ def test_a_bone_drawn_bent_fails_the_shape_gate(tmp_path):
     spec = tmp_path / "bent.yaml"
     spec.write_text(yaml.safe_dump(draft))
     e = api.edit_clip(CASES["walk_head_foot_line"].path, spec).report["edits"][0]
-    assert e["residual_px"]["after"]["max"] <= 3.0, e["residual_px"]  # joints are met ...
+    # The joints come near their stroke points (the bow's arc puts the knee's 4.4 px nearer
+    # the hip than the thigh is long, and the foot follows the knee: 3.5 and 4.0 px) ...
+    assert e["residual_px"]["after"]["max"] <= 4.5, e["residual_px"]
+    assert e["residual_px"]["after"]["mean"] <= 1.5, e["residual_px"]
     assert e["gate"]["figure"] == "shape_px.hausdorff" and e["gate"]["value"] > 10, e["gate"]
     assert e["status"] == "residual_over_limit"  # ... the shape is not
 

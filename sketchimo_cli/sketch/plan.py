@@ -3,7 +3,7 @@ stroke constraints (c_i, d_i) the solver must meet. This is what `sketchimo spac
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -15,9 +15,12 @@ from ..spec.camera import Camera
 from ..spec.model import EditSpec, Settings
 from ..targets import TargetKind, offered_targets, target_kind
 from ..targets.body_line import (
+    DEPTH_HOLD,
     LENGTH_SLACK,
+    bone_reach,
     bone_screen_range,
     fit_own_length,
+    held_bones,
     straight_goals,
 )
 from .bounds import speed_based_range, view_dependent_range
@@ -82,6 +85,9 @@ class EditPlan:
     stroke_covered: np.ndarray | None = None  # vertices the stroke reaches (None: all)
     matched_stroke: np.ndarray | None = None  # the stroke in the target's direction that
     # stroke_params run along (a body line's: continued past its ends, targets.body_line)
+    line_ends: tuple[float, float] | None = None  # a body line's: px the stroke's drawn start
+    # and end were read continued (> 0) or trimmed (< 0) to what the line can show
+    line_px: float | None = None  # a body line's on-screen length at t_c (px)
 
     @property
     def target(self) -> Candidate:
@@ -153,8 +159,10 @@ def _speed_range(edit: EditSpec, motion: Motion, positions: np.ndarray, settings
 
 
 def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings,
-              fk: tuple[np.ndarray, np.ndarray] | None = None) -> EditPlan:
-    """Build an edit's sketch space and constraints from the motion the edit receives."""
+              fk: tuple[np.ndarray, np.ndarray] | None = None, profile=None) -> EditPlan:
+    """Build an edit's sketch space and constraints from the motion the edit receives
+    (`profile`: the DoF profile the solve will use, so a body line's fit knows which of its
+    joints cannot turn)."""
     sk = motion.skeleton
     positions, rotations = fk if fk is not None else forward_kinematics(sk, motion.values)
     frame_joint = sk.index[edit.space.local] if edit.space.local else None
@@ -210,23 +218,62 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     params, points = target_kind(target.kind).stroke_goals(target.px, oriented, params, points)
     if target_kind(target.kind).is_path and method == "timing" and conditioned.sigma_px > 0:
         warnings.extend(f"{edit.path}: {w}" for w in _registration_notes(target.px, oriented))
+    line_ends = None
     if target_kind(target.kind).rigid and top in target.joints:
+        turned = [j for j in rotating if len(sk.joints[j].rotation_order) == 3 and (
+            profile is None or np.asarray(profile.dof(j).axes).size)]
+        bones = [held_bones(f(target.points, target.depths, camera, sk.height()),
+                            target.px, sk, target.joints, turned, alone)
+                 for f, alone in ((bone_screen_range, False), (bone_reach, True))]
         fit = fit_own_length(target.px, oriented, target.joints.index(top),
-                             _held_vertices(edit, target, sk),
-                             bone_range=bone_screen_range(target.points, target.depths,
-                                                          camera, sk.height()))
+                             _held_vertices(edit, target, sk), bone_range=bones[0],
+                             reach=bones[1],
+                             reconcile=settings.stroke_line_length == "reconcile")
         if fit is None:
             warnings.append(f"{edit.path}: the stroke is {_length_change(target.px, stroke)} "
-                            f"than the body line (more than {100 * LENGTH_SLACK:g}%); its "
-                            "bones keep their lengths, so it is met at arc-length fractions")
+                            f"than the body line (more than {100 * LENGTH_SLACK:g}% off what "
+                            "it can show); its bones keep their lengths, so it is met at "
+                            "arc-length fractions")
         else:
             oriented, params, covered = fit.points, fit.params, fit.covered
             rough = line_joint_sigmas(target.px) < conditioned.sigma_px
             points = straight_goals(oriented, params, covered, rough)
+            line_ends = (0.0, 0.0)
+            if any(abs(x) >= ENDS_NOTE_PX for x in fit.ends):
+                line_ends = fit.ends[::-1] if target.reverse else fit.ends
+                read = fit.read_stroke()
+                conditioned = replace(conditioned, points=read[::-1] if target.reverse
+                                      else read)
+                warnings.append(f"{edit.path}: {_ends_note(fit, target, sk)}")
     plan = EditPlan(edit, camera, space, (first, last), candidates, chosen, points, top,
                     rotating, warnings, brushed, moved, conditioned, params, method, covered)
     plan.matched_stroke = oriented
+    if line_ends is not None:
+        plan.line_ends = (float(line_ends[0]), float(line_ends[1]))
+        plan.line_px = float(np.sum(np.linalg.norm(np.diff(target.px, axis=0), axis=1)))
     return plan
+
+
+ENDS_NOTE_PX = 0.05  # stroke ends that would be read continued or trimmed by less stay as drawn
+
+
+def _ends_note(fit, target: Candidate, skeleton) -> str:
+    """One line saying how far the stroke's ends were read trimmed or continued to what the
+    line can show on screen (fit_own_length), per end, by joint."""
+    names = skeleton.names
+    ends = [(names[target.joints[k]], px) for k, px in
+            ((0, fit.ends[0]), (len(target.joints) - 1, fit.ends[1])) if abs(px) >= ENDS_NOTE_PX]
+    if target.reverse:
+        ends = ends[::-1]   # as drawn
+    signs = {px > 0 for _, px in ends}
+    how = "shorter" if signs == {True} else "longer" if signs == {False} else \
+        "longer at one end and shorter at the other"
+    parts = [f"its {joint} end read {abs(px):.1f} px ({100 * abs(px) / fit.line_px:.1f}%) "
+             f"{'longer' if px > 0 else 'shorter'}" for joint, px in ends]
+    return (f"stroke {how} than the body line {names[target.joints[0]]}-"
+            f"{names[target.joints[-1]]} can show (bones keep their lengths; each joint's "
+            f"depth held within {100 * DEPTH_HOLD:g}% of the height): {', '.join(parts)}; "
+            "settings.stroke.line_length: as_drawn gates the stroke as drawn")
 
 
 def _registration_notes(target_px: np.ndarray, oriented: np.ndarray) -> list[str]:

@@ -98,9 +98,10 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatc
     stroke = plan.matched_stroke if plan.matched_stroke is not None else drawn
     full = full_weight(plan, fps)
     if plan.target_kind.rigid:
-        # A body line against the whole conditioned stroke, every joint: the stroke it was
-        # fitted to by its own length (fit_own_length) runs on past the drawn ends, and a
-        # joint placed there, or a drawn end no joint reaches, is a miss of the drawing.
+        # A body line against the whole conditioned stroke (its free ends as read to what
+        # the line can show: plan.line_ends), every joint: the stroke it was fitted to by
+        # its own length (fit_own_length) runs on past the ends, and a joint placed there,
+        # or an end no joint reaches, is a miss of the drawing.
         stroke = part = drawn
         lo, hi = 0, len(edited_px) - 1
     else:
@@ -216,7 +217,7 @@ def edit_report(before: Motion, after: Motion, plan: EditPlan, problem: EditProb
             FixedVertices([sk.names[target.joints[k]] for k in fixed],
                           float(res_after[fixed].max())) if len(fixed) else None),
         shape_px=shape,
-        stroke=StrokeFigures.of(plan.stroke, plan.correspondence)
+        stroke=StrokeFigures.of(plan.stroke, plan.correspondence, plan.line_ends, plan.line_px)
         if plan.stroke is not None else None,
         depth_change=DepthChange(float(depth_change.max()),
                                  float(depth_change.max() / height),

@@ -95,6 +95,17 @@ class HookLengths:
 
 
 @dataclass
+class LineEnds:
+    """A body line's stroke ends (as drawn) read continued (> 0) or trimmed (< 0) to what
+    the line can show on screen: pixels, and of the line's on-screen length."""
+
+    start_px: float
+    end_px: float
+    start_of_line: float
+    end_of_line: float
+
+
+@dataclass
 class StrokeFigures:
     """The stroke as drawn and as conditioned, and how vertices were matched along it."""
 
@@ -104,12 +115,21 @@ class StrokeFigures:
     jitter_px: float
     hook_removed_px: HookLengths
     correspondence: str
+    line_ends: LineEnds | None = field(default=None, metadata=OPTIONAL)
 
     @classmethod
-    def of(cls, conditioned, correspondence: str) -> StrokeFigures:
-        """From a `sketch.conditioning.Conditioned` stroke and the plan's method."""
+    def of(cls, conditioned, correspondence: str,
+           line_ends: tuple[float, float] | None = None, line_px: float | None = None
+           ) -> StrokeFigures:
+        """From a `sketch.conditioning.Conditioned` stroke and the plan's method (and a body
+        line's ends read, with the line's on-screen length: EditPlan.line_ends)."""
+        ends = None
+        if line_ends is not None and line_px:
+            ends = LineEnds(line_ends[0], line_ends[1], line_ends[0] / line_px,
+                            line_ends[1] / line_px)
         return cls(conditioned.raw.tolist(), conditioned.points.tolist(), conditioned.sigma_px,
-                   conditioned.jitter_px, HookLengths(*conditioned.hooks_px), correspondence)
+                   conditioned.jitter_px, HookLengths(*conditioned.hooks_px), correspondence,
+                   ends)
 
 
 @dataclass

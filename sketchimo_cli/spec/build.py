@@ -264,6 +264,8 @@ class _Builder:
             out["stroke_smooth_px"] = float(stroke["smooth_px"])
         if "hooks" in stroke:
             out["stroke_hooks"] = bool(stroke["hooks"])
+        if "line_length" in stroke:
+            out["stroke_line_length"] = stroke["line_length"]
         if "correspondence" in stroke:
             out["correspondence"] = stroke["correspondence"]
         if "contacts" in raw:

@@ -99,6 +99,7 @@ class Settings:
     contact_joints: list[str] | None = None
     stroke_smooth_px: float = 4.0       # settings.stroke.smooth_px (0 = no smoothing)
     stroke_hooks: bool = True           # settings.stroke.hooks (drop end hooks)
+    stroke_line_length: str = "reconcile"  # settings.stroke.line_length (body lines)
     correspondence: str = "timing"      # settings.stroke.correspondence
     contact_params: dict = field(default_factory=dict)  # settings.contacts overrides
     unselected: str = "keep_world"      # settings.unselected: keep_world or follow
