@@ -82,7 +82,7 @@ class OutputSet:
             return
         # a symlink is written through, the link kept (`-o /dev/stdout > file` replaced the
         # /dev/stdout link itself with a regular file, and the file stayed empty)
-        real = os.path.realpath(name) if os.path.islink(name) else name
+        real = symlink_target(name) if os.path.islink(name) else name
         _check_target(real, name)
         try:
             temp = _write_temp(real, raw)
@@ -296,6 +296,17 @@ def _is_stream(path: str) -> bool:
     except OSError:
         return False
     return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISSOCK(mode)
+
+
+def symlink_target(name: str) -> str:
+    """The file a symlink output is written to; OutputError for a loop of links (the rename
+    replaced the looping link itself with a regular file)."""
+    try:
+        os.stat(name)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise _output_error(name, exc) from None
+    return os.path.realpath(name)
 
 
 def _check_target(path: str, shown: str | None = None) -> None:

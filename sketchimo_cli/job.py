@@ -22,6 +22,7 @@ from .fileio import (
     STDOUT,
     OutputError,
     atomic_write_text,
+    symlink_target,
     working_folder_gone,
     write_files,
 )
@@ -248,6 +249,8 @@ def check_output_path(output: str | os.PathLike, inputs: list[str | os.PathLike]
     out = Path(output)
     if not out.is_absolute() and working_folder_gone():
         raise OutputError(str(output), f"cannot write: {CWD_GONE}")
+    if out.is_symlink():
+        symlink_target(str(output))  # a loop of links: one line now, not after the solve
     if out.is_dir():
         raise InputError(str(output), "is a directory, not a file to write")
     for src in inputs:

@@ -246,3 +246,56 @@ def test_a_huge_or_sparse_clip_is_refused_before_it_is_read(tmp_path, size, head
                               stdin=subprocess.DEVNULL)
         assert (proc.returncode, proc.stderr) == (2, f"sketchimo: error: {clip}: {expect}\n")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.bvh"]
+
+
+# ------------------------------------------------------------------ symlinks as outputs
+
+@pytest.mark.parametrize("args", [
+    ["positions", str(WAVE), "--frames", "0", "-o", "{d}/loop"],
+    ["edit", str(WAVE), str(SPEC), "-q", "-o", "{d}/loop"],
+    ["edit", str(WAVE), str(SPEC), "-q", "-o", "{d}/e.bvh", "--report", "{d}/a"],
+    ["space", str(WAVE), str(SPEC), "-o", "{d}/a"],
+], ids=["positions", "edit", "edit_report", "space"])
+def test_an_output_that_is_a_loop_of_symlinks_is_one_line(tmp_path, args):
+    """`-o loop` where loop -> loop (or a -> b -> a): the rename replaced the looping link
+    with a regular file, exit 0 (a write through the link, as `cat > loop`, fails)."""
+    (tmp_path / "loop").symlink_to("loop")
+    (tmp_path / "a").symlink_to("b")
+    (tmp_path / "b").symlink_to("a")
+    result = CliRunner().invoke(main, [a.format(d=tmp_path) for a in args])
+    named = [a for a in args if a.startswith("{d}/") and a[4:] in ("loop", "a")][0]
+    assert _one_error_line(result) == (f"sketchimo: error: {named.format(d=tmp_path)}: cannot "
+                                       "write: Too many levels of symbolic links")
+    assert all(p.is_symlink() for p in tmp_path.iterdir())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "loop"]
+
+
+# ------------------------------------------------- an output that is an input by another name
+
+@pytest.mark.parametrize("alias", ["hard_link", "dot_dot", "symlink"])
+@pytest.mark.parametrize("command", ["edit", "edit_report", "positions", "batch"])
+def test_an_input_under_another_name_is_never_an_output(tmp_path, alias, command):
+    inp = tmp_path / "in"
+    inp.mkdir()
+    clip, spec = inp / "c.bvh", inp / "s.yaml"
+    clip.write_bytes(WAVE.read_bytes())
+    spec.write_bytes(SPEC.read_bytes())
+    victim = spec if command == "edit_report" else clip
+    other = {"hard_link": inp / "other", "symlink": inp / "other",
+             "dot_dot": tmp_path / "in" / ".." / "in" / "." / victim.name}[alias]
+    if alias == "hard_link":
+        os.link(victim, other)
+    elif alias == "symlink":
+        other.symlink_to(victim.name)
+    before = {p.name: p.read_bytes() for p in (clip, spec)}
+    args = {"edit": ["edit", str(clip), str(spec), "-q", "-o", str(other)],
+            "edit_report": ["edit", str(clip), str(spec), "-q", "-o", str(tmp_path / "e.bvh"),
+                            "--report", str(other)],
+            "positions": ["positions", str(clip), "-o", str(other)],
+            "batch": ["batch", "-q", str(tmp_path / "m.yaml")]}[command]
+    (tmp_path / "m.yaml").write_text(f"sketchimo_batch: 1\njobs:\n  - {{clip: '{clip}', spec: "
+                                     f"'{spec}', output: '{other}'}}\n")
+    line = _one_error_line(CliRunner().invoke(main, args))
+    assert "overwrite an input" in line or "overwrite the input" in line, line
+    assert {p.name: p.read_bytes() for p in (clip, spec)} == before
+    assert not (tmp_path / "e.bvh").exists() and not _temps(tmp_path)
