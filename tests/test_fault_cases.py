@@ -299,3 +299,25 @@ def test_an_input_under_another_name_is_never_an_output(tmp_path, alias, command
     assert "overwrite an input" in line or "overwrite the input" in line, line
     assert {p.name: p.read_bytes() for p in (clip, spec)} == before
     assert not (tmp_path / "e.bvh").exists() and not _temps(tmp_path)
+
+
+# --------------------------------------------------------------- capture svg: absurd numbers
+
+@pytest.mark.parametrize("path, transform", [
+    ("M 1 1 L 1" + "0" * 400 + " 50", ""),   # 1e400 without an exponent: inf
+    ("M 1 1 L 50 50", ' transform="scale(1e308)"'),
+    ("M 1e308 1 L -1e308 50", ""),
+])
+def test_a_drawing_with_points_past_any_float_names_the_stroke(tmp_path, path, transform):
+    """Points that overflow to infinity were dropped as repeated points: 'the stroke has
+    fewer than 2 distinct points' (or 'stroke ? has a non-finite point')."""
+    drawing = tmp_path / "d.svg"
+    drawing.write_text('<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100">'
+                       f'<path d="{path}"{transform}/></svg>')
+    result = CliRunner().invoke(main, ["capture", "svg", str(drawing), "-o",
+                                       str(tmp_path / "c.yaml"), "--into", str(SPEC),
+                                       "--edit", "0"])
+    assert _one_error_line(result) == (f"sketchimo: error: {drawing}: cannot read stroke "
+                                       "number 1: a point is not a finite number (too large "
+                                       "for the pixel frame?)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.svg"]

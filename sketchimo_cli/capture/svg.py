@@ -166,6 +166,8 @@ def _subpaths(shape, to_px) -> list[np.ndarray]:
     out = []
     for run in runs:
         pts = np.array(run, dtype=float)
+        if not np.all(np.isfinite(pts)):  # (read as repeated points below: dropped)
+            raise ValueError("a point is not a finite number (too large for the pixel frame?)")
         keep = np.ones(len(pts), dtype=bool)
         keep[1:] = np.any(np.abs(np.diff(pts, axis=0)) > 1e-9, axis=1)
         pts = pts[keep]
@@ -257,14 +259,13 @@ def _read_drawing(source: str, data: bytes, resolution: tuple[int, int] | None) 
     marked = sorted((int(e.values[_MARK]), e) for e in svg.elements()
                     if isinstance(e, se.Shape) and _MARK in e.values)
     strokes, names = [], []
-    for _, shape in marked:
+    for number, (_, shape) in enumerate(marked, 1):
+        label = f"'{shape.id}'" if shape.id else f"number {number}"
         try:
             runs = _subpaths(shape, to_px)
         except (ValueError, ArithmeticError, TypeError, AttributeError) as exc:
-            raise InputError(source, f"cannot read stroke {shape.id or '?'}: {exc}") from None
+            raise InputError(source, f"cannot read stroke {label}: {exc}") from None
         for k, pts in enumerate(runs):
-            if not np.all(np.isfinite(pts)):
-                raise InputError(source, f"stroke {shape.id or '?'} has a non-finite point")
             strokes.append(pts)
             names.append(f"{shape.id or _local(str(shape.values.get('tag', 'path')))}"
                          + (f"[{k}]" if k else ""))
