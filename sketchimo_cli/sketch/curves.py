@@ -149,11 +149,24 @@ def farthest_distance(queries: np.ndarray, point_sets: list[np.ndarray],
         measured = np.append(measured, len(q) - 1)
     near = distances(measured)
     best = float(near.max())
-    left = np.searchsorted(measured, np.arange(len(q)), "right") - 1
-    right = np.minimum(left + 1, len(measured) - 1)
-    bound = np.minimum(near[left] + np.linalg.norm(q - q[measured[left]], axis=1),
-                       near[right] + np.linalg.norm(q - q[measured[right]], axis=1))
-    rest = np.setdiff1d(np.flatnonzero(bound * (1 + 1e-9) + 1e-9 > best), measured)
+    everything = np.arange(len(q))
+    while True:
+        # every query's bound from its measured neighbours either side
+        left = np.searchsorted(measured, everything, "right") - 1
+        right = np.minimum(left + 1, len(measured) - 1)
+        bound = np.minimum(near[left] + np.linalg.norm(q - q[measured[left]], axis=1),
+                           near[right] + np.linalg.norm(q - q[measured[right]], axis=1))
+        rest = np.setdiff1d(np.flatnonzero(bound * (1 + 1e-9) + 1e-9 > best), measured)
+        stride //= 4
+        if stride <= 1 or len(rest) <= 4 * stride:
+            break
+        # many queries left: measure every stride-th of them first, to tighten the bounds
+        pick = rest[::stride]
+        found = distances(pick)
+        best = max(best, float(found.max()))
+        order = np.argsort(np.concatenate([measured, pick]), kind="stable")
+        measured = np.concatenate([measured, pick])[order]
+        near = np.concatenate([near, found])[order]
     if len(rest):
         best = max(best, float(distances(rest).max()))
     return best

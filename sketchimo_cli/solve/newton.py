@@ -65,7 +65,8 @@ class BatchKernel:
         """The outputs at z for `rows` of the frames (all when None; z has one row per
         evaluated frame), as copies (the buffers are reused)."""
         n = len(z)
-        size = self.frames if rows is None or n == self.frames else 1 << (n - 1).bit_length()
+        size = self.frames if rows is None or n == self.frames \
+            else min(self.frames, 1 << (n - 1).bit_length())
         _, trigger, (zb, pb), outs = self._mapped(size)
         zb[:n] = z
         pb[:n] = self.params if rows is None else self.params[rows]
