@@ -112,3 +112,63 @@ def test_newton_maps_no_wider_than_the_frames():
     out = kernel(np.ones((len(rows), 2)), rows)[0]
     assert max(kernel._maps) <= 600
     assert np.array_equal(out[:, 0, 0], rows.astype(float))
+
+
+def test_quantiles_are_numpys_bit_for_bit():
+    from sketchimo_cli.quantiles import median, percentile
+
+    rng = np.random.default_rng(11)
+    for _ in range(400):
+        shape = tuple(int(x) for x in rng.integers(1, 8, size=int(rng.integers(1, 4))))
+        a = rng.normal(size=shape) * 10 ** rng.uniform(-3, 3)
+        if rng.random() < 0.3:
+            a = np.round(a, 1)   # ties
+        if rng.random() < 0.05:
+            a.flat[int(rng.integers(0, a.size))] = np.nan
+        axis = None if rng.random() < 0.3 else int(rng.integers(0, a.ndim))
+        q = float(rng.choice([0.0, 2.0, 5.0, 50.0, 97.3, 100.0, rng.uniform(0, 100)]))
+        for want, got in ((np.percentile(a, q, axis=axis), percentile(a, q, axis)),
+                          (np.median(a, axis=axis), median(a, axis))):
+            assert type(got) is type(want) and np.shape(got) == np.shape(want)
+            assert np.array_equal(np.asarray(got), np.asarray(want), equal_nan=True)
+
+
+@pytest.mark.parametrize("spec", ["wave_hand_path", "walk_arm_swing", "jump_body_line"])
+def test_an_edit_loads_no_numpy_ma(spec):
+    """numpy 2.x's median, percentile and unique load numpy.ma (10-30 ms a process)."""
+    import json
+    import subprocess
+    import sys
+
+    from .conftest import ROOT
+
+    clip = {"wave": "wave.bvh", "walk": "walk.bvh", "jump": "jump.bvh"}[spec.split("_")[0]]
+    code = ("import sys, json; from sketchimo_cli.api import edit_clip; "
+            f"edit_clip({str(ROOT / 'sample_motions' / clip)!r}, "
+            f"{str(ROOT / 'stroke_specs' / 'examples' / (spec + '.yaml'))!r}); "
+            "print(json.dumps('numpy.ma' in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert json.loads(out.splitlines()[-1]) is False
+
+
+def test_world_transforms_of_some_joints_are_the_whole_skeletons():
+    from sketchimo_cli.motion.bvh import read_bvh
+    from sketchimo_cli.motion.kinematics import (
+        local_rotations,
+        local_translations,
+        world_transforms,
+    )
+
+    from .conftest import ROOT
+
+    motion = read_bvh(ROOT / "sample_motions" / "walk.bvh")
+    sk, values = motion.skeleton, motion.values[10:40]
+    pos, rot = world_transforms(sk, local_rotations(sk, values), local_translations(sk, values))
+    hand = sk.index[[n for n in sk.names if "Hand" in n][0]]
+    joints = sorted([hand, *sk.ancestors(hand)])
+    lrot = np.full((len(values), len(sk), 3, 3), np.nan)
+    lrot[:, joints] = local_rotations(sk, values, joints)
+    p, r = world_transforms(sk, lrot, local_translations(sk, values), joints=joints)
+    assert np.array_equal(p[:, joints], pos[:, joints])
+    assert np.array_equal(r[:, joints], rot[:, joints])

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..quantiles import median, percentile
 from .frames import true_runs
 from .kinematics import joint_positions
 from .motion import Motion
@@ -126,13 +127,13 @@ def leg_ends(skeleton, positions: np.ndarray, named: list[int],
         return []
     up = estimate_up(positions, named or leaves)
     height = positions @ up                                   # F x J
-    floor = float(np.percentile(height[:, leaves], params.floor_percentile))
+    floor = float(percentile(height[:, leaves], params.floor_percentile))
     # The median: a leg end is near the floor most of the time (a hand that touches the
     # floor once is not a foot).
-    low = np.median(height[:, leaves], axis=0) - floor
+    low = median(height[:, leaves], axis=0) - floor
     size = skeleton.height()
     parents = [int(skeleton.parents[j]) for j in leaves]
-    low_parent = np.percentile(height[:, parents], params.ground_percentile, axis=0) - floor
+    low_parent = percentile(height[:, parents], params.ground_percentile, axis=0) - floor
     out = []
     for j, parent, h, hp in zip(leaves, parents, low, low_parent):
         if j in named or h > params.foot_reach * size:
@@ -254,7 +255,7 @@ def detect_contacts(motion: Motion, effectors: list[str] | None = None,
     eff = positions[:, idx]                                   # F x E x 3
     height = eff @ up                                         # F x E
     floor = local_floor(height, dt, params)                    # F
-    own = np.percentile(height - floor[:, None], params.ground_percentile, axis=0)
+    own = percentile(height - floor[:, None], params.ground_percentile, axis=0)
     ground = floor[:, None] + np.clip(own, 0.0, params.ground_cap * size)
     above = (height - ground) / size
     speed = joint_speed(eff, dt, params.smooth_time) / size
@@ -279,7 +280,7 @@ def local_floor(height: np.ndarray, frame_time: float, params: ContactParams) ->
     frames = height.shape[0]
     size = int(round(params.floor_window / frame_time)) | 1 if params.floor_window > 0 else 0
     if size <= 1 or size >= frames:
-        return np.full(frames, float(np.percentile(height, params.floor_percentile)))
+        return np.full(frames, float(percentile(height, params.floor_percentile)))
     from numpy.lib.stride_tricks import sliding_window_view
 
     half = size // 2
@@ -290,7 +291,7 @@ def local_floor(height: np.ndarray, frame_time: float, params: ContactParams) ->
     grid = np.arange(0, frames, step)
     if grid[-1] != frames - 1:
         grid = np.append(grid, frames - 1)
-    values = np.percentile(windows[grid].reshape(len(grid), -1), params.floor_percentile,
+    values = percentile(windows[grid].reshape(len(grid), -1), params.floor_percentile,
                            axis=1)
     return np.interp(np.arange(frames), grid, values)
 

@@ -96,16 +96,19 @@ def forward_kinematics(skeleton: Skeleton, values: np.ndarray) -> tuple[np.ndarr
 
 
 def world_transforms(skeleton: Skeleton, rotations: np.ndarray, translations: np.ndarray,
-                     in_place: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                     in_place: bool = False, joints: list[int] | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """World positions and rotations from local ones (F x J x 3 x 3, F x J x 3).
 
     Joints are composed in file order (parents come first), each one batched over frames;
-    the inputs are overwritten only `in_place`.
+    the inputs are overwritten only `in_place`. With `joints` (sorted, holding every
+    ancestor of each), only those are composed: the other joints' rows are left as given.
     """
     if not in_place:
         rotations, translations = rotations.copy(), translations.copy()
     positions = translations
-    for j, parent in enumerate(skeleton.parents):
+    for j in range(len(skeleton)) if joints is None else joints:
+        parent = skeleton.parents[j]
         if parent >= 0:
             positions[:, j] = positions[:, parent] + np.einsum(
                 "fab,fb->fa", rotations[:, parent], positions[:, j])

@@ -156,7 +156,9 @@ def farthest_distance(queries: np.ndarray, point_sets: list[np.ndarray],
         right = np.minimum(left + 1, len(measured) - 1)
         bound = np.minimum(near[left] + np.linalg.norm(q - q[measured[left]], axis=1),
                            near[right] + np.linalg.norm(q - q[measured[right]], axis=1))
-        rest = np.setdiff1d(np.flatnonzero(bound * (1 + 1e-9) + 1e-9 > best), measured)
+        unmeasured = np.ones(len(q), dtype=bool)
+        unmeasured[measured] = False     # (np.setdiff1d would load numpy.ma: 10-30 ms)
+        rest = np.flatnonzero((bound * (1 + 1e-9) + 1e-9 > best) & unmeasured)
         stride //= 4
         if stride <= 1 or len(rest) <= 4 * stride:
             break

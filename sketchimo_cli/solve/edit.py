@@ -109,7 +109,8 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
             level -= 1
             continue
         finer = _refine_for_contacts(problem, edited, positions, level)
-        missed = _stroke_missed(problem, edited) if level < levels + STROKE_EXTRA_LEVELS \
+        missed = _stroke_missed(problem, edited, (positions, rotations)) \
+            if level < levels + STROKE_EXTRA_LEVELS \
             else np.zeros(0, dtype=int)
         if len(missed):
             damping = _damping_around(missed, first, last, motion.fps, damping)
@@ -235,13 +236,18 @@ def _refine_for_contacts(problem: EditProblem, edited: Motion, before: np.ndarra
     return False
 
 
-def _stroke_missed(problem: EditProblem, edited: Motion) -> np.ndarray:
+def _stroke_missed(problem: EditProblem, edited: Motion,
+                   fk_before: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """Frames where a line brush on a path still misses its goal by more than
-    STROKE_REFINE_PX, among those the stroke asks for in full (issue 10, fast motion)."""
+    STROKE_REFINE_PX, among those the stroke asks for in full (issue 10, fast motion).
+    `fk_before`: the world FK of the edit's input (the edit changes only its range)."""
     plan = problem.plan
     if not problem.brush.damped_fit or plan.target_kind.static:
         return np.zeros(0, dtype=int)
-    pos, rot = forward_kinematics(problem.skeleton, edited.values[:problem.last + 1])
+    first, last = problem.first, problem.last
+    pos, rot = fk_before[0][:last + 1].copy(), fk_before[1][:last + 1].copy()
+    pos[first:], rot[first:] = forward_kinematics(problem.skeleton,
+                                                  edited.values[first:last + 1])
     target = plan.target
     placed = place_candidate(target.kind, target.joints, plan.space, pos, rot, target.frames)
     miss = np.linalg.norm(placed.px - problem.goals.px, axis=1)

@@ -202,10 +202,17 @@ class EditProblem:
         sk, lay = self.skeleton, self.layout
         pl = ik.ParamLayout(lay)
         frames = self.solve_frames
-        lrot = local_rotations(sk, values[frames])
-        ltr = local_translations(sk, values[frames])
-        pos, rot = world_transforms(sk, lrot, ltr)
         space, cam = self.plan.space, self.plan.camera
+        # Only the joints the rows read: local rotations of the region and the moving
+        # joints, world transforms of the anchor and the space's parent (and what is above
+        # them); the same values as the whole skeleton's, bit for bit.
+        world = sorted({a for j in (self.anchor, space.parent_joint) if j is not None
+                        for a in [j, *sk.ancestors(j)]})
+        local = sorted(set(world) | set(self.region) | set(self.moving))
+        lrot = np.empty((len(frames), len(sk), 3, 3))
+        lrot[:, local] = local_rotations(sk, values[frames], local)
+        ltr = local_translations(sk, values[frames])
+        pos, rot = world_transforms(sk, lrot, ltr, joints=world)
         out = np.zeros((len(frames), pl.size))
         out[:, pl.slice("scales")] = self.scales
         self.frame_axes = self._frame_axes(lrot)

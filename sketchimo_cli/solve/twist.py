@@ -32,6 +32,7 @@ from ..motion.rotations import (
     rotvec_from_matrix,
     rotvec_from_quat,
 )
+from ..quantiles import percentile
 from ..sketch.plan import EditPlan, place_candidate
 from ..sketch.spaces import build_space
 from ..spec.camera import Camera
@@ -121,7 +122,7 @@ def stroke_sweep_deg(camera: Camera, stroke: np.ndarray, start: np.ndarray, end:
     # of the angles between their 10th and 90th percentiles (over the points' arc-length
     # share, 0.8 of an evenly drawn arc) is not moved by it; the smaller of the two wins.
     inner = np.interp([0.1, 0.9], share, angles)
-    spread = (np.percentile(angles, 90) - np.percentile(angles, 10)) / 0.8
+    spread = (percentile(angles, 90) - percentile(angles, 10)) / 0.8
     robust = np.sign(inner[1] - inner[0]) * min(spread, abs(slope)) if len(angles) > 4 else slope
     return float(np.degrees(robust)), float(on_limb.mean())
 
