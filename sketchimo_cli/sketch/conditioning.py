@@ -52,6 +52,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..quantiles import median
+
 HOOK_SHARE = 0.03        # of the stroke's length: a hook is at most this long ...
 HOOK_MIN_PX = 2.0        # ... and at least this long (pixels)
 HOOK_ANGLE_DEG = 75.0    # the turn at a hook's corner is sharper than this
@@ -147,7 +149,7 @@ def estimate_jitter(points: np.ndarray) -> float:
     residual = np.linalg.norm(pts[idx] - coef[:, 0, :], axis=1) / np.sqrt(1.0 + h)
     # The offset across the stroke (along it the arc length takes it up) is normal-like:
     # its size's median is 0.6745 of its standard deviation.
-    return float(np.median(residual) / 0.6745)
+    return float(median(residual) / 0.6745)
 
 
 def clean_limit(points: np.ndarray) -> float:
@@ -158,7 +160,7 @@ def clean_limit(points: np.ndarray) -> float:
     pts = np.asarray(points, dtype=float)
     if len(pts) < 2:
         return CLEAN_PX
-    spacing = float(np.median(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    spacing = float(median(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
     return CLEAN_PX * float(np.clip(spacing / JITTER_WINDOW_PX, 1.0, 2.0))
 
 
@@ -373,7 +375,7 @@ def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
     total = float(arc[-1])
     sigma = 0.0
     if smooth_px > 0 and drawn and total > 0:
-        spacing = float(np.median(np.diff(arc)))
+        spacing = float(median(np.diff(arc)))
         sigma = min(max(smooth_px, spacing), total / 20.0, max_sigma_px)
         step = max(RESAMPLE_PX, total / MAX_POINTS)
         count = max(int(np.ceil(total / step)) + 1, 16)

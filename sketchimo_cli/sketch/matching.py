@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..quantiles import median
 from .curves import farthest_distance, nearest_distances, solve_banded_spd
 
 CORRESPONDENCES = ("timing", "arc_length")
@@ -233,7 +234,7 @@ def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CO
     local maximum."""
     out = params.copy()
     total = float(np.sum(np.linalg.norm(np.diff(stroke, axis=0), axis=1)))
-    step = float(np.median(np.diff(params))) if len(params) > 1 else 0.0
+    step = float(median(np.diff(params))) if len(params) > 1 else 0.0
     if not np.isfinite(total) or total <= 0 or step <= 0 or len(params) < 3:
         return out
     reach = 2.0 * step
