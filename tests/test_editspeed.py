@@ -172,3 +172,30 @@ def test_world_transforms_of_some_joints_are_the_whole_skeletons():
     p, r = world_transforms(sk, lrot, local_translations(sk, values), joints=joints)
     assert np.array_equal(p[:, joints], pos[:, joints])
     assert np.array_equal(r[:, joints], rot[:, joints])
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="glibc mallopt")
+def test_clip_sized_arrays_reuse_heap_pages():
+    """After sketchimo_cli.motion is imported, a freed 4 MB array's pages are reused by the
+    next one (glibc would map and trim them afresh: page faults every time); with
+    SKETCHIMO_MALLOC=0 they are not (the check itself is sound)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import resource, numpy as np, sketchimo_cli.motion\n"
+            "a = np.ones(1 << 19); del a\n"
+            "before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+            "for _ in range(5):\n"
+            "    a = np.ones(1 << 19); del a\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)\n")
+
+    def faults(**env) -> int:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, env={**os.environ, **env}).stdout
+        return int(out.split()[-1])
+
+    if "MALLOC_MMAP_THRESHOLD_" in os.environ or "MALLOC_TRIM_THRESHOLD_" in os.environ:
+        pytest.skip("the environment sets glibc's malloc thresholds itself")
+    assert faults() < 100      # 0 here
+    assert faults(SKETCHIMO_MALLOC="0") > 300   # 500 here (glibc trims the freed top)
