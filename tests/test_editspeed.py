@@ -199,3 +199,23 @@ def test_clip_sized_arrays_reuse_heap_pages():
         pytest.skip("the environment sets glibc's malloc thresholds itself")
     assert faults() < 100      # 0 here
     assert faults(SKETCHIMO_MALLOC="0") > 300   # 500 here (glibc trims the freed top)
+
+
+def test_stroke_places_do_not_depend_on_the_chunk():
+    """The timing figure's chunking is for the cache (1 << 14 point-stretch pairs a pass,
+    3x faster than 1 << 18 at 600 frames): the places are the same at any chunk."""
+    import sketchimo_cli.sketch.matching as matching
+
+    rng = np.random.default_rng(4)
+    s = np.linspace(0.0, 1.0, 1201)
+    stroke = np.c_[1100 * s, 80 * np.sin(9 * s)] + rng.normal(size=(1201, 2)) * 0.3
+    points = stroke[::2][:600] + rng.normal(size=(600, 2))
+    expected = np.linspace(0.0, 1.0, 600)
+    got = matching.stroke_places(stroke, points, expected)
+    saved = matching.PLACE_CHUNK
+    try:
+        for chunk in (1, 1 << 10, 1 << 18, 1 << 22):
+            matching.PLACE_CHUNK = chunk
+            assert np.array_equal(matching.stroke_places(stroke, points, expected), got)
+    finally:
+        matching.PLACE_CHUNK = saved

@@ -171,7 +171,7 @@ def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray,
 PLACE_WINDOW = 0.1  # of the stroke's length: where a frame's place on the stroke is looked for
 PLACE_TIE_PX = 3.0  # stretches passing this much farther than the nearest are as near (the
 #                     gate's 3 px: a frame that near two stretches, at a crossing, meets both)
-PLACE_CHUNK = 1 << 18  # points x stretches looked at in one numpy pass (memory, not results)
+PLACE_CHUNK = 1 << 14  # points x stretches looked at in one numpy pass (cache, not results)
 PLACE_SPACING_PX = 1.0  # the stroke's segments cut this fine for its stretches (the
 #                         conditioned stroke's own spacing: conditioning.RESAMPLE_PX)
 
