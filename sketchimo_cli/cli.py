@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import functools
+import gc
 import os
 import sys
 
@@ -259,6 +261,29 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
             out.add(path, data)
 
 
+def _collector_paused(command):
+    """Run a one-job command with Python's cyclic collector off: it would only traverse the
+    editor's objects (numpy, casadi, the spec) again and again, 50-80 ms of a 600-frame
+    edit, to free nothing that matters before the process ends (issue 16). Afterwards the
+    collector is back as it was; in the console script's own process, which ends now,
+    what is allocated is frozen first (else re-enabling it traverses all of that once
+    more, 25 ms); a process that goes on, as under a test runner, collects it later."""
+    @functools.wraps(command)
+    def run(*args, **kwargs):
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            return command(*args, **kwargs)
+        finally:
+            if enabled:
+                entry = sys.modules.get("sketchimo_cli.entry")
+                if entry is not None and \
+                        getattr(sys.modules.get("__main__"), "run", None) is entry.run:
+                    gc.freeze()
+                gc.enable()
+    return run
+
+
 @main.command()
 @click.argument("clip", type=click.Path(dir_okay=True, readable=False))
 @click.argument("spec", type=click.Path(dir_okay=True, readable=False))
@@ -289,6 +314,7 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
               help="Only errors on stderr (a failed edit's warnings and status line); the "
                    "report keeps every warning.")
 @click.option("-v", "--verbose", is_flag=True, help="Per-edit solver details on stderr.")
+@_collector_paused
 def edit(clip: str, spec: str, output: str | None, report_path: str | None,
          html_path: str | None, svg_dir: str | None, golden: str | None, tol: float | None,
          max_residual_px: float, strict: bool, dry_run: bool, overwrite: bool, lenient: bool,

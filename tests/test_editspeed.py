@@ -219,3 +219,35 @@ def test_stroke_places_do_not_depend_on_the_chunk():
             assert np.array_equal(matching.stroke_places(stroke, points, expected), got)
     finally:
         matching.PLACE_CHUNK = saved
+
+
+def test_edit_runs_without_the_cyclic_collector_and_restores_it(tmp_path, monkeypatch):
+    """`sketchimo edit` is one short job: the cyclic collector is off while it runs (it
+    traversed the editor's objects for 50-80 ms of a 600-frame edit) and back after, not
+    frozen, in a process that goes on (here: the test's)."""
+    import gc
+
+    from click.testing import CliRunner
+
+    import sketchimo_cli.api as api
+    from sketchimo_cli.cli import main
+
+    from .conftest import ROOT
+
+    seen = []
+    run_job = api.run_job
+
+    def spy(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return run_job(*args, **kwargs)
+
+    monkeypatch.setattr(api, "run_job", spy)
+    frozen = gc.get_freeze_count()
+    assert gc.isenabled()
+    result = CliRunner().invoke(main, [
+        "edit", str(ROOT / "sample_motions" / "wave.bvh"),
+        str(ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"),
+        "-o", str(tmp_path / "out.bvh"), "-q"])
+    assert result.exit_code == 0, result.output
+    assert seen == [False]
+    assert gc.isenabled() and gc.get_freeze_count() == frozen
