@@ -134,9 +134,11 @@ def test_quantiles_are_numpys_bit_for_bit():
 
 
 @pytest.mark.parametrize("spec", ["wave_hand_path", "walk_arm_swing", "jump_body_line"])
-def test_an_edit_loads_no_numpy_ma(spec):
-    """numpy 2.x's median, percentile and unique load numpy.ma (10-30 ms a process)."""
+def test_an_edit_loads_no_numpy_ma_nor_subprocess(spec):
+    """numpy 2.x's median, percentile and unique load numpy.ma (10-30 ms a process); the
+    kernel cache imports subprocess only to compile (3-5 ms)."""
     import json
+    import os
     import subprocess
     import sys
 
@@ -146,10 +148,11 @@ def test_an_edit_loads_no_numpy_ma(spec):
     code = ("import sys, json; from sketchimo_cli.api import edit_clip; "
             f"edit_clip({str(ROOT / 'sample_motions' / clip)!r}, "
             f"{str(ROOT / 'stroke_specs' / 'examples' / (spec + '.yaml'))!r}); "
-            "print(json.dumps('numpy.ma' in sys.modules))")
+            "print(json.dumps(['numpy.ma' in sys.modules, 'subprocess' in sys.modules]))")
+    # interpreted kernels: no C compile (which needs subprocess) on a fresh cache
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout
-    assert json.loads(out.splitlines()[-1]) is False
+                         check=True, env={**os.environ, "SKETCHIMO_JIT": "0"}).stdout
+    assert json.loads(out.splitlines()[-1]) == [False, False]
 
 
 def test_world_transforms_of_some_joints_are_the_whole_skeletons():

@@ -16,7 +16,6 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -79,6 +78,8 @@ def compile_function(fn: ca.Function, key: str) -> tuple[ca.Function, bool]:
 def _build(fn: ca.Function, cc: str, target: Path, make_dirs: bool = True) -> bool:
     """Generate C for fn, compile it and move the object into place atomically (into a
     cache folder that still exists unless `make_dirs`)."""
+    import subprocess  # only to compile (3-5 ms of every editor process otherwise)
+
     name = fn.name()
     with tempfile.TemporaryDirectory(prefix="sketchimo-jit-") as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
@@ -111,6 +112,8 @@ def compile_later(fn: ca.Function, key: str) -> bool:
     cc = _compiler()
     if cc is None:
         return False
+    import subprocess
+
     target = cached_path(fn.name(), key)
     lock = target.with_suffix(".building")
     try:
