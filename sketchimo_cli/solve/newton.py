@@ -36,7 +36,8 @@ class BatchKernel:
     numpy arrays: z (n x nz), p (n x np) in; each output (rows x cols per frame) comes out
     as n x cols x rows (casadi's column-major layout is numpy's row-major of that), so a
     residual vector is n x nr and a Jacobian comes out transposed. Subsets of the frames
-    run through smaller maps (power-of-two sizes, padded), built on first use."""
+    run through smaller maps (power-of-two sizes up to half the frames, padded), built on
+    first use."""
 
     def __init__(self, kernel: ca.Function, frames: int):
         self.kernel, self.frames = kernel, frames
@@ -65,8 +66,11 @@ class BatchKernel:
         """The outputs at z for `rows` of the frames (all when None; z has one row per
         evaluated frame), as copies (the buffers are reused)."""
         n = len(z)
-        size = self.frames if rows is None or n == self.frames \
-            else min(self.frames, 1 << (n - 1).bit_length())
+        # the next power of two, or the whole map where that is over half the frames
+        # (building a map costs more than evaluating its padding)
+        size = self.frames if rows is None else 1 << (n - 1).bit_length()
+        if 2 * size > self.frames:
+            size = self.frames
         _, trigger, (zb, pb), outs = self._mapped(size)
         zb[:n] = z
         pb[:n] = self.params if rows is None else self.params[rows]
