@@ -254,3 +254,85 @@ def test_edit_runs_without_the_cyclic_collector_and_restores_it(tmp_path, monkey
     assert result.exit_code == 0, result.output
     assert seen == [False]
     assert gc.isenabled() and gc.get_freeze_count() == frozen
+
+
+def _viterbi_reference(self, chosen, raw, current, proper, frames, cols):
+    """Motion._without_new_steps as it was (numpy per step), the reference."""
+    from sketchimo_cli.motion.motion import _wrapped_near
+
+    before = self.values[frames[0] - 1, cols] if frames[0] > 0 else None
+    after = self.values[frames[-1] + 1, cols] if frames[-1] + 1 < self.num_frames else None
+    ref = np.vstack([r for r in (before, current, after) if r is not None])
+    out = np.vstack([r for r in (before, chosen, after) if r is not None])
+    had = np.abs(np.diff(ref, axis=0)) > 180.0
+    if not np.any((np.abs(np.diff(out, axis=0)) > 180.0) & ~had):
+        return chosen
+    second = np.stack([raw[:, 0] + 180.0, (-raw[:, 1] if proper else 180.0 - raw[:, 1]),
+                       raw[:, 2] + 180.0], axis=1)
+    options = np.stack([_wrapped_near(raw, current), _wrapped_near(second, current)], axis=1)
+    if before is not None:
+        options = np.concatenate([np.repeat(before[None, None], 2, axis=1), options])
+    if after is not None:
+        options = np.concatenate([options, np.repeat(after[None, None], 2, axis=1)])
+    unary = np.sum((options - ref[:, None, :]) ** 2, axis=2)
+    if before is not None:
+        unary[0, 1] = np.inf
+    if after is not None:
+        unary[-1, 1] = np.inf
+    cost, back = unary[0].copy(), []
+    for k in range(1, len(options)):
+        steps = np.abs(options[k][None, :, :] - options[k - 1][:, None, :]) > 180.0
+        bad = np.any(steps & ~had[k - 1][None, None, :], axis=2)
+        total = cost[:, None] + np.where(bad, 1e12, 0.0)
+        back.append(np.argmin(total, axis=0))
+        cost = total[back[-1], [0, 1]] + unary[k]
+    pick = [int(np.argmin(cost))]
+    for b in reversed(back):
+        pick.append(int(b[pick[-1]]))
+    pick = pick[::-1]
+    path = options[np.arange(len(options)), pick]
+    lo = 1 if before is not None else 0
+    return path[lo:lo + len(chosen)]
+
+
+def test_euler_branch_choice_is_the_per_step_recursions(monkeypatch):
+    """Near gimbal lock set_rotations picks each frame's Euler branch by a two-state
+    recursion (now in plain floats after one numpy pass): the same values as the numpy
+    recursion per step, bit for bit, on seeded frames that need it."""
+    from sketchimo_cli.motion import motion as module
+    from sketchimo_cli.motion.bvh import read_bvh
+    from sketchimo_cli.motion.rotations import euler_matrices
+
+    from .conftest import ROOT
+
+    clip = read_bvh(ROOT / "sample_motions" / "walk.bvh")
+    sk = clip.skeleton
+    joints = [j for j in range(len(sk)) if len(sk.joints[j].rotation_order) == 3]
+    rng = np.random.default_rng(8)
+    runs = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 60))
+        first = int(rng.integers(1, clip.num_frames - n - 1))
+        frames = np.arange(first, first + n)
+        j = joints[int(rng.integers(0, len(joints)))]
+        cols = sk.rotation_columns(j)
+        angles = np.stack([np.cumsum(rng.normal(scale=40, size=n)),
+                           90 + rng.normal(scale=float(rng.choice([0.01, 1.0, 5.0])), size=n),
+                           np.zeros(n)], axis=1)
+        angles[:, 2] = -angles[:, 0] + rng.normal(scale=3, size=n)
+        noise = rng.normal(scale=float(rng.choice([2.0, 20.0, 60.0])), size=angles.shape)
+        mats = euler_matrices(sk.joints[j].rotation_order,
+                              np.radians(angles + noise * (rng.random(angles.shape) < 0.3)).T)
+        got, want = (module.Motion(sk, clip.values.copy(), clip.frame_time) for _ in range(2))
+        got.values[np.ix_(frames, cols)] = want.values[np.ix_(frames, cols)] = angles
+        got.set_rotations(j, frames, mats)
+        with monkeypatch.context() as patch:
+            patch.setattr(module.Motion, "_without_new_steps", _viterbi_reference)
+            calls = []
+            patch.setattr(module, "_wrapped_near",
+                          lambda *a, calls=calls, wrapped=module._wrapped_near:
+                          calls.append(1) or wrapped(*a))
+            want.set_rotations(j, frames, mats)
+        runs += bool(calls)
+        assert np.array_equal(got.values, want.values)
+    assert runs >= 20   # the recursion ran on that many of them

@@ -109,16 +109,24 @@ class Motion:
             unary[0, 1] = np.inf
         if after is not None:
             unary[-1, 1] = np.inf
-        cost, back = unary[0].copy(), []
-        for k in range(1, len(options)):
-            steps = np.abs(options[k][None, :, :] - options[k - 1][:, None, :]) > 180.0
-            bad = np.any(steps & ~had[k - 1][None, None, :], axis=2)        # prev x this
-            total = cost[:, None] + np.where(bad, 1e12, 0.0)
-            back.append(np.argmin(total, axis=0))
-            cost = total[back[-1], [0, 1]] + unary[k]
-        pick = [int(np.argmin(cost))]
+        # each step's penalty, prev branch x this branch, for all steps at once; the
+        # two-state recursion itself in plain floats (the same sums and first-minimum
+        # choices as numpy's argmin)
+        steps = np.abs(options[1:, None, :, :] - options[:-1, :, None, :]) > 180.0
+        bad = np.any(steps & ~had[:, None, None, :], axis=3)         # step x prev x this
+        penalty = np.where(bad, 1e12, 0.0).tolist()
+        unary_rows = unary.tolist()
+        c0, c1 = unary_rows[0]
+        back = []
+        for ((p00, p01), (p10, p11)), (u0, u1) in zip(penalty, unary_rows[1:]):
+            t00, t10, t01, t11 = c0 + p00, c1 + p10, c0 + p01, c1 + p11
+            b0, b1 = (0 if t00 <= t10 else 1), (0 if t01 <= t11 else 1)
+            back.append((b0, b1))
+            c0 = (t00 if b0 == 0 else t10) + u0
+            c1 = (t01 if b1 == 0 else t11) + u1
+        pick = [0 if c0 <= c1 else 1]
         for b in reversed(back):
-            pick.append(int(b[pick[-1]]))
+            pick.append(b[pick[-1]])
         pick = pick[::-1]
         path = options[np.arange(len(options)), pick]
         lo = 1 if before is not None else 0
