@@ -14,10 +14,15 @@ from sketchimo_cli import api
 from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.sketch.matching import arc_parameters, curve_distances, sample_at
+from sketchimo_cli.sketch.matching import (
+    arc_parameters,
+    curve_distances,
+    sample_at,
+    shape_distances,
+)
 from sketchimo_cli.sketch.plan import place_candidate
 from sketchimo_cli.spec.schema import parse_spec
-from sketchimo_cli.targets.relational_line import shape_parameters
+from sketchimo_cli.targets.relational_line import shape_goals, shape_parameters
 
 from .conftest import SAMPLES
 from .handdrawn import hand_drawn
@@ -86,6 +91,25 @@ def test_shape_parameters_put_an_inner_joint_on_the_stroke_corner():
     np.testing.assert_allclose(shape_parameters(line, straight), arc_parameters(line))
 
 
+def test_a_rounded_corner_puts_the_joint_inside_the_stroke_tip():
+    """A hand rounds the corner it draws (here a 90-degree corner cut by a 12 px arc): the
+    line's straight sides meet 4.97 px beyond the stroke's tip, so a joint on the tip leaves
+    the stroke's sides 3.3 px from the line (main at 76f072a). The goal lies between the tip
+    and where the sides meet, where the line fits the stroke best (2.05 px)."""
+    line = np.array([[0.0, 0.0], [100.0, -100.0], [200.0, 0.0]])
+    centre = np.array([100.0, -100.0 + 12.0 * np.sqrt(2.0)])
+    turn = np.radians(np.linspace(225.0, 315.0, 30))
+    arc = centre + 12.0 * np.column_stack([np.cos(turn), np.sin(turn)])
+    stroke = np.vstack([np.linspace([0.0, 0.0], arc[0], 50), arc,
+                        np.linspace(arc[-1], [200.0, 0.0], 50)])
+    params, goals = shape_goals(line, stroke)
+    tip = sample_at(stroke, params)[1]
+    assert np.linalg.norm(tip - arc[15]) < 0.5, tip
+    assert -100.0 < goals[1][1] < tip[1] - 1.0, (goals, tip)
+    assert shape_distances([goals], stroke)["hausdorff"] < 2.2
+    assert shape_distances([sample_at(stroke, params)], stroke)["hausdorff"] > 3.2
+
+
 @pytest.mark.parametrize("space", [None, {"local": "Spine"}, {"dynamic": 0.5}],
                          ids=["global", "local", "dynamic"])
 @pytest.mark.parametrize("style,seed,reverse", [("exact", 0, False), ("exact", 0, True),
@@ -123,17 +147,35 @@ def test_relational_line_of_three_joints_takes_the_stroke_shape(space, style, se
                                                         "RightShoulder", "RightHand"]},
                   "range": [100, 140]}, "front",
      (("LeftArm", (0, 0, 1), 10.0), ("RightArm", (0, 0, 1), -10.0)), 33),
-], ids=["walk_hand_head_foot", "wave_hands_shoulders"])
+    ("walk.bvh", {"frame": 150, "select": {"relational": ["LeftHand", "LeftArm", "RightArm",
+                                                        "RightHand"]},
+                  "range": [140, 160]}, "front",
+     (("LeftArm", (0, 0, 1), 12.0), ("RightArm", (0, 0, 1), -12.0)), 1),
+    ("walk.bvh", {"frame": 150, "select": {"relational": ["LeftHand", "LeftArm", "RightArm",
+                                                        "RightHand"]},
+                  "range": [140, 160]}, "front",
+     (("LeftArm", (0, 0, 1), 12.0), ("RightArm", (0, 0, 1), -12.0)), 2),
+    ("jump.bvh", {"frame": 100, "select": {"relational": ["LeftHand", "LeftArm", "RightArm",
+                                                        "RightHand"]},
+                  "range": [90, 110]}, "front",
+     (("LeftArm", (0, 0, 1), 12.0), ("RightArm", (0, 0, 1), -12.0)), 1),
+], ids=["walk_hand_head_foot", "wave_hands_shoulders", "walk_arms_shoulders_1",
+        "walk_arms_shoulders_2", "jump_arms_shoulders"])
 def test_relational_lines_with_sharp_and_several_corners(clip, edit, view, turns, seed,
                                                          tmp_path):
     """A hand up to the head and down to the foot turns 180 degrees at the head: long chords
     read that turn all along its sides, so the head goes to the corner's tip (main: 37 px
-    Hausdorff on this stroke, the head 40 px down the arm). Four joints, two corners."""
+    Hausdorff on this stroke, the head 40 px down the arm). Four joints, two corners. Both
+    arms turned about the still shoulders on the walk: the right shoulder's corner is sharper
+    and within the left one's reach, and the left shoulder took it (main at 76f072a: 18.1 and
+    18.2 px Hausdorff, the shoulders 19 px off; jump: 3.14 px); each joint takes the corner
+    nearest its place now."""
     text, design = _spec(clip, edit, view, turns, "hand", seed)
     outcome = _edit(tmp_path, clip, text)
     e = outcome.report["edits"][0]
     assert e["status"] == "ok", (e["gate"], outcome.report["warnings"])
     assert e["shape_px"]["hausdorff"] < 3.0
+    assert e["shape_px"]["mean"] < 1.0
     edited = np.asarray(e["edited_px"])
     assert np.linalg.norm(edited - design, axis=1).max() < 3.0, (edited, design)
 
