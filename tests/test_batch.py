@@ -622,6 +622,11 @@ def test_the_pool_hands_out_in_order_each_spec_to_the_worker_that_ran_it():
     two.waiting.clear()
     pool._steal(two, [one, two])                 # none it ran: the last
     assert [j.index for j in two.waiting] == [9] and [j.index for j in one.waiting] == [7]
+    one.waiting.extend([SimpleNamespace(index=10, spec="b3.yaml", clip="b.bvh"),
+                        SimpleNamespace(index=11, spec="e1.yaml", clip="e.bvh")])
+    two.waiting.clear()
+    pool._steal(two, [one, two])                 # a spec new to it, on a clip it ran
+    assert [j.index for j in two.waiting] == [10] and [j.index for j in one.waiting] == [7, 11]
 
 
 def test_the_pool_hands_out_each_kind_once_then_the_longest_kinds_first():

@@ -177,15 +177,14 @@ def _warmth(worker: _Worker, keys: set[tuple[str, str]]) -> int:
 
 def _steal(free: _Worker, workers: list[_Worker]) -> None:
     """With nothing left to hand out, a free worker takes a job waiting for another (the
-    one with most waiting): the last of a spec it ran before, else its last. A spec new to a
-    worker costs it a few milliseconds at most; waiting idle for the other to finish its
-    running job costs half a job on average."""
+    one with most waiting): the last of those it is warmest for (their spec, else their clip
+    handed to it before). A spec new to a worker costs it a few milliseconds (measured on
+    the example specs); idling until the other finishes its running job costs half a job on
+    average."""
     for holder in sorted(workers, key=lambda w: -len(w.waiting)):
         if holder is free or not holder.waiting:
             continue
-        warm = [job for job in holder.waiting
-                if _warmth(free, _keys(job)) >= KEY_WEIGHTS["spec"]]
-        job = warm[-1] if warm else holder.waiting[-1]
+        job = max(reversed(holder.waiting), key=lambda j: _warmth(free, _keys(j)))
         holder.waiting.remove(job)
         free.waiting.append(job)
         free.keys |= _keys(job)
