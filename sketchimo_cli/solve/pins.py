@@ -100,6 +100,7 @@ class PinProblem:
         sk = edited.skeleton
         self.skeleton, self.profile, self.pins = sk, profile, pins
         self.frames, self.activity = frames, activity
+        self.fps = edited.fps
         limbs = [j for pin in pins for j in _limb(sk, pin.joint, pin.orientation)]
         self.moving = sorted(set(limbs))
         self.top = top
@@ -108,6 +109,10 @@ class PinProblem:
         # pin pulling a stroke's joint away competes with that hold by the weights.
         self.vertex_joints = [j for j in dict.fromkeys(plan.target.joints)
                               if sk.descends(j, top) and j != top]
+        from .problem import overlapping
+
+        contacts = overlapping(contacts, int(frames[0]), int(frames[-1])) if len(frames) \
+            else []
         self.held = sorted({c.joint for c in contacts if sk.descends(c.joint, top)
                             and c.joint != top and c.joint not in pinned})
         self.contacts = [c for c in contacts if c.joint in self.held]
@@ -151,7 +156,7 @@ class PinProblem:
 
     def parameters(self, values: np.ndarray) -> np.ndarray:
         """Per-frame parameter rows for the pass's frames, from the edited motion."""
-        from .problem import EditProblem
+        from .problem import EditProblem, hold_weights
 
         sk, lay = self.skeleton, self.layout
         pl = ik.ParamLayout(lay)
@@ -194,10 +199,8 @@ class PinProblem:
         active = np.zeros((n, nh + len(self.pins)))
         for i, joint in enumerate(self.held):
             targets[:, i] = self.input_positions[frames, joint]
-            active[:, i] = 0.1
-            for c in self.contacts:
-                if c.joint == joint:
-                    active[(frames >= c.first) & (frames <= c.last), i] = 1.0
+            active[:, i] = hold_weights(frames, [c for c in self.contacts if c.joint == joint],
+                                        self.fps)
         strength = np.sqrt([p.weight for p in self.pins]) * self.activity
         for k, pin in enumerate(self.pins):
             targets[:, nh + k] = pin.targets(frames, self.input_positions)

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from ..motion.contacts import Contact
     from ..motion.profiles import Profile
 
-SWING_HOLD = 0.1         # weight factor holding a held effector between its contacts
+SWING_BLEND_S = 0.05     # seconds: a held effector's hold eases out of / into a contact
 LIMB_JOINTS = 4          # at most this many joints above a contact effector move to hold it
 NO_LIMIT = 1e3           # radians: an axis without limits
 
@@ -36,6 +36,26 @@ def _contact_limbs(skeleton, effectors: list[int], moving: set[int]) -> list[int
                 break
             limbs[j] = None
     return list(limbs)
+
+
+def overlapping(contacts: list[Contact], first: int, last: int) -> list[Contact]:
+    """The contacts with a frame in first..last: those an edit over that range holds."""
+    return [c for c in contacts if c.last >= first and c.first <= last]
+
+
+def hold_weights(frames: np.ndarray, runs: list[Contact], fps: float) -> np.ndarray:
+    """A held effector's weight per frame: 1 on its contacts' frames, easing to 0 (cos^2)
+    over SWING_BLEND_S on either side of each (at least 2 frames), 0 further off. Its limb's
+    displacement so changes smoothly into and out of a contact (a step there would make the
+    planted foot slip at the contact's edges), and a foot in flight moves with the body."""
+    frames = np.asarray(frames)
+    blend = max(SWING_BLEND_S * fps, 2.0) + 1.0
+    out = np.zeros(len(frames))
+    for c in runs:
+        off = np.maximum(np.maximum(c.first - frames, frames - c.last), 0)
+        near = off < blend
+        out[near] = np.maximum(out[near], np.cos(0.5 * np.pi * off[near] / blend) ** 2)
+    return out
 
 
 def _below_drawn(skeleton, foot: int, joints, drawn: set[int], moving: set[int],
@@ -91,8 +111,9 @@ class EditProblem:
         root = plan.translation_joint  # a root-path edit moves this joint's translation
         self.root_axes = tuple(sorted(sk.position_columns(root))) if root is not None else ()
         moving = {j for j in plan.moving if len(sk.joints[j].rotation_order) == 3}
-        # A contact is held unless the foot is on the selected chain (a drawn joint other
-        # than the top one: a root path and a body line through the root hold feet). What a
+        # A contact overlapping the range is held unless the foot is on the selected chain (a
+        # drawn joint other than the top one: a root path and a body line through the root
+        # hold feet); a foot whose contacts all lie outside the range is free. What a
         # point target's drawn joint carries below it follows it. A body line's limbs keep
         # their planted feet: those hanging from its inside in the solve, those below a drawn
         # joint (the toe under a line's end foot) after it, by the drawn joint's own turn
@@ -102,6 +123,7 @@ class EditProblem:
                     if any(sk.descends(j, m) and j != m for m in moving)
                     or (root is not None and sk.descends(j, root))]
         chain = plan.target_kind.rigid
+        contacts = overlapping(contacts, first, last)
         below = {c.joint for c in contacts if c.joint in affected and c.joint not in drawn
                  and _below_drawn(sk, c.joint, target.joints, drawn, moving, chain)}
         held = sorted({c.joint for c in contacts if c.joint in affected
@@ -283,18 +305,13 @@ class EditProblem:
         return out
 
     def _contact_params(self, out, pl, frames, pos) -> None:
-        """Held effectors stay where the input has them: fully during their contacts, and
-        with SWING_HOLD of that weight between them, so the limb's displacement changes
-        smoothly into and out of a contact (a step there would make the foot slip)."""
+        """Held effectors stay where the input has them during their contacts, the hold
+        easing out of and into each contact (hold_weights) and free in between."""
         targets = out[:, pl.slice("contact_target")].reshape(len(frames), -1, 3)
         active = out[:, pl.slice("contact_active")]
-        active[:] = SWING_HOLD
         for i, joint in enumerate(self.held):
-            for c in self.contacts:
-                if c.joint != joint:
-                    continue
-                on = (frames >= c.first) & (frames <= c.last)
-                active[on, i] = 1.0
+            active[:, i] = hold_weights(frames, [c for c in self.contacts if c.joint == joint],
+                                        self.motion.fps)
             targets[:, i] = self.hold_positions[frames, joint]
         oriented = [p for p in self.pins if p.orientation]
         for k, pin in enumerate(self.pins):
