@@ -16,3 +16,6 @@ def dask_setup(worker) -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     import sketchimo_cli.api  # noqa: F401
     import sketchimo_cli.batch_jobs  # noqa: F401
+    from sketchimo_cli.blas import limit_threads
+
+    limit_threads()  # `dask worker` loaded numpy (and its BLAS threads) before this preload

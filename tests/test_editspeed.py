@@ -336,3 +336,33 @@ def test_euler_branch_choice_is_the_per_step_recursions(monkeypatch):
         runs += bool(calls)
         assert np.array_equal(got.values, want.values)
     assert runs >= 20   # the recursion ran on that many of them
+
+
+def test_a_dask_worker_that_loaded_numpy_first_gets_single_threaded_blas():
+    """`dask worker` imports numpy before its preload: the preload tells the loaded
+    OpenBLAS itself to run one thread (the environment variable is read only at load)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = ("import ctypes, json, numpy\n"
+            "from sketchimo_cli.blas import loaded_openblas\n"
+            "libs = [ctypes.CDLL(p) for p in loaded_openblas()]\n"
+            "get = [getattr(l, n) for l in libs for n in ('scipy_openblas_get_num_threads64_',"
+            " 'openblas_get_num_threads64_', 'openblas_get_num_threads') if hasattr(l, n)]\n"
+            "before = get[0]() if get else None\n"
+            "from sketchimo_cli.dask_worker import dask_setup\n"
+            "dask_setup(None)\n"
+            "print(json.dumps([before, get[0]() if get else None]))\n")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                        "SKETCHIMO_BLAS_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env=env).stdout
+    before, after = json.loads(out.splitlines()[-1])
+    if before is None:
+        pytest.skip("numpy's BLAS here is not an OpenBLAS found among the mapped libraries")
+    if before <= 1:
+        pytest.skip("one CPU: OpenBLAS runs one thread anyway")
+    assert after == 1
