@@ -165,3 +165,44 @@ def test_exact_stroke_on_an_elephant_ear_in_a_dynamic_space(tmp_path, alpha):
     assert 1 <= solver["stroke_slides"] <= 6, solver
     assert solver["levels"] == 3 + solver["stroke_refinement_levels"], solver
     assert len(solver["paths"]) == solver["levels"] + solver["stroke_slides"], solver
+
+
+DYNAMIC_HANDS = {
+    "lafan1_hand_dyn_local": {"frame": 1300, "select": ["LeftShoulder", "LeftHand"],
+                              "space": {"dynamic": 0.5, "local": "Spine"},
+                              "target": {"joint_path": "LeftHand"}, "range": [1270, 1330]},
+    "lafan1_hand_head_avg_dyn": {"frame": 1500, "select": {"average": ["LeftHand", "Head"]},
+                                 "space": {"dynamic": 0.5}, "range": [1470, 1530]},
+}
+DYNAMIC_VARIANTS = [(1, {"hooks": "both"}),
+                    (2, {"hooks": "start", "length_change": 0.04, "reverse": True}),
+                    (3, {"hooks": "end", "length_change": -0.04}), (4, {"hooks": "both"})]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed,variant", DYNAMIC_VARIANTS)
+@pytest.mark.parametrize("name", sorted(DYNAMIC_HANDS))
+def test_a_dynamic_path_met_along_the_stroke_is_not_slid(name, seed, variant, tmp_path,
+                                                         monkeypatch):
+    """A LaFAN1 hand (in the spine's local space) and a hand-and-head average, in dynamic
+    spaces, redrawn by hand: after the refinement levels the frames lie on the stroke,
+    some a little off their places along it, so goals slide along the stroke at most once
+    (a slide is for frames missing the stroke itself; it was tried before the refinement
+    levels and on frames merely off their goals: 3-6 rounds on 5 of these 8, timing up to
+    2.2%, and the tester's such average 1.5 -> 7.1 px, exit 3) and the timing stays within
+    1.5% (0.7-1.2%)."""
+    from . import handdrawn
+
+    case = handdrawn.Case("lafan1_push1_subject2.bvh", DYNAMIC_HANDS[name], "side",
+                          (("LeftArm", (0, 0, 1), 12.0),))
+    if not case.path.is_file():
+        pytest.skip(f"real clip not available: {case.path} is absent")
+    monkeypatch.setitem(handdrawn.CASES, name, case)
+    text, motion = handdrawn.variant_spec(name, seed, **variant)
+    spec = tmp_path / f"{name}.yaml"
+    spec.write_text(text)
+    outcome = api.edit_clip(case.path, spec)
+    f = handdrawn.figures(outcome, motion)
+    solver = outcome.report["edits"][0]["solver"]
+    assert solver.get("stroke_slides", 0) <= 1, solver
+    assert f["status"] == "ok" and f["timing_pct"] <= 1.5, f

@@ -103,11 +103,6 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         timings["fit_s"] += time.perf_counter() - start
         if level < levels:
             continue
-        if slides < SLIDE_ROUNDS and slide_missed_goals(problem, edited, motion.fps,
-                                                        STROKE_REFINE_PX):
-            slides += 1     # the same level again, towards goals the joint can reach
-            level -= 1
-            continue
         finer = _refine_for_contacts(problem, edited, positions, level)
         missed = _stroke_missed(problem, edited, (positions, rotations)) \
             if level < levels + STROKE_EXTRA_LEVELS \
@@ -115,6 +110,14 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
         if len(missed):
             damping = _damping_around(missed, first, last, motion.fps, damping)
         elif not finer:
+            # Goals still missed once the refinement levels are spent (a dynamic space's
+            # joint that cannot reach its place along the stroke): re-placed along it and
+            # the same level solved again (solve.reach).
+            if slides < SLIDE_ROUNDS and slide_missed_goals(problem, edited, motion.fps,
+                                                            STROKE_REFINE_PX):
+                slides += 1
+                level -= 1
+                continue
             break
     kept = hold_planted(edited, problem, positions)
     kept += keep_branches(edited, problem, rotations) \

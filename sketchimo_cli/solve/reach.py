@@ -8,8 +8,12 @@ joint is. An edit that reshapes such a path also moves the frames along it (a 20
 turn of an elephant's ear, drawn at alpha 0.02: 9% of the path's length at t_c); the
 correspondence keeps each frame at its input's place along the stroke, which the joint can
 only reach by leaving the depth E_D holds, so the solve stops 5-7 px short of the stroke
-while the stroke itself is reachable. Where full-weight frames miss their goals by more
-than STROKE_REFINE_PX after a level, each such frame's goal moves to the stroke point
+while the stroke itself is reachable. Where, once the refinement levels (solve.edit) are
+spent, full-weight frames miss their goals and the stroke itself by more than
+STROKE_REFINE_PX (a frame on the stroke but off its goal has only slipped along it: sliding
+then moves more frames along it, and tried before the refinement levels it slid goals the
+refinement would have met: a hand-and-head average 1.5 -> 7.1 px, 2.0 -> 6.5% timing),
+each such frame's goal moves to the stroke point
 nearest to where the solve put it (within SLIDE_WINDOW of the stroke's length of its
 place; over-relaxed by SLIDE_RELAXATION), parameters kept monotone, and the level is solved
 again: alternating between the stroke and what the joint reaches, at most SLIDE_ROUNDS
@@ -22,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..motion.kinematics import forward_kinematics
-from ..sketch.matching import arc_parameters, densify, stroke_points
+from ..sketch.matching import arc_parameters, curve_distances, densify, stroke_points
 from ..sketch.plan import place_candidate
 from .figures import full_weight
 
@@ -51,7 +55,10 @@ def slide_missed_goals(problem, edited, fps: float, threshold: float) -> bool:
     full = full_weight(plan, fps)
     if plan.stroke_covered is not None:
         full = full & plan.stroke_covered
-    if not np.any(full & (miss > threshold)):
+    # Frames off their goals but on the stroke (their places along it slipped) are met: a
+    # slide would only move more of them along it. Slide where the stroke itself is missed.
+    off = curve_distances(placed.px, np.asarray(plan.matched_stroke, dtype=float))
+    if not np.any(full & (miss > threshold) & (off > threshold)):
         return False
     missed = np.flatnonzero(full & (miss > SLIDE_BELOW_PX))
     dense = densify(np.asarray(plan.matched_stroke, dtype=float))
