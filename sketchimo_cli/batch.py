@@ -29,7 +29,7 @@ from .backends import BatchRun, choose
 from .batch_jobs import FAILED_STATUSES, STATUSES, JobResult, Outcome, commit, warned
 from .batch_summary import index_html, summary_json, summary_json_text, summary_table
 from .errors import InputError
-from .fileio import OutputError, atomic_write_text
+from .fileio import OutputError, atomic_write_text, overwritten_input
 from .spec.manifest import (
     BATCH_VERSION,
     Job,
@@ -150,8 +150,13 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
     result = BatchResult(manifest, ordered, dry_run, workers, time.perf_counter() - start,
                          chosen.name, interrupted)
     if manifest.html_dir is not None and not dry_run and interrupted is None:
+        index = os.path.join(manifest.html_dir, "index.html")
         try:
-            atomic_write_text(os.path.join(manifest.html_dir, "index.html"), index_html(result))
+            src = overwritten_input(index, [p for j in manifest.jobs
+                                            for p in (j.clip, j.spec, j.golden)])
+            if src is not None:
+                raise OutputError(index, f"output would overwrite an input ('{src}')")
+            atomic_write_text(index, index_html(result))
         except OutputError as exc:  # the jobs ran and wrote their files: keep their results
             raise IndexWriteError(exc, result) from None
     return result

@@ -159,6 +159,22 @@ def output_set() -> Iterator[OutputSet]:
 CWD_GONE = "the working folder no longer exists (deleted?): a relative path has nowhere to go"
 
 
+def overwritten_input(path: str | os.PathLike, inputs: list) -> str | None:
+    """The input (of `inputs`, paths) that writing `path` would replace, through any name
+    (a symlink, a hard link, ../), or None."""
+    try:
+        target = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    for src in inputs:
+        try:
+            if src is not None and os.path.samestat(target, os.stat(src)):
+                return os.fspath(src)
+        except (OSError, ValueError):
+            continue
+    return None
+
+
 def working_folder_gone() -> bool:
     """Whether the current working folder was deleted (relative paths cannot resolve)."""
     try:

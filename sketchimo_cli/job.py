@@ -22,6 +22,7 @@ from .fileio import (
     STDOUT,
     OutputError,
     atomic_write_text,
+    overwritten_input,
     symlink_target,
     working_folder_gone,
     write_files,
@@ -327,6 +328,11 @@ def run_job(request: JobRequest, write: bool = True,
     if request.svg_dir is not None:
         for i, picture in enumerate(edit_svgs(edited)):
             files.append((os.path.join(request.svg_dir, f"edit-{i}.svg"), picture))
+    inputs = [request.clip, request.spec, request.golden]
+    for path, _ in files:  # the pictures too (an SVG folder's edit-0.svg linked to the clip)
+        src = overwritten_input(path, inputs) if path != STDOUT else None
+        if src is not None and not (request.overwrite and path == request.output):
+            raise InputError(path, f"output would overwrite an input ('{src}')")
     outcome = JobOutcome(status, edit_status, edited, check, files, dropped, thumbnail)
     if write:
         write_files(files)

@@ -321,3 +321,42 @@ def test_a_drawing_with_points_past_any_float_names_the_stroke(tmp_path, path, t
                                        "number 1: a point is not a finite number (too large "
                                        "for the pixel frame?)")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.svg"]
+
+
+@pytest.mark.parametrize("where", ["edit_svg_dir", "batch_svg_dir", "batch_page", "batch_index"])
+def test_a_picture_or_page_linked_to_an_input_never_replaces_it(tmp_path, where):
+    """The pictures and pages a run names itself (svg_dir/edit-0.svg, html_dir's
+    job-000-e.html and index.html) were written through a symlink onto the clip: the input
+    became an SVG or HTML file. Now the run refuses in one line (a batch job fails alone; the
+    index: exit 2, the summary still printed)."""
+    clip, spec = tmp_path / "c.bvh", tmp_path / "s.yaml"
+    clip.write_bytes(WAVE.read_bytes())
+    spec.write_bytes(SPEC.read_bytes())
+    folder = tmp_path / "pics"
+    folder.mkdir()
+    name = {"batch_page": "job-000-e.html", "batch_index": "index.html"}.get(where,
+                                                                            "edit-0.svg")
+    (folder / name).symlink_to(clip)
+    extra = ", svg_dir: pics" if where == "batch_svg_dir" else ""
+    (tmp_path / "m.yaml").write_text("sketchimo_batch: 1\njobs:\n  - {clip: c.bvh, spec: "
+                                     f"s.yaml, output: e.bvh{extra}}}\n")
+    args = (["edit", str(clip), str(spec), "-q", "-o", str(tmp_path / "e.bvh"), "--svg-dir",
+             str(folder)] if where == "edit_svg_dir" else
+            ["batch", "-q", str(tmp_path / "m.yaml")] + (
+                ["--html-dir", str(folder)] if where != "batch_svg_dir" else []))
+    result = CliRunner().invoke(main, args)
+    message = f"{folder / name}: output would overwrite an input ('{clip}')"
+    if where in ("edit_svg_dir", "batch_index"):
+        assert _one_error_line(result) == f"sketchimo: error: {message}"
+    if where.startswith("batch"):
+        import json
+
+        job = json.loads(result.stdout)["jobs"][0]
+        if where == "batch_index":
+            assert job["status"] == "ok"  # the job itself wrote its files
+        else:
+            assert result.exit_code == 1 and (job["status"], job["message"]) == ("error",
+                                                                                message)
+    assert clip.read_bytes() == WAVE.read_bytes()
+    assert (tmp_path / "e.bvh").exists() == (where == "batch_index")
+    assert not _temps(tmp_path)
