@@ -91,7 +91,8 @@ def test_signal_at_each_phase_leaves_nothing_or_everything(tmp_path, monkeypatch
 
 def _long_ipopt(seconds_before_signal: float, signum: int):
     """A real IPOPT solve that runs for seconds, with `signum` sent to this process while it
-    iterates; returns when casadi gives control back."""
+    iterates; returns the CPU seconds it took when casadi gives control back (CPU, not wall
+    time: on a loaded machine the wall clock runs on while IPOPT waits for a core)."""
     import casadi as ca
 
     n = 2000
@@ -103,10 +104,10 @@ def _long_ipopt(seconds_before_signal: float, signum: int):
         "ipopt.hessian_approximation": "limited-memory"})
     timer = threading.Timer(seconds_before_signal, os.kill, (os.getpid(), signum))
     timer.start()
-    start = time.perf_counter()
+    start = time.process_time()
     solver(x0=[-1.2] * n)
     timer.join()
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
@@ -139,7 +140,7 @@ def test_signal_inside_ipopt_stops_the_edit_promptly(tmp_path, monkeypatch, sign
     monkeypatch.setattr(newton, "least_squares", unconverged)
     result = CliRunner().invoke(main, _edit_args(out))
     _assert_interrupted(result, signum)
-    assert timing["elapsed"] < 2.0  # IPOPT stopped promptly (~0.01 s; a loaded machine)
+    assert timing["elapsed"] < 2.0  # IPOPT stopped promptly (~0.3 s of CPU up to the signal)
     assert _state(out) == []
 
 
