@@ -1,7 +1,9 @@
 """Which contacts an edit holds, and how (issue 10 point 5): those overlapping the edit's
 range, fully on their frames, the hold easing out of and into each contact, a foot in flight
 free to move with the body. Seeded reachable root paths on the sample jump (a higher jump:
-the hips raised by a bump over the flight, or over take-off, flight and landing)."""
+the hips raised by a bump over the flight, or over take-off, flight and landing). And what
+held feet do to depth (point 4): a sparse root stroke drawn from above, whose chords the
+planted feet cannot follow at the hips' height, is never a silent pass."""
 
 from __future__ import annotations
 
@@ -10,10 +12,13 @@ import pytest
 import yaml
 
 from sketchimo_cli import api
+from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.contacts import Contact
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.solve.problem import SWING_BLEND_S, hold_weights, overlapping
+from sketchimo_cli.spec.camera import Camera
 
+from .conftest import shared_clip
 from .handdrawn import CASES, Case, clean_spec, figures, hand_drawn
 
 JUMP_FLIGHT = Case("jump.bvh", {"frame": 94, "select": ["Hips"], "range": [80, 107]},
@@ -102,3 +107,37 @@ def test_hold_weights_ease_out_of_and_into_a_contact():
     assert np.sum((ramp > 0) & (ramp < 1)) >= 2, ramp     # no step at a contact's edge
     assert np.abs(np.diff(w)).max() < 0.5
     assert hold_weights(frames, [], fps).sum() == 0.0
+
+
+@pytest.mark.slow
+def test_a_sparse_root_stroke_from_above_never_sinks_the_hips_silently(tmp_path):
+    """Mixamo's walk in a circle seen from above, the hips path over 500 frames drawn as 4
+    clicks (1.5 px of seeded jitter): the chords cut the circle by tens of pixels, the planted
+    feet cannot follow them at the hips' height. On 76f072a the hips sank (depth 2.3% of the
+    height on average, 18 cm at worst) and the edit passed with no warning; the depth change
+    over 1% of the height is now told (or held)."""
+    clip = shared_clip("mixamo_Walk-In-Circle.bvh")
+    motion = read_bvh(clip)
+    sk = motion.skeleton
+    first, last = 60, 560
+    hips = sk.index["mixamorig7:Hips"]
+    path = forward_kinematics(sk, motion.values[first:last + 1])[0][:, hips]
+    centre = path.mean(axis=0)
+    eye = centre + np.array([0.0, 6 * sk.height(), 0.0])
+    camera = {"position": eye.tolist(), "look_at": centre.tolist(), "up": [0.0, 0.0, 1.0],
+              "fov_y": 40.0, "resolution": [1920, 1080]}
+    px = Camera.look_at("top", eye, centre, (0, 0, 1), 40.0, (1920, 1080)).project(path)[0]
+    clicks = px[np.linspace(0, len(px) - 1, 4).round().astype(int)]
+    clicks += np.random.default_rng(5).uniform(-1.5, 1.5, clicks.shape)
+    spec = {"sketchimo": 1, "cameras": {"top": camera},
+            "edits": [{"camera": "top", "frame": 310, "range": [first, last],
+                       "select": ["mixamorig7:Hips"], "stroke": np.round(clicks, 2).tolist()}]}
+    path_yaml = tmp_path / "sparse_top.yaml"
+    path_yaml.write_text(yaml.safe_dump(spec, default_flow_style=None))
+    outcome = api.edit_clip(clip, path_yaml)
+    e = outcome.report["edits"][0]
+    assert e["held_contacts"], e["contacts"]
+    depth = e["depth_change"]["mean_of_height"]
+    told = [w for w in outcome.report["warnings"] if "depth" in w]
+    assert depth <= 0.01 or (told and f"{depth:.1%}" in told[0]), (depth,
+                                                                   outcome.report["warnings"])

@@ -141,6 +141,7 @@ def run_edit(motion: Motion, plan: EditPlan, profile: Profile, contacts: list[Co
     figures = edit_report(motion, edited, plan, problem, positions, solver, fk_after, contacts)
     warnings += _end_contact_warnings(problem, figures.contacts or [], plan.edit.path)
     warnings += _timing_warnings(figures, plan.edit.path)
+    warnings += _depth_warnings(problem, figures, plan.edit.path)
     if pins:
         figures.pins = pin_report(pins, edited, (positions, rotations), plan.camera,
                                   plan.edit.frame)
@@ -201,6 +202,27 @@ def _timing_warnings(figures, path: str) -> list[str]:
                    f"(over {TIMING_KEPT:.0%}): the range is too short to blend back to the "
                    "input in time; a longer `range` keeps them")
     return out
+
+
+DEPTH_KEPT = 0.01  # of skeleton height: the mean depth change a line brush keeps (issue 10)
+
+
+def _depth_warnings(problem: EditProblem, figures, path: str) -> list[str]:
+    """A line when a line brush moved its target in depth (in the space) by more than
+    DEPTH_KEPT of the height on average, unless the spec loosened `weights.depth` below its
+    default (asked for depth freedom): E_D is a weight, and held contacts that cannot follow
+    the stroke across the view pull on it (a root path drawn from above sinks the hips so the
+    planted legs reach), so such an edit never passes silently."""
+    if not problem.brush.damped_fit or problem.settings.w_depth < Settings().w_depth:
+        return []
+    change = figures.depth_change
+    if (change.mean_of_height or 0.0) <= DEPTH_KEPT:
+        return []
+    held = " with contacts held" if problem.contacts else ""
+    return [f"{path}: depth: the target moved {change.mean_of_height:.1%} of the height in "
+            f"depth on average (up to {change.of_height:.1%}; over {DEPTH_KEPT:.0%}){held}: the "
+            "stroke asks for more across the view than the pose can give at its depth "
+            "(`weights.depth` holds depth firmer)"]
 
 
 def _fk_after_edit(before: Motion, edited: Motion, fk_before: tuple[np.ndarray, np.ndarray]
