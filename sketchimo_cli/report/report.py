@@ -35,10 +35,13 @@ def gated_residual(figures: EditFigures) -> tuple[str, float]:
     """The figure `--max-residual-px` gates and its value: for a line brush on a path (of at
     least SHAPE_MIN_FRAMES full-weight frames) or on a body line, the symmetric Hausdorff
     distance to the conditioned stroke; on a shorter path (too few frames to show the stroke's
-    shape between them), the largest per-frame residual over its full-weight frames; either way
-    the eased range ends are apart (`shape_px.eased_ends`); likewise for a relational line of
-    three or more joints (a polyline: its shape). For a two-joint relational line (two
-    points) and for the path brushes, the largest per-vertex distance to the goals."""
+    shape between them), the larger of the largest per-frame residual over its full-weight
+    frames and the stroke's coverage (`shape_px.coverage`: the farthest point of the stroke
+    between those frames' places from the edited path, so a stroke tip that no frame comes
+    near is a miss); either way the eased range ends are apart (`shape_px.eased_ends`);
+    likewise for a relational line of three or more joints (a polyline: its shape). For a
+    two-joint relational line (two points) and for the path brushes, the largest per-vertex
+    distance to the goals."""
     shape = figures.shape_px
     if shape and (figures.target.kind == "body_line" or (
             figures.target.kind == "relational_line" and len(figures.target.joints) >= 3)):
@@ -50,11 +53,16 @@ def gated_residual(figures: EditFigures) -> tuple[str, float]:
         full = [r for f, r in zip(figures.per_frame.frames, figures.per_frame.residual_px)
                 if first <= f <= last]
         if full:
+            # A stroke point farther than the limit from the edited path is a miss too: its
+            # frames can meet their stroke points while none comes near the stroke's tip.
+            if shape.coverage is not None and shape.coverage > max(full):
+                return "shape_px.coverage", float(shape.coverage)
             return "per_frame.residual_px", float(max(full))
     return "residual_px.after.max", float(figures.residual_px.after.max)
 
 
 GATE_WORDS = {"shape_px.hausdorff": "Hausdorff distance",
+              "shape_px.coverage": "stroke coverage",
               "per_frame.residual_px": "max residual (full-weight frames)",
               "residual_px.after.max": "max residual"}
 """The gated figures in words, as the status lines, the HTML and SVG reports name them."""
@@ -201,7 +209,7 @@ def gate_worst(figures: EditFigures, figure: str, limit: float,
     dist = None   # the Hausdorff distance's, taken on the gated part below
     if figure == "per_frame.residual_px":
         dist = np.asarray(figures.per_frame.residual_px, dtype=float)
-    elif figure != "shape_px.hausdorff" or figures.stroke is None:
+    elif figure not in ("shape_px.hausdorff", "shape_px.coverage") or figures.stroke is None:
         dist = np.asarray(figures.residual_px.per_vertex_after, dtype=float)
     n = len(figures.edited_px) if dist is None else len(dist)
     lo, hi = 0, n - 1

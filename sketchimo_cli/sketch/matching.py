@@ -35,6 +35,7 @@ TIMING_FLOOR_PX = 100.0  # the timing figure measures shorter paths against this
 SNAP_SAMPLES = 20000     # at most this many places along a stroke are looked at for turns
 SNAP_SHARE = 0.014       # of the stroke's length (at least TIMING_FLOOR_PX): how far a frame
 #                          may be moved onto a sharp turn (2% of timing less TIMING_SLACK)
+STILL_SHARE = 0.1        # of the stroke's length: a shorter path barely moves (spread_still)
 
 
 def arc_parameters(points: np.ndarray) -> np.ndarray:
@@ -93,11 +94,14 @@ def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reve
     `reverse`), by `method` (see the module docstring); `slack` is how far (of the stroke's
     length) `timing` may slide a vertex."""
     u = arc_parameters(target_px)
-    if method == "arc_length" or len(u) < 3:
-        return u
     stroke = np.asarray(stroke_px, dtype=float)
     if reverse:
         stroke = stroke[::-1]
+    spread = spread_still(target_px, stroke)
+    if spread is not None:
+        return spread
+    if method == "arc_length" or len(u) < 3:
+        return u
     total = float(np.sum(np.linalg.norm(np.diff(stroke, axis=0), axis=1)))
     most = SNAP_SHARE * max(total, TIMING_FLOOR_PX) / max(total, 1e-12)
     if slack <= 0:  # an exact polyline: arc length, but a sharp turn still gets its frame
@@ -117,6 +121,25 @@ def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reve
     s = np.clip(base + np.clip(slide, -slack, slack), s_b, s_e)
     s[0], s[-1] = base[0], base[-1]
     return snap_to_corners(np.maximum.accumulate(s), stroke, most=most)
+
+
+def spread_still(target_px: np.ndarray, stroke: np.ndarray) -> np.ndarray | None:
+    """For a path that barely moves (shorter than STILL_SHARE of its stroke: a planted foot
+    drawn out and back), whose vertices' arc-length places are its jitter and which has no
+    timing to keep: parameters (the stroke in the path's direction) spread evenly in time
+    along the stroke, the vertex nearest each sharp turn on its tip (snap_to_corners, by
+    under half a spacing) and the others between spread evenly again; None for any other
+    path (either correspondence). A planted CMU foot's 7 frames drawn out and back 39 px
+    sat at their 2 px path's places: the stroke's tip fell between two frames, 12 px from
+    both."""
+    target = np.asarray(target_px, dtype=float)
+    n = len(target)
+    if n < 3 or len(stroke) < 2 or _length(target) >= STILL_SHARE * _length(stroke):
+        return None
+    even = np.linspace(0.0, 1.0, n)
+    snapped = snap_to_corners(even, np.asarray(stroke, dtype=float))
+    anchors = np.union1d([0, n - 1], np.flatnonzero(snapped != even))
+    return np.interp(np.arange(n), anchors, snapped[anchors])
 
 
 def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray,
@@ -325,9 +348,10 @@ def covered_vertices(target_px: np.ndarray, stroke_px: np.ndarray, reverse: bool
     """Which target vertices the stroke reaches (all, but with `timing` on a hand-drawn
     stroke that stops short of an end: not the vertices past its end; see register_ends)."""
     u = arc_parameters(target_px)
-    if method == "arc_length" or len(u) < 3 or slack <= 0:
-        return np.ones(len(u), dtype=bool)
     stroke = np.asarray(stroke_px, dtype=float)
+    if method == "arc_length" or len(u) < 3 or slack <= 0 \
+            or spread_still(target_px, stroke) is not None:
+        return np.ones(len(u), dtype=bool)
     u_b, u_e, _, _ = register_ends(target_px, stroke[::-1] if reverse else stroke)
     return (u >= u_b - 1e-12) & (u <= u_e + 1e-12)
 
@@ -398,7 +422,8 @@ def shape_distances(curves_a: list[np.ndarray], curve_b: np.ndarray) -> dict:
     """Symmetric Hausdorff distance between a curve (given as one or more polylines that
     may each represent it: b's points take the nearest; a's own farthest point is read on
     the representation that lies nearer b) and polyline b, and the mean distance of the
-    first polyline's vertices to b (all in the same units). A path's representations (its
+    first polyline's vertices to b (all in the same units), and apart the farthest of b's
+    points from the curve (`b_to_a`: how much of b it covers). A path's representations (its
     frames' chords, a spline through them) share its frame points, so every frame counts
     either way; they differ only between frames, where a fast path's chord cuts a turn
     the motion and a stroke drawn from it follow."""
@@ -411,4 +436,4 @@ def shape_distances(curves_a: list[np.ndarray], curve_b: np.ndarray) -> dict:
     if a_to_b > b_to_a:  # only then can another reading change the figure
         a_to_b = min([a_to_b] + [farthest_distance(a, [dense_b]) for a in dense_a[1:]])
     return {"hausdorff": float(max(a_to_b, b_to_a)),
-            "mean": float(curve_distances(first, b).mean())}
+            "mean": float(curve_distances(first, b).mean()), "b_to_a": float(b_to_a)}

@@ -18,6 +18,7 @@ from ..sketch.matching import (
     register_ends,
     sample_at,
     shape_distances,
+    spread_still,
     timing_shift,
 )
 from ..sketch.plan import EditPlan, place_candidate
@@ -119,10 +120,15 @@ def shape_report(plan: EditPlan, edited_px: np.ndarray, fps: float) -> ShapeMatc
     eased = np.flatnonzero(~full)
     dist = curve_distances(edited_px[eased], stroke) if len(eased) else np.zeros(0)
     frames = plan.target.frames
-    timing = timing_figure(plan, edited_px, full, fps) if plan.target_kind.is_path else None
+    path = plan.target_kind.is_path
+    # A path that barely moves has no timing to keep: its frames were spread along the
+    # stroke (sketch.matching.spread_still).
+    timing = timing_figure(plan, edited_px, full, fps) \
+        if path and spread_still(plan.target.px, stroke) is None else None
     return ShapeMatch(out["hausdorff"], out["mean"], [int(frames[lo]), int(frames[hi])],
                       EasedEnds(int(len(eased)), float(dist.max(initial=0.0)),
-                                float(dist.mean()) if len(dist) else 0.0), timing)
+                                float(dist.mean()) if len(dist) else 0.0), timing,
+                      out["b_to_a"] if path else None)
 
 
 def timing_figure(plan: EditPlan, edited_px: np.ndarray, full: np.ndarray, fps: float

@@ -84,6 +84,7 @@ class ShapeMatch:
     frames: list[int]        # [first, last] of the frames compared
     eased_ends: EasedEnds
     timing: TimingShift | None = field(default=None, metadata=OPTIONAL)  # paths only
+    coverage: float | None = field(default=None, metadata=OPTIONAL)    # paths only
 
 
 @dataclass
