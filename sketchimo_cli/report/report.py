@@ -308,7 +308,8 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
         figure, value = gated_residual(figures)
         worst = gate_worst(figures, figure, limit, plan.edit.frame) \
             if status == "residual_over_limit" else None
-        warnings += _failure_warnings(plan.edit.path, status, figures, limit, worst)
+        warnings += _failure_warnings(plan.edit.path, status, figures, limit, worst,
+                                      _held_parent_hint(plan, skeleton))
         fixed = figures.residual_px.fixed
         if fixed is not None and fixed.max > limit:
             warnings.append(f"{plan.edit.path}: the stroke passes {fixed.max:.1f} px from "
@@ -364,14 +365,35 @@ def _slid_warnings(path: str, figures: EditFigures, skeleton, told: list[str]) -
                         for w in told)]
 
 
+def _held_parent_hint(plan, skeleton) -> str:
+    """For a one-joint selection `[J]` (J turned about its parent, not a root translated):
+    its parent keeps its place, which is often why the stroke is out of reach, and the
+    selection that lets the parent move, in words for the missed-stroke warning."""
+    select = plan.edit.select
+    if select.kind != "single" or plan.translation_joint is not None \
+            or select.joints[0] not in skeleton.index:
+        return ""
+    joint = skeleton.index[select.joints[0]]
+    parent = int(skeleton.parents[joint])
+    if parent < 0:
+        return ""
+    names = skeleton.names
+    held = (f"; {names[joint]}'s parent {names[parent]} is held (a one-joint selection "
+            "keeps its parent in place)")
+    grand = int(skeleton.parents[parent])
+    return held if grand < 0 else \
+        f"{held}: select [{names[grand]}, {names[joint]}] to let it move"
+
+
 def _failure_warnings(path: str, status: str, figures: EditFigures, limit: float,
-                      worst: GateWorst | None = None) -> list[str]:
-    """The warning lines of an edit that failed (a missed stroke: where it is worst)."""
+                      worst: GateWorst | None = None, hint: str = "") -> list[str]:
+    """The warning lines of an edit that failed (a missed stroke: where it is worst, and
+    `hint`, what the selection holds that may keep the stroke out of reach)."""
     if status == "residual_over_limit":
         figure, value = gated_residual(figures)
         where = f", worst {worst}" if worst is not None else ""
         return [f"{path}: stroke not reached: {gate_words(figure)} {value:.1f} px > "
-                f"{limit:g} px{where}"]
+                f"{limit:g} px{where}{hint}"]
     if status == "solver_failed":
         return [f"{path}: IPOPT failed ({figures.solver.status})"]
     if status == "pin_missed":
