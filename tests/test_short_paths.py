@@ -13,7 +13,7 @@ from sketchimo_cli import api
 from sketchimo_cli.motion.bvh import read_bvh
 from sketchimo_cli.motion.kinematics import forward_kinematics
 from sketchimo_cli.pipeline import run_spec
-from sketchimo_cli.sketch.matching import arc_parameters, sample_at, spread_still
+from sketchimo_cli.sketch.matching import arc_parameters, match_cost, sample_at, spread_still
 from sketchimo_cli.sketch.plan import place_candidate
 from sketchimo_cli.spec.schema import parse_spec
 
@@ -81,6 +81,12 @@ def test_a_still_path_is_spread_evenly_along_its_stroke():
     assert np.min(np.abs(s - tip)) < 0.01, (s, tip)
     moving = np.column_stack([np.linspace(0.0, 30.0, 7), np.zeros(7)])
     assert spread_still(moving, out_and_back) is None
+    # Such a path has no direction of its own: its stroke is taken in the order drawn (its
+    # 2 px of jitter chose the direction before, either way about as often).
+    away = np.array([[0.0, 0.0], [40.0, 10.0]])
+    for end in (still, still[::-1], still[:, ::-1]):
+        assert match_cost(end, away)[1] is False
+        assert match_cost(end, away[::-1])[1] is False
 
 
 @pytest.mark.parametrize("style,seed,correspondence", [

@@ -62,13 +62,17 @@ def sample_at(points: np.ndarray, params: np.ndarray) -> np.ndarray:
 def match_cost(target_px: np.ndarray, stroke_px: np.ndarray, samples: int = 5
                ) -> tuple[float, bool]:
     """Eq. 11 cost of a projected target against a stroke, and whether the stroke matched
-    in reverse: five evenly spaced arc-length samples of each, both stroke directions."""
+    in reverse: five evenly spaced arc-length samples of each, both stroke directions. A
+    path that barely moves (spread_still) has no direction of its own to match: its stroke
+    is taken as drawn, in time order."""
     params = np.linspace(0.0, 1.0, samples)
     target = sample_at(target_px, params)
     forward = sample_at(stroke_px, params)
     backward = forward[::-1]
     cost_fwd = float(np.linalg.norm(target - forward))
     cost_bwd = float(np.linalg.norm(target - backward))
+    if spread_still(target_px, np.asarray(stroke_px, dtype=float)) is not None:
+        return cost_fwd, False
     return (cost_bwd, True) if cost_bwd < cost_fwd else (cost_fwd, False)
 
 
