@@ -283,8 +283,7 @@ def test_arc_length_correspondence_is_still_available(tmp_path):
 @pytest.mark.parametrize("name", ["walk_hand_short", "bandai_hips_short", "lafan1_hand_short"])
 def test_a_short_range_is_gated_on_its_full_weight_frames(name, variant, tmp_path):
     """A path of fewer than 8 full-weight frames shows too little of the stroke's shape for
-    the Hausdorff figure: the gate takes its largest per-frame residual over those frames
-    (or, where larger, the stroke's coverage: its farthest point from the edited path),
+    the Hausdorff figure: the gate takes its largest per-frame residual over those frames,
     and the eased range ends (held near the input) are reported apart, not a failure."""
     if not available(name):
         pytest.skip(f"{CASES[name].path} not found (../shared/mocap is not here)")
@@ -295,10 +294,10 @@ def test_a_short_range_is_gated_on_its_full_weight_frames(name, variant, tmp_pat
     assert last - first + 1 < 8
     full = [r for fr, r in zip(e["per_frame"]["frames"], e["per_frame"]["residual_px"])
             if first <= fr <= last]
-    # ... or the stroke's coverage (its farthest point from the edited path) where larger.
-    cover = e["shape_px"]["coverage"]
-    figure = "shape_px.coverage" if cover > max(full) else "per_frame.residual_px"
-    assert e["gate"] == {"figure": figure, "value": max(max(full), cover), "limit": 3.0}
+    assert e["gate"] == {"figure": "per_frame.residual_px", "value": max(full), "limit": 3.0}
+    # The stroke's coverage (its farthest point from the edited path) is reported too.
+    assert e["shape_px"]["coverage"] <= 3.0
+    assert not [w for w in outcome.report["warnings"] if "the stroke passes" in w]
     assert f["status"] == "ok", (e["gate"], e["shape_px"]["eased_ends"], outcome.report["warnings"])
     assert f["new_euler_steps"] == 0 and f["outside_identical"], f
     # Timing: the frames the stroke asks for in full keep their places along it (the fast

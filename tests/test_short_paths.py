@@ -1,7 +1,8 @@
 """Short joint paths (fewer than 8 full-weight frames) from seeded hand-drawn strokes: a path
 that barely moves (a planted foot) drawn out and back has its frames spread along the stroke,
-so its tip gets a frame; and a short path's gate sees the stroke's coverage, so a stroke the
-frames meet point for point but never come near in between is a miss, not a silent pass."""
+so its tip gets a frame; and a short path's stroke coverage is reported, so a stroke the
+frames meet point for point but never come near in between is warned of, not passed
+silently."""
 
 from __future__ import annotations
 
@@ -115,11 +116,13 @@ def test_a_planted_foot_drawn_out_and_back_reaches_the_tip(style, seed, correspo
     assert not [w for w in outcome.report["warnings"] if "timing" in w]
 
 
-def test_a_short_path_whose_stroke_detours_between_frames_is_a_miss(tmp_path):
+def test_a_short_path_whose_stroke_detours_between_frames_is_warned(tmp_path):
     """The jump's hand over 7 frames of its fast swing (40-50 px apart), the stroke bowed
     10 px out between the middle two frames: every frame meets its stroke point (0.02 px),
-    but no frame comes near the bow (main at 76f072a: exit 0, gated on the per-frame
-    residual alone). The gate takes the stroke's coverage too: 9.1 px, exit 3."""
+    but no frame comes near the bow (main at 76f072a: exit 0, no warning, gated on the
+    per-frame residual alone). The report carries the stroke's coverage (9.1 px) and the
+    run warns of it; still gated per frame (on so few frames the timing rule can keep a
+    frame off a turn the shape asks for)."""
     edit = {"frame": 74, "select": ["LeftShoulder", "LeftHand"],
             "target": {"joint_path": "LeftHand"}, "range": [71, 77]}
     text, _, _ = _spec(edit, (("LeftArm", (0, 0, 1), 10.0),), "exact", loop_px=10.0,
@@ -128,9 +131,10 @@ def test_a_short_path_whose_stroke_detours_between_frames_is_a_miss(tmp_path):
     e = outcome.report["edits"][0]
     first, last = e["shape_px"]["frames"]
     assert last - first + 1 < 8
-    assert e["gate"]["figure"] == "shape_px.coverage", e["gate"]
-    assert e["gate"]["value"] == e["shape_px"]["coverage"] > 7.0
-    assert max(r for f, r in zip(e["per_frame"]["frames"], e["per_frame"]["residual_px"])
-               if first <= f <= last) < 1.0
-    assert e["status"] == "residual_over_limit"
-    assert any("stroke not reached: stroke coverage" in w for w in outcome.report["warnings"])
+    assert e["gate"]["figure"] == "per_frame.residual_px", e["gate"]
+    assert e["gate"]["value"] < 1.0
+    assert e["shape_px"]["coverage"] > 7.0
+    passes = [w for w in outcome.report["warnings"] if "the stroke passes" in w]
+    assert len(passes) == 1, outcome.report["warnings"]
+    assert f"the stroke passes {e['shape_px']['coverage']:.1f} px from the edited path" \
+        in passes[0]

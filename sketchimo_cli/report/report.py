@@ -35,10 +35,9 @@ def gated_residual(figures: EditFigures) -> tuple[str, float]:
     """The figure `--max-residual-px` gates and its value: for a line brush on a path (of at
     least SHAPE_MIN_FRAMES full-weight frames) or on a body line, the symmetric Hausdorff
     distance to the conditioned stroke; on a shorter path (too few frames to show the stroke's
-    shape between them), the larger of the largest per-frame residual over its full-weight
-    frames and the stroke's coverage (`shape_px.coverage`: the farthest point of the stroke
-    between those frames' places from the edited path, so a stroke tip that no frame comes
-    near is a miss); either way the eased range ends are apart (`shape_px.eased_ends`);
+    shape between them), the largest per-frame residual over its full-weight frames (a
+    stroke point farther than the limit from the edited path is a warning there:
+    `_coverage_warnings`); either way the eased range ends are apart (`shape_px.eased_ends`);
     likewise for a relational line of three or more joints (a polyline: its shape). For a
     two-joint relational line (two points) and for the path brushes, the largest per-vertex
     distance to the goals."""
@@ -53,16 +52,11 @@ def gated_residual(figures: EditFigures) -> tuple[str, float]:
         full = [r for f, r in zip(figures.per_frame.frames, figures.per_frame.residual_px)
                 if first <= f <= last]
         if full:
-            # A stroke point farther than the limit from the edited path is a miss too: its
-            # frames can meet their stroke points while none comes near the stroke's tip.
-            if shape.coverage is not None and shape.coverage > max(full):
-                return "shape_px.coverage", float(shape.coverage)
             return "per_frame.residual_px", float(max(full))
     return "residual_px.after.max", float(figures.residual_px.after.max)
 
 
 GATE_WORDS = {"shape_px.hausdorff": "Hausdorff distance",
-              "shape_px.coverage": "stroke coverage",
               "per_frame.residual_px": "max residual (full-weight frames)",
               "residual_px.after.max": "max residual"}
 """The gated figures in words, as the status lines, the HTML and SVG reports name them."""
@@ -209,7 +203,7 @@ def gate_worst(figures: EditFigures, figure: str, limit: float,
     dist = None   # the Hausdorff distance's, taken on the gated part below
     if figure == "per_frame.residual_px":
         dist = np.asarray(figures.per_frame.residual_px, dtype=float)
-    elif figure not in ("shape_px.hausdorff", "shape_px.coverage") or figures.stroke is None:
+    elif figure != "shape_px.hausdorff" or figures.stroke is None:
         dist = np.asarray(figures.residual_px.per_vertex_after, dtype=float)
     n = len(figures.edited_px) if dist is None else len(dist)
     lo, hi = 0, n - 1
@@ -316,6 +310,7 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
                             f"{', '.join(fixed.joints)}, which the edit keeps in place (the "
                             "top joint keeps its world position; not gated)")
         warnings += _slid_warnings(plan.edit.path, figures, skeleton, warnings)
+        warnings += _coverage_warnings(plan.edit.path, figures, figure, limit)
         space = {"frame_joint": (skeleton.names[plan.space.frame_joint]
                                  if plan.space.frame_joint is not None else None),
                  "dynamic": plan.space.alpha}
@@ -363,6 +358,24 @@ def _slid_warnings(path: str, figures: EditFigures, skeleton, told: list[str]) -
             for c in figures.contacts or [] if c.held and not c.stayed
             and not any(w.startswith(f"{path}: {c.joint}'s contact (frames {c.first}-{c.last})")
                         for w in told)]
+
+
+def _coverage_warnings(path: str, figures: EditFigures, figure: str, limit: float
+                       ) -> list[str]:
+    """A short path gated per frame (`per_frame.residual_px`) whose stroke lies farther than
+    the limit from the edited path somewhere (`shape_px.coverage`): its frames meet their
+    stroke points while none comes near the stroke's tip or a detour between two of them,
+    which the per-frame gate cannot see. A warning, not a miss: on so few frames the timing
+    rule can keep a frame off a sharp turn the shape asks for (a 3-frame range's one free
+    frame 5.6 px short of the stroke's tip)."""
+    shape = figures.shape_px
+    if figure != "per_frame.residual_px" or shape is None or shape.coverage is None \
+            or not shape.coverage > limit:
+        return []
+    first, last = shape.frames
+    return [f"{path}: the stroke passes {shape.coverage:.1f} px from the edited path (frames "
+            f"{first}-{last}: too few to gate its shape, gated per frame); no frame comes "
+            "nearer its farthest point"]
 
 
 def _held_parent_hint(plan, skeleton) -> str:
