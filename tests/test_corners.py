@@ -2,7 +2,8 @@
 uneven spacing the smoothing scale reaches 8-9 px (sigma = max(smooth_px, median spacing)),
 and a kick's 89-degree turn smoothed across came out 4.5 px inside its tip. A turn over
 conditioning.CORNER_DEG (60 degrees, was 100) is fitted on each side apart: the corner keeps
-its tip, the jitter on either side is still removed."""
+its tip, the jitter on either side is still removed. A turn short of a reversal is kept only
+where the matched target's own path has that corner (its frames cannot meet one they round)."""
 
 from __future__ import annotations
 
@@ -49,6 +50,42 @@ def test_a_hand_drawn_corner_keeps_its_tip(turn):
                      / curve_distances(raw, clean).mean())
     assert max(tips) <= 4.1 and np.mean(tips) <= 2.3, np.round(tips, 2)
     assert max(means) <= 0.65, np.round(means, 2)
+
+
+def _round_bend(turn_deg: float, radius: float, arm: float = 200.0) -> np.ndarray:
+    """_corner's two arms joined by an arc of `radius` px instead of the corner (a path whose
+    frames round the turn)."""
+    a = np.radians(turn_deg)
+    cut = radius * np.tan(a / 2)
+    phi = np.linspace(0.0, a, 60)
+    arc = np.column_stack([-cut + radius * np.sin(phi), radius * (1 - np.cos(phi))])
+    first = np.column_stack([np.linspace(-arm, -cut, 50), np.zeros(50)])
+    second = np.array([cut * np.cos(a), cut * np.sin(a)]) + np.outer(np.linspace(0, arm - cut, 50),
+                                                                    [np.cos(a), np.sin(a)])
+    return np.vstack([first, arc[1:], second[1:]]) + [600.0, 400.0]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_corner_is_kept_only_where_the_target_turns_so(seed):
+    """The hand-drawn 90-degree corner conditioned for a matched target (its path): kept
+    where that path has the corner itself (the stroke as conditioned with no target), but
+    smoothed across where the path rounds the turn (radius 25 px): a fast path's frames
+    round it off, and a corner kept there is one the edit cannot meet (the tester's four
+    Bandai / LaFAN1 path edits, exit 3 at 3.2-4.1 px since the 60-degree rule, 1.9-2.7 px
+    smoothed across). A reversal stays a corner whatever the target."""
+    clean = _corner(90)
+    raw = hand_drawn(clean, seed, hooks="none")
+    alone = condition_stroke(raw).points
+    kept = condition_stroke(raw, target_px=clean).points
+    rounded = condition_stroke(raw, target_px=_round_bend(90, 25.0)).points
+    assert np.array_equal(kept, alone)
+    tip = np.array([[600.0, 400.0]])
+    assert curve_distances(tip, rounded)[0] > curve_distances(tip, kept)[0] + 1.0, (
+        curve_distances(tip, rounded)[0], curve_distances(tip, kept)[0])
+    back = _corner(160)
+    raw = hand_drawn(back, seed, hooks="none")
+    assert np.array_equal(condition_stroke(raw, target_px=_round_bend(160, 25.0)).points,
+                          condition_stroke(raw).points)
 
 
 KICK = SHARED_MOCAP / "bandai_dataset-1_kick_normal_001.bvh"

@@ -28,7 +28,13 @@ Three steps, all in pixels of the edit's camera:
    (LINE_CORNER_DEG) is taken for a corner only END_REACH x sigma or more from the
    stroke's ends (nearer, one side would be fitted to a few drawn points and their jitter
    alone) and ALONE_REACH x sigma from any other turn (two such turns that near are one
-   round bend read twice, which a fast path's frames follow better smoothed across). A
+   round bend read twice, which a fast path's frames follow better smoothed across), and,
+   once the stroke's target is matched, only where that target's own path (its frames on
+   screen) has such a corner near it: turning over CORNER_DEG over the same chords, and by
+   TIGHT_TURN of that over chords TIGHT_SHARE as long (a round bend turns less over shorter
+   chords). Where the frames round the turn off, a corner kept in the stroke is one the
+   edit cannot meet (Bandai kicks and a LaFAN1 head turned exit 3 at 3.2-4.1 px, the rest
+   met at 0.05 px mean; smoothed across, 1.9-2.7 px, exit 0). A
    body line's stroke, smoothed at its caps (below), is cut at reversals only.
    A stroke whose estimated jitter (`estimate_jitter`, read at a fixed pixel scale, so a
    stroke with a point every 0.5 px reads the jitter one with a point every 10 px does) is
@@ -70,6 +76,8 @@ CORNER_REACH = 2.0       # ... read over chords this many smoothing scales long
 LINE_CORNER_DEG = 100.0  # ... on a body line's stroke (smoothed at its own caps), a reversal
 END_REACH = 4.0          # ... one short of a reversal no nearer an end than this many scales
 ALONE_REACH = 4.0        # ... nor, under a reversal, this near another such turn
+TIGHT_SHARE = 0.35       # ... and (its target known) where the target's path turns too, over
+TIGHT_TURN = 0.85        # ... chords this share as long by this share of its turn (a corner)
 LINE_SIGMA_SHARE = 1 / 3  # a body line's stroke is smoothed at most this share of its shortest bone
 LINE_SIGMA_MIN_PX = 2.0   # ... but at least this scale (pixels)
 LINE_PLACE_WINDOW = 0.1   # of the stroke's length: a joint is looked for this near its fraction
@@ -276,10 +284,35 @@ def _local_linear(values: np.ndarray, sigma: float) -> np.ndarray:
     return out
 
 
-def _corners(samples: np.ndarray, sigma: float, corner_deg: float = CORNER_DEG) -> list[int]:
+def _path_turn_near(path: np.ndarray, point: np.ndarray, reach_px: float) -> float:
+    """The sharpest turn (degrees) of a polyline within 2 x reach_px (along it) of its place
+    nearest `point`, read between chords reach_px back and ahead (as `_corners` reads a
+    stroke's)."""
+    pts = _dedupe(np.asarray(path, dtype=float))
+    arc = _cumulative(pts)
+    if len(pts) < 2 or arc[-1] <= 2 * reach_px:
+        return 0.0
+    step = max(reach_px / 8.0, arc[-1] / MAX_POINTS)
+    dense = _at(pts, arc, np.arange(0.0, arc[-1] + 0.5 * step, step))
+    near = int(np.argmin(np.linalg.norm(dense - point, axis=1)))
+    reach = max(int(round(reach_px / step)), 1)
+    idx = np.arange(max(near - 2 * reach, reach), min(near + 2 * reach, len(dense) - reach - 1) + 1)
+    if len(idx) == 0:
+        return 0.0
+    inc = dense[idx] - dense[idx - reach]
+    out = dense[idx + reach] - dense[idx]
+    norms = np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1)
+    cosine = np.einsum("ij,ij->i", inc, out) / np.maximum(norms, 1e-12)
+    return float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))).max())
+
+
+def _corners(samples: np.ndarray, sigma: float, corner_deg: float = CORNER_DEG,
+             target_px: np.ndarray | None = None) -> list[int]:
     """Sharp turns of a stroke resampled at unit spacing (sigma in samples): where the chords
     CORNER_REACH x sigma back and ahead (on the stroke lightly smoothed, to read directions
-    through the jitter) turn by more than `corner_deg`, the sharpest first, one per reach."""
+    through the jitter) turn by more than `corner_deg`, the sharpest first, one per reach.
+    With `target_px` (the matched target's path), a turn short of a reversal counts only
+    where that path turns by more than `corner_deg` itself near the turn's place."""
     n = len(samples)
     reach = max(int(round(CORNER_REACH * sigma)), 2)
     if n < 2 * reach + 3:
@@ -307,19 +340,38 @@ def _corners(samples: np.ndarray, sigma: float, corner_deg: float = CORNER_DEG) 
     # it, which a path's frames follow smoothed across).
     alone = max(int(np.ceil(ALONE_REACH * sigma)), reach)
     margin = int(np.ceil(END_REACH * sigma))
+    # ... and, with the target's path, only where that path turns as sharply there itself
+    # (a fast path's frames round a corner its frames do not draw: a corner kept there is
+    # one the edit cannot meet; smoothed across, as for a turn under CORNER_DEG, it can).
     keys = sorted(found)
+    spacing = float(np.linalg.norm(np.diff(samples, axis=0), axis=1).mean())
     return [j for j in keys if found[j] > LINE_CORNER_DEG
             or (margin <= j < n - margin
-                and not any(0 < abs(i - j) <= alone for i in keys))]
+                and not any(0 < abs(i - j) <= alone for i in keys)
+                and (target_px is None or _target_corner(target_px, samples[j],
+                                                         reach * spacing, corner_deg)))]
+
+
+def _target_corner(path: np.ndarray, point: np.ndarray, reach_px: float,
+                   corner_deg: float) -> bool:
+    """Whether a target's path has a corner near `point`: it turns by more than corner_deg
+    over chords reach_px long, and over chords TIGHT_SHARE as long by TIGHT_TURN of that
+    still (a corner turns as much however short the chords; a round bend the frames draw
+    turns less the shorter they are: a LaFAN1 head's U-turn 91 degrees over 7 px chords,
+    65 over 2.5 px; a Bandai kick's 82 and 83)."""
+    full = _path_turn_near(path, point, reach_px)
+    return full > corner_deg and \
+        _path_turn_near(path, point, TIGHT_SHARE * reach_px) >= TIGHT_TURN * full
 
 
 def _smooth_between_corners(samples: np.ndarray, sigma: np.ndarray,
-                            corner_deg: float = CORNER_DEG) -> np.ndarray:
+                            corner_deg: float = CORNER_DEG,
+                            target_px: np.ndarray | None = None) -> np.ndarray:
     """Local-linear smoothing (sigma in samples, per sample) of each stretch between sharp
     turns on its own, so a turn keeps its tip (smoothing across it would round it off,
     shortening the stroke); each turn's point is the mean of the two stretches' fitted ends.
     Turns are read at the smallest scale."""
-    cuts = _corners(samples, float(np.min(sigma)), corner_deg)
+    cuts = _corners(samples, float(np.min(sigma)), corner_deg, target_px)
     bounds = [0, *cuts, len(samples) - 1]
     out = samples.copy()
     tips: dict[int, list[np.ndarray]] = {}
@@ -354,14 +406,17 @@ def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
                      hooks: bool = True, keep: tuple[bool, bool] = (False, False),
                      max_sigma_px: float = np.inf,
                      sigma_cap: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-                     jitter_px: float | None = None) -> Conditioned:
+                     jitter_px: float | None = None,
+                     target_px: np.ndarray | None = None) -> Conditioned:
     """Condition a drawn stroke (n x 2 pixels): drop repeats and hooks (not at an end
     `keep` names: where the matched target turns as sharply itself), remove jitter at a
     scale of at most `max_sigma_px`, and along the stroke at most `sigma_cap` of each
     sample's arc-length fraction on the stroke its hooks left (px; `sigma_cap(points,
     fractions)`, a body line's: `line_sigma_caps`). `sigma_px` reports
     the largest scale used. `jitter_px`: the same stroke's estimate_jitter, already read
-    (a stroke conditioned again for its target need not be read twice)."""
+    (a stroke conditioned again for its target need not be read twice). `target_px`: the
+    matched target's path (frames on screen): a turn short of a reversal is kept as a corner
+    only where that path turns as sharply near it (without it, wherever `_corners` finds one)."""
     raw = np.asarray(stroke, dtype=float).reshape(-1, 2)
     pts = _dedupe(raw)
     if len(pts) < 2:
@@ -384,7 +439,8 @@ def condition_stroke(stroke: np.ndarray, smooth_px: float = DEFAULT_SMOOTH_PX,
         if sigma_cap is not None:
             scale = np.minimum(scale, sigma_cap(pts, np.linspace(0.0, 1.0, count)))
         pts = _smooth_between_corners(samples, scale / (total / (count - 1)),
-                                      CORNER_DEG if sigma_cap is None else LINE_CORNER_DEG)
+                                      CORNER_DEG if sigma_cap is None else LINE_CORNER_DEG,
+                                      target_px)
         pts = _dedupe(pts)
         sigma = float(scale.max())
     return Conditioned(pts, raw, float(sigma), jitter, hook)

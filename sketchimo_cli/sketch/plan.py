@@ -184,11 +184,12 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
     target = candidates[chosen]
     caps = line_sigma_caps(target.px, target.reverse) \
         if target_kind(target.kind).cornered(target.joints) else None
-    if settings.stroke_hooks or caps is not None:
+    if settings.stroke_hooks or caps is not None or target_kind(target.kind).is_path:
         conditioned = condition_stroke(edit.stroke, settings.stroke_smooth_px,
                                        settings.stroke_hooks,
                                        _target_turns(target, edit.stroke), sigma_cap=caps,
-                                       jitter_px=conditioned.jitter_px)
+                                       jitter_px=conditioned.jitter_px,
+                                       target_px=target.px if caps is None else None)
         stroke = conditioned.points
     if np.any(target.depths <= 0):
         warnings.append(f"{edit.path}: the chosen target lies behind camera '{camera.name}'")
