@@ -374,7 +374,7 @@ def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
     for end in ("start", "end"):
         assert ends[f"{end}_of_line"] == pytest.approx(ends[f"{end}_px"] / line_px)
     notes = [w for w in outcome.report["warnings"] if "can show (bones keep their lengths" in w]
-    assert len(notes) == (1 if any(abs(ends[k]) >= 0.05 for k in ("start_px", "end_px"))
+    assert len(notes) == (1 if any(abs(ends[k]) >= 1.0 for k in ("start_px", "end_px"))
                           else 0), outcome.report["warnings"]
     free = {"long_reversed": "start_px", "short": "end_px"}.get(variant)
     if free is None:
@@ -390,6 +390,28 @@ def test_body_lines_from_hand_drawn_strokes(name, variant, tmp_path):
         assert np.linalg.norm(read[0 if at_start else -1] - joint_end) <= 3.0
     else:
         assert abs(ends[free]) <= 0.05, ends
+
+
+def test_a_body_lines_ends_read_under_a_pixel_are_not_warned_about():
+    """An end read under 1 px (ENDS_WARN_PX, the jitter left after smoothing) is no warning
+    and is not named in one: the tester's LaFAN1 arm drawn 6% short at the hand, read
+    -0.7 px at the shoulder and +11.5 px at the hand, warned "longer at one end and shorter
+    at the other" naming both; a stroke read 0.3 px at one end only warned on every edit."""
+    from types import SimpleNamespace
+
+    from sketchimo_cli.sketch import plan as plan_mod
+
+    sk = SimpleNamespace(names=["RightShoulder", "RightArm", "RightForeArm", "RightHand"])
+    for reverse in (False, True):
+        target = SimpleNamespace(joints=(0, 1, 2, 3), reverse=reverse)
+        note = plan_mod._ends_note(SimpleNamespace(ends=(-0.7, 11.5), line_px=212.0),
+                                   target, sk)
+        assert note.startswith("stroke shorter than the body line RightShoulder-RightHand"), \
+            note
+        assert "RightShoulder end" not in note and "0.7 px" not in note, note
+        assert "its RightHand end read 11.5 px (5.4%) longer" in note, note
+    assert plan_mod.ENDS_WARN_PX == 1.0
+    assert not any(abs(x) >= plan_mod.ENDS_WARN_PX for x in (0.3, -0.96))
 
 
 def test_a_body_line_stroke_as_drawn_is_gated_whole(tmp_path):

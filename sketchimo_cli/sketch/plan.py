@@ -245,7 +245,8 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
                 read = fit.read_stroke()
                 conditioned = replace(conditioned, points=read[::-1] if target.reverse
                                       else read)
-                warnings.append(f"{edit.path}: {_ends_note(fit, target, sk)}")
+                if any(abs(x) >= ENDS_WARN_PX for x in fit.ends):
+                    warnings.append(f"{edit.path}: {_ends_note(fit, target, sk)}")
     plan = EditPlan(edit, camera, space, (first, last), candidates, chosen, points, top,
                     rotating, warnings, brushed, moved, conditioned, params, method, covered)
     plan.matched_stroke = oriented
@@ -256,14 +257,18 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
 
 
 ENDS_NOTE_PX = 0.05  # stroke ends that would be read continued or trimmed by less stay as drawn
+ENDS_WARN_PX = 1.0  # an end read by less is not worth a warning nor named in one (the report's
+# stroke.line_ends still carries it): about the jitter left on a hand-drawn stroke after its
+# smoothing, and under the gate's 3 px by far
 
 
 def _ends_note(fit, target: Candidate, skeleton) -> str:
     """One line saying how far the stroke's ends were read trimmed or continued to what the
-    line can show on screen (fit_own_length), per end, by joint."""
+    line can show on screen (fit_own_length), per end, by joint: only the ends read by
+    ENDS_WARN_PX or more (a sub-pixel reading at the other end is jitter, not the hand's)."""
     names = skeleton.names
     ends = [(names[target.joints[k]], px) for k, px in
-            ((0, fit.ends[0]), (len(target.joints) - 1, fit.ends[1])) if abs(px) >= ENDS_NOTE_PX]
+            ((0, fit.ends[0]), (len(target.joints) - 1, fit.ends[1])) if abs(px) >= ENDS_WARN_PX]
     if target.reverse:
         ends = ends[::-1]   # as drawn
     signs = {px > 0 for _, px in ends}
