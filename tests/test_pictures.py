@@ -650,3 +650,48 @@ def test_malformed_figures_still_draw(index):
     assert html == "" or html.count('class="player"') == 1
     page = html_report(_report(), [edit, edit], fig)
     ET.fromstring(page.split("\n", 1)[1])
+
+
+def test_a_body_lines_ends_read_to_its_length_are_drawn_and_named():
+    """A body line's stroke read continued at one end (+12.4 px) and trimmed at the other
+    (-8.0 px) to the line's length (sketch.plan's line_ends): the legend names each end read
+    by 1 px or more and how the picture shows it, the continuation is dashed; an end read
+    under 1 px is not named. Before, the legend said only 'smoothed, its hooks cut' and the
+    continuation was drawn like the rest. No reading: the same picture as without the key."""
+    def space(ends=None) -> dict:
+        out = _space()
+        out["chosen"] = 0
+        out["stroke_px"] = [[800.0, 210.0], [850.0, 300.0], [896.0, 392.0]]
+        out["conditioned_stroke_px"] = [[804.0, 218.0], [850.0, 300.0], [901.5, 403.0]]
+        if ends is not None:
+            out["line_ends"] = {"start_px": ends[0], "end_px": ends[1],
+                                "start_joint": "LeftArm", "end_joint": "LeftHand",
+                                "warn_px": 1.0}
+        return out
+
+    for draw in (space_svg, lambda s: edit_svg(EditPicture(s, _edit().edit))):
+        plain = draw(space())
+        assert draw(space((0.0, 0.0))) == plain
+        assert 'class="continued"' not in plain
+        for ends, named, absent in (((-8.0, 12.4), ["its LeftArm end read 8.0 px shorter",
+                                                     "its LeftHand end read 12.4 px longer",
+                                                     "dashed: continued", "red alone"], []),
+                                    ((0.7, 12.4), ["its LeftHand end read 12.4 px longer",
+                                                   "dashed: continued"],
+                                     ["LeftArm end", "0.7 px", "red alone"])):
+            svg = draw(space(ends))
+            root = _root(svg)
+            texts = re.sub(r"\s+", " ", " ".join(_texts(root)))
+            assert "smoothed, its hooks cut, " in texts, texts
+            for words in named:
+                assert words in texts, (words, texts)
+            for words in absent:
+                assert words not in texts, (words, texts)
+            cond = _groups(root, "conditioned-stroke")
+            dashed = [p for g in cond for p in g.iter(NS + "polyline")
+                      if p.get("class") == "continued"]
+            assert len(dashed) == (2 if ends[0] >= 1.0 else 1), svg
+            assert dashed[-1].get("stroke-dasharray"), svg
+            assert draw(space(ends)) == svg
+        # Sub-pixel readings only: jitter, the picture as if nothing was read.
+        assert draw(space((0.7, -0.4))) == plain

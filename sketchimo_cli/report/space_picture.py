@@ -360,18 +360,61 @@ def _conditioned_points(data: dict) -> list:
     return points(raw)
 
 
+def _line_ends(data: dict) -> tuple[float, float] | None:
+    """A body line's stroke ends read to the line's length (px, as drawn: > 0 continued,
+    < 0 trimmed; sketch.plan's `line_ends`), None when none was read."""
+    ends = as_dict(data.get("line_ends"))
+    start, end = finite(ends.get("start_px")), finite(ends.get("end_px"))
+    if start is None or end is None or (start == 0.0 and end == 0.0):
+        return None
+    return start, end
+
+
+def _warn_px(data: dict) -> float:
+    """The reading an end needs to be named and drawn (sketch.plan.ENDS_WARN_PX): smaller
+    ones are jitter, and the picture stays as if nothing was read."""
+    warn = finite(as_dict(data.get("line_ends")).get("warn_px"))
+    return 1.0 if warn is None else warn
+
+
 def conditioned_stroke(data: dict, st: Style) -> list[str]:
-    """The conditioned stroke (what the solver was given), when the report carries one."""
+    """The conditioned stroke (what the solver was given), when the report carries one; a
+    body line's stroke continued past its drawn ends to the line's length is dashed there
+    (where it was trimmed, the drawn stroke beneath shows alone), by ENDS_WARN_PX or more."""
     pts = _conditioned_points(data)
-    return stroke_lines(pts, st, 0.6, CONDITIONED, "conditioned-stroke") if pts else []
+    if not pts:
+        return []
+    ends, warn = _line_ends(data), _warn_px(data)
+    dashed = tuple(px if px >= warn else 0.0 for px in ends) if ends else (0.0, 0.0)
+    return stroke_lines(pts, st, 0.6, CONDITIONED, "conditioned-stroke", dashed)
+
+
+def _ends_words(data: dict) -> str:
+    """', its LeftFoot end read 12.4 px shorter' per end read by the warning's threshold or
+    more, then what the picture shows of it; '' when none was."""
+    ends = _line_ends(data)
+    if ends is None:
+        return ""
+    info, warn = as_dict(data.get("line_ends")), _warn_px(data)
+    parts = [f"its {info.get(key + '_joint', key)} end read {abs(px):.1f} px "
+             f"{'longer' if px > 0 else 'shorter'}"
+             for key, px in (("start", ends[0]), ("end", ends[1])) if abs(px) >= warn]
+    if not parts:
+        return ""
+    shown = [w for w, read in (("dashed: continued past the drawn end", max(ends) >= warn),
+                               ("red alone: the drawn part trimmed off", min(ends) <= -warn))
+             if read]
+    return f", {' and '.join(parts)} to the line's length ({'; '.join(shown)})"
 
 
 def stroke_legend(data: dict, note: str = "") -> list[LegendLine]:
     """Legend rows of the strokes drawn: the stroke as drawn (red) and, when the picture
-    draws it, the conditioned stroke (purple) the solver matched."""
+    draws it, the conditioned stroke (purple) the solver matched (with a body line's ends
+    read to the line's length, by joint)."""
     rows = [LegendLine("stroke as drawn (dot = start, arrow = end)" + note, swatch=STROKE)]
     if _conditioned_points(data):
-        rows.append(LegendLine("conditioned stroke: the drawn stroke smoothed, its hooks cut "
+        rows.append(LegendLine("conditioned stroke: the drawn stroke smoothed, its hooks cut"
+                               f"{_ends_words(data)} "
                                "(what the edit was matched and gated against)",
                                swatch=CONDITIONED))
     return rows

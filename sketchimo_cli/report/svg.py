@@ -361,17 +361,58 @@ def halo_text(x: float, y: float, words: str, size: float, colour: str, st: Styl
             f"{text(words)}</text>")
 
 
+def split_run(run: list[Point], head: float, tail: float
+              ) -> tuple[list[Point], list[Point], list[Point]]:
+    """A polyline cut into its first `head` and last `tail` of arc length and the part
+    between (each end part empty when its length is 0)."""
+    cum = [0.0]
+    for a, b in zip(run, run[1:]):
+        cum.append(cum[-1] + math.hypot(b[0] - a[0], b[1] - a[1]))
+    total = cum[-1]
+    head, tail = max(0.0, min(head, total)), max(0.0, min(tail, total))
+    tail = min(tail, total - head)
+
+    def at(s: float) -> Point:
+        for i in range(1, len(run)):
+            if cum[i] >= s:
+                span = cum[i] - cum[i - 1]
+                w = (s - cum[i - 1]) / span if span > 0 else 0.0
+                a, b = run[i - 1], run[i]
+                return (a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]))
+        return run[-1]
+
+    def part(lo: float, hi: float) -> list[Point]:
+        return [at(lo)] + [p for p, c in zip(run, cum) if lo < c < hi] + [at(hi)]
+
+    first = part(0.0, head) if head > 0 else []
+    last = part(total - tail, total) if tail > 0 else []
+    return first, part(head, total - tail), last
+
+
 def stroke_lines(pts: list[Point | None], st: Style, width_scale: float = 1.0,
-                 colour: str = STROKE, cls: str = "stroke") -> list[str]:
+                 colour: str = STROKE, cls: str = "stroke",
+                 dashed_ends: tuple[float, float] = (0.0, 0.0)) -> list[str]:
     """A stroke: a polyline with a dot at its start and an arrowhead at its end, so its
-    direction is visible."""
+    direction is visible. `dashed_ends`: the arc length (px) of its start and its end drawn
+    dashed (a body line's stroke continued past its drawn ends, report stroke.line_ends)."""
     valid = [p for p in pts if p is not None]
     lw = st.px(3.0) * width_scale
     out = [f'<g class="{cls}" stroke="{colour}" fill="none">']
-    for run in runs(pts):
-        if len(run) >= 2:
-            out.append(f'<polyline points="{pts_attr(run)}" stroke-width="{num(lw)}" '
-                       f'stroke-linecap="round" stroke-linejoin="round"/>')
+    all_runs = runs(pts)
+    for i, run in enumerate(all_runs):
+        if len(run) < 2:
+            continue
+        head = dashed_ends[0] if i == 0 else 0.0
+        tail = dashed_ends[1] if i == len(all_runs) - 1 else 0.0
+        if head > 0 or tail > 0:
+            first, run, last = split_run(run, head, tail)
+            for piece in (first, last):
+                if piece:
+                    out.append(f'<polyline class="continued" points="{pts_attr(piece)}" '
+                               f'stroke-width="{num(lw)}" stroke-dasharray='
+                               f'"{num(st.px(4.0))} {num(st.px(3.0))}"/>')
+        out.append(f'<polyline points="{pts_attr(run)}" stroke-width="{num(lw)}" '
+                   f'stroke-linecap="round" stroke-linejoin="round"/>')
     if valid:
         sx, sy = valid[0]
         out.append(f'<circle class="start" cx="{num(sx)}" cy="{num(sy)}" '

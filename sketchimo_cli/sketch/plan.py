@@ -348,6 +348,18 @@ def _chosen_index(edit: EditSpec, candidates: list[Candidate], skeleton) -> int:
     raise ValueError(f"target {kind} is not offered by this selection (offers: {offered})")
 
 
+def _line_ends_dict(plan: EditPlan, names) -> dict:
+    """A body line's ends read (EditPlan.line_ends, as drawn) with the joint at each, for the
+    pictures; nothing when no end was read."""
+    ends = plan.line_ends
+    if ends is None or not any(abs(x) >= ENDS_NOTE_PX for x in ends):
+        return {}
+    joints = plan.target.joints[::-1] if plan.target.reverse else plan.target.joints
+    return {"line_ends": {"start_px": ends[0], "end_px": ends[1],
+                          "start_joint": names[joints[0]], "end_joint": names[joints[-1]],
+                          "warn_px": ENDS_WARN_PX}}
+
+
 def plan_to_dict(plan: EditPlan, skeleton, frame_time: float) -> dict:
     """The JSON form `sketchimo space` writes for one edit (speeds in file units per s)."""
     names = skeleton.names
@@ -377,6 +389,7 @@ def plan_to_dict(plan: EditPlan, skeleton, frame_time: float) -> dict:
         "stroke_px": np.asarray(plan.edit.stroke, dtype=float).tolist(),
         **({"conditioned_stroke_px": plan.stroke.points.tolist()} if plan.stroke is not None
            else {}),
+        **_line_ends_dict(plan, names),
         "correspondence_method": plan.correspondence,
         "chosen": plan.chosen,
         "correspondence": [{
