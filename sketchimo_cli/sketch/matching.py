@@ -138,7 +138,7 @@ def spread_still(target_px: np.ndarray, stroke: np.ndarray) -> np.ndarray | None
     both."""
     target = np.asarray(target_px, dtype=float)
     n = len(target)
-    if n < 3 or len(stroke) < 2 or _length(target) >= STILL_SHARE * _length(stroke):
+    if n < 3 or len(stroke) < 2 or polyline_length(target) >= STILL_SHARE * polyline_length(stroke):
         return None
     even = np.linspace(0.0, 1.0, n)
     snapped = snap_to_corners(even, np.asarray(stroke, dtype=float))
@@ -175,7 +175,7 @@ def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray,
     after = np.asarray(after_px, dtype=float)
     if stroke is None:
         shift = np.abs(arc_parameters(after) - arc_parameters(before))
-        lengths = [_length(before), _length(after)]
+        lengths = [polyline_length(before), polyline_length(after)]
         shift = shift * max(lengths) / max(*lengths, TIMING_FLOOR_PX)
         measured = np.ones(len(before), dtype=bool)
     else:
@@ -186,8 +186,8 @@ def timing_shift(before_px: np.ndarray, after_px: np.ndarray, full: np.ndarray,
             w = np.clip(np.asarray(ease, dtype=float), 0.0, 1.0)
             expected = (1.0 - w) * stroke_places(stroke, before, expected) + w * expected
         placed = stroke_places(stroke, after, expected)
-        part = (s_e - s_b) * _length(np.asarray(stroke, dtype=float))
-        shift = np.abs(placed - expected) * _length(np.asarray(stroke, dtype=float)) \
+        part = (s_e - s_b) * polyline_length(np.asarray(stroke, dtype=float))
+        shift = np.abs(placed - expected) * polyline_length(np.asarray(stroke, dtype=float)) \
             / max(part, TIMING_FLOOR_PX)
         measured = np.ones(len(before), dtype=bool) if covered is None \
             else np.asarray(covered, dtype=bool)
@@ -247,8 +247,20 @@ def stroke_places(stroke: np.ndarray, points: np.ndarray, expected: np.ndarray,
     return out
 
 
-def _length(points: np.ndarray) -> float:
+def polyline_length(points: np.ndarray) -> float:
+    """The length of a polyline (n x d)."""
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+
+def turn_deg(points: np.ndarray, total: float, at: np.ndarray, chord: float) -> np.ndarray:
+    """A polyline's turn (degrees) at arc lengths `at` (its length is `total`), between the
+    chords `chord` long before and after each."""
+    a, b, c = (sample_at(points, np.clip(x / total, 0.0, 1.0))
+               for x in (at - chord, at, at + chord))
+    inc, out = b - a, c - b
+    cos = np.einsum("ij,ij->i", inc, out) / np.maximum(
+        np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1), 1e-12)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
 def snap_to_corners(params: np.ndarray, stroke: np.ndarray, turn_deg: float = CORNER_DEG,

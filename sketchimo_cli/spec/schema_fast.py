@@ -76,16 +76,6 @@ class _Checker:
                 verdict = None
         return verdict
 
-    def all_of(self, schemas, inst) -> bool | None:
-        verdict: bool | None = True
-        for sub in schemas:
-            result = self.check(sub, inst)
-            if result is False:
-                return False
-            if result is None:
-                verdict = None
-        return verdict
-
     def resolve(self, ref: str):
         if not isinstance(ref, str) or not ref.startswith("#"):
             return _UNKNOWN
@@ -333,7 +323,7 @@ def _ref(c, ref, inst, schema):
 
 
 def _all_of(c, subs, inst, schema):
-    return c.all_of(subs, inst)
+    return _each(c, ((sub, inst) for sub in subs))
 
 
 def _any_of(c, subs, inst, schema):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sketch.matching import arc_parameters, sample_at
+from ..sketch.matching import arc_parameters, polyline_length, sample_at, turn_deg
 from ..sketch.selection import chain_between, selection_joints
 from .base import TargetDefinition, TargetKind, shown_at_tc
 
@@ -76,9 +76,6 @@ class LengthFit:
         trimmed or continued by `ends`."""
         return _between(self.points, *self.drawn)
 
-
-def _length(points: np.ndarray) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
 
 
 def _between(points: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -199,7 +196,7 @@ def fit_own_length(line_px: np.ndarray, stroke: np.ndarray, anchor: int,
     bones reach towards its ends, and a gate on the whole stroke shows the rest)."""
     line = np.asarray(line_px, dtype=float)
     stroke = np.asarray(stroke, dtype=float)
-    line_len, stroke_len = _length(line), _length(stroke)
+    line_len, stroke_len = polyline_length(line), polyline_length(stroke)
     if len(line) < 2 or len(stroke) < 2 or line_len <= 0 or stroke_len <= 0:
         return None
     if reach is None and abs(stroke_len - line_len) > slack * line_len:
@@ -262,7 +259,7 @@ def straight_goals(points: np.ndarray, params: np.ndarray, covered: np.ndarray,
     squares, the stretch's ends trimmed by BONE_TRIM) of its covered bones at least
     BONE_FIT_PX long, by at most STRAIGHTEN_PX."""
     goals = sample_at(points, params)
-    total = _length(points)
+    total = polyline_length(points)
     lines = []
     for k in range(len(params) - 1):
         lo, hi = float(params[k]), float(params[k + 1])
@@ -308,16 +305,6 @@ def _spans(placed: dict[int, float], k: int, at: float, bone_range: np.ndarray |
     return True
 
 
-def _turn_deg(points: np.ndarray, total: float, at: np.ndarray, chord: float) -> np.ndarray:
-    """The stroke's turn (degrees) at arc lengths `at`, between the chords `chord` px long
-    before and after each."""
-    a, b, c = (sample_at(points, np.clip(x / total, 0.0, 1.0))
-               for x in (at - chord, at, at + chord))
-    inc, out = b - a, c - b
-    cos = np.einsum("ij,ij->i", inc, out) / np.maximum(
-        np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1), 1e-12)
-    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-
 
 def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
                   placed: dict[int, float], drawn: tuple[float, float],
@@ -352,7 +339,7 @@ def _onto_corners(points: np.ndarray, s: np.ndarray, along: np.ndarray,
         if chord <= 0 or hi <= lo:
             continue
         grid = np.linspace(lo, hi, max(int(hi - lo) + 1, 3))
-        turn = _turn_deg(points, total, grid, chord)
+        turn = turn_deg(points, total, grid, chord)
         best = int(np.argmax(turn))
         if turn[best] > CORNER_DEG:
             found.append((float(turn[best]), k, float(grid[best]), chord))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..sketch.matching import arc_parameters, sample_at
+from ..sketch.matching import arc_parameters, polyline_length, sample_at, turn_deg
 from ..sketch.selection import selection_joints
 from ..solve.displacement import EASE_MAX_S, ease_in_out
 from .base import TargetDefinition, TargetKind, shown_at_tc
@@ -32,19 +32,6 @@ TIP_SLACK_PX = 0.1
 as well (each pixel off the stroke is a pixel of the line's mean distance to it)."""
 
 
-def _length(points: np.ndarray) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-
-
-def _turn_deg(stroke: np.ndarray, total: float, at: np.ndarray, chord: float) -> np.ndarray:
-    """The stroke's turn (degrees) at arc lengths `at`, between the chords `chord` px long
-    before and after each."""
-    a, b, c = (sample_at(stroke, np.clip(x / total, 0.0, 1.0))
-               for x in (at - chord, at, at + chord))
-    inc, out = b - a, c - b
-    cos = np.einsum("ij,ij->i", inc, out) / np.maximum(
-        np.linalg.norm(inc, axis=1) * np.linalg.norm(out, axis=1), 1e-12)
-    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
 def _corner_candidates(stroke: np.ndarray, total: float, expected: float, chord: float,
@@ -57,7 +44,7 @@ def _corner_candidates(stroke: np.ndarray, total: float, expected: float, chord:
     if chord <= 0 or hi <= lo:
         return []
     grid = np.linspace(lo, hi, max(int(hi - lo) + 1, 3))
-    turn = _turn_deg(stroke, total, grid, chord)
+    turn = turn_deg(stroke, total, grid, chord)
     peaks: list[float] = []
     for i in np.argsort(-turn, kind="stable"):
         if turn[i] <= CORNER_DEG:
@@ -112,7 +99,7 @@ def shape_goals(line_px: np.ndarray, stroke: np.ndarray) -> tuple[np.ndarray, np
     the corner the line's straight stretches make (the CMU hands-head line: 8 px inside)."""
     stroke = np.asarray(stroke, dtype=float)
     line = np.asarray(line_px, dtype=float)
-    length = _length(stroke)
+    length = polyline_length(stroke)
     if len(line) < 3 or length <= 0:
         params = arc_parameters(line)
         return params, sample_at(stroke, params)
@@ -177,7 +164,7 @@ def _tips(stroke: np.ndarray, s: np.ndarray, corners: list[int]) -> np.ndarray:
     fitted to the stretches on either side meet (a rounded corner's tip), or, for a turn
     back (the lines near parallel), the stroke point farthest from the line between its
     neighbours' stroke points."""
-    total = _length(stroke)
+    total = polyline_length(stroke)
     out = s.copy()
     for k in corners:
         chord = 0.5 * min(out[k] - out[k - 1], out[k + 1] - out[k])
