@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import os
 from collections.abc import Callable, Iterable
@@ -12,6 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import BVHError, InputError, SpecError
+from .fileio import sha256
 from .job import (
     EditOutcome,
     JobOutcome,
@@ -264,7 +264,7 @@ def space_outputs(clip: str | os.PathLike, spec_path: str | os.PathLike, output:
     if svg:  # a drawing template: the picture plus what `capture svg` needs
         from .capture.template import space_templates
 
-        sha = hashlib.sha256(data["clip"]).hexdigest()
+        sha = sha256(data["clip"]).hexdigest()
         for item, picture in zip(spaces, space_templates(sha, data["spec"], str(spec_path),
                                                          spaces)):
             outputs.append((svg if len(spaces) == 1 else _numbered(svg, item["edit"]), picture))

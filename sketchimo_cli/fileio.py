@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import hashlib
 import os
 import stat
 import sys
@@ -46,6 +45,27 @@ _CHUNK = 1 << 20
 _LIVE: set[str] = set()
 # SHA-256 of each stdin/pipe/device input read by this run, by the name it was given.
 _STREAM_DIGESTS: dict[str, str] = {}
+
+try:  # CPython's own SHA-256 (as the stdlib's random takes its sha512): hashlib loads OpenSSL
+    from _sha256 import sha256 as _builtin_sha256
+except ImportError:
+    try:  # its name from Python 3.12
+        from _sha2 import sha256 as _builtin_sha256
+    except ImportError:
+        _builtin_sha256 = None
+# Up to this many bytes the built-in SHA-256 costs less than loading OpenSSL (3-8 ms of CPU),
+# which hashes five times as fast: a 2 MB clip takes 7 ms built-in, 1.3 ms with OpenSSL.
+BUILTIN_SHA_BYTES = 1 << 20
+
+
+def sha256(data: bytes = b"", size: int = 0):
+    """A SHA-256 hash object of `data` (and of about `size` bytes more to come), the same
+    digests as hashlib.sha256: built-in for small inputs, OpenSSL's for big ones."""
+    if _builtin_sha256 is not None and len(data) + size <= BUILTIN_SHA_BYTES:
+        return _builtin_sha256(data)
+    import hashlib
+
+    return hashlib.sha256(data)
 
 
 class OutputError(InputError):
@@ -258,8 +278,8 @@ def input_sha256(path: str | os.PathLike) -> str:
     name = os.fspath(path)
     if name in _STREAM_DIGESTS:
         return _STREAM_DIGESTS[name]
-    digest = hashlib.sha256()
     with open(name, "rb") as fh:
+        digest = sha256(size=os.fstat(fh.fileno()).st_size)
         while chunk := fh.read(_CHUNK):
             digest.update(chunk)
     return digest.hexdigest()
@@ -271,7 +291,7 @@ def forget_inputs() -> None:
 
 
 def _digested(name: str, data: bytes) -> bytes:
-    _STREAM_DIGESTS[name] = hashlib.sha256(data).hexdigest()
+    _STREAM_DIGESTS[name] = sha256(data).hexdigest()
     return data
 
 

@@ -133,10 +133,17 @@ def test_quantiles_are_numpys_bit_for_bit():
             assert np.array_equal(np.asarray(got), np.asarray(want), equal_nan=True)
 
 
-@pytest.mark.parametrize("spec", ["wave_hand_path", "walk_arm_swing", "jump_body_line"])
-def test_an_edit_loads_no_numpy_ma_nor_subprocess(spec):
-    """numpy 2.x's median, percentile and unique load numpy.ma (10-30 ms a process); the
-    kernel cache imports subprocess only to compile (3-5 ms)."""
+UNLOADED = ("numpy.ma", "subprocess", "hashlib", "difflib", "importlib.resources", "zipfile")
+
+
+@pytest.mark.parametrize("spec", ["wave_hand_path", "walk_arm_swing", "jump_body_line",
+                                  "wave_pinned_hand"])
+def test_an_edit_loads_no_numpy_ma_subprocess_nor_openssl(spec):
+    """What an edit (the editor's import and one job) does without: numpy 2.x's median,
+    percentile and unique load numpy.ma (10-30 ms a process); the kernel cache imports
+    subprocess only to compile (3-5 ms); hashlib loads OpenSSL (3-8 ms) where inputs are
+    small; difflib only suggests names in errors; importlib.resources and its zipfile
+    reader only read files beside the modules (issue 16)."""
     import json
     import os
     import subprocess
@@ -148,11 +155,11 @@ def test_an_edit_loads_no_numpy_ma_nor_subprocess(spec):
     code = ("import sys, json; from sketchimo_cli.api import edit_clip; "
             f"edit_clip({str(ROOT / 'sample_motions' / clip)!r}, "
             f"{str(ROOT / 'stroke_specs' / 'examples' / (spec + '.yaml'))!r}); "
-            "print(json.dumps(['numpy.ma' in sys.modules, 'subprocess' in sys.modules]))")
+            f"print(json.dumps([m for m in {UNLOADED!r} if m in sys.modules]))")
     # interpreted kernels: no C compile (which needs subprocess) on a fresh cache
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, env={**os.environ, "SKETCHIMO_JIT": "0"}).stdout
-    assert json.loads(out.splitlines()[-1]) == [False, False]
+    assert json.loads(out.splitlines()[-1]) == []
 
 
 def test_world_transforms_of_some_joints_are_the_whole_skeletons():

@@ -215,3 +215,22 @@ def test_tiny_tmpfs_disk_full(tmp_path):
         assert _listing(mnt) == {"keep.txt": b"kept"}
     finally:
         os.system(f"umount {mnt}")
+
+
+@pytest.mark.parametrize("size", [0, 1, 1000, fileio.BUILTIN_SHA_BYTES,
+                                  fileio.BUILTIN_SHA_BYTES + 1, 3 << 20])
+def test_input_digests_are_hashlibs_built_in_or_openssl(tmp_path, size):
+    """Inputs hashed without OpenSSL up to BUILTIN_SHA_BYTES and with it beyond give
+    hashlib.sha256's digests, whole or in chunks."""
+    import hashlib
+
+    data = os.urandom(size)
+    path = tmp_path / "clip.bvh"
+    path.write_bytes(data)
+    want = hashlib.sha256(data).hexdigest()
+    assert fileio.input_sha256(path) == want
+    assert fileio.sha256(data).hexdigest() == want
+    chunked = fileio.sha256(size=size)
+    for i in range(0, size, 4096):
+        chunked.update(data[i:i + 4096])
+    assert chunked.hexdigest() == want

@@ -7,17 +7,16 @@ for byte."""
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import os
 from dataclasses import dataclass, field, fields, is_dataclass, replace
-from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
 from ..brushes import brush
-from ..fileio import input_sha256
+from ..fileio import input_sha256, sha256
 from ..jsonout import strict_json
 from ..motion.skeleton import UNIT_METRES
 from ..solve.result import CONTACT_STAY_TOL, BrushFigures, EditFigures
@@ -293,7 +292,7 @@ def run_report(run, skeleton, context: ReportContext, total_s: float) -> RunRepo
     data = context.data
 
     def digest(key: str, path: str) -> str:
-        return hashlib.sha256(data[key]).hexdigest() if data else file_sha256(path)
+        return sha256(data[key]).hexdigest() if data else file_sha256(path)
 
     limit = context.max_residual_px
     edits, warnings = [], list(context.input_warnings) + list(run.warnings)
@@ -441,7 +440,8 @@ def report_json(report: dict) -> str:
 @functools.lru_cache(maxsize=1)
 def report_schema() -> dict:
     """The version-1 report JSON Schema (draft 2020-12) as a dict."""
-    text = resources.files(__package__).joinpath(SCHEMA_FILE).read_text(encoding="utf-8")
+    # beside this module: importlib.resources would load zipfile and its readers (2-3 ms)
+    text = Path(__file__).with_name(SCHEMA_FILE).read_text(encoding="utf-8")
     return json.loads(text)
 
 

@@ -13,7 +13,6 @@ not wait for the C compiler, and later edits load the `.so`.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
 import sys
@@ -23,6 +22,7 @@ from pathlib import Path
 import casadi as ca
 
 from .. import signals
+from ..fileio import sha256
 
 KERNEL_VERSION = 2     # bump when the generated kernels change (the cache is shared)
 CFLAGS = ("-O1", "-fPIC", "-shared")
@@ -42,8 +42,8 @@ def _compiler() -> str | None:
 
 def cached_path(name: str, key: str) -> Path:
     """Where the shared object of kernel `name` under `key` lives in the cache."""
-    digest = hashlib.sha256(f"{KERNEL_VERSION}|{ca.__version__}|{' '.join(CFLAGS)}|{name}|"
-                            f"{key}".encode()).hexdigest()[:24]
+    digest = sha256(f"{KERNEL_VERSION}|{ca.__version__}|{' '.join(CFLAGS)}|{name}|"
+                    f"{key}".encode()).hexdigest()[:24]
     return cache_dir() / f"{name}_{digest}.so"
 
 

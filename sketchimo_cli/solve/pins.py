@@ -282,7 +282,8 @@ def hold_pins(edited: Motion, pins: list[Pin], span: tuple[int, int],
         tops = [(_limb(sk, p.joint, p.orientation) or [p.joint])[-1] for p in group]
         top = sk.common_ancestor(*tops)
         own = [pin_frames(p, span, edited.num_frames) for p in group]
-        frames = np.unique(np.concatenate(own))
+        # sorted set, not np.unique: numpy 2.x's loads numpy.ma (10-30 ms; see quantiles.py)
+        frames = np.array(sorted(set(np.concatenate(own).tolist())), dtype=int)
         if not len(frames):
             continue
         activity = np.stack([np.isin(frames, f).astype(float) for f in own], axis=1)

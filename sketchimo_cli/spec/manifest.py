@@ -10,7 +10,6 @@ import json
 import math
 import os
 from dataclasses import dataclass, field, replace
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -93,8 +92,8 @@ class Manifest:
 @functools.lru_cache(maxsize=1)
 def batch_schema() -> dict:
     """The version-1 batch manifest JSON Schema (draft 2020-12) as a dict."""
-    text = resources.files(__package__).joinpath(SCHEMA_FILE).read_text(
-        encoding="utf-8")
+    # beside this module: importlib.resources would load zipfile and its readers (2-3 ms)
+    text = Path(__file__).with_name(SCHEMA_FILE).read_text(encoding="utf-8")
     return json.loads(text)
 
 

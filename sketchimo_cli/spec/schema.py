@@ -14,7 +14,7 @@ import functools
 import json
 import math
 import os
-from importlib import resources
+from pathlib import Path
 
 from ..errors import SpecError
 from ..fileio import read_input
@@ -34,7 +34,8 @@ SCHEMA_FILE = "spec_v1.schema.json"
 @functools.lru_cache(maxsize=1)
 def spec_schema() -> dict:
     """The version-1 JSON Schema (draft 2020-12) as a dict."""
-    text = resources.files(__package__).joinpath(SCHEMA_FILE).read_text(encoding="utf-8")
+    # beside this module: importlib.resources would load zipfile and its readers (2-3 ms)
+    text = Path(__file__).with_name(SCHEMA_FILE).read_text(encoding="utf-8")
     return json.loads(text)
 
 

@@ -3,7 +3,6 @@ line `path: what is wrong (what is allowed)`, with the line it is on."""
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -101,6 +100,8 @@ def suggest(word: str, options) -> str | None:
     folded = [o for o in options if o.lower() == str(word).lower()]
     if folded:
         return folded[0]
+    import difflib  # only a misspelt name needs it: not loaded by every editor process
+
     close = difflib.get_close_matches(str(word), options, n=1, cutoff=0.6)
     return close[0] if close else None
 

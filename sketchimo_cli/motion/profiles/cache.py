@@ -16,12 +16,13 @@ read and checked as before, with the same messages.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import os
 import tempfile
 from functools import lru_cache
 from pathlib import Path
+
+from ...fileio import sha256
 
 FORMAT = 1
 
@@ -85,8 +86,8 @@ def _key(sources: dict[str, bytes]) -> str:
     from ...spec import yaml_lines
     from .model import PROFILE_DIR, SCHEMA_FILE
 
-    digest = hashlib.sha256(f"sketchimo profiles {FORMAT} {yaml.__version__} "
-                            f"{getattr(yaml, '__with_libyaml__', False)}\n".encode())
+    digest = sha256(f"sketchimo profiles {FORMAT} {yaml.__version__} "
+                    f"{getattr(yaml, '__with_libyaml__', False)}\n".encode())
     digest.update(Path(yaml_lines.__file__).read_bytes())
     digest.update((PROFILE_DIR / SCHEMA_FILE).read_bytes())
     for name, data in sorted(sources.items()):
@@ -120,7 +121,7 @@ def _read(target: Path, key: str) -> dict[str, str] | None:
     head, _, body = raw.partition(b"\n")
     try:
         stored_key, checksum = head.decode("ascii").split()
-        if stored_key != key or hashlib.sha256(body).hexdigest() != checksum:
+        if stored_key != key or sha256(body).hexdigest() != checksum:
             return None
         texts = json.loads(body)
     except (ValueError, UnicodeDecodeError):
@@ -132,7 +133,7 @@ def _read(target: Path, key: str) -> dict[str, str] | None:
 
 def _write(target: Path, key: str, texts: dict[str, str]) -> None:
     body = json.dumps(texts, sort_keys=True).encode()
-    data = f"{key} {hashlib.sha256(body).hexdigest()}\n".encode() + body
+    data = f"{key} {sha256(body).hexdigest()}\n".encode() + body
     with contextlib.suppress(OSError):
         target.parent.mkdir(parents=True, exist_ok=True)
         fd, staged = tempfile.mkstemp(prefix=".profiles-", dir=target.parent)

@@ -7,7 +7,6 @@ import json
 import re
 from dataclasses import dataclass
 from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +35,8 @@ def read_profile_yaml(path: Path) -> _Doc:
 @lru_cache(maxsize=1)
 def profile_schema() -> dict:
     """The version-1 profile JSON Schema (profile_v1.schema.json beside this module)."""
-    text = resources.files(__package__).joinpath(SCHEMA_FILE).read_text(encoding="utf-8")
+    # beside this module: importlib.resources would load zipfile and its readers (2-3 ms)
+    text = Path(__file__).with_name(SCHEMA_FILE).read_text(encoding="utf-8")
     return json.loads(text)
 
 
