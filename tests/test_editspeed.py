@@ -139,11 +139,12 @@ UNLOADED = ("numpy.ma", "subprocess", "hashlib", "difflib", "importlib.resources
 @pytest.mark.parametrize("spec", ["wave_hand_path", "walk_arm_swing", "jump_body_line",
                                   "wave_pinned_hand"])
 def test_an_edit_loads_no_numpy_ma_subprocess_nor_openssl(spec):
-    """What an edit (the editor's import and one job) does without: numpy 2.x's median,
-    percentile and unique load numpy.ma (10-30 ms a process); the kernel cache imports
-    subprocess only to compile (3-5 ms); hashlib loads OpenSSL (3-8 ms) where inputs are
-    small; difflib only suggests names in errors; importlib.resources and its zipfile
-    reader only read files beside the modules (issue 16)."""
+    """What an edit (the editor's import, one job and its golden check) does without: numpy
+    2.x's median, percentile, unique and union1d load numpy.ma (10-30 ms a process); the
+    kernel cache imports subprocess only to compile (3-5 ms); hashlib loads OpenSSL (3-8 ms)
+    where inputs are small; difflib only suggests names in errors; importlib.resources and
+    its zipfile reader only read files beside the modules (issue 16). A planted path's
+    spread along its stroke too."""
     import json
     import os
     import subprocess
@@ -152,9 +153,15 @@ def test_an_edit_loads_no_numpy_ma_subprocess_nor_openssl(spec):
     from .conftest import ROOT
 
     clip = {"wave": "wave.bvh", "walk": "walk.bvh", "jump": "jump.bvh"}[spec.split("_")[0]]
-    code = ("import sys, json; from sketchimo_cli.api import edit_clip; "
-            f"edit_clip({str(ROOT / 'sample_motions' / clip)!r}, "
+    clip = str(ROOT / "sample_motions" / clip)
+    code = ("import sys, json; import numpy as np; from sketchimo_cli.api import edit_clip; "
+            "from sketchimo_cli.job import check_against_golden; "
+            "from sketchimo_cli.sketch.matching import spread_still; "
+            f"out = edit_clip({clip!r}, "
             f"{str(ROOT / 'stroke_specs' / 'examples' / (spec + '.yaml'))!r}); "
+            f"assert check_against_golden(out.bvh_text, {clip!r}, 1e-9)['max'] > 0; "
+            "assert spread_still(np.array([[0, 0], [0.2, 0.1], [0.3, 0], [1.5, 0.1]]), "
+            "np.array([[0.0, 0.0], [42.0, 0.0], [0.0, 3.0]])) is not None; "
             f"print(json.dumps([m for m in {UNLOADED!r} if m in sys.modules]))")
     # interpreted kernels: no C compile (which needs subprocess) on a fresh cache
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -162,7 +162,8 @@ def check_comparable(a: Motion, b: Motion, a_name: str = "A", b_name: str = "B",
 
 def frame_ranges(frames) -> str:
     """Sorted frame indices as a compact selection like '0-12,40' (what --frames reads)."""
-    f = np.unique(np.asarray(frames, dtype=int))
+    # a sorted set, not np.unique: numpy 2.x's loads numpy.ma (10-30 ms; see quantiles.py)
+    f = np.array(sorted(set(np.asarray(frames, dtype=int).ravel().tolist())), dtype=int)
     if not f.size:
         return ""
     breaks = np.flatnonzero(np.diff(f) != 1)

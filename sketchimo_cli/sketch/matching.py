@@ -142,7 +142,8 @@ def spread_still(target_px: np.ndarray, stroke: np.ndarray) -> np.ndarray | None
         return None
     even = np.linspace(0.0, 1.0, n)
     snapped = snap_to_corners(even, np.asarray(stroke, dtype=float))
-    anchors = np.union1d([0, n - 1], np.flatnonzero(snapped != even))
+    # a sorted set, not np.union1d: numpy 2.x's loads numpy.ma (10-30 ms; see quantiles.py)
+    anchors = np.array(sorted({0, n - 1, *np.flatnonzero(snapped != even).tolist()}))
     return np.interp(np.arange(n), anchors, snapped[anchors])
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import os
 import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 import casadi as ca
@@ -79,6 +78,7 @@ def _build(fn: ca.Function, cc: str, target: Path, make_dirs: bool = True) -> bo
     """Generate C for fn, compile it and move the object into place atomically (into a
     cache folder that still exists unless `make_dirs`)."""
     import subprocess  # only to compile (3-5 ms of every editor process otherwise)
+    import tempfile  # likewise (2-4 ms)
 
     name = fn.name()
     with tempfile.TemporaryDirectory(prefix="sketchimo-jit-") as tmp:

@@ -18,7 +18,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import tempfile
 from functools import lru_cache
 from pathlib import Path
 
@@ -132,6 +131,8 @@ def _read(target: Path, key: str) -> dict[str, str] | None:
 
 
 def _write(target: Path, key: str, texts: dict[str, str]) -> None:
+    import tempfile  # once a machine: not loaded by every process that reads the cache
+
     body = json.dumps(texts, sort_keys=True).encode()
     data = f"{key} {sha256(body).hexdigest()}\n".encode() + body
     with contextlib.suppress(OSError):
