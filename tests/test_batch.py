@@ -8,6 +8,7 @@ import json
 import os
 import re
 import shutil
+import time
 from pathlib import Path
 
 import jsonschema
@@ -334,6 +335,31 @@ def test_jobs_1_and_2_give_byte_identical_outputs_and_reports(work: Path):
     assert direct.bvh_text.encode() == one["job0.bvh"]  # the same edit as `sketchimo edit`
 
 
+def test_jobs_bigger_than_the_pipes_pass_both_ways_while_the_next_is_sent_ahead(work: Path):
+    """A clip (and so its job and its result) several times what a worker's pipe holds
+    (backends.pool.PIPE_BYTES): each job is sent ahead while the worker sends back the last
+    one's 3 MB result, and nothing waits on anything for good; the files are those of
+    --jobs 1, byte for byte."""
+    from sketchimo_cli.backends import pool
+
+    lines = (work / "walk.bvh").read_text().splitlines(keepends=True)
+    at = next(i for i, line in enumerate(lines) if line.startswith("Frames:"))
+    motion = lines[at + 2:]
+    copies = 3 * pool.PIPE_BYTES // sum(map(len, motion)) + 1
+    lines[at] = f"Frames: {len(motion) * copies}\n"
+    (work / "walk.bvh").write_text("".join(lines[:at + 2] + motion * copies))
+    assert (work / "walk.bvh").stat().st_size > 3 * pool.PIPE_BYTES
+    path = _manifest(work, [_job("walk_arm_swing.yaml", f"job{i}", report=False)
+                            for i in range(5)])
+    first = run_batch(load_manifest(path), jobs=1)
+    one = _outputs(work)
+    shutil.rmtree(work / "out")
+    (work / "out").mkdir()
+    second = run_batch(load_manifest(path), jobs=2)
+    assert first.ok and second.ok and second.workers == 2
+    assert _outputs(work) == one
+
+
 def test_backend_choices_are_the_registry():
     """`--backend` offers exactly the registered backends (a new one is a module and a line)."""
     from sketchimo_cli.backends import BACKENDS
@@ -409,16 +435,29 @@ def test_without_keep_going_later_jobs_are_skipped(work: Path):
     assert result.exit_code == 1
 
 
-def test_without_keep_going_in_workers_no_job_starts_after_a_failure(work: Path):
+def test_without_keep_going_in_workers_no_job_starts_after_a_failure(work: Path, monkeypatch):
+    """Jobs running when job 0 fails are finished and reported; none starts after it, not
+    even those sent ahead to a worker (backends.pool.PREFETCH) or waiting for one."""
+    from sketchimo_cli import batch_jobs
+    from sketchimo_cli.backends import pool
+
+    monkeypatch.setattr(pool, "_single_threaded", lambda: True)  # forked: they see the patch
+    parent, real = os.getpid(), batch_jobs._edit_job
+
+    def slow(job, data):  # the other worker's first job is surely running when job 0 fails
+        if os.getpid() != parent:
+            time.sleep(0.3)
+        return real(job, data)
+
+    monkeypatch.setattr(batch_jobs, "_edit_job", slow)
     jobs = [_job("broken.yaml", "job0")] + [_job(s, f"job{i + 1}") for i, s in
                                             enumerate(GOOD_SPECS)]
     result = run_batch(load_manifest(_manifest(work, jobs)), jobs=2)
     statuses = [r.status for r in result.jobs]
     assert statuses[0] == "error"
-    # Jobs already running when job 0 failed are finished and reported; no new one starts.
-    ran = [s for s in statuses[1:] if s != "skipped"]
-    assert ran == ["ok"] * len(ran) and statuses[1:] == ran + ["skipped"] * (4 - len(ran))
-    assert statuses[-1] == "skipped"
+    assert sorted(statuses[1:]) == ["ok", "skipped", "skipped", "skipped"], statuses
+    assert all(r.message.startswith("not run: jobs[0] failed") for r in result.jobs
+               if r.status == "skipped")
     expected = {f"job{i}.{ext}" for i, s in enumerate(statuses) if s == "ok"
                 for ext in ("bvh", "json")}
     assert set(_outputs(work)) == expected
@@ -580,9 +619,17 @@ def test_the_pool_hands_out_in_order_each_spec_to_the_worker_that_ran_it():
 
     class Stub:
         def __init__(self):
-            self.waiting, self.keys, self.alive, self.job = deque(), set(), True, None
+            self.waiting, self.keys, self.alive, self.sent = deque(), set(), True, deque()
 
         held = pool._Worker.held
+
+        @property
+        def job(self):  # the job it runs (None: free)
+            return self.sent[0] if self.sent else None
+
+        @job.setter
+        def job(self, job):
+            self.sent = deque([job] if job is not None else [])
 
     jobs = [SimpleNamespace(index=i, spec=f"{s}.yaml", clip=f"{s[0]}.bvh")
             for i, s in enumerate(["a1", "b1", "a1", "a2", "b1", "a1", "b2", "c1"])]

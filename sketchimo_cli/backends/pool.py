@@ -8,8 +8,9 @@ Jobs are handed out each spec + clip's first job first (manifest order), then lo
 kind first (`_Queue`), each to the worker that was handed its spec (or its clip) before if
 that one holds fewer than DEPTH jobs, else to the worker asking for one: a one-time cost (a
 brush's lazy modules, a spec's or a layout's kernels) is then paid by one worker, not by
-each. A worker that finishes a job starts the next one it holds at once; with nothing left
-to hand out, a free worker takes a job waiting for another.
+each. Each worker is sent its next job while it runs one (PREFETCH), so it starts it the
+moment it finishes; with nothing left to hand out, a free worker takes a job waiting for
+another. After a failure (without --keep-going) no job is started, sent ahead or not.
 
 Workers are forked from this process while it runs a single thread (BLAS is single-threaded
 in the editor; checked in /proc/self/task); otherwise, and where fork is not the platform's
@@ -26,9 +27,11 @@ import math
 import multiprocessing
 import os
 import signal
+import struct
 import sys
 from collections import deque
 from multiprocessing import connection, forkserver
+from multiprocessing.reduction import ForkingPickler
 from typing import TYPE_CHECKING
 
 from .. import signals
@@ -71,7 +74,7 @@ def release() -> None:
 
 def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
     """At most `run.jobs` jobs at a time, handed out in manifest order (`_assign`); none
-    handed out after a failure when stop_on_failure (those already handed out are run).
+    started after a failure when stop_on_failure (those running then are finished).
     Returns the number of worker processes."""
     from ..batch_jobs import Outcome, prepare_job
 
@@ -92,44 +95,49 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
         while len(workers) < processes:
             workers.append(_Worker(workers))
         while True:
-            for k, worker in enumerate(workers):  # hand out first: no worker waits on finish
-                while worker.job is None:
-                    if not worker.alive:
-                        if not (worker.waiting or (queue and not stopped)):
-                            break  # nothing left for it: no new worker
-                        workers[k] = worker = worker.replaced(workers)
-                    if not worker.waiting and not stopped:
-                        _assign(queue, worker, workers)
-                    if not worker.waiting:
-                        _steal(worker, workers)
-                    if not worker.waiting:
-                        break
-                    job = worker.waiting.popleft()
-                    data = prepare_job(job)
-                    if isinstance(data, Outcome):  # unreadable input: failed before it ran
-                        done.append((job, data))
-                        stopped |= run.stop_on_failure
-                        continue
-                    try:
-                        worker.start(job, run.dry_run, data)
-                    except OSError:  # it died after its last job: a new one runs this
-                        worker.waiting.appendleft(job)
-                        worker.alive = False
+            # hand out first (no worker waits on finish): a job to each free worker, then
+            # one ahead to each (manifest order across the workers, not one worker's pair)
+            for ahead in (False, True):
+                for k, worker in enumerate(workers):
+                    while not stopped and (len(worker.sent) <= PREFETCH and _unsent(
+                            queue, workers) >= processes if ahead else not worker.sent):
+                        if not worker.alive:
+                            if worker.sent or not (worker.waiting or queue):
+                                break  # its jobs are collected first / nothing left for it
+                            workers[k] = worker = worker.replaced(workers)
+                        if not worker.waiting:
+                            _assign(queue, worker, workers)
+                        if not worker.waiting and not worker.sent:
+                            _steal(worker, workers)
+                        if not worker.waiting:
+                            break
+                        job = worker.waiting.popleft()
+                        data = prepare_job(job)
+                        if isinstance(data, Outcome):  # unreadable input: failed before it ran
+                            done.append((job, data))
+                            stopped = _halt(workers, run.stop_on_failure)
+                            continue
+                        worker.start(job, run, data)  # (if it died, the job waits again)
             for job, outcome in done:
                 if finish(job, outcome) and run.stop_on_failure:
-                    stopped = True
+                    stopped = _halt(workers, True)
             done = []
-            busy = [w for w in workers if w.job is not None]
+            busy = [w for w in workers if w.sent]
             if not busy:
                 break
-            ready = set(connection.wait([w.conn for w in busy]
-                                        + [w.process.sentinel for w in busy]))
+            ready = _wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
+                          [w for w in busy if w.outbox])
             for worker in busy:
+                if worker in ready:
+                    worker.flush()
                 if ready & {worker.conn, worker.process.sentinel}:
                     job, outcome = worker.collect()
+                    if outcome is None:  # sent ahead, not started: the batch had stopped
+                        continue
                     queue.learn(job, outcome.result.seconds)
                     done.append((job, outcome))
-                    stopped |= run.stop_on_failure and _fails(job, outcome)
+                    stopped = _halt(workers, stopped or (run.stop_on_failure
+                                                         and _fails(job, outcome)))
     except BaseException:
         _stop(workers)
         raise
@@ -140,10 +148,53 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
     return processes
 
 
+def _wait(readers: list, writers: list[_Worker]) -> set:
+    """The readers with something to read (or ended), and the writers whose jobs pipe
+    takes more; waits until there is one."""
+    if not writers:
+        return set(connection.wait(readers))
+    import selectors
+
+    with selectors.DefaultSelector() as selector:
+        for reader in readers:
+            selector.register(reader, selectors.EVENT_READ)
+        for writer in writers:
+            selector.register(writer.jobs, selectors.EVENT_WRITE, writer)
+        return {key.data or key.fileobj for key, _ in selector.select()}
+
+
 def _fails(job, outcome: Outcome) -> bool:
     """Whether a finished job counts as failed (as `finish` will judge it, writing aside)."""
     result = outcome.result
     return result.failed or (job.strict and result.status == "ok" and bool(result.warnings))
+
+
+SEND_AHEAD = os.name == "posix"
+"""Whether jobs are sent ahead (PREFETCH): where a pipe's end can be made non-blocking."""
+
+PREFETCH = 1 if SEND_AHEAD else 0
+"""Jobs sent to a worker ahead of the one it runs, so that it starts the next one the moment
+it sends a result (not after this process has read the result, read the next job's inputs
+and sent them: 1-2 ms a job on small clips, ~10 ms on a 2 MB clip). Only while at least one
+job per worker is still unsent, so no worker idles at the end while a job waits behind a
+long one; a job sent ahead is not started after a failure (`_halt`)."""
+
+PIPE_BYTES = 1 << 20
+"""The size asked for each worker's pipes (Linux: at most /proc/sys/fs/pipe-max-size)."""
+
+
+def _unsent(queue, workers: list[_Worker]) -> int:
+    return len(queue) + sum(len(w.waiting) for w in workers)
+
+
+def _halt(workers: list[_Worker], stopped: bool) -> bool:
+    """Once the batch stops (a failure without --keep-going), tell each worker holding a job
+    sent ahead not to start it; returns `stopped`."""
+    if stopped:
+        for worker in workers:
+            if len(worker.sent) > 1 and not worker.told_stop:
+                worker.tell_stop()
+    return stopped
 
 
 DEPTH = 3
@@ -246,26 +297,44 @@ class _Queue:
 
 
 class _Worker:
-    """One worker process and the pipe to it; `job` is the job it runs (None: free)."""
+    """One worker process. Jobs go to it through a pipe this process never waits on: what
+    the pipe does not take at once waits in `outbox` and is written as the worker reads
+    (`flush`), so a job can be sent ahead while both sides are busy. Results come back
+    through a second pipe; a third says the batch stopped. `sent`: the jobs sent whose
+    result is not back yet, in order (the first one runs)."""
 
     def __init__(self, others: list[_Worker]):
         context = _context()
-        self.conn, child = context.Pipe()
+        jobs_in, self.jobs = context.Pipe(duplex=False)
+        self.conn, results_out = context.Pipe(duplex=False)
+        stop_in, self.stop = context.Pipe(duplex=False)
+        _widen(self.jobs)
+        _widen(self.conn)
+        if SEND_AHEAD:
+            os.set_blocking(self.jobs.fileno(), False)
         # A forked worker closes the other ends it inherits (this process's ends of every
-        # pipe), so it sees the end of its own pipe when this process is gone.
-        close = [self.conn.fileno()] + [w.conn.fileno() for w in others if w.alive] \
+        # pipe), so it sees the end of its own pipes when this process is gone.
+        close = [fd for w in [self, *others] if not w.conn.closed for fd in w.ends()] \
             if context.get_start_method() == "fork" else []
-        self.process = context.Process(target=_serve, args=(child, close), daemon=True)
+        self.process = context.Process(target=_serve, args=(jobs_in, results_out, stop_in,
+                                                            close), daemon=True)
         with _signals_held():
             self.process.start()
-        child.close()
-        self.job = None
+        for end in (jobs_in, results_out, stop_in):
+            end.close()
+        self.outbox: deque[list] = deque()  # [job or None, bytes not written yet]
+        self.sent: deque = deque()
         self.waiting: deque = deque()  # handed out to this worker, not sent yet
         self.keys: set[tuple[str, str]] = set()
         self.alive = True
+        self.told_stop = False
+
+    def ends(self) -> list[int]:
+        """The file numbers of this process's ends of the worker's pipes."""
+        return [self.conn.fileno(), self.jobs.fileno(), self.stop.fileno()]
 
     def held(self) -> int:
-        return len(self.waiting) + (self.job is not None)
+        return len(self.waiting) + len(self.sent)
 
     def replaced(self, workers: list[_Worker]) -> _Worker:
         """A new worker in place of this dead one, handed the jobs that waited for it."""
@@ -276,43 +345,109 @@ class _Worker:
             new.keys |= _keys(job)
         return new
 
-    def start(self, job, dry_run: bool, data: dict[str, bytes]) -> None:
-        self.conn.send((job, dry_run, data))
-        self.job = job
+    def start(self, job, run: BatchRun, data: dict[str, bytes]) -> None:
+        """Send a job (written now as far as the pipe takes it)."""
+        self.sent.append(job)
         self.keys |= _keys(job)
+        self._send(job, (job, run.dry_run, run.stop_on_failure, data))
+
+    def _send(self, job, message) -> None:
+        if not SEND_AHEAD:
+            try:
+                self.jobs.send(message)
+            except OSError:
+                self.outbox.append([job, None])
+                self._lost()
+            return
+        payload = ForkingPickler.dumps(message)
+        size = len(payload)
+        header = struct.pack("!i", size) if size <= 0x7FFFFFFF else \
+            struct.pack("!i", -1) + struct.pack("!Q", size)  # Connection.recv's framing
+        self.outbox.append([job, memoryview(header + payload)])
+        self.flush()
+
+    def flush(self) -> None:
+        """Write what waits in the outbox, as far as the pipe takes it without waiting."""
+        while self.outbox:
+            entry = self.outbox[0]
+            try:
+                written = os.write(self.jobs.fileno(), entry[1])
+            except BlockingIOError:
+                return
+            except OSError:  # it died: its jobs not fully written go to its replacement
+                self._lost()
+                return
+            if written == len(entry[1]):
+                self.outbox.popleft()
+            else:
+                entry[1] = entry[1][written:]
+
+    def _lost(self) -> None:
+        """The jobs pipe is broken (the worker died): the jobs it never received wait for its
+        replacement; the one it ran, if any, fails when its results pipe ends (`collect`)."""
+        unread = [job for job, _ in self.outbox if job is not None]
+        for job in unread:
+            self.sent.remove(job)
+        self.waiting.extendleft(reversed(unread))
+        self.outbox.clear()
+        self.alive = False
+
+    def tell_stop(self) -> None:
+        with contextlib.suppress(OSError):
+            self.stop.send_bytes(b"")
+        self.told_stop = True
 
     def collect(self) -> tuple:
-        """The job it ran and its outcome; a worker that died fails that job alone."""
-        job, self.job = self.job, None
+        """The first job sent and its outcome (None: not started, the batch had stopped); a
+        worker that died fails the job it was running alone, and the jobs sent after it
+        wait for its replacement."""
+        job = self.sent.popleft()
         try:
             return job, self.conn.recv()
         except (EOFError, OSError):
             self.alive = False
+            self.waiting.extendleft(reversed(self.sent))
+            self.sent.clear()
+            self.outbox.clear()
             self.process.join(1)
             from ..batch_jobs import crashed
 
             return job, crashed(job, WorkerDied())
 
     def tell_end(self) -> None:
-        """Tell a live worker to end (once)."""
+        """Tell a live worker to end (once), after what it was sent."""
         with contextlib.suppress(OSError):
-            if self.alive and not self.conn.closed:
-                self.conn.send(None)
+            if self.alive and not self.jobs.closed:
+                if SEND_AHEAD:
+                    os.set_blocking(self.jobs.fileno(), True)  # the end is written whole
+                self._send(None, None)
         self.alive = False
 
     def close(self) -> None:
         """Tell a live worker to end, and reap it."""
         self.tell_end()
-        with contextlib.suppress(OSError):
-            self.conn.close()
+        for end in (self.conn, self.jobs, self.stop):
+            with contextlib.suppress(OSError):
+                end.close()
         self.process.join(5)
         if self.process.is_alive():
             self.process.kill()
             self.process.join(1)
 
 
-def _serve(conn, close: list[int]) -> None:
-    """A worker's life: run each job it is sent, send back its outcome; end on None."""
+def _widen(connection) -> None:
+    """A pipe that holds a small clip's job or result whole (1 MiB where Linux allows; else
+    as it is), so that neither side waits on the other for it."""
+    with contextlib.suppress(AttributeError, OSError):
+        import fcntl
+
+        fcntl.fcntl(connection.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+
+
+def _serve(jobs, results, stop, close: list[int]) -> None:
+    """A worker's life: run each job it is sent, in order, and send back its outcome (None
+    for a job sent ahead once the batch stopped: a word on `stop`, or its own job failed);
+    end on None."""
     for fd in close:
         with contextlib.suppress(OSError):
             os.close(fd)
@@ -322,19 +457,25 @@ def _serve(conn, close: list[int]) -> None:
     for name in EDITOR:  # a job would import them first thing
         with contextlib.suppress(Exception):
             importlib.import_module(name)
+    halted = False  # the batch stopped: no job it holds is started
     while True:
         try:
-            task = conn.recv()
+            task = jobs.recv()
         except EOFError:
             return
         if task is None:
             return
-        job, dry_run, data = task
+        job, dry_run, stop_on_failure, data = task
+        halted = halted or stop.poll()
+        if halted:
+            results.send(None)
+            continue
         outcome = execute_job(job, dry_run, data)
+        halted = stop_on_failure and _fails(job, outcome)
         try:
-            conn.send(outcome)
+            results.send(outcome)
         except Exception as exc:  # a result that cannot be pickled
-            conn.send(crashed(job, exc))
+            results.send(crashed(job, exc))
 
 
 def _context():
