@@ -588,9 +588,12 @@ TARGET_LABELS = {
     "ik_fit_75j": "IK + fit, 600 frames, 75-joint skeleton",
     "edit_60": "sketchimo edit wall, 60 frames", "edit_600": "sketchimo edit wall, 600 frames",
     "first_edit": "first edit on a never-seen layout (empty cache)",
-    "batch_jobs1": f"batch {targets.BATCH_JOBS} jobs --jobs 1",
-    "batch_jobs2": f"batch {targets.BATCH_JOBS} jobs --jobs 2",
+    "batch_jobs1": f"batch {targets.BATCH_JOBS} example jobs --jobs 1",
+    "batch_jobs2": f"batch {targets.BATCH_JOBS} example jobs --jobs 2",
+    "batch_real_jobs1": f"batch {targets.BATCH_JOBS} lafan1 60/600-frame jobs --jobs 1",
+    "batch_real_jobs2": f"batch {targets.BATCH_JOBS} lafan1 60/600-frame jobs --jobs 2",
 }
+SPEEDUPS = {"batch_speedup": "example jobs", "batch_real_speedup": "lafan1 60/600-frame jobs"}
 BASELINE = ROOT / "bench" / "baseline_issue16.json"
 
 
@@ -614,11 +617,13 @@ def bench_targets(runs: int) -> list[Row]:
             if old else "")
         rows.append(Row("issue16", label, now[key]["samples"], targets.TARGETS.get(key),
                         note=note))
-    if "batch_speedup" in now:
-        ratio = now["batch_speedup"]["median"]
-        old = before.get("batch_speedup")
-        rows.append(Row("issue16", f"batch --jobs 2 speed-up over --jobs 1 (target >= "
-                        f"{targets.BATCH_SPEEDUP_TARGET}x)", [], note=f"x{ratio:.2f}"
+    for key, jobs in SPEEDUPS.items():
+        if key not in now:
+            continue
+        ratio = now[key]["median"]
+        old = before.get(key)
+        rows.append(Row("issue16", f"batch --jobs 2 speed-up over --jobs 1, {jobs} (target "
+                        f">= {targets.BATCH_SPEEDUP_TARGET}x)", [], note=f"x{ratio:.2f}"
                         + (f"; before issue 16: x{old['median']:.2f}" if old else "")))
     return rows
 
@@ -827,11 +832,11 @@ def main(argv: list[str] | None = None) -> int:
         rows += bench_cli("walk_hand_retime.yaml", "walk.bvh", "brushes", args.sub_runs, 0, tmp)
         rows += bench_brush("wave_hand_smooth.yaml", "wave.bvh", args.runs)
         rows += bench_cli("wave_hand_smooth.yaml", "wave.bvh", "brushes", args.sub_runs, 0, tmp)
+        rows += bench_targets(args.sub_runs)  # before the Dask cluster's start and end
         batch_rows, batch = bench_batch(args.sub_runs, tmp)
         rows += batch_rows
         dask_rows, batch["dask"] = bench_dask(args.sub_runs, tmp)
         rows += dask_rows
-        rows += bench_targets(args.sub_runs)
     total = time.perf_counter() - start
     machine["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     over = [r for r in rows if r.ratio is not None and r.ratio > 1]

@@ -25,7 +25,10 @@ Cases (the clips come from ../shared/mocap; rows skip without them):
   first_edit     `sketchimo edit` wall of an elephant-trunk edit (BN_Nose_01..06) with an
                  empty kernel cache: the first edit on a never-seen layout
   batch          32 jobs (the example specs on their clips, repeated) with `sketchimo batch
-                 --jobs 1` and `--jobs 2`; the speed-up is jobs1 / jobs2
+                 --jobs 1` and `--jobs 2`; the speed-up is jobs1 / jobs2. These jobs are
+                 small (sample clips of 150-300 frames, ~45 ms a job)
+  batch_real     the same with 32 real-clip jobs: the ik_fit_60 and ik_fit_600 edits in
+                 turn on lafan1_push1_subject2.bvh (2 MB; ~90 and ~250 ms a job)
 Each figure is the median of --runs fresh processes (one untimed warm-up first), with the
 1-minute load average beside it. The measured install's package is byte-compiled first
 (python -m compileall), as pip leaves an installed package: this machine's environment sets
@@ -286,26 +289,36 @@ def measure(python: str, runs: int, log=print, only: list[str] | None = None) ->
             first.append(timed(cmd, dict(os.environ, SKETCHIMO_CACHE=str(cache)))[0])
         if first:
             record("first_edit", first)
-        if not want("batch"):
-            return results
-        manifest = folder / "batch.yaml"
         specs = [EXAMPLES / f"{name}.yaml" for name in BATCH_SPECS]
-        jobs = [{"clip": str(SAMPLES / f"{s.stem.split('_')[0]}.bvh"), "spec": str(s),
-                 "output": str(folder / f"job{i}.bvh")}
-                for i, s in enumerate(specs[i % len(specs)] for i in range(BATCH_JOBS))]
-        manifest.write_text(json.dumps({"sketchimo_batch": 1, "jobs": jobs}))
-        batch: dict[int, list[float]] = {1: [], 2: []}
-        for k in range(max(3, runs // 2) + 1):
-            for n in (1, 2):   # interleaved, so noise hits both alike
-                wall = timed(cli + ["batch", str(manifest), "--jobs", str(n), "-q"],
-                             codes=(0, 1))[0]
-                if k:
-                    batch[n].append(wall)
-        record("batch_jobs1", batch[1], cpu=False)
-        record("batch_jobs2", batch[2], cpu=False)
-        results["batch_speedup"] = {"median": statistics.median(batch[1])
-                                    / statistics.median(batch[2]), "load": load1()}
+        if want("batch"):
+            batch_rows("", [(SAMPLES / f"{s.stem.split('_')[0]}.bvh", s)
+                            for s in specs], folder, cli, runs, record, results)
+        if want("batch_real"):
+            clip = clip_path(EDITS["60"], folder)
+            batch_rows("_real", [(clip, folder / "edit_60.yaml"), (clip, folder /
+                                 "edit_600.yaml")], folder, cli, runs, record, results)
     return results
+
+
+def batch_rows(suffix: str, kinds: list[tuple[Path, Path]], folder: Path, cli: list[str],
+               runs: int, record, results: dict) -> None:
+    """BATCH_JOBS jobs (the kinds repeated in turn) with `--jobs 1` and `--jobs 2`,
+    interleaved so that noise hits both alike: batch_jobs1/2 and batch_speedup + suffix."""
+    manifest = folder / f"batch{suffix}.yaml"
+    jobs = [{"clip": str(clip), "spec": str(spec), "output": str(folder / f"job{i}.bvh")}
+            for i, (clip, spec) in enumerate(kinds[i % len(kinds)] for i in range(BATCH_JOBS))]
+    manifest.write_text(json.dumps({"sketchimo_batch": 1, "jobs": jobs}))
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    for k in range(max(3, runs // 2) + 1):
+        for n in (1, 2):
+            wall = timed(cli + ["batch", str(manifest), "--jobs", str(n), "-q"],
+                         codes=(0, 1))[0]
+            if k:
+                walls[n].append(wall)
+    record(f"batch{suffix}_jobs1", walls[1], cpu=False)
+    record(f"batch{suffix}_jobs2", walls[2], cpu=False)
+    results[f"batch{suffix}_speedup"] = {"median": statistics.median(walls[1])
+                                         / statistics.median(walls[2]), "load": load1()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -315,7 +328,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="the interpreter of the install to measure (default: this one)")
     parser.add_argument("-o", "--output", type=Path, default=None)
     parser.add_argument("--only", nargs="*", default=None,
-                        help="measure only these CLI cases: help edit_60 edit_600 first_edit")
+                        help="measure only these cases: help parse_fk ik_fit_60 ik_fit_600 "
+                        "ik_fit_75j edit_60 edit_600 first_edit batch batch_real")
     parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
