@@ -27,6 +27,7 @@ def run() -> None:
         start_early(sys.argv[1:])  # `batch --jobs N`: the workers start before the CLI loads
         from .cli import main
 
+        signals.raise_pending()  # one lost inside the import machinery (signals._unraisable)
         main()
     except signals.Interrupted as exc:  # during the imports
         sys.stderr.write(f"sketchimo: interrupted ({exc.args[0]})\n")

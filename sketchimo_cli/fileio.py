@@ -121,6 +121,7 @@ class OutputSet:
         held until the renames are done, and `then`, the caller's record of them, has run;
         a failed rename puts back what was replaced)."""
         try:
+            signals.raise_pending()  # a signal whose exception was lost: nothing lands
             for item in self._staged:
                 if item.temp is None:
                     _write_stream(item.target, item.data or b"")

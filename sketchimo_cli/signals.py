@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 from collections.abc import Iterator
 
 HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)  # HUP: a closed terminal
@@ -42,10 +43,25 @@ def install() -> dict[int, object]:
     handlers for `restore` (nothing is changed outside the main thread)."""
     previous: dict[int, object] = {}
     _pending.clear()
+    if sys.unraisablehook is not _unraisable:
+        global _next_hook
+        _next_hook, sys.unraisablehook = sys.unraisablehook, _unraisable
     with contextlib.suppress(ValueError):  # not the main thread: leave signals alone
         for signum in HANDLED:
             previous[signum] = signal.signal(signum, _handler)
     return previous
+
+
+def _unraisable(unraisable) -> None:
+    """`Interrupted` raised where Python cannot pass it on (a callback inside the import
+    machinery, a __del__) is dropped and not printed ('Exception ignored in ...'): the signal
+    stays pending, and the run stops where it next checks (`raise_pending`: after the
+    start-up imports, before any output is committed). Anything else is reported as before."""
+    if not isinstance(unraisable.exc_value, Interrupted):
+        _next_hook(unraisable)
+
+
+_next_hook = sys.unraisablehook
 
 
 def restore(previous: dict[int, object]) -> None:

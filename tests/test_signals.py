@@ -221,6 +221,39 @@ def test_real_signal_at_any_moment(tmp_path, delay, signum):
         assert elapsed < 3.0  # ~0.5 s typical; the machine is shared
 
 
+LOST_INTERRUPT = """
+import signal, sys
+from sketchimo_cli import fileio, signals
+
+signals.install()
+
+class Lost:  # a signal handled inside a callback Python cannot raise from (as in the
+    def __del__(self):  # import machinery's module-lock clean-up): the exception is lost
+        signals._handler(signal.SIGTERM, None)
+
+Lost()
+print("pending", signals.pending(), flush=True)
+try:
+    with fileio.output_set() as out:
+        out.add(sys.argv[1], "written")
+except signals.Interrupted as exc:
+    print("interrupted", exc.exit_code)
+"""
+
+
+def test_an_interrupt_whose_exception_was_lost_still_stops_the_run(tmp_path):
+    """Python drops an exception raised where it cannot pass it on and prints 'Exception
+    ignored in ...' (the start-up test above caught a SIGHUP landing in importlib's lock
+    clean-up: the edit then ran to the end, exit 0, with a traceback on stderr). The signal
+    stays pending, nothing is printed, and no output lands: the run stops at the commit."""
+    target = tmp_path / "out.txt"
+    proc = subprocess.run([sys.executable, "-c", LOST_INTERRUPT, str(target)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.stdout.split() == ["pending", str(int(signal.SIGTERM)), "interrupted",
+                                   str(128 + signal.SIGTERM)], proc.stdout
+    assert proc.stderr == "" and not target.exists()
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_signal_during_the_interpreters_own_start_up(tmp_path, signum):
     """A signal in the first milliseconds, while Python itself starts (site.py and the .pth

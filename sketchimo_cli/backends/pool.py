@@ -22,6 +22,7 @@ the job it was running (and only that one) and is replaced.
 from __future__ import annotations
 
 import contextlib
+import gc
 import importlib
 import math
 import multiprocessing
@@ -454,9 +455,12 @@ def _serve(jobs, results, stop, close: list[int]) -> None:
     _worker_init()
     from ..batch_jobs import crashed, execute_job
 
+    gc.disable()  # the collector would traverse the modules again and again as they load
     for name in EDITOR:  # a job would import them first thing
         with contextlib.suppress(Exception):
             importlib.import_module(name)
+    gc.freeze()  # ... and after, at every full collection: they live as long as the worker
+    gc.enable()
     halted = False  # the batch stopped: no job it holds is started
     while True:
         try:
