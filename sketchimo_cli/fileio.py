@@ -53,15 +53,21 @@ except ImportError:
         from _sha2 import sha256 as _builtin_sha256
     except ImportError:
         _builtin_sha256 = None
-# Up to this many bytes the built-in SHA-256 costs less than loading OpenSSL (3-8 ms of CPU),
-# which hashes five times as fast: a 2 MB clip takes 7 ms built-in, 1.3 ms with OpenSSL.
+# Up to this many bytes hashed in a process, the built-in SHA-256 costs less than loading
+# OpenSSL (3-8 ms of CPU), which hashes five times as fast: a 2 MB clip takes 7 ms built-in,
+# 1.3 ms with OpenSSL. Counted over the process (a batch of 32 small jobs hashes ~10 MB).
 BUILTIN_SHA_BYTES = 1 << 20
+_builtin_hashed = 0
 
 
 def sha256(data: bytes = b"", size: int = 0):
     """A SHA-256 hash object of `data` (and of about `size` bytes more to come), the same
-    digests as hashlib.sha256: built-in for small inputs, OpenSSL's for big ones."""
-    if _builtin_sha256 is not None and len(data) + size <= BUILTIN_SHA_BYTES:
+    digests as hashlib.sha256: built-in while this process has hashed little, OpenSSL's
+    after (BUILTIN_SHA_BYTES)."""
+    global _builtin_hashed
+    if _builtin_sha256 is not None and \
+            _builtin_hashed + len(data) + size <= BUILTIN_SHA_BYTES:
+        _builtin_hashed += len(data) + size
         return _builtin_sha256(data)
     import hashlib
 

@@ -219,10 +219,12 @@ def test_tiny_tmpfs_disk_full(tmp_path):
 
 @pytest.mark.parametrize("size", [0, 1, 1000, fileio.BUILTIN_SHA_BYTES,
                                   fileio.BUILTIN_SHA_BYTES + 1, 3 << 20])
-def test_input_digests_are_hashlibs_built_in_or_openssl(tmp_path, size):
-    """Inputs hashed without OpenSSL up to BUILTIN_SHA_BYTES and with it beyond give
-    hashlib.sha256's digests, whole or in chunks."""
+def test_input_digests_are_hashlibs_built_in_or_openssl(tmp_path, size, monkeypatch):
+    """Inputs hashed without OpenSSL up to BUILTIN_SHA_BYTES (in all, in a process) and with
+    it beyond give hashlib.sha256's digests, whole or in chunks."""
     import hashlib
+
+    monkeypatch.setattr(fileio, "_builtin_hashed", 0)
 
     data = os.urandom(size)
     path = tmp_path / "clip.bvh"
@@ -234,3 +236,14 @@ def test_input_digests_are_hashlibs_built_in_or_openssl(tmp_path, size):
     for i in range(0, size, 4096):
         chunked.update(data[i:i + 4096])
     assert chunked.hexdigest() == want
+
+
+def test_a_process_hashes_its_first_megabyte_built_in_then_with_openssl(monkeypatch):
+    """OpenSSL's load (3-8 ms) pays off once a process has hashed about a megabyte (a batch
+    of small jobs: 32 x 300 KB took ~30 ms more built-in): the count is per process."""
+    monkeypatch.setattr(fileio, "_builtin_hashed", 0)
+    if fileio._builtin_sha256 is None:
+        pytest.skip("this Python has no built-in _sha256/_sha2")
+    kinds = [type(fileio.sha256(b"x" * 300_000)).__name__ for _ in range(4)]
+    assert kinds[:3] == [fileio._builtin_sha256().__class__.__name__] * 3
+    assert kinds[3] == "HASH"  # hashlib's OpenSSL object
