@@ -360,6 +360,30 @@ def test_jobs_bigger_than_the_pipes_pass_both_ways_while_the_next_is_sent_ahead(
     assert _outputs(work) == one
 
 
+def test_a_worker_is_sent_an_input_it_holds_as_a_word_and_any_other_whole():
+    """backends.pool._Inputs: both sides step through the same jobs, so the worker rebuilds
+    exactly the bytes read for each job: an unchanged clip goes as SAME, a clip changed on
+    disk (or evicted: the last INPUTS files, INPUT_BYTES at most) goes whole."""
+    from types import SimpleNamespace
+
+    from sketchimo_cli.backends import pool
+
+    here, worker = pool._Inputs(), pool._Inputs()
+    steps = [("a", b"A" * 100, True), ("a", b"A" * 100, False), ("a", b"B" * 100, True)]
+    steps += [(f"c{k}", b"C", True) for k in range(pool.INPUTS)]  # a is evicted
+    steps += [("a", b"B" * 100, True), ("a", b"B" * 100, False)]
+    for clip, content, whole in steps:
+        job = SimpleNamespace(clip=f"{clip}.bvh", spec="s.yaml")
+        data = {"clip": content, "spec": b"spec"}
+        sent = here.send(job, data)
+        assert (sent["clip"] == content) is whole and (whole or sent["clip"] == pool.SAME)
+        assert worker.take(job, sent) == data
+    assert list(here.held) == list(worker.held)
+    big = SimpleNamespace(clip="big.bvh", spec="s.yaml")
+    here.send(big, {"clip": b"x" * (pool.INPUT_BYTES + 1)})
+    assert here.held == {}  # more than a worker holds: sent whole every time
+
+
 def test_backend_choices_are_the_registry():
     """`--backend` offers exactly the registered backends (a new one is a module and a line)."""
     from sketchimo_cli.backends import BACKENDS

@@ -1,6 +1,7 @@
 """Batch backend `pool`: `--jobs N` jobs at a time on this machine, in N worker processes.
 
-This process only hands out jobs (reading their inputs) and writes each finished job's files
+This process only hands out jobs (reading their inputs; one a worker holds, unchanged, is not
+sent again: `_Inputs`) and writes each finished job's files
 (`finish`); it never loads the editor, so it forks the workers in milliseconds and answers
 each one at once. A worker loads what its jobs need (the editor, scipy's parts, the joint
 profiles, a layout's solver kernels) when it first needs it, while the others compute.
@@ -329,6 +330,7 @@ class _Worker:
         self.keys: set[tuple[str, str]] = set()
         self.alive = True
         self.told_stop = False
+        self.inputs = _Inputs()  # what the worker holds (the same steps as its own copy)
 
     def ends(self) -> list[int]:
         """The file numbers of this process's ends of the worker's pipes."""
@@ -347,10 +349,11 @@ class _Worker:
         return new
 
     def start(self, job, run: BatchRun, data: dict[str, bytes]) -> None:
-        """Send a job (written now as far as the pipe takes it)."""
+        """Send a job (written now as far as the pipe takes it); an input whose bytes are
+        those the worker holds from an earlier job goes as SAME."""
         self.sent.append(job)
         self.keys |= _keys(job)
-        self._send(job, (job, run.dry_run, run.stop_on_failure, data))
+        self._send(job, (job, run.dry_run, run.stop_on_failure, self.inputs.send(job, data)))
 
     def _send(self, job, message) -> None:
         if not SEND_AHEAD:
@@ -436,6 +439,48 @@ class _Worker:
             self.process.join(1)
 
 
+SAME = "same"
+"""In a job sent to a worker, for an input whose bytes are those it holds (`_Inputs`)."""
+
+
+class _Inputs:
+    """The last INPUTS input files a worker was sent, by name and bytes: kept alike on both
+    sides (each side steps through the same jobs in the same order), so that a clip sent again
+    unchanged (32 jobs on one 2 MB clip) goes as a word instead of its bytes. The bytes are
+    read for each job as before, and compared."""
+
+    def __init__(self):
+        self.held: dict[tuple[str, str], bytes] = {}
+
+    def _keep(self, name: tuple[str, str], content: bytes) -> None:
+        self.held.pop(name, None)
+        self.held[name] = content
+        while len(self.held) > INPUTS or sum(map(len, self.held.values())) > INPUT_BYTES:
+            del self.held[next(iter(self.held))]
+
+    def send(self, job, data: dict[str, bytes]) -> dict[str, bytes | str]:
+        """The data to send (this side)."""
+        sent = {}
+        for key, content in data.items():
+            name = (key, str(getattr(job, key)))
+            sent[key] = SAME if self.held.get(name) == content else content
+            self._keep(name, content)
+        return sent
+
+    def take(self, job, sent: dict[str, bytes | str]) -> dict[str, bytes]:
+        """The data as it was read (the worker's side)."""
+        data = {}
+        for key, content in sent.items():
+            name = (key, str(getattr(job, key)))
+            data[key] = self.held[name] if isinstance(content, str) else content
+            self._keep(name, data[key])
+        return data
+
+
+INPUTS, INPUT_BYTES = 4, 64 << 20
+"""Input files a worker holds between jobs (the last ones sent), and their bytes at most."""
+
+
 def _widen(connection) -> None:
     """A pipe that holds a small clip's job or result whole (1 MiB where Linux allows; else
     as it is), so that neither side waits on the other for it."""
@@ -462,6 +507,7 @@ def _serve(jobs, results, stop, close: list[int]) -> None:
     gc.freeze()  # ... and after, at every full collection: they live as long as the worker
     gc.enable()
     halted = False  # the batch stopped: no job it holds is started
+    inputs = _Inputs()
     while True:
         try:
             task = jobs.recv()
@@ -470,6 +516,7 @@ def _serve(jobs, results, stop, close: list[int]) -> None:
         if task is None:
             return
         job, dry_run, stop_on_failure, data = task
+        data = inputs.take(job, data)  # (as this process's copy, run or not)
         halted = halted or stop.poll()
         if halted:
             results.send(None)
