@@ -31,6 +31,7 @@ def run() -> None:
         main()
     except signals.Interrupted as exc:  # during the imports
         sys.stderr.write(f"sketchimo: interrupted ({exc.args[0]})\n")
+        _end_early_workers()
         _leave(exc.exit_code)
     except SystemExit as exc:
         if exc.code in INTERRUPTED_CODES:
@@ -45,6 +46,16 @@ def run() -> None:
             _finish(code)
             raise SystemExit(code) from None
         raise
+
+
+def _end_early_workers() -> None:
+    """The pool's workers started from the command line's words (`start_early`) end with
+    this process, before it exits (they would end on their own only after importing the
+    editor, ~0.15 s later)."""
+    backends = sys.modules.get("sketchimo_cli.backends")
+    if backends is not None:
+        with contextlib.suppress(Exception):
+            backends.release_early()
 
 
 def _flush_streams(code: int) -> int:

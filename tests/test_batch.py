@@ -797,6 +797,43 @@ def test_a_bad_manifest_with_jobs_2_leaves_no_worker(tmp_path: Path):
     assert not left, left
 
 
+def test_a_signal_while_the_cli_loads_ends_the_workers_started_for_it(monkeypatch, capsys):
+    """`batch --jobs 2` forks its workers before the CLI loads; a Ctrl-C while it loads
+    (entry's import of the CLI) ends them before the process exits, one line, exit 130."""
+    import signal
+    import sys
+    import types
+
+    from sketchimo_cli import entry, signals
+    from sketchimo_cli.backends import pool
+
+    monkeypatch.setattr(pool, "_single_threaded", lambda: True)  # forked here
+    monkeypatch.setattr(sys, "argv", ["sketchimo", "batch", "m.yaml", "--jobs", "2"])
+    loading = types.ModuleType("sketchimo_cli.cli")
+
+    def __getattr__(name):  # the signal lands while the CLI module loads
+        if name == "main":
+            raise signals.Interrupted(signal.SIGINT)
+        raise AttributeError(name)
+
+    loading.__getattr__ = __getattr__
+    monkeypatch.setitem(sys.modules, "sketchimo_cli.cli", loading)
+    monkeypatch.setattr(entry, "_leave", lambda code: sys.exit(code))
+    started = []
+    real = pool.prepare
+    monkeypatch.setattr(pool, "prepare", lambda jobs: (real(jobs), started.extend(pool._started)))
+    previous = {s: signal.getsignal(s) for s in signals.HANDLED}
+    try:
+        with pytest.raises(SystemExit) as exit_:
+            entry.run()
+    finally:
+        signals.restore(previous)
+    assert exit_.value.code == 130
+    assert capsys.readouterr().err == "sketchimo: interrupted (SIGINT)\n"
+    assert len(started) == 2 and pool._started == []
+    assert not [w for w in started if w.process.is_alive()]
+
+
 def test_workers_started_for_a_bad_manifest_are_ended_with_the_command(tmp_path: Path):
     """In-process (a script or test calling the CLI), no worker the bad manifest's batch
     started lingers for the next batch to pick up."""
