@@ -8,6 +8,7 @@ import json
 import os
 import re
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -382,6 +383,46 @@ def test_a_worker_is_sent_an_input_it_holds_as_a_word_and_any_other_whole():
     big = SimpleNamespace(clip="big.bvh", spec="s.yaml")
     here.send(big, {"clip": b"x" * (pool.INPUT_BYTES + 1)})
     assert here.held == {}  # more than a worker holds: sent whole every time
+
+
+def test_the_first_worker_forks_the_others_once_it_has_the_editor(monkeypatch):
+    """The pool's first worker imports the editor, then forks the others (so the import is
+    paid once): they are this process's children all the same (adopted), and end, reaped,
+    with it."""
+    from sketchimo_cli.backends import pool
+
+    monkeypatch.setattr(pool, "_single_threaded", lambda: True)
+    workers: list = []
+    pool._start(workers, 3)
+    first, *siblings = workers
+    assert [type(w.process) for w in siblings] == [pool._Sibling] * 2
+    for worker in siblings:
+        assert worker.process.announced(wait=True)  # its pid, sent first
+    if sys.platform.startswith("linux"):
+        for worker in siblings:
+            stat = Path(f"/proc/{worker.process.pid}/stat").read_text()
+            assert int(stat.rsplit(")", 1)[1].split()[1]) == os.getpid()  # its parent now
+    for worker in workers:
+        worker.tell_end()
+    for worker in workers:
+        worker.close()
+    assert not [w for w in workers if w.process.is_alive()]
+    for worker in siblings:  # reaped, not left for init
+        assert not Path(f"/proc/{worker.process.pid}").exists()
+
+
+def test_a_first_worker_that_dies_before_forking_the_others_is_replaced(work: Path,
+                                                                        monkeypatch):
+    """The first worker dies before it forks the others: the job it was sent fails (as a
+    worker's death always does), the others' jobs go to new workers, the batch completes."""
+    from sketchimo_cli.backends import pool
+
+    monkeypatch.setattr(pool, "_single_threaded", lambda: True)
+    monkeypatch.setattr(pool, "_fork_sibling", lambda: os._exit(9))  # in the first worker
+    result = run_batch(load_manifest(_manifest(work, _good_jobs())), jobs=2, keep_going=True)
+    statuses = sorted(r.status for r in result.jobs)
+    assert statuses == ["error", "ok", "ok", "ok"], [r.message for r in result.jobs]
+    assert "ended unexpectedly" in next(r.message for r in result.jobs if r.status == "error")
 
 
 def test_backend_choices_are_the_registry():

@@ -14,7 +14,8 @@ moment it finishes; with nothing left to hand out, a free worker takes a job wai
 another. After a failure (without --keep-going) no job is started, sent ahead or not.
 
 Workers are forked from this process while it runs a single thread (BLAS is single-threaded
-in the editor; checked in /proc/self/task); otherwise, and where fork is not the platform's
+in the editor; checked in /proc/self/task): the first one, once it has imported the editor,
+forks the others (`_Worker(siblings=...)`, `_Sibling`); otherwise, and where fork is not the platform's
 way (macOS, Windows), they come from a fork server started first thing (`prepare`) that
 preloads the editor (PRELOAD), or are spawned where there is none. A worker that dies fails
 the job it was running (and only that one) and is replaced.
@@ -62,10 +63,19 @@ def prepare(jobs: int) -> None:
         return
     if _fork_platform():
         if _single_threaded():
-            while len(_started) < min(jobs, os.cpu_count() or 1):
-                _started.append(_Worker(_started))
+            _start(_started, min(jobs, os.cpu_count() or 1))
     elif "forkserver" in multiprocessing.get_all_start_methods():
         _start_fork_server()
+
+
+def _start(workers: list[_Worker], count: int) -> None:
+    """Fork workers until there are `count`: from none, the first forks the others once it
+    has imported the editor (`_Worker(siblings=...)`)."""
+    if not workers and count > 1:
+        first = _Worker([], siblings=count - 1)
+        workers.extend([first, *first.siblings])
+    while len(workers) < count:
+        workers.append(_Worker(workers))
 
 
 def release() -> None:
@@ -94,8 +104,7 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
         workers += _started[:processes]
         _stop(_started[processes:], server=False)
         _started.clear()
-        while len(workers) < processes:
-            workers.append(_Worker(workers))
+        _start(workers, processes)
         while True:
             # hand out first (no worker waits on finish): a job to each free worker, then
             # one ahead to each (manifest order across the workers, not one worker's pair)
@@ -133,7 +142,10 @@ def run_jobs(jobs: list, run: BatchRun, finish: Finish) -> int:
                 if worker in ready:
                     worker.flush()
                 if ready & {worker.conn, worker.process.sentinel}:
-                    job, outcome = worker.collect()
+                    collected = worker.collect()
+                    if collected is None:  # a sibling's pid, or one that never started
+                        continue
+                    job, outcome = collected
                     if outcome is None:  # sent ahead, not started: the batch had stopped
                         continue
                     queue.learn(job, outcome.result.seconds)
@@ -305,25 +317,61 @@ class _Worker:
     through a second pipe; a third says the batch stopped. `sent`: the jobs sent whose
     result is not back yet, in order (the first one runs)."""
 
-    def __init__(self, others: list[_Worker]):
+    def __init__(self, others: list[_Worker], siblings: int = 0):
+        """A worker forked from this process; with `siblings` (fork only), it forks that
+        many more itself once it has imported the editor (`_Worker.siblings`): the import,
+        ~120 ms of CPU, is paid once instead of once each while this process reads the
+        manifest, so every worker starts its first job ~40 ms sooner on two cores."""
         context = _context()
-        jobs_in, self.jobs = context.Pipe(duplex=False)
-        self.conn, results_out = context.Pipe(duplex=False)
-        stop_in, self.stop = context.Pipe(duplex=False)
-        _widen(self.jobs)
-        _widen(self.conn)
-        if SEND_AHEAD:
-            os.set_blocking(self.jobs.fileno(), False)
+        if context.get_start_method() != "fork":
+            siblings = 0  # (a fork server's or a spawned worker starts from its own imports)
+        if siblings:
+            _adopt_orphans()
+        theirs = self._pipes(context)
+        pending = [(self._pipes(context), os.pipe()) for _ in range(siblings)]
         # A forked worker closes the other ends it inherits (this process's ends of every
         # pipe), so it sees the end of its own pipes when this process is gone.
-        close = [fd for w in [self, *others] if not w.conn.closed for fd in w.ends()] \
+        close = [fd for w in [self, *others] if not w.conn.closed for fd in w.ends()] + \
+            [fd for ends, (life, _) in pending for fd in [c.fileno() for c in ends[0]] + [life]] \
             if context.get_start_method() == "fork" else []
-        self.process = context.Process(target=_serve, args=(jobs_in, results_out, stop_in,
-                                                            close), daemon=True)
+        down = [(ends[1], lives[1]) for ends, lives in pending]
+        self.process = context.Process(target=_serve, args=(*theirs, close, down),
+                                       daemon=True)
         with _signals_held():
             self.process.start()
-        for end in (jobs_in, results_out, stop_in):
+        for end in (*theirs, *(e for ends, _ in pending for e in ends[1])):
             end.close()
+        self.siblings = []
+        for (here, _), (life, write_end) in pending:
+            os.close(write_end)
+            self.siblings.append(_Worker._sibling(here, _Sibling(life, here[0])))
+        self._state()
+
+    def _pipes(self, context) -> tuple:
+        """A worker's pipes: this process's ends (results, jobs, stop: set on self unless
+        for a sibling) and the worker's (jobs, results, stop)."""
+        jobs_in, jobs = context.Pipe(duplex=False)
+        conn, results_out = context.Pipe(duplex=False)
+        stop_in, stop = context.Pipe(duplex=False)
+        _widen(jobs)
+        _widen(conn)
+        if SEND_AHEAD:
+            os.set_blocking(jobs.fileno(), False)
+        if not hasattr(self, "conn"):
+            self.conn, self.jobs, self.stop = conn, jobs, stop
+            return jobs_in, results_out, stop_in
+        return (conn, jobs, stop), (jobs_in, results_out, stop_in)
+
+    @classmethod
+    def _sibling(cls, here: tuple, process: _Sibling) -> _Worker:
+        worker = cls.__new__(cls)
+        worker.conn, worker.jobs, worker.stop = here
+        worker.process = process
+        worker.siblings = []
+        worker._state()
+        return worker
+
+    def _state(self) -> None:
         self.outbox: deque[list] = deque()  # [job or None, bytes not written yet]
         self.sent: deque = deque()
         self.waiting: deque = deque()  # handed out to this worker, not sent yet
@@ -401,10 +449,19 @@ class _Worker:
             self.stop.send_bytes(b"")
         self.told_stop = True
 
-    def collect(self) -> tuple:
+    def collect(self) -> tuple | None:
         """The first job sent and its outcome (None: not started, the batch had stopped); a
         worker that died fails the job it was running alone, and the jobs sent after it
-        wait for its replacement."""
+        wait for its replacement. None for a sibling's first word (its pid), or a sibling
+        that never started (its jobs wait for a replacement)."""
+        if isinstance(self.process, _Sibling) and self.process.pid is None:
+            self.process.announced(wait=True)  # its first word, read now
+            if self.process.lost:
+                self.alive = False
+                self.waiting.extendleft(reversed(self.sent))
+                self.sent.clear()
+                self.outbox.clear()
+            return None
         job = self.sent.popleft()
         try:
             return job, self.conn.recv()
@@ -490,22 +547,123 @@ def _widen(connection) -> None:
         fcntl.fcntl(connection.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
 
 
-def _serve(jobs, results, stop, close: list[int]) -> None:
-    """A worker's life: run each job it is sent, in order, and send back its outcome (None
-    for a job sent ahead once the batch stopped: a word on `stop`, or its own job failed);
-    end on None."""
+class _Sibling:
+    """A worker forked by the first one (`_Worker(siblings=...)`), as the pool sees it: the
+    little of multiprocessing.Process it uses. `sentinel` (a pipe only the sibling holds
+    open) ends when it ends; its pid is the first thing it sends on its results pipe. It
+    becomes this process's child when the process that forked it ends (`_adopt_orphans`),
+    and is reaped when it ends."""
+
+    def __init__(self, life: int, results):
+        self.sentinel, self._results = life, results
+        self.pid: int | None = None
+        self.lost = False   # the results pipe ended before the pid came: it never started
+        self._ended = False
+
+    def announced(self, wait: bool = False) -> bool:
+        """Whether its pid is known (read now if it has come; `wait`: it is readable)."""
+        if self.pid is None and not self.lost:
+            try:
+                if wait or self._results.poll():
+                    self.pid = self._results.recv()
+            except (EOFError, OSError):
+                self.lost = True
+        return self.pid is not None
+
+    def is_alive(self) -> bool:
+        return not self._ended and not self._wait(0)
+
+    def join(self, timeout: float | None = None) -> None:
+        self._wait(timeout)
+
+    def terminate(self) -> None:
+        self._signal(signal.SIGTERM)
+
+    def kill(self) -> None:
+        self._signal(signal.SIGKILL)
+
+    def _signal(self, signum: int) -> None:
+        if self.announced() and self.is_alive():  # alive: its pid is still its own
+            os.kill(self.pid, signum)
+
+    def _wait(self, timeout: float | None) -> bool:
+        if not self._ended and connection.wait([self.sentinel], timeout):
+            self._ended = True
+            os.close(self.sentinel)
+            with contextlib.suppress(OSError):  # this process's child (_adopt_orphans)
+                if self.pid is not None:
+                    os.waitpid(self.pid, 0)
+        return self._ended
+
+
+def _adopt_orphans() -> None:
+    """Make this process the one a sibling is handed to when the process between it and the
+    first worker ends (Linux's child subreaper), so it reaps the sibling itself as it ends:
+    no process of the batch, not even an exited one waiting to be reaped by init, is left
+    once the batch returns. Elsewhere init reaps it."""
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
+
+
+def _serve(jobs, results, stop, close: list[int], siblings: list = ()) -> None:
+    """A worker's life: fork its siblings once the editor is imported, then run each job it
+    is sent, in order, and send back its outcome (None for a job sent ahead once the batch
+    stopped: a word on `stop`, or its own job failed); end on None."""
     for fd in close:
         with contextlib.suppress(OSError):
             os.close(fd)
     _worker_init()
-    from ..batch_jobs import crashed, execute_job
-
     gc.disable()  # the collector would traverse the modules again and again as they load
     for name in EDITOR:  # a job would import them first thing
         with contextlib.suppress(Exception):
             importlib.import_module(name)
     gc.freeze()  # ... and after, at every full collection: they live as long as the worker
     gc.enable()
+    for k, (ends, _) in enumerate(siblings):
+        if _fork_sibling():
+            try:  # the sibling: only its own ends stay open
+                for end in [jobs, results, stop] + [c for j, (e, _) in enumerate(siblings)
+                                                    if j != k for c in e]:
+                    end.close()
+                for j, (_, life) in enumerate(siblings):
+                    if j != k:
+                        os.close(life)
+                ends[1].send(os.getpid())
+                _run_jobs_here(*ends)
+            finally:
+                os._exit(0)
+    for ends, life in siblings:  # (a sibling not forked ends here: the pool replaces it)
+        for end in ends:
+            end.close()
+        os.close(life)
+    _run_jobs_here(jobs, results, stop)
+
+
+def _fork_sibling() -> bool:
+    """Fork twice (the middle process ends at once and is reaped here), so that the sibling
+    is nobody's child here and init reaps it; True in the sibling (False here, also when
+    the fork failed)."""
+    try:
+        middle = os.fork()
+    except OSError:
+        return False
+    if middle == 0:
+        try:
+            if os.fork() == 0:
+                return True
+        except BaseException:
+            pass
+        os._exit(0)
+    os.waitpid(middle, 0)
+    return False
+
+
+def _run_jobs_here(jobs, results, stop) -> None:
+    """Run each job sent, in order, until None or the end of the jobs pipe."""
+    from ..batch_jobs import crashed, execute_job
+
     halted = False  # the batch stopped: no job it holds is started
     inputs = _Inputs()
     while True:
