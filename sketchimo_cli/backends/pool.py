@@ -15,10 +15,10 @@ another. After a failure (without --keep-going) no job is started, sent ahead or
 
 Workers are forked from this process while it runs a single thread (BLAS is single-threaded
 in the editor; checked in /proc/self/task): the first one, once it has imported the editor,
-forks the others (`_Worker(siblings=...)`, `_Sibling`); otherwise, and where fork is not the platform's
-way (macOS, Windows), they come from a fork server started first thing (`prepare`) that
-preloads the editor (PRELOAD), or are spawned where there is none. A worker that dies fails
-the job it was running (and only that one) and is replaced.
+forks the others (`_Worker(siblings=...)`, `_Sibling`). Otherwise, and where fork is not the
+platform's way (macOS, Windows), they come from a fork server started first thing
+(`prepare`) that preloads the editor (PRELOAD), or are spawned where there is none. A worker
+that dies fails the job it was running (and only that one) and is replaced.
 """
 
 from __future__ import annotations
@@ -327,8 +327,8 @@ class _Worker:
             siblings = 0  # (a fork server's or a spawned worker starts from its own imports)
         if siblings:
             _adopt_orphans()
-        theirs = self._pipes(context)
-        pending = [(self._pipes(context), os.pipe()) for _ in range(siblings)]
+        (self.conn, self.jobs, self.stop), theirs = _pipes(context)
+        pending = [(_pipes(context), os.pipe()) for _ in range(siblings)]
         # A forked worker closes the other ends it inherits (this process's ends of every
         # pipe), so it sees the end of its own pipes when this process is gone.
         close = [fd for w in [self, *others] if not w.conn.closed for fd in w.ends()] + \
@@ -347,23 +347,9 @@ class _Worker:
             self.siblings.append(_Worker._sibling(here, _Sibling(life, here[0])))
         self._state()
 
-    def _pipes(self, context) -> tuple:
-        """A worker's pipes: this process's ends (results, jobs, stop: set on self unless
-        for a sibling) and the worker's (jobs, results, stop)."""
-        jobs_in, jobs = context.Pipe(duplex=False)
-        conn, results_out = context.Pipe(duplex=False)
-        stop_in, stop = context.Pipe(duplex=False)
-        _widen(jobs)
-        _widen(conn)
-        if SEND_AHEAD:
-            os.set_blocking(jobs.fileno(), False)
-        if not hasattr(self, "conn"):
-            self.conn, self.jobs, self.stop = conn, jobs, stop
-            return jobs_in, results_out, stop_in
-        return (conn, jobs, stop), (jobs_in, results_out, stop_in)
-
     @classmethod
     def _sibling(cls, here: tuple, process: _Sibling) -> _Worker:
+        """The worker a first worker forks, on the pipes whose ends here are `here`."""
         worker = cls.__new__(cls)
         worker.conn, worker.jobs, worker.stop = here
         worker.process = process
@@ -536,6 +522,19 @@ class _Inputs:
 
 INPUTS, INPUT_BYTES = 4, 64 << 20
 """Input files a worker holds between jobs (the last ones sent), and their bytes at most."""
+
+
+def _pipes(context) -> tuple:
+    """A worker's three pipes: this process's ends (results, jobs, stop) and the worker's
+    (jobs, results, stop)."""
+    jobs_in, jobs = context.Pipe(duplex=False)
+    conn, results_out = context.Pipe(duplex=False)
+    stop_in, stop = context.Pipe(duplex=False)
+    _widen(jobs)
+    _widen(conn)
+    if SEND_AHEAD:
+        os.set_blocking(jobs.fileno(), False)
+    return (conn, jobs, stop), (jobs_in, results_out, stop_in)
 
 
 def _widen(connection) -> None:
