@@ -399,9 +399,14 @@ def test_the_first_worker_forks_the_others_once_it_has_the_editor(monkeypatch):
     for worker in siblings:
         assert worker.process.announced(wait=True)  # its pid, sent first
     if sys.platform.startswith("linux"):
-        for worker in siblings:
-            stat = Path(f"/proc/{worker.process.pid}/stat").read_text()
-            assert int(stat.rsplit(")", 1)[1].split()[1]) == os.getpid()  # its parent now
+        def parent(pid: int) -> int:
+            return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+
+        for worker in siblings:  # once the process between (which forked it) has ended
+            deadline = time.time() + 10
+            while parent(worker.process.pid) != os.getpid() and time.time() < deadline:
+                time.sleep(0.01)
+            assert parent(worker.process.pid) == os.getpid()  # its parent now
     for worker in workers:
         worker.tell_end()
     for worker in workers:
