@@ -182,6 +182,16 @@ def test_casadi_warning_lines_never_reach_stderr(capfd):
 
 # ------------------------------------------------------------------- real processes, real signals
 
+def _batch_manifest(folder: Path, count: int) -> Path:
+    """m.yaml in `folder`: `count` jobs of the wave edit, each writing out/eK.bvh and
+    out/rK.json."""
+    lines = "".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
+                    f"report: out/r{k}.json}}\n" for k in range(count))
+    path = folder / "m.yaml"
+    path.write_text(f"sketchimo_batch: 1\njobs:\n{lines}")
+    return path
+
+
 def _script() -> list[str]:
     if not SCRIPT.exists():
         pytest.skip(f"console script {SCRIPT} not installed")
@@ -302,10 +312,7 @@ def test_signal_to_batch_stops_every_worker(tmp_path, signum, to_group, jobs):
     rest is reported as not run (in the summary too)."""
     out = tmp_path / "out"
     out.mkdir()
-    job_lines = "\n".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
-                     f"report: out/r{k}.json}}" for k in range(8))
-    manifest = tmp_path / "m.yaml"
-    manifest.write_text(f"sketchimo_batch: 1\njobs:\n{job_lines}\n")
+    manifest = _batch_manifest(tmp_path, 8)
     proc = subprocess.Popen(_script() + ["batch", str(manifest), "--jobs", str(jobs), "-q"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path,
                             start_new_session=True, env={**os.environ, "PYTHONFAULTHANDLER": "1"})
@@ -352,10 +359,7 @@ def test_a_signal_while_a_batch_job_renames_its_files_counts_that_job(tmp_path, 
 
     out = tmp_path / "out"
     out.mkdir()
-    job_lines = "".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
-                        f"report: out/r{k}.json}}\n" for k in range(2))
-    manifest = tmp_path / "m.yaml"
-    manifest.write_text(f"sketchimo_batch: 1\njobs:\n{job_lines}")
+    manifest = _batch_manifest(tmp_path, 2)
     real = fileio.OutputSet._rename_all
 
     def renames_then_signal(self):
@@ -475,9 +479,7 @@ run()
 def test_ctrl_c_while_the_pool_starts_its_fork_server_stops_the_batch(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
-    job_lines = "\n".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
-                          f"report: out/r{k}.json}}" for k in range(4))
-    (tmp_path / "m.yaml").write_text(f"sketchimo_batch: 1\njobs:\n{job_lines}\n")
+    _batch_manifest(tmp_path, 4)
     proc = subprocess.run([sys.executable, "-c", FORK_SERVER_DROP, "batch", "m.yaml",
                            "--jobs", "2", "-q"], capture_output=True, text=True, cwd=tmp_path,
                           timeout=120, start_new_session=True)
@@ -495,9 +497,7 @@ def test_ctrl_c_while_the_dask_fork_server_imports_the_editor(tmp_path):
     pytest.importorskip("distributed", reason="Dask is not installed (sketchimo-cli[dask])")
     out = tmp_path / "out"
     out.mkdir()
-    job_lines = "\n".join(f"  - {{clip: {CLIP}, spec: {SPEC}, output: out/e{k}.bvh, "
-                          f"report: out/r{k}.json}}" for k in range(2))
-    (tmp_path / "m.yaml").write_text(f"sketchimo_batch: 1\njobs:\n{job_lines}\n")
+    _batch_manifest(tmp_path, 2)
     proc = subprocess.Popen(_script() + ["batch", "m.yaml", "--scheduler", "local:1", "-q"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path,
                             start_new_session=True)
