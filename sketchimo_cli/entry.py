@@ -31,7 +31,6 @@ def run() -> None:
         main()
     except signals.Interrupted as exc:  # during the imports
         sys.stderr.write(f"sketchimo: interrupted ({exc.args[0]})\n")
-        _end_early_workers()
         _leave(exc.exit_code)
     except SystemExit as exc:
         if exc.code in INTERRUPTED_CODES:
@@ -49,9 +48,10 @@ def run() -> None:
 
 
 def _end_early_workers() -> None:
-    """The pool's workers started from the command line's words (`start_early`) end with
-    this process, before it exits (they would end on their own only after importing the
-    editor, ~0.15 s later)."""
+    """The pool's workers started from the command line's words (`start_early`) that no
+    batch took end with this process, before it exits: reaped, not left to end on their own
+    when they see the closed pipe (after their editor import, ~0.15 s) and then wait as
+    zombies for init."""
     backends = sys.modules.get("sketchimo_cli.backends")
     if backends is not None:
         with contextlib.suppress(Exception):
@@ -129,6 +129,7 @@ def _finish(code: int) -> None:
 def _leave(code: int) -> None:
     """Exit at once after an interrupt: the temporary files are gone and the output is
     flushed; waiting on threads of a stopped worker pool could hang the exit."""
+    _end_early_workers()
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()

@@ -843,41 +843,56 @@ def test_a_bad_manifest_with_jobs_2_leaves_no_worker(tmp_path: Path):
     assert not left, left
 
 
-def test_a_signal_while_the_cli_loads_ends_the_workers_started_for_it(monkeypatch, capsys):
-    """`batch --jobs 2` forks its workers before the CLI loads; a Ctrl-C while it loads
-    (entry's import of the CLI) ends them before the process exits, one line, exit 130."""
-    import signal
-    import sys
-    import types
+SIGNAL_WHILE_LOADING = """
+import signal, sys, types
+from sketchimo_cli import entry, signals
+from sketchimo_cli.backends import pool
 
-    from sketchimo_cli import entry, signals
-    from sketchimo_cli.backends import pool
-
-    monkeypatch.setattr(pool, "_single_threaded", lambda: True)  # forked here
-    monkeypatch.setattr(sys, "argv", ["sketchimo", "batch", "m.yaml", "--jobs", "2"])
-    loading = types.ModuleType("sketchimo_cli.cli")
-
-    def __getattr__(name):  # the signal lands while the CLI module loads
+pool._single_threaded = lambda: True  # workers forked from here, as from a shell
+sys.argv = ["sketchimo", "batch", "m.yaml", "--jobs", "2"]
+loading = types.ModuleType("sketchimo_cli.cli")
+if sys.argv_when == "import":  # the signal lands while the CLI module loads
+    def __getattr__(name):
         if name == "main":
             raise signals.Interrupted(signal.SIGINT)
         raise AttributeError(name)
-
     loading.__getattr__ = __getattr__
-    monkeypatch.setitem(sys.modules, "sketchimo_cli.cli", loading)
-    monkeypatch.setattr(entry, "_leave", lambda code: sys.exit(code))
-    started = []
-    real = pool.prepare
-    monkeypatch.setattr(pool, "prepare", lambda jobs: (real(jobs), started.extend(pool._started)))
-    previous = {s: signal.getsignal(s) for s in signals.HANDLED}
+else:  # ... or in the command, before the batch takes the workers (the CLI's own handler)
+    def main():
+        print("sketchimo: interrupted (SIGINT): outputs not completed were not written",
+              file=sys.stderr)
+        sys.exit(130)
+    loading.main = main
+sys.modules["sketchimo_cli.cli"] = loading
+entry.run()
+"""
+
+
+@pytest.mark.parametrize("when", ["import", "command"])
+def test_a_signal_before_the_batch_takes_its_workers_ends_them(tmp_path: Path, when: str):
+    """`batch --jobs 2` forks its workers before the CLI loads; a Ctrl-C while it loads, or in
+    the command before the batch takes them, ends them before the process exits: one line,
+    exit 130, and no process of the session left, not even one waiting to be reaped."""
+    import subprocess
+
+    code = SIGNAL_WHILE_LOADING.replace("sys.argv_when", repr(when))
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            start_new_session=True)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.count("\n") == 1 and "interrupted (SIGINT)" in err, err
+    if sys.platform.startswith("linux"):
+        session = [p.name for p in Path("/proc").iterdir() if p.name.isdigit()
+                   and _session_of(p) == proc.pid]
+        assert session == []
+
+
+def _session_of(proc_dir: Path) -> int | None:
     try:
-        with pytest.raises(SystemExit) as exit_:
-            entry.run()
-    finally:
-        signals.restore(previous)
-    assert exit_.value.code == 130
-    assert capsys.readouterr().err == "sketchimo: interrupted (SIGINT)\n"
-    assert len(started) == 2 and pool._started == []
-    assert not [w for w in started if w.process.is_alive()]
+        return int((proc_dir / "stat").read_text().rsplit(")", 1)[1].split()[3])
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def test_workers_started_for_a_bad_manifest_are_ended_with_the_command(tmp_path: Path):

@@ -600,10 +600,14 @@ def _adopt_orphans() -> None:
     first worker ends (Linux's child subreaper), so it reaps the sibling itself as it ends:
     no process of the batch, not even an exited one waiting to be reaped by init, is left
     once the batch returns. Elsewhere init reaps it."""
+    global _adopting
     with contextlib.suppress(Exception):
         import ctypes
 
-        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
+        _adopting = ctypes.CDLL(None).prctl(36, 1, 0, 0, 0) == 0  # PR_SET_CHILD_SUBREAPER
+
+
+_adopting = False
 
 
 def _serve(jobs, results, stop, close: list[int], siblings: list = ()) -> None:
@@ -757,6 +761,7 @@ def _stop(workers: list[_Worker], server: bool = True) -> None:
     for worker in workers:
         with contextlib.suppress(Exception):
             worker.process.terminate()
+            worker.jobs.close()  # (a sibling whose pid has not come yet ends on this)
     for worker in workers:
         with contextlib.suppress(Exception):
             worker.process.join(2)
@@ -764,10 +769,20 @@ def _stop(workers: list[_Worker], server: bool = True) -> None:
                 worker.process.kill()
                 worker.process.join(1)
             worker.conn.close()
-    if not server:
-        return
-    fork_server = forkserver._forkserver
-    with contextlib.suppress(Exception):  # killed: its interpreter teardown takes ~0.5 s
-        if getattr(fork_server, "_forkserver_pid", None):
-            os.kill(fork_server._forkserver_pid, signal.SIGKILL)
-        fork_server._stop()
+    if server:
+        fork_server = forkserver._forkserver
+        with contextlib.suppress(Exception):  # killed: its interpreter teardown takes ~0.5 s
+            if getattr(fork_server, "_forkserver_pid", None):
+                os.kill(fork_server._forkserver_pid, signal.SIGKILL)
+            fork_server._stop()
+    _reap_adopted()
+
+
+def _reap_adopted() -> None:
+    """Reap the processes this process adopted (`_adopt_orphans`) that have ended: the one
+    between a first worker and its sibling when the first worker was stopped before it
+    reaped it (every worker itself is reaped above, by its own handle)."""
+    if _adopting:
+        with contextlib.suppress(OSError):
+            while os.waitpid(-1, os.WNOHANG)[0]:
+                pass
