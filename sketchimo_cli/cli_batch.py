@@ -39,7 +39,9 @@ _BACKEND_HELP = "; ".join(f"{b.name}: {b.summary}" for b in BACKENDS.values())
               type=click.Path(file_okay=False),
               help="DIR: each job's HTML report and an index.html linking them all (the "
                    "manifest's html_dir; --html is the older spelling).")
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar or table on stderr.")
+@click.option("-q", "--quiet", is_flag=True,
+              help="No progress bar or table on stderr, and only a failed job's warnings (the "
+                   "summary keeps every warning).")
 def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool,
                   scheduler: str | None, backend: str | None, junit_path: str | None,
                   strict: bool, html_dir: str | None, quiet: bool) -> None:
@@ -78,8 +80,8 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
         with contextlib.suppress(OutputError):  # stdout gone too: the exit code says it
             write_stdout(batch_mod.summary_json_text(result))
         sys.exit(result.exit_code)
-    for job in result.jobs:
-        for line in job.warnings:
+    for job in result.jobs:  # -q: only a failed job's warnings (they may say why), as edit -q
+        for line in job.warnings if job.failed or not quiet else ():
             click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)
     if not quiet:
         click.echo(batch_mod.summary_table(result), err=True, nl=False)

@@ -630,6 +630,23 @@ def test_residual_over_limit_writes_unless_strict(work: Path):
     assert sorted(_outputs(work)) == ["a.json"]
 
 
+def test_quiet_prints_only_a_failed_job_s_warnings(work: Path):
+    """-q, as with `edit -q`: a job that passed keeps its warnings in the summary only; one
+    that failed (here a warning under the job's strict) still says why on stderr."""
+    shutil.copy(EXAMPLES / "walk_hand_retime.yaml", work / "walk_hand_retime.yaml")
+    jobs = [_job("walk_hand_retime.yaml", "a"), _job("walk_hand_retime.yaml", "b", strict="true")]
+    path = _manifest(work, jobs)
+    loud = CliRunner().invoke(main, ["batch", str(path)])
+    quiet = CliRunner().invoke(main, ["batch", str(path), "-q"])
+    assert loud.exit_code == quiet.exit_code == 1
+    summary = json.loads(quiet.stdout)
+    assert [job["status"] for job in summary["jobs"]] == ["ok", "warned"]
+    assert summary["jobs"][0]["warnings"] and summary["jobs"][1]["warnings"]
+    warned = [line for line in loud.stderr.splitlines() if line.startswith("sketchimo: warning")]
+    assert {line.split(":")[2] for line in warned} == {" jobs[0]", " jobs[1]"}
+    assert quiet.stderr.splitlines() == [line for line in warned if "jobs[1]" in line]
+
+
 def test_a_job_that_cannot_write_its_report_leaves_nothing(work: Path, monkeypatch):
     from sketchimo_cli import fileio
 
