@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from . import signals
 from .errors import BVHError, InputError, SpecError
 from .spec.manifest import OUTPUT_KEYS, Job, page_name
 
@@ -104,6 +105,7 @@ def execute_job(job: Job, dry_run: bool, data: dict[str, bytes]) -> Outcome:
     except InputError as exc:
         outcome = Outcome(JobResult(job.index, "error", message=exc.one_line()))
     except Exception as exc:  # a crash in one job must not take the batch down
+        signals.raise_pending()  # unless it is a signal's, wrapped by Python: stop the batch
         outcome = Outcome(JobResult(job.index, "error",
                                     message=f"internal error: {type(exc).__name__}: {exc}"))
     outcome.result.seconds = time.perf_counter() - start

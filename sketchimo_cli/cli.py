@@ -107,6 +107,10 @@ class SketchimoGroup(click.Group):
             interrupted_line(name)
         except Exception as exc:  # a bug: still one line (the traceback on request)
             remove_live_temps()
+            stopped = signals.stopped_by(exc)  # a signal's exception Python wrapped
+            if stopped is not None:
+                interrupted_line(stopped.args[0])
+                sys.exit(stopped.exit_code)
             if isinstance(exc, ValueError) and "null byte" in str(exc):  # os.stat("a\0b")
                 error_line("a file name cannot hold a NUL byte")
                 sys.exit(2)

@@ -29,9 +29,12 @@ def run() -> None:
 
         signals.raise_pending()  # one lost inside the import machinery (signals._unraisable)
         main()
-    except signals.Interrupted as exc:  # during the imports
-        sys.stderr.write(f"sketchimo: interrupted ({exc.args[0]})\n")
-        _leave(exc.exit_code)
+    except (signals.Interrupted, Exception) as exc:  # during the imports
+        stopped = signals.stopped_by(exc)  # or wrapped by Python (a RuntimeError)
+        if stopped is None:
+            raise
+        sys.stderr.write(f"sketchimo: interrupted ({stopped.args[0]})\n")
+        _leave(stopped.exit_code)
     except SystemExit as exc:
         if exc.code in INTERRUPTED_CODES:
             _leave(exc.code)

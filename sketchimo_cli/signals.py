@@ -76,6 +76,15 @@ def pending() -> int | None:
     return _pending[0] if _pending else None
 
 
+def stopped_by(exc: BaseException) -> Interrupted | None:
+    """The interrupt behind `exc`: itself, or a signal received whose Interrupted Python
+    turned into another exception (3.11 wraps one raised inside a class body's
+    `__set_name__`, as a dataclass field's, in a RuntimeError) or dropped; else None."""
+    if isinstance(exc, Interrupted):
+        return exc
+    return Interrupted(_pending[0]) if _pending else None
+
+
 def raise_pending() -> None:
     """Raise `Interrupted` if a signal arrived (after code that swallowed the exception,
     such as casadi's IPOPT interface)."""

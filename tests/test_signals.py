@@ -89,6 +89,47 @@ def test_signal_at_each_phase_leaves_nothing_or_everything(tmp_path, monkeypatch
     assert not fileio._LIVE
 
 
+def _class_made_when_the_signal_lands(signum: int) -> None:
+    """A class whose body's __set_name__ (a dataclass field's, as report.plots has) receives
+    the signal: Python 3.11 raises the handler's Interrupted as a RuntimeError."""
+    class Field:
+        def __set_name__(self, owner, name):
+            _raise_signal(signum)
+
+    type("Plot", (), {"shaded": Field()})
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_python_wrapped_in_another_exception_is_an_interrupt(tmp_path, monkeypatch,
+                                                                       signum):
+    """A SIGTERM landing while a lazily imported module defined its dataclasses was printed
+    as 'internal error: RuntimeError: Error calling __set_name__ ...', exit 1 (a probe at
+    0.55 s into an edit); it is the interrupt: one line, 128 + N, nothing written. A batch
+    run in this process stops there too instead of counting it as the job's crash."""
+    from sketchimo_cli.batch import load_manifest, run_batch
+
+    out = tmp_path / "out"
+    out.mkdir()
+    real = job.run_spec
+
+    def run_spec_then_signal(*args, **kwargs):
+        result = real(*args, **kwargs)
+        _class_made_when_the_signal_lands(signum)
+        return result
+
+    monkeypatch.setattr(job, "run_spec", run_spec_then_signal)
+    result = CliRunner().invoke(main, _edit_args(out))
+    _assert_interrupted(result, signum)
+    assert _state(out) == [] and not fileio._LIVE
+    try:
+        batch = run_batch(load_manifest(_batch_manifest(tmp_path, 2)))
+    finally:
+        signals._pending.clear()
+    assert batch.interrupted == signum
+    assert [j.status for j in batch.jobs] == ["skipped", "skipped"], batch.jobs
+    assert _state(out) == []
+
+
 def _long_ipopt(seconds_before_signal: float, signum: int):
     """A real IPOPT solve that runs for seconds, with `signum` sent to this process while it
     iterates; returns the CPU seconds it took when casadi gives control back (CPU, not wall
