@@ -258,8 +258,7 @@ def space(clip: str, spec: str, edit_index: int | None, output: str, svg: str | 
           lenient: bool) -> None:
     """Rebuild each edit's sketch space: range, candidates, choice, stroke constraints."""
     outputs, warnings = api.space_outputs(clip, spec, output, svg, edit_index, lenient)
-    for line in warnings:
-        click.echo(f"sketchimo: warning: {line}", err=True)
+    warn_lines(warnings)
     with output_set() as out:
         for path, data in outputs:
             out.add(path, data)

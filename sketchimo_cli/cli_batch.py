@@ -10,7 +10,7 @@ import sys
 import click
 
 from .backends import BACKENDS
-from .cli_common import api, interrupted_line, manifest_errors, manifest_or_exit
+from .cli_common import api, interrupted_line, manifest_errors, manifest_or_exit, warn_lines
 from .errors import InputError
 from .fileio import STDOUT, OutputError, output_set, write_stdout
 
@@ -81,8 +81,8 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
             write_stdout(batch_mod.summary_json_text(result))
         sys.exit(result.exit_code)
     for job in result.jobs:  # -q: only a failed job's warnings (they may say why), as edit -q
-        for line in job.warnings if job.failed or not quiet else ():
-            click.echo(f"sketchimo: warning: jobs[{job.index}]: {line}", err=True)
+        if job.failed or not quiet:
+            warn_lines([f"jobs[{job.index}]: {line}" for line in job.warnings])
     if not quiet:
         click.echo(batch_mod.summary_table(result), err=True, nl=False)
     try:

@@ -9,6 +9,8 @@ from collections.abc import Iterator
 
 import click
 
+from .errors import printable
+
 
 class _LazyAPI:
     """sketchimo_cli.api, imported on first use: --help and --version load no solver stack."""
@@ -24,7 +26,7 @@ api = _LazyAPI()
 
 def error_line(message: str) -> None:
     """One `sketchimo: error:` line (a multi-line message is joined)."""
-    text = " ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    text = printable(" ".join(str(message).split()))
     with contextlib.suppress(OSError):  # stderr full or gone: the exit code still says it
         click.echo(f"sketchimo: error: {text}", err=True)
 
@@ -48,7 +50,7 @@ def residual_limit(param, value: float) -> float:
 def warn_lines(lines: list[str]) -> None:
     """One `sketchimo: warning:` line per warning on stderr."""
     for line in lines:
-        click.echo(f"sketchimo: warning: {line}", err=True)
+        click.echo(f"sketchimo: warning: {printable(' '.join(line.split()))}", err=True)
 
 
 def manifest_or_exit(path: str):

@@ -2,6 +2,15 @@
 
 from __future__ import annotations
 
+# C0 and C1 control characters (NUL, ESC, DEL, ...) as \\xNN, a tab as a space
+_CONTROLS = {c: f"\\x{c:02x}" for c in (*range(0x20), *range(0x7F, 0xA0))} | {0x09: " "}
+
+
+def printable(text: str) -> str:
+    """`text` with its control characters shown as escapes: a message quoting a hostile name
+    (a NUL byte, a terminal escape sequence) prints as one plain line."""
+    return text.translate(_CONTROLS)
+
 
 class InputError(Exception):
     """Bad input from the user; the CLI prints it as one line and exits with code 2."""
@@ -14,7 +23,7 @@ class InputError(Exception):
 
     def one_line(self) -> str:
         where = self.source if self.line is None else f"{self.source}:{self.line}"
-        return " ".join(f"{where}: {self.message}".split())  # a parser's multi-line text too
+        return printable(" ".join(f"{where}: {self.message}".split()))  # multi-line text too
 
 
 class BVHError(InputError):

@@ -338,6 +338,26 @@ def test_degenerate_specs_refused_up_front(tmp_path, name):
     run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": BAD_SPECS[name]}))
 
 
+@pytest.mark.parametrize("command", ["edit", "validate"])
+def test_a_missing_profile_is_named_at_its_spec_line_by_edit_and_validate(tmp_path, command):
+    """`validate SPEC CLIP` said valid while `edit` failed on it, and the edit's line named
+    the profile path alone ('/nonexistent/p.yaml: no such profile file ...')."""
+    args = _edit() if command == "edit" else ["validate", "{i}/s.yaml", "{i}/c.bvh"]
+    files = {"c.bvh": WAVE, "s.yaml": BAD_SPECS["profile_missing"]}
+    result = run_case(tmp_path, Case(args, files, expect=r"s\.yaml:11: settings\.profile: "
+                                     r"'/nonexistent/p\.yaml': no such profile file"))
+    assert result.exit_code == 2
+
+
+def test_control_characters_in_a_message_are_escaped(tmp_path):
+    """A NUL byte or an escape sequence quoted from a hostile spec reached the terminal raw
+    (a NUL inside the error line; ESC would drive the terminal)."""
+    hostile = spec(a=("joint_path: RightHand", 'joint_path: "Right\\0\\e[2JHand"'))
+    result = run_case(tmp_path, Case(_edit(), {"c.bvh": WAVE, "s.yaml": hostile},
+                                     expect=r"'Right\\x00\\x1b\[2JHand' is not one of"))
+    assert "\0" not in result.stderr and "\x1b" not in result.stderr
+
+
 SMOOTH_CASES = {
     "weight_1e300": ("weight: 3.0", "weight: 1.0e+300"),
     "radius_1e300": ("radius_px: 8", "radius_px: 1.0e+300"),
@@ -697,6 +717,7 @@ BAD_MANIFESTS = {
     "nul_in_clip_path": _manifest(JOB.replace("c.bvh", "c\\0.bvh").replace("'{i}/c", '"{i}/c')
                                   .replace(".bvh', spec", '.bvh", spec')),
     "nul_in_output": _manifest(JOB.replace("output: '{o}/e.bvh'", 'output: "{o}/e\\0.bvh"')),
+    "nul_in_html_dir": _manifest(JOB, 'html_dir: "{o}/h\\0"\n'),
     "non_utf8": _manifest(JOB) + "# caf\udce9\n",
     "huge_max_residual": _manifest(JOB, "max_residual_px: " + "9" * 400 + "\n"),
     "nan_max_residual": _manifest(JOB, "max_residual_px: .nan\n"),
@@ -709,6 +730,13 @@ BAD_MANIFESTS = {
     "empty": "",
     "jobs_not_a_list": "sketchimo_batch: 1\njobs: 3\n",
 }
+# a NUL byte in a path is named with its line and key (it was 'a file name cannot hold a NUL
+# byte' alone, from the CLI's last-resort handler)
+MANIFEST_ERRORS = {
+    "nul_in_clip_path": r"m\.yaml:3: jobs\[0\]\.clip: a file name cannot hold a NUL byte$",
+    "nul_in_output": r"m\.yaml:3: jobs\[0\]\.output: a file name cannot hold a NUL byte$",
+    "nul_in_html_dir": r"m\.yaml:2: html_dir: a file name cannot hold a NUL byte$",
+}
 
 
 @pytest.mark.parametrize("name", list(BAD_MANIFESTS))
@@ -719,7 +747,8 @@ def test_bad_manifests_run_nothing(tmp_path, name):
     codes = (1,) if name in ("zero_frame_clip", "clip_is_dev_zero") else (2,)
     result = run_case(tmp_path, Case(["batch", "{i}/m.yaml", "-q"],
                                      {"m.yaml": text, "c.bvh": WAVE, "s.yaml": SPEC,
-                                      "z.bvh": ZERO}, codes=codes))
+                                      "z.bvh": ZERO}, codes=codes,
+                                     expect=MANIFEST_ERRORS.get(name)))
     if codes == (1,):
         summary = strict_loads(result.stdout)
         assert [j["status"] for j in summary["jobs"]] == ["error"]

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import SpecError
 from ..motion.contacts import resolve_effectors
+from ..motion.profiles import missing_profile
 from ..motion.skeleton import Skeleton
 from .model import EditSpec, PinSpec, Spec
 from .schema_errors import quoted, suggest
@@ -53,6 +54,11 @@ def spec_motion_problems(spec: Spec, skeleton: Skeleton, num_frames: int
                 _need_joint(spec, skeleton, name, f"settings.contact_joints[{k}]")
     except SpecError as exc:
         problems.append(exc)
+    profile = spec.settings.profile
+    problem = missing_profile(profile) if profile else None
+    if problem:  # else found only when the edit runs, and named without the spec's line
+        problems.append(SpecError(spec.source, f"settings.profile: '{profile}': {problem}",
+                                  spec.line_of("settings.profile")))
     problems.sort(key=lambda e: e.line if e.line is not None else math.inf)
     return problems, warnings
 

@@ -132,6 +132,7 @@ def parse_manifest(data: bytes | str, source: str = "<manifest>",
                             line_of(lines, "html"))
         raise_first_error(_validator(), tree, lines, root_line, source, _explain_batch)
         _check_finite(tree, lines, source)
+        _check_names(tree, lines, source)
     except SpecError as exc:
         raise ManifestError([exc]) from None
     base = os.path.abspath(folder if folder is not None else os.getcwd())
@@ -215,6 +216,18 @@ def _check_finite(tree: dict, lines: dict[str, int], source: str) -> None:
             finite = False
         if not finite:
             raise SpecError(source, f"{path}: must be a finite number (got {number_text(value)})",
+                            line_of(lines, path))
+
+
+def _check_names(tree: dict, lines: dict[str, int], source: str) -> None:
+    """A path holding a NUL byte names no file: refused with its line (os.stat raised a
+    ValueError that named neither the job nor the key)."""
+    names = [("html_dir", tree.get("html_dir"))]
+    for i, raw in enumerate(tree["jobs"]):
+        names += [(join_path(join_path("jobs", i), k), raw.get(k)) for k in PATH_KEYS]
+    for path, value in names:
+        if isinstance(value, str) and "\0" in value:
+            raise SpecError(source, f"{path}: a file name cannot hold a NUL byte",
                             line_of(lines, path))
 
 

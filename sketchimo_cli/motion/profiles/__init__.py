@@ -50,6 +50,7 @@ __all__ = ["AXIS_NAMES", "BALL", "DOF_TYPES", "GENERIC", "PROFILE_DIR", "SCHEMA_
            "AxisFit", "JointDoF", "Profile", "axis_share", "bone_direction",
            "builtin_profiles", "detect_profile", "displacement_axes", "fit_hinge_axis",
            "generic_profile", "limit_excess_deg", "limit_violation_deg", "load_profile",
+           "missing_profile",
            "preload", "profile_schema", "read_profile_yaml", "rotation_vectors_deg",
            "strip_namespace",
            "swing_twist", "widened_limits"]
@@ -88,10 +89,20 @@ def load_profile(name_or_path: str, skeleton) -> Profile:
     if key == GENERIC:
         return generic_profile()
     path = Path(key)
-    if not path.is_file():
-        raise InputError(key, "no such profile file, and not a built-in profile "
-                         f"(built-ins: {', '.join(builtin_profiles())})")
+    problem = missing_profile(key)
+    if problem:
+        raise InputError(key, problem)
     return resolve(read_profile_yaml(path), skeleton, str(path))
+
+
+def missing_profile(name_or_path: str) -> str | None:
+    """What is wrong when `name_or_path` is neither a built-in profile nor a file, else None
+    (a spec's settings.profile is checked with it before the edit runs)."""
+    key = str(name_or_path)
+    if key in builtin_profiles() or Path(key).is_file():
+        return None
+    return ("no such profile file, and not a built-in profile "
+            f"(built-ins: {', '.join(builtin_profiles())})")
 
 
 def detect_profile(skeleton) -> Profile:
