@@ -360,3 +360,26 @@ def test_a_picture_or_page_linked_to_an_input_never_replaces_it(tmp_path, where)
     assert clip.read_bytes() == WAVE.read_bytes()
     assert (tmp_path / "e.bvh").exists() == (where == "batch_index")
     assert not _temps(tmp_path)
+
+
+# ------------------------------------------------- a huge kernel is not handed to the compiler
+
+def test_a_kernel_too_big_to_compile_runs_interpreted(tmp_path, monkeypatch):
+    """A spec of 20000 pins left a detached gcc behind for over 20 minutes (43 MB of C, 3 GB
+    of memory; 400 pins: 8 minutes) after the edit itself had ended; in the foreground
+    (SKETCHIMO_BACKGROUND_JIT=0) the edit waited for it. Such a kernel runs interpreted."""
+    import casadi as ca
+
+    from sketchimo_cli.solve import jit
+
+    if jit._compiler() is None:
+        pytest.skip("no C compiler: nothing is compiled anyway")
+    monkeypatch.setenv("SKETCHIMO_CACHE", str(tmp_path / "cache"))
+    x = ca.SX.sym("x")
+    big = ca.Function("big_kernel", [x], [ca.SX.ones(jit.MAX_OUTPUTS + 1) * x])
+    assert jit.compile_function(big, "k") == (big, False)
+    assert jit.compile_later(big, "k") is False
+    assert not (tmp_path / "cache").exists() or not list((tmp_path / "cache").iterdir())
+    small = ca.Function("small_kernel", [x], [ca.SX.ones(4) * x])
+    compiled, ran = jit.compile_function(small, "k")
+    assert ran and compiled is not small

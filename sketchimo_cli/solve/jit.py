@@ -39,6 +39,23 @@ def _compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
 
 
+# Kernels larger than this run interpreted: gcc's time grows faster than the kernel (a spec
+# of 400 pins: 31k instructions, 8484 outputs, 8 minutes of -O1; 20000 pins: 43 MB of C,
+# over 20 minutes and 3 GB). The largest kernels of the examples and the hand-drawn edits
+# of the real clips: 59k instructions, 1260 outputs.
+MAX_INSTRUCTIONS = 250_000
+MAX_OUTPUTS = 5_000
+
+
+def _too_big(fn: ca.Function) -> bool:
+    """Whether compiling `fn` would cost far more than running it interpreted."""
+    try:
+        size = fn.n_instructions()
+    except RuntimeError:  # not an SX function: its size is not known
+        size = 0
+    return size > MAX_INSTRUCTIONS or sum(fn.nnz_out(i) for i in range(fn.n_out())) > MAX_OUTPUTS
+
+
 def cached_path(name: str, key: str) -> Path:
     """Where the shared object of kernel `name` under `key` lives in the cache."""
     digest = sha256(f"{KERNEL_VERSION}|{ca.__version__}|{' '.join(CFLAGS)}|{name}|"
@@ -66,7 +83,7 @@ def compile_function(fn: ca.Function, key: str) -> tuple[ca.Function, bool]:
     if cached is not None:
         return cached, False
     cc = _compiler()
-    if cc is None:
+    if cc is None or _too_big(fn):
         return fn, False
     target = cached_path(fn.name(), key)
     if not _build(fn, cc, target):
@@ -110,7 +127,7 @@ def compile_later(fn: ca.Function, key: str) -> bool:
     """Start compiling `fn` into the cache in a detached background process (at most one
     per kernel at a time); True when one was started. The caller keeps using `fn`."""
     cc = _compiler()
-    if cc is None:
+    if cc is None or _too_big(fn):
         return False
     import subprocess
 
