@@ -11,7 +11,7 @@ import sys
 import click
 
 from . import __version__, signals
-from .cli_common import api, error_line, interrupted_line, residual_limit, warn_lines
+from .cli_common import api, error_line, interrupted_line, note, residual_limit, warn_lines
 from .errors import InputError
 from .fileio import (
     STDOUT,
@@ -63,10 +63,15 @@ class SketchimoGroup(click.Group):
 
     def invoke(self, ctx: click.Context):
         try:
-            return super().invoke(ctx)
+            with _broken_pipe_is_one_line():
+                return super().invoke(ctx)
         except InputError as exc:
             error_line(exc.one_line())
             ctx.exit(2)
+
+    def make_context(self, *args, **kwargs) -> click.Context:
+        with _broken_pipe_is_one_line():  # --help, --version
+            return super().make_context(*args, **kwargs)
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
              **extra):
@@ -123,6 +128,20 @@ class SketchimoGroup(click.Group):
         finally:
             signals.restore(previous)
         sys.exit(code if isinstance(code, int) else 0)
+
+
+@contextlib.contextmanager
+def _broken_pipe_is_one_line():
+    """A printed line a closed pipe did not take (`info CLIP | head -1`) is one line, exit 2,
+    as any other write error: click's own main made it a silent exit 1."""
+    try:
+        yield
+    except BrokenPipeError as exc:
+        unwritten = stdout_write_error(exc)
+        if unwritten is None:
+            raise
+        error_line(unwritten.one_line())
+        raise click.exceptions.Exit(2) from None
 
 
 @click.group(cls=SketchimoGroup, context_settings={"help_option_names": ["-h", "--help"],
@@ -334,8 +353,8 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         spaces, warnings = api.dry_run(clip, spec, lenient)
         if not quiet:
             warn_lines(warnings)
-            click.echo(f"{spec}: valid against {clip}; {len(spaces)} sketch spaces built "
-                       "(dry run: nothing written)", err=True)
+            note(f"{spec}: valid against {clip}; {len(spaces)} sketch spaces built "
+                 "(dry run: nothing written)")
         return
     if output is None:
         raise InputError("-o", "an output BVH is required (or use --dry-run)")
@@ -356,11 +375,11 @@ def edit(clip: str, spec: str, output: str | None, report_path: str | None,
         _summarise(outcome, verbose)
         if outcome.check is not None:
             from .report.diff import format_diff
-            click.echo(format_diff(outcome.check).rstrip(), err=True)
+            note(format_diff(outcome.check).rstrip())
     if failed:
         why = outcome.message
-        click.echo(f"sketchimo: {outcome.status.replace('_', ' ')}" + (f": {why}" if why else "")
-                   + (" (no BVH written: --strict)" if strict else ""), err=True)
+        note(f"sketchimo: {outcome.status.replace('_', ' ')}" + (f": {why}" if why else "")
+             + (" (no BVH written: --strict)" if strict else ""))
     sys.exit(outcome.exit_code)
 
 
@@ -372,18 +391,17 @@ def _summarise(outcome, verbose: bool) -> None:
         shape = e.get("shape_px")
         shape_text = (f", Hausdorff {shape['hausdorff']:.3f} px (mean {shape['mean']:.3f})"
                       if shape else "")
-        click.echo(f"edit {e['edit']}: {e['target']['kind']} {','.join(e['target']['joints'])}"
-                   f" frames {e['range'][0]}-{e['range'][1]}: residual mean {r['mean']:.3f} px,"
-                   f" max {r['max']:.3f} px{shape_text}; gate {gate_text(e['gate'])},"
-                   f" {e['status']}", err=True)
+        note(f"edit {e['edit']}: {e['target']['kind']} {','.join(e['target']['joints'])}"
+             f" frames {e['range'][0]}-{e['range'][1]}: residual mean {r['mean']:.3f} px,"
+             f" max {r['max']:.3f} px{shape_text}; gate {gate_text(e['gate'])},"
+             f" {e['status']}")
         if verbose:
             solver = e["solver"]
             times = outcome.report["timings"]["edits"][e["edit"]]
-            click.echo(f"  solver {solver['status']} ({solver['iterations']} iterations, "
-                       f"{solver['levels']} levels); moving {', '.join(e['moving_joints'])}; "
-                       f"contact drift {e['contact_drift']['max']:.4g}; ik {times['ik_s']:.3f}"
-                       f" s, fit {times['fit_s']:.3f} s, compile {times['compile_s']:.3f} s",
-                       err=True)
+            note(f"  solver {solver['status']} ({solver['iterations']} iterations, "
+                 f"{solver['levels']} levels); moving {', '.join(e['moving_joints'])}; "
+                 f"contact drift {e['contact_drift']['max']:.4g}; ik {times['ik_s']:.3f}"
+                 f" s, fit {times['fit_s']:.3f} s, compile {times['compile_s']:.3f} s")
 
 
 @main.command()

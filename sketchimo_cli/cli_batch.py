@@ -10,7 +10,14 @@ import sys
 import click
 
 from .backends import BACKENDS
-from .cli_common import api, interrupted_line, manifest_errors, manifest_or_exit, warn_lines
+from .cli_common import (
+    api,
+    interrupted_line,
+    manifest_errors,
+    manifest_or_exit,
+    note,
+    warn_lines,
+)
 from .errors import InputError
 from .fileio import STDOUT, OutputError, output_set, write_stdout
 
@@ -84,7 +91,7 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
         if job.failed or not quiet:
             warn_lines([f"jobs[{job.index}]: {line}" for line in job.warnings])
     if not quiet:
-        click.echo(batch_mod.summary_table(result), err=True, nl=False)
+        note(batch_mod.summary_table(result), nl=False)
     try:
         if junit_path is not None:
             from .report.junit import junit_xml
@@ -124,8 +131,8 @@ def warm(clips: tuple[str, ...], specs: tuple[str, ...], manifest_path: str | No
     (each edit is run once and discarded; the kernels stay in the cache, see the README)."""
     def report(item: dict) -> None:
         if not quiet:
-            click.echo(f"warm: {item['clip']} + {item['spec']}: {item['new_kernels']} new "
-                       f"kernel file(s) in {item['cache']} ({item['seconds']:.2f} s)", err=True)
+            note(f"warm: {item['clip']} + {item['spec']}: {item['new_kernels']} new "
+                 f"kernel file(s) in {item['cache']} ({item['seconds']:.2f} s)")
 
     with manifest_errors():
         api.warm_kernels(clips, specs, manifest_path, report)

@@ -47,10 +47,18 @@ def residual_limit(param, value: float) -> float:
     return value
 
 
+def note(text: str, nl: bool = True) -> None:
+    """Text for the user on stderr (a summary, a status line, a warning); a full or broken
+    stderr drops it: the exit code and the outputs still say what happened (a full stderr
+    turned a complete edit into exit 2, a batch's lost table its JSON summary too)."""
+    with contextlib.suppress(OSError):
+        click.echo(text, err=True, nl=nl)
+
+
 def warn_lines(lines: list[str]) -> None:
     """One `sketchimo: warning:` line per warning on stderr."""
     for line in lines:
-        click.echo(f"sketchimo: warning: {printable(' '.join(line.split()))}", err=True)
+        note(f"sketchimo: warning: {printable(' '.join(line.split()))}")
 
 
 def manifest_or_exit(path: str):

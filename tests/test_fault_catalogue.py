@@ -881,6 +881,43 @@ def test_stdout_pipe_closed_early_is_an_error_not_a_short_output(tmp_path):
     assert err == "sketchimo: error: stdout: cannot write: Broken pipe\n"
 
 
+@pytest.mark.parametrize("args", [
+    ["info", str(WAVE_PATH)], ["--help"], ["edit", "--help"], ["--version"],
+    ["validate", str(ROOT / "stroke_specs/examples/wave_hand_path.yaml")]])
+def test_text_to_a_closed_pipe_is_one_line_exit_2(tmp_path, args):
+    """`sketchimo info CLIP | head -1`, the reader gone: click's own main made the broken
+    pipe a silent exit 1 (no line), where every other write error is one line, exit 2."""
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader is gone before anything is printed
+    try:
+        proc = subprocess.run([str(SCRIPT), *args], stdout=write_end, stderr=subprocess.PIPE,
+                              cwd=tmp_path, timeout=60)
+    finally:
+        os.close(write_end)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == b"sketchimo: error: stdout: cannot write: Broken pipe\n"
+
+
+def test_a_full_stderr_loses_the_messages_not_the_result(tmp_path):
+    """`2>/dev/full`: an edit that wrote its outputs exited 2 (its summary line could not be
+    printed), and a batch lost its JSON summary on stdout with its table on stderr."""
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    spec_path = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
+    with open("/dev/full", "wb") as full:
+        edit = subprocess.run([str(SCRIPT), "edit", str(WAVE_PATH), str(spec_path), "-o",
+                               "e.bvh", "-v"], stderr=full, cwd=tmp_path, timeout=120)
+        assert edit.returncode == 0 and (tmp_path / "e.bvh").exists()
+        (tmp_path / "m.yaml").write_text(f"sketchimo_batch: 1\njobs:\n  - {{clip: {WAVE_PATH}, "
+                                         f"spec: {spec_path}, output: b.bvh}}\n")
+        batch = subprocess.run([str(SCRIPT), "batch", "m.yaml"], stdout=subprocess.PIPE,
+                               stderr=full, cwd=tmp_path, timeout=120)
+    assert batch.returncode == 0
+    assert [j["status"] for j in strict_loads(batch.stdout)["jobs"]] == ["ok"]
+
+
 @pytest.mark.parametrize("target, expect", [
     ("{i}/c.bvh", r"output would overwrite an input \('.*c\.bvh'\)$"),
     ("{i}/s.yaml", r"output would overwrite an input \('.*s\.yaml'\)$"),
