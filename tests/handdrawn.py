@@ -205,6 +205,50 @@ def hand_drawn(stroke: np.ndarray, seed: int, jitter_px: float = 2.0, hooks: str
     return np.round(drawn[::-1] if reverse else drawn, 2)
 
 
+def pen_drawn(stroke: np.ndarray, seed: int, rate_hz: float = 200.0, top_speed: float = 700.0,
+              jitter_px: float = 0.7, wobble_px: float = 1.5, hooks_px: tuple = (9.0, 12.0),
+              reverse: bool = False, quantise: bool = True) -> np.ndarray:
+    """Redraw a clean stroke as a pen records it: a point every 1/rate_hz s along a pen whose
+    speed (at most top_speed px/s) is slow where it lands and lifts and at bends (the 2/3
+    power law), so points crowd there and spread out on fast stretches; a slow wobble (up to
+    wobble_px, over ~40 px) and per-point noise (jitter_px sd); a hook of a pen's own size
+    (hooks_px at the start and end, turned 100-170 degrees into the stroke, whatever the
+    stroke's length); drawn backwards when `reverse`; rounded to whole pixels (a tablet)
+    when `quantise`."""
+    rng = np.random.default_rng(seed)
+    pts = np.asarray(stroke, dtype=float)[::-1] if reverse else np.asarray(stroke, dtype=float)
+    total = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    s = np.linspace(0.0, total, max(int(total / 0.5), 8))
+    dense = sample_at(pts, s / total)
+    heading = np.unwrap(np.arctan2(*np.gradient(dense, axis=0).T[::-1]))
+    bend = np.abs(np.gradient(heading)) / max(s[1], 1e-9)
+    speed = top_speed * (0.12 + 0.88 * np.clip(np.sin(np.pi * s / total), 0, 1) ** 0.7) \
+        / (1.0 + 40.0 * bend) ** (1 / 3)
+    clock = np.concatenate([[0.0], np.cumsum(np.diff(s) / speed[1:])])
+    at = np.append(np.interp(np.arange(0.0, clock[-1], 1.0 / rate_hz), clock, s), total)
+    drawn = sample_at(pts, at / total)
+    knots = np.linspace(-20.0, total + 20.0, max(int(total / 40.0), 1) + 3)
+    slow = rng.uniform(-1.0, 1.0, (len(knots), 2))
+    drawn += wobble_px * np.column_stack([np.interp(at, knots, slow[:, k]) for k in range(2)])
+    drawn += rng.normal(0.0, jitter_px, drawn.shape)
+
+    def hook(points: np.ndarray, length: float) -> np.ndarray:
+        if length <= 0:
+            return points
+        away = np.flatnonzero(np.linalg.norm(points - points[0], axis=1) >= 8.0)
+        into = points[away[0] if len(away) else -1] - points[0]  # past the slow pen's crowd
+        into /= max(np.linalg.norm(into), 1e-9)
+        angle = np.radians(rng.uniform(100, 170)) * rng.choice([-1, 1])
+        rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+        count = int(rng.integers(3, 6))
+        flick = points[0] - np.outer(np.linspace(length, 0, count + 1)[:-1], rot @ into)
+        return np.vstack([flick, points])
+
+    drawn = hook(drawn, hooks_px[0])
+    drawn = hook(drawn[::-1], hooks_px[1])[::-1]
+    return np.round(drawn) if quantise else np.round(drawn, 2)
+
+
 def variant_spec(name: str, seed: int, **kwargs) -> tuple[str, object]:
     """YAML text of the case with a hand-drawn stroke, and the clip."""
     draft, motion = clean_spec(name)

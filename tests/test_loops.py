@@ -124,6 +124,21 @@ def test_a_path_passing_the_strokes_start_again_is_not_a_stroke_that_stops_short
     assert u_b == 0.0 and s_b > 0.0
 
 
+def test_ends_that_already_meet_are_no_gap():
+    """A path that loops back near its end, and a stroke that follows it and ends 0.8 px
+    beside the path's end, where the path passed earlier (a LaFAN1 hips path drawn from
+    above with its hook dropped): the ends meet, within a hand's jitter, so nothing is read
+    as short (before: the stroke 'stops 8% of the path's length short', the loop's frames
+    sent to the stroke's end, 4.8 px off what was drawn). A path's end 2.5 px off the
+    stroke still reads so."""
+    path = _polyline([(0, 0), (300, 0), (308, 0), (308, 6), (300, 6), (300, 0.8)])
+    stroke = _polyline([(0, 0), (300, 0), (308, 0), (308, 6), (300.8, 6), (300.8, 0)])
+    assert register_ends(path, stroke) == (0.0, 1.0, 0.0, 1.0)
+    path = _polyline([(0, 0), (300, 0), (308, 0), (308, 6), (300, 6), (300, 2.5)])
+    stroke = _polyline([(0, 0), (300, 0), (308, 0), (308, 6), (303, 6), (303, 0)])
+    assert register_ends(path, stroke)[1] < 0.95
+
+
 def test_a_hook_is_kept_only_where_it_follows_the_target():
     """A pen that flicks off the stroke's start is a hook even where the target turns sharply
     near its start; a stroke tracing the target's own reversal keeps it. Of a straight

@@ -61,6 +61,8 @@ import numpy as np
 from ..quantiles import median
 
 HOOK_SHARE = 0.03        # of the stroke's length: a hook is at most this long ...
+HOOK_REACH_PX = 16.0     # ... or this many pixels where that is more (a flick has its own size)
+HOOK_MAX_SHARE = 0.25    # ... but never more than this share of the length ...
 HOOK_MIN_PX = 2.0        # ... and at least this long (pixels)
 HOOK_ANGLE_DEG = 75.0    # the turn at a hook's corner is sharper than this
 HOOK_BACK_DEG = 120.0    # ... or, read over twice the hook's own length, than this
@@ -172,20 +174,47 @@ def clean_limit(points: np.ndarray) -> float:
     return CLEAN_PX * float(np.clip(spacing / JITTER_WINDOW_PX, 1.0, 2.0))
 
 
+def hook_reach(length: float) -> float:
+    """How far from a stroke's end (pixels) a hook's corner may lie: HOOK_SHARE of its length
+    or HOOK_REACH_PX, whichever is more, at most HOOK_MAX_SHARE of it. A pen lands or lifts
+    with a flick of 5-15 px whatever the stroke's length: 3% alone missed 9-14 px hooks on
+    strokes under 450 px (a Bandai hands path 131 px long followed a 12 px hook, 7.6 px off)."""
+    return min(max(HOOK_SHARE * length, HOOK_REACH_PX), HOOK_MAX_SHARE * length)
+
+
+def _near_turns(pts: np.ndarray, arc: np.ndarray, cuts: np.ndarray, corner: np.ndarray,
+                inc: np.ndarray) -> np.ndarray:
+    """The turn (degrees) at each cut between the chord into it (`inc`) and the chord to the
+    first later point as far from it as the cut is from the start (at least 4 x HOOK_MIN_PX;
+    0 where there is none): by distance, not arc length, which a slow pen's jitter piles up
+    where it lands and lifts."""
+    out = np.zeros(len(cuts))
+    for i, (cut, at) in enumerate(zip(cuts, corner)):
+        after = pts[arc > cut]
+        reach = np.flatnonzero(np.linalg.norm(after - at, axis=1) >= max(cut, 4 * HOOK_MIN_PX))
+        if len(reach):
+            out_chord = after[reach[0]] - at
+            norms = np.linalg.norm(inc[i]) * np.linalg.norm(out_chord)
+            cosine = float(inc[i] @ out_chord) / max(norms, 1e-12)
+            out[i] = np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    return out
+
+
 def end_turn(points: np.ndarray) -> tuple[float, float]:
-    """The sharpest corner within the first HOOK_SHARE of a polyline's length: its arc
+    """The sharpest corner within the first hook_reach of a polyline's length: its arc
     length from the start and its turn in degrees ((0, 0) when there is no candidate); of
     corners turning within TURN_TIE_DEG of the sharpest, the one farthest from the start
     (every point of a straight flick sees the flick's turn; its corner is its far end). The
     turn is that between the chord from the start to the corner (a fairly straight flick,
     at least HOOK_MIN_PX long) and the chord from the corner over the next 2 x HOOK_SHARE
-    of the length (at least 3 x the flick)."""
+    of the length (at least 3 x the flick); a corner past HOOK_SHARE turns so within the
+    flick's own length too (`_near_turns`)."""
     pts = _dedupe(np.asarray(points, dtype=float))
     if len(pts) < 3:
         return 0.0, 0.0
     arc = _cumulative(pts)
-    longest = HOOK_SHARE * arc[-1]
-    cuts = arc[(arc >= HOOK_MIN_PX) & (arc <= longest)]
+    share = HOOK_SHARE * arc[-1]
+    cuts = arc[(arc >= HOOK_MIN_PX) & (arc <= hook_reach(float(arc[-1])))]
     if not len(cuts):
         return 0.0, 0.0
     corner = _at(pts, arc, cuts)
@@ -197,8 +226,15 @@ def end_turn(points: np.ndarray) -> tuple[float, float]:
         cosine = np.einsum("ij,ij->i", inc, out) / np.maximum(norms, 1e-12)
         return np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))), norms > 0
 
-    turn, valid = turn_over(np.maximum(2 * longest, 3 * cuts))
+    turn, valid = turn_over(np.maximum(2 * share, 3 * cuts))
     valid &= np.linalg.norm(inc, axis=1) >= 0.5 * cuts
+    # A corner past HOOK_SHARE (a pen-sized flick on a short stroke) is one where it lies:
+    # the stroke turns as sharply within the flick's own length of it. The long chord alone
+    # also turns on the straight leg before a reversal of the stroke's own (a LaFAN1 hand
+    # drawn out and back, 65 px: its last 12.6 px read as a hook).
+    far = cuts > share
+    if far.any():
+        valid &= ~far | (_near_turns(pts, arc, cuts, corner, inc) > HOOK_ANGLE_DEG)
     if not valid.any():
         return 0.0, 0.0
 

@@ -30,6 +30,7 @@ SLIDE_SAMPLES = 31       # candidate stroke points searched per vertex
 CORNER_DEG = 90.0        # a stroke turn this sharp gets the nearest frame on its tip
 END_GAP = 0.02           # of the length: a shorter gap at an end is left to the slide
 MEET_SHARE = 0.2         # ... and meets it nearer than this share of the ends' distance
+END_OFF_PX = 1.0         # ... the end left over lying at least this far off the other (px)
 END_SHARE = 0.1          # of the length: how far a stroke may run past or stop short of an end
 TIMING_FLOOR_PX = 100.0  # the timing figure measures shorter paths against this length (px)
 SNAP_SAMPLES = 20000     # at most this many places along a stroke are looked at for turns
@@ -331,7 +332,10 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
     the target point within the last `share` of the target nearest the stroke's end (the
     same at the start), where they meet: nearer than MEET_SHARE of the distance between
     the two ends, inside the window, the end left over lying off the other curve (not
-    meeting it by the same test); where both read so, the closer meeting. Gaps under
+    meeting it by the same test, nor lying within END_OFF_PX of it: a hand's jitter, where
+    the two ends already meet, is no gap, and a hips path looping back near its end passed
+    0.1 px from a stroke ending 0.8 px from the path's end, which read 8.5% short); where
+    both read so, the closer meeting. Gaps under
     `least` of the length are no gap: a stroke drawn offset from a sloped end reads as a
     gap of about 1-1.5%, and 2% is the timing the issue keeps."""
     target = np.asarray(target_px, dtype=float)
@@ -349,7 +353,7 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
             # the end left over does not meet the other curve so (a looping path that
             # passes the stroke's end again is not a stroke that stops short).
             met = 0 < k < len(cand) - 1 and dist[k] <= MEET_SHARE * apart \
-                and curve_distances(curve[:1], other)[0] > MEET_SHARE * apart
+                and curve_distances(curve[:1], other)[0] > max(MEET_SHARE * apart, END_OFF_PX)
             gaps.append(float(cand[k]) if met and cand[k] > least else 0.0)
             meets.append(float(dist[k]))
         s, u = gaps
