@@ -185,13 +185,16 @@ def hook_reach(length: float) -> float:
 def _near_turns(pts: np.ndarray, arc: np.ndarray, cuts: np.ndarray, corner: np.ndarray,
                 inc: np.ndarray) -> np.ndarray:
     """The turn (degrees) at each cut between the chord into it (`inc`) and the chord to the
-    first later point as far from it as the cut is from the start (at least 4 x HOOK_MIN_PX;
-    0 where there is none): by distance, not arc length, which a slow pen's jitter piles up
-    where it lands and lifts."""
+    first later point 2-4 x HOOK_MIN_PX from it (as far as the cut is from the start, within
+    that; 0 where there is none): by distance, not arc length, which a slow pen's jitter
+    piles up where it lands and lifts. A hook turns right at its corner; a cut on a
+    straight leg sees the stroke go on straight (a reversal of the stroke's own a few px
+    further on turned the longer chords: the exact wave_hand_raise stroke lost 15.8 px)."""
     out = np.zeros(len(cuts))
     for i, (cut, at) in enumerate(zip(cuts, corner)):
         after = pts[arc > cut]
-        reach = np.flatnonzero(np.linalg.norm(after - at, axis=1) >= max(cut, 4 * HOOK_MIN_PX))
+        near = min(max(cut, 2 * HOOK_MIN_PX), 4 * HOOK_MIN_PX)
+        reach = np.flatnonzero(np.linalg.norm(after - at, axis=1) >= near)
         if len(reach):
             out_chord = after[reach[0]] - at
             norms = np.linalg.norm(inc[i]) * np.linalg.norm(out_chord)
