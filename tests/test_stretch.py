@@ -36,12 +36,14 @@ def header_value(text: str, label: str) -> str:
 
 
 def stretch_doc(motion, joint_chain: list[str], frame: int, rng: tuple[int, int],
-                weight: float) -> dict:
+                weight: float, space: dict | None = None) -> dict:
     """A retime stroke along the whole of a joint's projected path over the range."""
     cam = framing_camera(motion, frame, "side", distance=2.2)
     edit = {"camera": "side", "frame": frame, "select": joint_chain,
             "target": {"joint_path": joint_chain[-1]}, "range": list(rng),
             "brush": {"retime": {"weight": weight, "radius_px": 6, "keep_length": False}}}
+    if space:
+        edit["space"] = space
     doc = {"sketchimo": 1, "cameras": {"side": cam},
            "edits": [dict(edit, stroke=[[0.0, 0.0], [1.0, 1.0]])]}
     draft = yaml.safe_load(yaml.safe_dump(doc))
@@ -129,6 +131,20 @@ def test_stretch_on_real_clips(tmp_path, name, frame):
     doc = stretch_doc(motion, ["RightShoulder", "RightHand"], frame, (frame - 20, frame + 19),
                       0.5)
     check_stretch(clip, doc, tmp_path, 80)
+
+
+@pytest.mark.parametrize("rng", [(80, 119), (200, 239)])
+def test_stretch_in_a_dynamic_space(tmp_path, rng):
+    """A dynamic space spreads the frames by their index, so each stretched frame is shown
+    where the old frame it plays is: the stretched path lies on the input's as shown
+    (before: a new frame's own index shifted it, 1.5 units per frame of the change, the edit
+    exited 3 at 208 px, mean 77; a range ending at the clip's last frame indexed the warp
+    past the clip: internal error)."""
+    motion = read_bvh(SAMPLES / "wave.bvh")
+    doc = stretch_doc(motion, ["RightShoulder", "RightHand"], rng[0] + 20, rng, 0.5,
+                      space={"dynamic": 1.5})
+    out, edit = check_stretch(SAMPLES / "wave.bvh", doc, tmp_path, 80)
+    assert edit["residual_px"]["after"]["max"] < 0.5, edit["residual_px"]["after"]
 
 
 def test_stretch_times():

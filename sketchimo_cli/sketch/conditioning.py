@@ -210,8 +210,8 @@ def end_turn(points: np.ndarray) -> tuple[float, float]:
     (every point of a straight flick sees the flick's turn; its corner is its far end). The
     turn is that between the chord from the start to the corner (a fairly straight flick,
     at least HOOK_MIN_PX long) and the chord from the corner over the next 2 x HOOK_SHARE
-    of the length (at least 3 x the flick); a corner past HOOK_SHARE turns so within the
-    flick's own length too (`_near_turns`)."""
+    of the length (at least 3 x the flick); a corner past HOOK_SHARE turns so right after
+    it too, over a chord 4-8 px long (`_near_turns`)."""
     pts = _dedupe(np.asarray(points, dtype=float))
     if len(pts) < 3:
         return 0.0, 0.0
@@ -232,7 +232,7 @@ def end_turn(points: np.ndarray) -> tuple[float, float]:
     turn, valid = turn_over(np.maximum(2 * share, 3 * cuts))
     valid &= np.linalg.norm(inc, axis=1) >= 0.5 * cuts
     # A corner past HOOK_SHARE (a pen-sized flick on a short stroke) is one where it lies:
-    # the stroke turns as sharply within the flick's own length of it. The long chord alone
+    # the stroke turns as sharply within a few px after it. The long chord alone
     # also turns on the straight leg before a reversal of the stroke's own (a LaFAN1 hand
     # drawn out and back, 65 px: its last 12.6 px read as a hook).
     far = cuts > share

@@ -57,7 +57,7 @@ def run_stretch(motion: Motion, plan: EditPlan, contacts, fk) -> EditResult:
     new_frames = np.arange(first, new_last + 1)
     pos, rot = forward_kinematics(sk, edited.values)
     target = plan.target
-    placed = place_candidate(target.kind, target.joints, plan.space, pos, rot, new_frames)
+    placed = _placed_at_old_times(plan, pos, rot, new_frames, times)
     # The stretched path's points are on the original path: their distance to it is the
     # residual (the stroke only says which frames are brushed).
     res = _distance_to_polyline(placed.px, target.px)
@@ -100,6 +100,24 @@ def run_stretch(motion: Motion, plan: EditPlan, contacts, fk) -> EditResult:
         stretch=stretch,
     )
     return EditResult(edited, figures, [], EditTimings(fit_s=time.perf_counter() - start))
+
+
+def _placed_at_old_times(plan: EditPlan, pos: np.ndarray, rot: np.ndarray,
+                         new_frames: np.ndarray, times: np.ndarray):
+    """The stretched target as shown in the plan's space, each new frame shown where the
+    dynamic warp shows the (fractional) old frame it plays: the warp spreads frames by their
+    index, and a new frame's own index would shift the stretched path off the input's by
+    alpha per frame of the change (a Bandai hand stretched at dynamic 0.5 read 21 px and
+    exited 3; a stretch ending at the clip's end indexed the warp past it: IndexError)."""
+    space = plan.space
+    flat = replace(space, warp=np.zeros((len(pos), 3)))
+    placed = place_candidate(plan.target.kind, plan.target.joints, flat, pos, rot, new_frames)
+    if space.alpha:
+        old = np.arange(len(space.warp))
+        warp = np.column_stack([np.interp(times, old, space.warp[:, k]) for k in range(3)])
+        placed.points = placed.points + warp
+        placed.px, placed.depths = space.camera.project(placed.points)
+    return placed
 
 
 def _after_figures(plan: EditPlan, after_points: np.ndarray, frame_time: float) -> dict:
