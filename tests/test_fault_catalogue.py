@@ -358,6 +358,25 @@ def test_control_characters_in_a_message_are_escaped(tmp_path):
     assert "\0" not in result.stderr and "\x1b" not in result.stderr
 
 
+def test_numbers_with_an_exponent_and_no_dot_are_numbers(tmp_path):
+    """YAML 1.2 and JSON numbers such as 1e-4 (the README's own example for weights.depth,
+    json.dumps's 1e-05) were read as strings by PyYAML's YAML 1.1 rules: 'expected a number,
+    got the string '1e-4''."""
+    text = spec(a=("edits:", "settings: {weights: {depth: 1e-4, pose: 1E-2}}\nedits:"),
+                b=("fov_y: 40.0", "fov_y: 4e1"))
+    result = run_case(tmp_path, Case(["validate", "{i}/s.yaml", "{i}/c.bvh"],
+                                     {"c.bvh": WAVE, "s.yaml": text}, codes=(0,)))
+    assert "valid" in result.stdout
+    manifest = _manifest(JOB, "max_residual_px: 3e0\n").format(i=tmp_path / "m", o="o")
+    from sketchimo_cli.spec.manifest import parse_manifest
+
+    (tmp_path / "m").mkdir()
+    for name in ("c.bvh", "s.yaml"):
+        (tmp_path / "m" / name).write_text("x")
+    (tmp_path / "m" / "o").mkdir()
+    assert parse_manifest(manifest, "m.yaml", tmp_path / "m").max_residual_px == 3.0
+
+
 SMOOTH_CASES = {
     "weight_1e300": ("weight: 3.0", "weight: 1.0e+300"),
     "radius_1e300": ("radius_px: 8", "radius_px: 1.0e+300"),

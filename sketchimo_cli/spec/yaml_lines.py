@@ -4,6 +4,8 @@ paths like `edits[2].stroke[0]` mapped to their lines (`line_of`)."""
 
 from __future__ import annotations
 
+import re
+
 import yaml
 
 from ..errors import SpecError
@@ -143,6 +145,14 @@ if hasattr(yaml, "CSafeLoader"):
                                 _FastLoader.construct_yaml_timestamp)
 else:  # PyYAML built without libyaml
     _FastLoader = None
+
+# YAML 1.2's (and JSON's) floats: PyYAML reads YAML 1.1, where an exponent needs a dot, so
+# `depth: 1e-4` (the README's own example) and json.dumps's `1e-05` were strings.
+_FLOAT_1_2 = re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)[eE][-+]?[0-9]+$")
+for _loader in (_Loader, _FastLoader):
+    if _loader is not None:
+        _loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_1_2,
+                                      list("-+0123456789."))
 
 
 def read_yaml(text: str, source: str) -> tuple[object, dict[str, int], int]:
