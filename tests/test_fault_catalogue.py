@@ -774,6 +774,31 @@ def test_bad_manifests_run_nothing(tmp_path, name):
         assert not list((tmp_path / "out").iterdir())
 
 
+def test_a_manifest_read_through_dev_stdin_writes_where_its_paths_say(tmp_path):
+    """`batch /dev/stdin < m.yaml` took /dev for the manifest's folder and wrote the jobs'
+    outputs into /dev; a piped manifest (`cat m.yaml | batch /dev/stdin`, `<(...)`) reads its
+    relative paths from the working folder, as `batch -` does."""
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "c.bvh").write_bytes(WAVE)
+    (sub / "s.yaml").write_text(SPEC)
+    manifest = sub / "m.yaml"
+    manifest.write_text("sketchimo_batch: 1\njobs:\n"
+                        "  - {clip: c.bvh, spec: s.yaml, output: o.bvh}\n")
+    with open(manifest, "rb") as stdin:  # a file: its own folder, wherever the run is
+        proc = subprocess.run([str(SCRIPT), "batch", "/dev/stdin", "-q"], stdin=stdin,
+                              capture_output=True, cwd=tmp_path, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert (sub / "o.bvh").exists() and not os.path.exists("/dev/o.bvh")
+    (sub / "o.bvh").unlink()
+    proc = subprocess.run([str(SCRIPT), "batch", "/dev/stdin", "-q"], capture_output=True,
+                          input=manifest.read_bytes(), cwd=sub, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert (sub / "o.bvh").exists()
+
+
 def test_batch_job_on_a_full_disk_fails_alone(tmp_path, small_tmpfs):
     (small_tmpfs / "filler").write_bytes(b"x" * 40_000)
     inp = tmp_path / "in"

@@ -9,12 +9,13 @@ import functools
 import json
 import math
 import os
+import stat
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import SpecError
-from ..fileio import name_too_long, read_input
+from ..fileio import STDOUT, name_too_long, read_input
 from .schema_errors import explain, number_text, raise_first_error
 from .schema_fast import Validator
 from .yaml_lines import decode_text, join_path, line_of, read_yaml
@@ -115,7 +116,25 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
         data = read_input(path, "a batch manifest", SpecError)
     except SpecError as exc:  # no such file, a folder, a device, ...
         raise ManifestError([exc]) from None
-    return parse_manifest(data, source, p.parent, manifest_file=p)
+    return parse_manifest(data, source, _folder(source), manifest_file=p)
+
+
+def _folder(path: str) -> str | None:
+    """Where a manifest's relative paths start: its folder; for a manifest read from a
+    stream (`-`, a pipe through /dev/stdin, `<(...)`'s /dev/fd/N) the working folder, and
+    for a /dev or /proc name of a file (`/dev/stdin < m.yaml`) that file's folder (/dev
+    was taken for the folder: the jobs' outputs were written into /dev)."""
+    if path == STDOUT:  # '-': stdin here
+        return None
+    parent = os.path.dirname(path) or "."
+    if os.path.realpath(parent) != "/dev" and not os.path.realpath(parent).startswith("/proc/"):
+        return parent
+    real = os.path.realpath(path)
+    try:
+        regular = stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        regular = False
+    return os.path.dirname(real) if regular and not real.startswith(("/proc/", "/dev/")) else None
 
 
 def parse_manifest(data: bytes | str, source: str = "<manifest>",
