@@ -591,6 +591,22 @@ def test_a_stroke_much_longer_than_a_body_line_is_not_read_as_a_slip(tmp_path):
     assert e["gate"]["figure"] == "shape_px.hausdorff" and e["gate"]["value"] > 3.0, e["gate"]
 
 
+def test_a_body_line_stroke_drawn_away_from_its_top_joint_says_so():
+    """A stroke of the line's own length drawn 200 px beside it cannot be read about the top
+    joint, which keeps its place: the warning says that, not that the stroke is '0% shorter
+    than the body line (more than 10% off what it can show)'."""
+    from sketchimo_cli.pipeline import run_spec
+    from sketchimo_cli.spec.schema import parse_spec
+
+    draft, motion = clean_spec("jump_spine_line")
+    stroke = np.asarray(draft["edits"][0]["stroke"]) + [200.0, 0.0]
+    draft["edits"][0]["stroke"] = stroke.tolist()
+    plan = run_spec(motion, parse_spec(yaml.safe_dump(draft), "away"), solve=False).plans[0]
+    notes = [w for w in plan.warnings if "arc-length fractions" in w]
+    assert len(notes) == 1 and "about its top joint Spine, which keeps its place" in notes[0]
+    assert "% shorter" not in notes[0] and "% longer" not in notes[0], notes
+
+
 def test_own_length_fit_of_a_body_line():
     """The line's own stroke, 4% longer or shorter at an end, about a top joint at the end or
     inside: every joint the stroke reaches gets its own position back; past a short

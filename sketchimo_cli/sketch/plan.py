@@ -39,6 +39,7 @@ from .matching import (
     correspondence_parameters,
     covered_vertices,
     match_cost,
+    polyline_length,
     register_ends,
     stroke_points,
 )
@@ -231,10 +232,9 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
                              reach=bones[1],
                              reconcile=settings.stroke_line_length == "reconcile")
         if fit is None:
-            warnings.append(f"{edit.path}: the stroke is {_length_change(target.px, stroke)} "
-                            f"than the body line (more than {100 * LENGTH_SLACK:g}% off what "
-                            "it can show); its bones keep their lengths, so it is met at "
-                            "arc-length fractions")
+            warnings.append(f"{edit.path}: {_unread_line(target.px, stroke, sk.names[top])}; "
+                            "its bones keep their lengths, so it is met at arc-length "
+                            "fractions")
         else:
             oriented, params, covered = fit.points, fit.params, fit.covered
             rough = line_joint_sigmas(target.px) < conditioned.sigma_px
@@ -308,6 +308,20 @@ def _held_vertices(edit: EditSpec, target: Candidate, skeleton) -> tuple[int, ..
         if j in target.joints and pin.at is None and frames[0] <= edit.frame <= frames[1]:
             out.append(target.joints.index(j))
     return tuple(out)
+
+
+def _unread_line(line_px: np.ndarray, stroke: np.ndarray, top: str) -> str:
+    """Why a body line's stroke is not read with the line's own length, in words: its length
+    (more than LENGTH_SLACK off the line's), or, of about the line's length, its ends about
+    the top joint, which keeps its place (a stroke drawn away from it read '0% shorter than
+    the body line (more than 10% off what it can show)')."""
+    lengths = [polyline_length(p) for p in (line_px, stroke)]
+    if abs(lengths[1] / max(lengths[0], 1e-12) - 1) > LENGTH_SLACK:
+        return (f"the stroke is {_length_change(line_px, stroke)} than the body line (more "
+                f"than {100 * LENGTH_SLACK:g}% off what it can show)")
+    return (f"the stroke's ends lie more than {100 * LENGTH_SLACK:g}% of the body line's "
+            f"length past or short of what the line can show about its top joint {top}, "
+            "which keeps its place")
 
 
 def _length_change(line_px: np.ndarray, stroke: np.ndarray) -> str:
