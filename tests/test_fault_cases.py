@@ -383,3 +383,27 @@ def test_a_kernel_too_big_to_compile_runs_interpreted(tmp_path, monkeypatch):
     small = ca.Function("small_kernel", [x], [ca.SX.ones(4) * x])
     compiled, ran = jit.compile_function(small, "k")
     assert ran and compiled is not small
+
+
+# ----------------------------------------------- a very deep chain: descends() without walking
+
+def test_descends_agrees_with_the_ancestor_walk_on_any_tree():
+    """Skeleton.descends answers from depth-first entry/exit counts (walking the ancestors
+    for each pair made the edit of a 20000-joint chain take over 5 minutes, 25 s now; a
+    4000-joint one 14.8 -> 1.7 s, the same BVH): the same answer as the walk on random
+    forests, whatever the order of siblings in the file."""
+    import random
+
+    from sketchimo_cli.motion.skeleton import Joint, Skeleton
+
+    rng = random.Random(5)
+    for _ in range(40):
+        n = rng.randint(1, 60)
+        parents = [-1] + [rng.choice([-1] + list(range(k))) if rng.random() < 0.1
+                          else rng.randrange(k) for k in range(1, n)]
+        skeleton = Skeleton([Joint(f"J{k}", p, (0.0, 0.0, 0.0), []) for k, p in
+                             enumerate(parents)])
+        for joint in range(n):
+            for ancestor in range(n):
+                walk = joint == ancestor or ancestor in skeleton.ancestors(joint)
+                assert skeleton.descends(joint, ancestor) == walk, (parents, joint, ancestor)

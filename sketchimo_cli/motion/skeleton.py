@@ -58,6 +58,21 @@ class Skeleton:
         for i, p in enumerate(self.parents):
             if p >= 0:
                 self.children[p].append(i)
+        # depth-first entry and exit counts: `descends` in constant time (walking the
+        # ancestors made the edit of a 20000-joint chain take minutes)
+        self._entry = [0] * len(joints)
+        self._exit = [0] * len(joints)
+        count = 0
+        stack = [(r, False) for r in reversed(self.roots())]
+        while stack:
+            joint, done = stack.pop()
+            if done:
+                self._exit[joint] = count
+                continue
+            self._entry[joint] = count
+            count += 1
+            stack.append((joint, True))
+            stack.extend((c, False) for c in reversed(self.children[joint]))
 
     def __len__(self) -> int:
         return len(self.joints)
@@ -103,7 +118,7 @@ class Skeleton:
 
     def descends(self, joint: int, ancestor: int) -> bool:
         """Whether `joint` is `ancestor` or below it."""
-        return joint == ancestor or ancestor in self.ancestors(joint)
+        return self._entry[ancestor] <= self._entry[joint] < self._exit[ancestor]
 
     def common_ancestor(self, *joints: int) -> int | None:
         """The lowest joint every one of `joints` is or descends from (None across separate

@@ -56,7 +56,7 @@ def moving_joints(skeleton: Skeleton, selection: Selection) -> list[int]:
     moving: dict[int, None] = {}
     for end in ends:
         for j in reversed(skeleton.ancestors(end)):
-            if (j == top and free) or top in skeleton.ancestors(j):
+            if (j == top and free) or (j != top and skeleton.descends(j, top)):
                 moving[j] = None
     return sorted(moving)
 
