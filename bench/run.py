@@ -779,7 +779,8 @@ def machine_info() -> dict[str, Any]:
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7, help="timed runs of in-process "
-                        "measurements, after one warm-up (default 7)")
+                        "measurements and of issue 16's fresh-process targets, after one "
+                        "warm-up (default 7)")
     parser.add_argument("--sub-runs", type=int, default=5, help="timed runs of fresh-process "
                         "measurements: CLI, batch (default 5)")
     parser.add_argument("--cold-runs", type=int, default=3, help="runs with an empty kernel "
@@ -832,7 +833,7 @@ def main(argv: list[str] | None = None) -> int:
         rows += bench_cli("walk_hand_retime.yaml", "walk.bvh", "brushes", args.sub_runs, 0, tmp)
         rows += bench_brush("wave_hand_smooth.yaml", "wave.bvh", args.runs)
         rows += bench_cli("wave_hand_smooth.yaml", "wave.bvh", "brushes", args.sub_runs, 0, tmp)
-        rows += bench_targets(args.sub_runs)  # before the Dask cluster's start and end
+        rows += bench_targets(args.runs)  # (7: the issue's medians) before the Dask cluster
         batch_rows, batch = bench_batch(args.sub_runs, tmp)
         rows += batch_rows
         dask_rows, batch["dask"] = bench_dask(args.sub_runs, tmp)

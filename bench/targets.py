@@ -273,7 +273,7 @@ def measure(python: str, runs: int, log=print, only: list[str] | None = None) ->
                         statistics.median(o[key] for o in outs)
         for case in [c for c in ("ik_fit_60", "ik_fit_600", "ik_fit_75j") if want(c)]:
             outs = [json.loads(timed(here + ["--child", case, str(folder)])[1])
-                    for _ in range(max(3, runs // 2) + 1)][1:]
+                    for _ in range(runs + 1)][1:]
             record(case, [o["seconds"] for o in outs], cpu=False)
             results[case]["cpu_median"] = statistics.median(o["cpu_seconds"] for o in outs)
         for key in [k for k in ("60", "600") if want(f"edit_{k}")]:
@@ -282,7 +282,7 @@ def measure(python: str, runs: int, log=print, only: list[str] | None = None) ->
                          "--report", str(folder / "out.json")]
             record(f"edit_{key}", [timed(cmd)[0] for _ in range(runs + 1)][1:])
         first = []
-        for k in range(max(3, runs // 2) if want("first_edit") else 0):
+        for k in range(runs if want("first_edit") else 0):  # each cache empty: no warm-up
             cache = folder / f"cache{k}"
             cmd = cli + ["edit", str(clip_path(EDITS["trunk"], folder)),
                          str(folder / "edit_trunk.yaml"), "-o", str(folder / "trunk.bvh")]
@@ -309,7 +309,7 @@ def batch_rows(suffix: str, kinds: list[tuple[Path, Path]], folder: Path, cli: l
             for i, (clip, spec) in enumerate(kinds[i % len(kinds)] for i in range(BATCH_JOBS))]
     manifest.write_text(json.dumps({"sketchimo_batch": 1, "jobs": jobs}))
     walls: dict[int, list[float]] = {1: [], 2: []}
-    for k in range(max(3, runs // 2) + 1):
+    for k in range(runs + 1):
         for n in (1, 2):
             wall = timed(cli + ["batch", str(manifest), "--jobs", str(n), "-q"],
                          codes=(0, 1))[0]
