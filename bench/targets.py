@@ -39,6 +39,7 @@ modules from source again (60-90 ms of each CLI run that no installed copy pays)
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import resource
@@ -226,7 +227,29 @@ def timed(cmd: list[str], env: dict | None = None, cwd: Path = ROOT,
     CPU.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
     if proc.returncode not in codes:
         raise RuntimeError(f"{cmd} failed ({proc.returncode}): {proc.stderr[-1500:]}")
+    settle(env)
     return wall, proc.stdout
+
+
+def settle(env: dict | None, timeout: float = 300.0) -> None:
+    """Wait for the background kernel compiles a child left running (their `.building`
+    locks in its kernel cache; one older than 10 minutes is a dead compiler's), so they do
+    not load the machine under the next measurement (7 first edits left 7 gcc builds under
+    the batch rows)."""
+    env = os.environ if env is None else env
+    cache = Path(env.get("SKETCHIMO_CACHE") or Path(env.get("XDG_CACHE_HOME")
+                                                     or Path.home() / ".cache") / "sketchimo")
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and _building(cache):
+        time.sleep(0.1)
+
+
+def _building(cache: Path) -> bool:
+    for lock in cache.rglob("*.building"):
+        with contextlib.suppress(OSError):  # (a build that has just ended)
+            if time.time() - lock.stat().st_mtime < 600:
+                return True
+    return False
 
 
 def compile_package(python: str) -> None:
