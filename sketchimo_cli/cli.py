@@ -241,8 +241,11 @@ def _spec_and_clip(first: str, second: str, clip: str | None) -> tuple[str, str]
 @click.option("--json", "as_json", is_flag=True,
               help="Print every error and warning as JSON on stdout.")
 @click.option("--strict", is_flag=True, help="Any warning is a failure (exit 4).")
+@click.option("-q", "--quiet", is_flag=True,
+              help="Only a failed check's lines on stderr: no 'valid' line, no warnings "
+                   "unless they fail it (an error, or --strict).")
 def validate(spec: str, second: str | None, clip: str | None, as_json: bool,
-             strict: bool) -> None:
+             strict: bool, quiet: bool) -> None:
     """Check a stroke spec against its schema (and against a clip), reporting every problem,
     one line each. Exit 0: valid; 2: a problem; 4: a warning under --strict."""
     if second is not None:
@@ -252,13 +255,14 @@ def validate(spec: str, second: str | None, clip: str | None, as_json: bool,
         write_stdout(strict_json(result, indent=2) + "\n")
     for error in result["errors"]:
         error_line(error["text"])
-    warn_lines(result["warnings"])
+    if not quiet or result["errors"] or strict:  # (--strict: they are the failure)
+        warn_lines(result["warnings"])
     if result["errors"]:
         sys.exit(2)
     if strict and result["warnings"]:
         error_line(f"{spec}: {len(result['warnings'])} warning(s), a failure under --strict")
         sys.exit(4)
-    if not as_json:
+    if not as_json and not quiet:
         click.echo(f"{spec}: valid (sketchimo spec {result['version']}, {result['cameras']} "
                    f"cameras, {result['edits']} edits)")
 
@@ -412,7 +416,11 @@ def _summarise(outcome, verbose: bool) -> None:
                    "skeleton height).")
 @click.option("--json", "as_json", is_flag=True, help="Print the comparison as JSON.")
 @click.option("--lenient", is_flag=True, help="Read the data lines when Frames: disagrees.")
-def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> None:
+@click.option("-q", "--quiet", is_flag=True,
+              help="Print no comparison: the exit code says it (clips that are not "
+                   "comparable still get their one error line).")
+def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool,
+         quiet: bool) -> None:
     """Compare two clips' world joint positions (exit 0 within --tol, 1 over it, 2 when the
     clips are not comparable)."""
     from .report.diff import NotComparable, exit_code, format_diff
@@ -420,11 +428,12 @@ def diff(a: str, b: str, tol: float | None, as_json: bool, lenient: bool) -> Non
     try:
         result = api.diff_clips(a, b, tol, lenient)
     except NotComparable as exc:
-        if as_json:
+        if as_json and not quiet:
             write_stdout(strict_json(exc.as_dict(), indent=2) + "\n")
         raise
-    write_stdout((strict_json(result, indent=2) if as_json else format_diff(result).rstrip())
-                 + "\n")
+    if not quiet:
+        write_stdout((strict_json(result, indent=2) if as_json
+                      else format_diff(result).rstrip()) + "\n")
     sys.exit(exit_code(result))
 
 

@@ -56,6 +56,18 @@ def test_diff_exit_codes(edited):
     assert "240 frames" in other.output and "300" in other.output
 
 
+def test_diff_quiet_says_it_by_the_exit_code_alone(edited):
+    wave = SAMPLES / "wave.bvh"
+    for args, code in [((wave, wave), 0), ((wave, edited / "o.bvh", "--tol", "0.1"), 1),
+                       ((wave, edited / "o.bvh", "--tol", "0.1", "--json"), 1)]:
+        result = CliRunner().invoke(main, ["diff", *map(str, args), "-q"])
+        assert result.exit_code == code and result.stdout == result.stderr == "", args
+    other = CliRunner().invoke(main, ["diff", str(wave), str(SAMPLES / "walk.bvh"), "-q",
+                                      "--json"])
+    assert other.exit_code == 2 and other.stdout == ""
+    assert other.stderr.startswith("sketchimo: error: ") and "not comparable" in other.stderr
+
+
 def test_edit_check_against_golden(tmp_path, edited):
     spec = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
     ok = run("edit", clip_of(spec), spec, "-o", tmp_path / "a.bvh", "--check",

@@ -96,6 +96,22 @@ def test_strict_makes_a_warning_a_failure(tmp_path):
     assert "a failure under --strict" in _errors(strict)[-1]
 
 
+def test_quiet_prints_only_what_fails_the_check(tmp_path):
+    """-q: a valid spec prints nothing (not its 'valid' line, nor a warning that does not
+    fail it); under --strict the warnings are the failure and stay, as errors always do."""
+    spec = _spec(tmp_path, [{"stroke": "[[5000, 5000], [5100, 5050]]"}])
+    clip = str(SAMPLES / "wave.bvh")
+    quiet = CliRunner().invoke(main, ["validate", str(spec), "--motion", clip, "-q"])
+    assert quiet.exit_code == 0 and quiet.stdout == "" and quiet.stderr == ""
+    strict = CliRunner().invoke(main, ["validate", str(spec), "--motion", clip, "-q",
+                                       "--strict"])
+    assert strict.exit_code == 4
+    assert "outside the image" in strict.stderr and "a failure under --strict" in strict.stderr
+    bad = _spec(tmp_path, [{"frame": 9999}])
+    broken = CliRunner().invoke(main, ["validate", str(bad), "--motion", clip, "-q"])
+    assert broken.exit_code == 2 and "9999 is outside the clip" in broken.stderr
+
+
 def test_an_unreadable_spec_or_clip_is_one_line_each(tmp_path):
     result = CliRunner().invoke(main, ["validate", str(tmp_path / "none.yaml"), "--motion",
                                        str(tmp_path / "none.bvh")])
