@@ -97,8 +97,17 @@ def test_scheduler_forms():
     assert parse_scheduler("local:2") == ("local", 2)
     assert parse_scheduler("local")[0] == "local"
     assert parse_scheduler("tcp://127.0.0.1:8786") == ("address", "tcp://127.0.0.1:8786")
+    assert parse_scheduler("tcp://sched.example:8786")[0] == "address"
+    assert parse_scheduler("tls://[::1]:8786")[0] == "address"
     for bad in ("local:0", "local:x", "no-such-file.json"):
         with pytest.raises(InputError, match="--scheduler"):
+            parse_scheduler(bad)
+    # no Dask connect timeout (20 s) for an address no scheduler can have
+    for bad, why in [("tcp://256.0.0.1:8786", "is not an IP address"),
+                     ("tcp://127.0.0.1:99999", "port must be"), ("tcp://127.0.0.1:0", "port"),
+                     ("tcp://127.0.0.1:", "port"), ("tcp://127.0.0.1:x", "port"),
+                     ("tcp://:8786", "names no host")]:
+        with pytest.raises(InputError, match=why):
             parse_scheduler(bad)
 
 

@@ -38,12 +38,37 @@ def parse_scheduler(text: str) -> tuple[str, object]:
                              f"got '{count}'")
         return "local", int(count)
     if "://" in value:
+        _check_address(value)
         return "address", value
     if os.path.isfile(value):
         _scheduler_file_address(value)
         return "file", value
     raise InputError("--scheduler", f"'{text}' is not local[:N], a scheduler address "
                      "(tcp://HOST:PORT) or an existing scheduler file")
+
+
+def _check_address(address: str) -> None:
+    """InputError for an address no scheduler can have (a port outside 1-65535, no host, a
+    dotted number that is no IP address), before Dask spends its connect timeout on it."""
+    import ipaddress
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address)
+    try:
+        port = parts.port
+    except ValueError:
+        port = 0
+    if port == 0 or (port is None and parts.netloc.endswith(":")):
+        raise InputError("--scheduler", f"'{address}': the port must be a whole number 1-65535")
+    host = parts.hostname
+    if not host:
+        raise InputError("--scheduler", f"'{address}' names no host (tcp://HOST:PORT)")
+    if host.replace(".", "").isdigit():
+        try:
+            ipaddress.ip_address(host)
+        except ValueError:
+            raise InputError("--scheduler", f"'{address}': '{host}' is not an IP address") \
+                from None
 
 
 def _scheduler_file_address(path: str) -> str:
