@@ -443,23 +443,25 @@ class _Worker:
         if isinstance(self.process, _Sibling) and self.process.pid is None:
             self.process.announced(wait=True)  # its first word, read now
             if self.process.lost:
-                self.alive = False
-                self.waiting.extendleft(reversed(self.sent))
-                self.sent.clear()
-                self.outbox.clear()
+                self._died()
             return None
         job = self.sent.popleft()
         try:
             return job, self.conn.recv()
         except (EOFError, OSError):
-            self.alive = False
-            self.waiting.extendleft(reversed(self.sent))
-            self.sent.clear()
-            self.outbox.clear()
+            self._died()
             self.process.join(1)
             from ..batch_jobs import crashed
 
             return job, crashed(job, WorkerDied())
+
+    def _died(self) -> None:
+        """The worker is gone: the jobs sent to it that it did not run wait for its
+        replacement."""
+        self.alive = False
+        self.waiting.extendleft(reversed(self.sent))
+        self.sent.clear()
+        self.outbox.clear()
 
     def tell_end(self) -> None:
         """Tell a live worker to end (once), after what it was sent."""
@@ -646,8 +648,8 @@ def _serve(jobs, results, stop, close: list[int], siblings: list = ()) -> None:
 
 def _fork_sibling() -> bool:
     """Fork twice (the middle process ends at once and is reaped here), so that the sibling
-    is nobody's child here and init reaps it; True in the sibling (False here, also when
-    the fork failed)."""
+    is not this worker's child: it is handed to the pool's process (`_adopt_orphans`),
+    which reaps it; True in the sibling (False here, also when the fork failed)."""
     try:
         middle = os.fork()
     except OSError:
@@ -775,13 +777,16 @@ def _stop(workers: list[_Worker], server: bool = True) -> None:
             if getattr(fork_server, "_forkserver_pid", None):
                 os.kill(fork_server._forkserver_pid, signal.SIGKILL)
             fork_server._stop()
-    _reap_adopted()
+    if any(worker.siblings for worker in workers):  # a first worker: see _reap_adopted
+        _reap_adopted()
 
 
 def _reap_adopted() -> None:
     """Reap the processes this process adopted (`_adopt_orphans`) that have ended: the one
     between a first worker and its sibling when the first worker was stopped before it
-    reaped it (every worker itself is reaped above, by its own handle)."""
+    reaped it (every worker itself is reaped above, by its own handle). It reaps any ended
+    child, so only once the workers stopped are all of them: stopping only spare siblings
+    (`run_jobs`) must not take the exit of a kept worker from its own handle."""
     if _adopting:
         with contextlib.suppress(OSError):
             while os.waitpid(-1, os.WNOHANG)[0]:

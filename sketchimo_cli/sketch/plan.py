@@ -315,21 +315,13 @@ def _unread_line(line_px: np.ndarray, stroke: np.ndarray, top: str) -> str:
     (more than LENGTH_SLACK off the line's), or, of about the line's length, its ends about
     the top joint, which keeps its place (a stroke drawn away from it read '0% shorter than
     the body line (more than 10% off what it can show)')."""
-    lengths = [polyline_length(p) for p in (line_px, stroke)]
-    if abs(lengths[1] / max(lengths[0], 1e-12) - 1) > LENGTH_SLACK:
-        return (f"the stroke is {_length_change(line_px, stroke)} than the body line (more "
-                f"than {100 * LENGTH_SLACK:g}% off what it can show)")
+    change = polyline_length(stroke) / max(polyline_length(line_px), 1e-12) - 1
+    if abs(change) > LENGTH_SLACK:
+        return (f"the stroke is {100 * abs(change):.0f}% {'longer' if change > 0 else 'shorter'}"
+                f" than the body line (more than {100 * LENGTH_SLACK:g}% off what it can show)")
     return (f"the stroke's ends lie more than {100 * LENGTH_SLACK:g}% of the body line's "
             f"length past or short of what the line can show about its top joint {top}, "
             "which keeps its place")
-
-
-def _length_change(line_px: np.ndarray, stroke: np.ndarray) -> str:
-    """How much longer or shorter a stroke is than a line, in words (e.g. '14% longer')."""
-    lengths = [float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))) for p in (line_px,
-                                                                                  stroke)]
-    change = lengths[1] / max(lengths[0], 1e-12) - 1
-    return f"{100 * abs(change):.0f}% {'longer' if change > 0 else 'shorter'}"
 
 
 def _target_turns(target: Candidate, stroke: np.ndarray) -> tuple[bool, bool]:

@@ -127,7 +127,8 @@ def _folder(path: str) -> str | None:
     if path == STDOUT:  # '-': stdin here
         return None
     parent = os.path.dirname(path) or "."
-    if os.path.realpath(parent) != "/dev" and not os.path.realpath(parent).startswith("/proc/"):
+    real_parent = os.path.realpath(parent)
+    if real_parent != "/dev" and not real_parent.startswith("/proc/"):
         return parent
     real = os.path.realpath(path)
     try:
