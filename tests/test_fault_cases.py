@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -383,6 +385,62 @@ def test_a_kernel_too_big_to_compile_runs_interpreted(tmp_path, monkeypatch):
     small = ca.Function("small_kernel", [x], [ca.SX.ones(4) * x])
     compiled, ran = jit.compile_function(small, "k")
     assert ran and compiled is not small
+
+
+# ------------------------------------ a signal to the background compiler leaves nothing
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX signals and a shell script compiler")
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
+def test_a_signal_to_the_background_compiler_leaves_no_temporary_folder(tmp_path, signum):
+    """The background compiler (`jit.compile_later`, its own session) had the default
+    handlers: a SIGTERM sent to it left its sketchimo-jit-* folder in TMPDIR and the build
+    lock in the cache (taken as stale only after 10 minutes). It now stops as the CLI does."""
+    import casadi as ca
+
+    started = tmp_path / "compiler.pid"
+    slow_cc = tmp_path / "slow-cc"
+    slow_cc.write_text(f"#!/bin/sh\necho $$ > {started}\nexec sleep 60\n")
+    slow_cc.chmod(0o755)
+    temp, cache = tmp_path / "tmp", tmp_path / "cache"
+    temp.mkdir()
+    cache.mkdir()
+    target, lock = cache / "k.so", cache / "k.building"
+    lock.write_text("")
+    x = ca.SX.sym("x")
+    kernel = ca.Function("small_kernel", [x], [ca.SX.ones(4) * x])
+    env = {**os.environ, "CC": str(slow_cc), "TMPDIR": str(temp), "SKETCHIMO_JIT": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "sketchimo_cli.solve.jit", str(target),
+                             str(lock)], stdin=subprocess.PIPE, env=env,
+                            start_new_session=True)
+    proc.stdin.write(kernel.serialize().encode())
+    proc.stdin.close()
+    deadline = time.monotonic() + 60
+    while not started.exists() or not started.read_text().strip():
+        assert proc.poll() is None and time.monotonic() < deadline, "the compiler never ran"
+        time.sleep(0.02)
+    assert list(temp.iterdir())  # its folder, with the generated C
+    compiler = int(started.read_text())
+    proc.send_signal(signum)
+    assert proc.wait(timeout=30) == 128 + signum
+    assert list(temp.iterdir()) == []
+    assert not lock.exists() and not target.exists()
+    assert list(cache.iterdir()) == []
+    deadline = time.monotonic() + 10
+    while _alive(compiler):  # killed by subprocess.run as the signal unwound it
+        assert time.monotonic() < deadline, "the compiler outlived the signal"
+        time.sleep(0.02)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie (its parent, the test's background compiler, is gone: reaped by init)
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return True
 
 
 # ----------------------------------------------- a very deep chain: descends() without walking

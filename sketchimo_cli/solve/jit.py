@@ -168,12 +168,17 @@ def _stale(lock: Path, seconds: float = 600.0) -> bool:
 
 
 def _background_main(target: str, lock: str) -> int:
-    """Entry of the background compiler: a serialized kernel on stdin, built into target."""
+    """Entry of the background compiler: a serialized kernel on stdin, built into target.
+    SIGTERM, SIGINT or SIGHUP stops it as it stops the CLI: the compiler is killed, and its
+    temporary folder and the build lock are removed (exit 128 + signal number)."""
+    signals.install()
     try:
         fn = ca.Function.deserialize(sys.stdin.read())
         cc = _compiler()
         ok = cc is not None and _build(fn, cc, Path(target), make_dirs=False)
         return 0 if ok else 1
+    except signals.Interrupted as exc:
+        return exc.exit_code
     finally:
         Path(lock).unlink(missing_ok=True)
 
