@@ -43,8 +43,8 @@ class RunResult:
 
 def choose_profile(spec: Spec, motion: Motion) -> Profile:
     """The spec's profile override, else the built-in one that matches the joint names."""
-    if spec.settings.profile:
-        return load_profile(spec.settings.profile, motion.skeleton)
+    if spec.profile:
+        return load_profile(spec.profile, motion.skeleton)
     return detect_profile(motion.skeleton)
 
 

@@ -330,3 +330,59 @@ def test_displacement_axes_bend_about_the_profile_axis():
                            expected, atol=1e-2)        # the untwisted axis would bend wrongly
     ball = detect_profile(skeleton).dof(skeleton.index["mixamorig7:LeftArm"])
     assert np.allclose(displacement_axes(ball, original, bone)[0], np.eye(3))
+
+
+# ------------------------------------------------- settings.profile: a path beside the spec
+
+def _profile_edit(tmp_path, monkeypatch, profile_at: str, reference: str, stdin: bool = False):
+    """Edit wave.bvh with a spec in specs/ whose settings.profile is `reference`, the profile
+    file written at `profile_at` (under tmp_path), from the working folder tmp_path/work."""
+    import json
+
+    from click.testing import CliRunner
+
+    from sketchimo_cli.cli import main
+
+    from .conftest import ROOT
+
+    specs, work = tmp_path / "specs", tmp_path / "work"
+    specs.mkdir()
+    work.mkdir()
+    text = (ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml").read_text()
+    assert "\nsettings:" not in text
+    text += f"settings:\n  profile: {reference}\n"
+    (specs / "s.yaml").write_text(text)
+    (tmp_path / profile_at).parent.mkdir(parents=True, exist_ok=True)
+    (tmp_path / profile_at).write_text(GOOD)
+    monkeypatch.chdir(work)
+    args = ["edit", str(SAMPLES / "wave.bvh"), "-" if stdin else str(specs / "s.yaml"),
+            "-o", "e.bvh", "--report", "r.json", "-q"]
+    run = CliRunner().invoke(main, args, input=text if stdin else None)
+    report = json.loads((work / "r.json").read_text()) if run.exit_code == 0 else None
+    return run, report
+
+
+def test_a_relative_profile_path_is_read_beside_the_spec(tmp_path, monkeypatch):
+    """`settings.profile: p.yaml` names the file next to the spec, as a manifest's paths
+    start at the manifest's folder; it was read from the working folder ('no such profile
+    file' unless the edit ran from the spec's folder)."""
+    run, report = _profile_edit(tmp_path, monkeypatch, "specs/limits/p.yaml", "limits/p.yaml")
+    assert run.exit_code == 0, run.output
+    assert report["profile"] == "test-arm"
+
+
+@pytest.mark.parametrize("stdin", [False, True])
+def test_a_profile_only_in_the_working_folder_is_still_read(tmp_path, monkeypatch, stdin):
+    """Where no file of that name lies beside the spec (or the spec comes from stdin), the
+    path is read from the working folder, as before."""
+    run, report = _profile_edit(tmp_path, monkeypatch, "work/p.yaml", "p.yaml", stdin)
+    assert run.exit_code == 0, run.output
+    assert report["profile"] == "test-arm"
+
+
+def test_a_profile_in_neither_place_is_named_beside_the_spec(tmp_path, monkeypatch):
+    run, _ = _profile_edit(tmp_path, monkeypatch, "other/p.yaml", "p.yaml")
+    assert run.exit_code == 2
+    spec = tmp_path / "specs" / "s.yaml"
+    assert f"{spec}:" in run.output and "settings.profile: " in run.output
+    assert f"'{tmp_path / 'specs' / 'p.yaml'}': no such profile file" in run.output

@@ -54,7 +54,7 @@ def spec_motion_problems(spec: Spec, skeleton: Skeleton, num_frames: int
                 _need_joint(spec, skeleton, name, f"settings.contact_joints[{k}]")
     except SpecError as exc:
         problems.append(exc)
-    profile = spec.settings.profile
+    profile = spec.profile
     problem = missing_profile(profile) if profile else None
     if problem:  # else found only when the edit runs, and named without the spec's line
         problems.append(SpecError(spec.source, f"settings.profile: '{profile}': {problem}",

@@ -3,6 +3,7 @@ stroke) and settings. Built by spec.schema.load_spec from a validated YAML file.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -136,6 +137,23 @@ class Spec:
     source: str = "<spec>"
     lines: dict[str, int] = field(default_factory=dict)
     pins: tuple[PinSpec, ...] = ()
+
+    @property
+    def folder(self) -> str | None:
+        """The folder of the spec file (relative paths inside it start there), or None for
+        a spec read from stdin or text."""
+        if self.source == "-" or self.source.startswith("<"):
+            return None
+        return os.path.dirname(self.source)
+
+    @property
+    def profile(self) -> str | None:
+        """`settings.profile` as a built-in name or a path to read (`profile_reference`)."""
+        if not self.settings.profile:
+            return None
+        from ..motion.profiles import profile_reference
+
+        return profile_reference(self.settings.profile, self.folder)
 
     def line_of(self, path: str) -> int | None:
         """The line of a YAML path, or of its nearest enclosing path that has one."""

@@ -21,6 +21,7 @@ recognise a skeleton family.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ...errors import InputError
@@ -50,7 +51,7 @@ __all__ = ["AXIS_NAMES", "BALL", "DOF_TYPES", "GENERIC", "PROFILE_DIR", "SCHEMA_
            "AxisFit", "JointDoF", "Profile", "axis_share", "bone_direction",
            "builtin_profiles", "detect_profile", "displacement_axes", "fit_hinge_axis",
            "generic_profile", "limit_excess_deg", "limit_violation_deg", "load_profile",
-           "missing_profile",
+           "missing_profile", "profile_reference",
            "preload", "profile_schema", "read_profile_yaml", "rotation_vectors_deg",
            "strip_namespace",
            "swing_twist", "widened_limits"]
@@ -78,6 +79,19 @@ def preload() -> None:
 def generic_profile() -> Profile:
     """Every joint a ball joint with no limits and rigidity 1."""
     return Profile(name=GENERIC, joints={}, source="<built-in generic>")
+
+
+def profile_reference(name_or_path: str, folder: str | None) -> str:
+    """What a spec's `settings.profile` names: a built-in name as it is; a relative path
+    beside the spec (in its `folder`; None for a spec read from stdin), or in the working
+    folder when the file is only there (as before: a spec's profile was read from there)."""
+    key = str(name_or_path)
+    if folder is None or key in builtin_profiles() or os.path.isabs(key):
+        return key
+    beside = os.path.join(folder, key)
+    if os.path.isfile(beside) or not os.path.isfile(key):
+        return beside
+    return key
 
 
 def load_profile(name_or_path: str, skeleton) -> Profile:
