@@ -11,7 +11,7 @@ import sys
 import click
 
 from . import __version__, signals
-from .cli_common import api, error_line, interrupted_line, note, residual_limit, warn_lines
+from .cli_common import QUIET, api, error_line, interrupted_line, note, residual_limit, warn_lines
 from .errors import InputError
 from .fileio import (
     STDOUT,
@@ -25,6 +25,11 @@ from .jsonout import strict_json
 from .numerics import quiet_numerics
 
 
+def _quiet(ctx: click.Context, param: click.Parameter, value: bool) -> None:
+    if value:
+        ctx.meta[QUIET] = True
+
+
 def _print_version(ctx: click.Context, param: click.Parameter, value: bool) -> None:
     if value and not ctx.resilient_parsing:
         click.echo(f"sketchimo, version {__version__}")
@@ -32,8 +37,14 @@ def _print_version(ctx: click.Context, param: click.Parameter, value: bool) -> N
 
 
 def _conventions(command: click.Command, prefix: str) -> None:
-    """--version, and every option also read from the environment as PREFIX_<OPTION> (the
-    option's long name, not its Python variable), shown in --help."""
+    """--version, -q where a command has no -q of its own (`cli_common.QUIET`), and every
+    option also read from the environment as PREFIX_<OPTION> (the option's long name, not its
+    Python variable), shown in --help."""
+    if not isinstance(command, click.Group) and \
+            not any("-q" in getattr(p, "opts", ()) for p in command.params):
+        command.params.append(click.Option(
+            ["-q", "--quiet"], is_flag=True, expose_value=False, callback=_quiet,
+            help="No warnings on stderr (errors only)."))
     for param in command.params:
         if isinstance(param, click.Option) and "--version" not in param.opts:
             option = max(param.opts, key=len).lstrip("-").replace("-", "_").upper()

@@ -55,8 +55,16 @@ def note(text: str, nl: bool = True) -> None:
         click.echo(text, err=True, nl=nl)
 
 
+QUIET = "sketchimo.quiet"
+"""Set in the click context's meta by the -q that commands without their own get: no
+warnings on stderr."""
+
+
 def warn_lines(lines: list[str]) -> None:
-    """One `sketchimo: warning:` line per warning on stderr."""
+    """One `sketchimo: warning:` line per warning on stderr (none under such a -q)."""
+    context = click.get_current_context(silent=True)
+    if context is not None and context.meta.get(QUIET):
+        return
     for line in lines:
         note(f"sketchimo: warning: {printable(' '.join(line.split()))}")
 

@@ -155,3 +155,34 @@ def test_quiet_failed_edit_still_says_why_in_one_status_line(tmp_path, failure):
     if failure == "regression":
         assert lines == [lines[-1]] and f"differs from golden '{clip}'" in lines[-1], lines
     assert result.stdout == ""
+
+
+def test_every_command_takes_dash_q():
+    """-q on every command: a script may pass it to each one (info, positions, space and the
+    capture commands said 'No such option: -q', exit 2)."""
+    for path, command in LEAVES:
+        assert any("-q" in getattr(p, "opts", ()) for p in command.params), path
+
+
+def test_dash_q_drops_the_warnings_of_commands_that_print_data(tmp_path):
+    """info, positions and space print their warnings unless -q; the data is the same."""
+    text = (SAMPLES / "wave.bvh").read_text()
+    frames = next(line for line in text.splitlines() if line.startswith("Frames:"))
+    count = int(frames.split()[1])
+    clip = tmp_path / "off.bvh"
+    clip.write_text(text.replace(frames, f"Frames: {count + 3}", 1))
+    spec = ROOT / "stroke_specs" / "examples" / "wave_hand_path.yaml"
+    runs = {"info": ["info", str(clip), "--lenient"],
+            "positions": ["positions", str(clip), "--lenient", "--frames", "0-2",
+                          "--joints", "Hips"],
+            "space": ["space", str(clip), str(spec), "--lenient", "-o", "-"]}
+    runner = CliRunner()
+    for name, args in runs.items():
+        loud = runner.invoke(main, args)
+        quiet = runner.invoke(main, [*args, "-q"])
+        assert loud.exit_code == quiet.exit_code == 0, (name, loud.output, quiet.output)
+        assert "sketchimo: warning:" in loud.stderr, name
+        assert quiet.stderr == "", (name, quiet.stderr)
+        assert quiet.stdout == loud.stdout, name
+        env = runner.invoke(main, args, env={f"SKETCHIMO_{name.upper()}_QUIET": "1"})
+        assert env.stderr == "", name
