@@ -1,6 +1,8 @@
-"""Output sets: every file a command (or a batch job) writes is staged in a short-named
-temporary file beside its target and renamed only when all of them are complete, so a
-failure or a signal leaves the previous state or the whole set, never part of it.
+"""Output sets: every file a command (or a batch job) writes is staged in a temporary file
+beside its target and renamed only when all of them are complete, so a failure or a signal
+leaves the previous state or the whole set, never part of it. Where the file system allows
+(Linux O_TMPFILE), the temporary file has no name until the commit links it, microseconds
+before its rename: even a SIGKILL or a crash while the files are written leaves none behind.
 
     with output_set() as out:
         out.add("edited.bvh", bvh_text)
@@ -43,6 +45,7 @@ _CHUNK = 1 << 20
 # Temporary files of this process not yet renamed or removed (the CLI removes what is left
 # when a run stops on a signal, whatever was running).
 _LIVE: set[str] = set()
+_LIVE_FDS: set[int] = set()  # ... and those without a name yet (O_TMPFILE), by descriptor
 # SHA-256 of each stdin/pipe/device input read by this run, by the name it was given.
 _STREAM_DIGESTS: dict[str, str] = {}
 
@@ -81,9 +84,14 @@ class OutputError(InputError):
 @dataclass
 class _Staged:
     target: str      # the path as the user gave it (used in messages)
-    temp: str | None  # the complete temporary file (None for a stream target)
+    temp: str | None  # the complete temporary file, named (None: unnamed, or a stream)
     data: bytes | None = None  # the bytes for a stream target (stdout, FIFO, device)
     path: str = ""   # the file the rename replaces (a symlink's target), else `target`
+    fd: int | None = None  # the complete temporary file, unnamed (O_TMPFILE) until commit
+
+    @property
+    def stream(self) -> bool:
+        return self.temp is None and self.fd is None
 
 
 class OutputSet:
@@ -116,7 +124,10 @@ class OutputSet:
             if real == name:
                 raise
             raise OutputError(name, exc.message) from None
-        self._staged.append(_Staged(name, temp, path=real))
+        if isinstance(temp, int):
+            self._staged.append(_Staged(name, None, path=real, fd=temp))
+        else:
+            self._staged.append(_Staged(name, temp, path=real))
 
     @property
     def targets(self) -> list[str]:
@@ -129,7 +140,7 @@ class OutputSet:
         try:
             signals.raise_pending()  # a signal whose exception was lost: nothing lands
             for item in self._staged:
-                if item.temp is None:
+                if item.stream:
                     _write_stream(item.target, item.data or b"")
             with signals.deferred():
                 self._rename_all()
@@ -143,12 +154,17 @@ class OutputSet:
         for item in self._staged:
             if item.temp is not None:
                 _discard(item.temp)
+            if item.fd is not None:
+                _close_unnamed(item.fd)
         self._staged = []
 
     def _rename_all(self) -> None:
         done: list[tuple[_Staged, str | None]] = []
         try:
-            for item in [s for s in self._staged if s.temp is not None]:
+            for item in [s for s in self._staged if not s.stream]:
+                if item.fd is not None:
+                    item.temp = _name_unnamed(item.fd, item.path)
+                    item.fd = None
                 backup = _backup(item.path)
                 try:
                     os.replace(item.temp, item.path)
@@ -330,6 +346,8 @@ def remove_live_temps() -> None:
     """Remove every temporary file this process still holds (after a signal)."""
     for temp in list(_LIVE):
         _discard(temp)
+    for fd in list(_LIVE_FDS):
+        _close_unnamed(fd)
 
 
 def _is_stream(path: str) -> bool:
@@ -386,7 +404,12 @@ def _temp_name(target: str) -> str:
     return os.path.join(parent, f"{TEMP_PREFIX}{os.urandom(4).hex()}{TEMP_SUFFIX}")
 
 
-def _write_temp(target: str, data: bytes) -> str:
+def _write_temp(target: str, data: bytes) -> str | int:
+    """The complete temporary file for `target`: unnamed where the file system allows (its
+    file descriptor), else named beside the target (its path)."""
+    fd = _write_unnamed(target, data)
+    if fd is not None:
+        return fd
     temp = _temp_name(target)
     _LIVE.add(temp)  # registered before it exists: a signal at any point finds it
     try:
@@ -403,6 +426,67 @@ def _write_temp(target: str, data: bytes) -> str:
         _discard(temp)
         raise
     return temp
+
+
+_unnamed_works: bool | None = None  # O_TMPFILE and /proc/self/fd: known at the first use
+_NO_UNNAMED = {errno.EOPNOTSUPP, errno.EISDIR, errno.EINVAL}  # this file system: no O_TMPFILE
+
+
+def _write_unnamed(target: str, data: bytes) -> int | None:
+    """An unnamed file in the target's folder holding `data`, open (O_TMPFILE, linked at
+    commit through /proc/self/fd), or None where that cannot be (another system, a file
+    system without O_TMPFILE: written named instead)."""
+    global _unnamed_works
+    flag = getattr(os, "O_TMPFILE", 0)
+    if _unnamed_works is None:
+        _unnamed_works = bool(flag) and os.path.isdir("/proc/self/fd")
+    if not _unnamed_works:
+        return None
+    with signals.deferred():  # registered as soon as it exists: a signal finds it
+        try:
+            fd = os.open(os.path.dirname(target) or ".", flag | os.O_WRONLY, 0o600)
+        except OSError as exc:
+            if exc.errno in _NO_UNNAMED:
+                return None
+            raise _output_error(target, exc) from None
+        _LIVE_FDS.add(fd)
+    try:
+        _write_fd(fd, data)
+        os.fchmod(fd, _final_mode(target))
+    except OSError as exc:
+        _close_unnamed(fd)
+        raise _output_error(target, exc) from None
+    except BaseException:
+        _close_unnamed(fd)
+        raise
+    return fd
+
+
+def _name_unnamed(fd: int, target: str) -> str:
+    """Give the unnamed file `fd` a temporary name beside its target (it is renamed over the
+    target next), and close it."""
+    temp = _temp_name(target)
+    _LIVE.add(temp)
+    try:  # linkat(AT_SYMLINK_FOLLOW): os.link calls it only with a dir_fd (else link())
+        folder = os.open(os.path.dirname(temp) or ".", os.O_RDONLY | os.O_DIRECTORY)
+        try:
+            os.link(f"/proc/self/fd/{fd}", os.path.basename(temp), dst_dir_fd=folder)
+        finally:
+            os.close(folder)
+    except OSError:
+        _LIVE.discard(temp)
+        raise
+    finally:
+        _close_unnamed(fd)
+    return temp
+
+
+def _close_unnamed(fd: int) -> None:
+    """Close an unnamed temporary file (it is gone with its last descriptor)."""
+    if fd in _LIVE_FDS:
+        _LIVE_FDS.discard(fd)
+        with contextlib.suppress(OSError):
+            os.close(fd)
 
 
 def _backup(target: str) -> str | None:

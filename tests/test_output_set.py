@@ -247,3 +247,26 @@ def test_a_process_hashes_its_first_megabyte_built_in_then_with_openssl(monkeypa
     kinds = [type(fileio.sha256(b"x" * 300_000)).__name__ for _ in range(4)]
     assert kinds[:3] == [fileio._builtin_sha256().__class__.__name__] * 3
     assert kinds[3] == "HASH"  # hashlib's OpenSSL object
+
+
+def test_a_file_system_without_unnamed_files_gets_named_temporary_files(tmp_path, monkeypatch):
+    """Where O_TMPFILE is refused (a file system without it, an older kernel), each file is
+    staged under a short temporary name beside its target, as before."""
+    real_open = os.open
+    seen = []
+
+    def no_tmpfile(path, flags, *rest, **kwargs):
+        if flags & getattr(os, "O_TMPFILE", 0) == getattr(os, "O_TMPFILE", -1):
+            raise OSError(errno.EOPNOTSUPP, "Operation not supported")
+        fd = real_open(path, flags, *rest, **kwargs)
+        if os.path.basename(str(path)).startswith(".sketchimo-"):
+            seen.append(os.path.basename(str(path)))
+        return fd
+
+    monkeypatch.setattr(os, "open", no_tmpfile)
+    (tmp_path / "a.bvh").write_text("old a")
+    with output_set() as out:
+        out.add(tmp_path / "a.bvh", "new a")
+        out.add(tmp_path / "b.json", "new b")
+    assert _listing(tmp_path) == {"a.bvh": b"new a", "b.json": b"new b"}
+    assert len(seen) == 2 and not fileio._LIVE and not fileio._LIVE_FDS

@@ -4,6 +4,7 @@ set, never a temporary file."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -574,6 +575,20 @@ def _session_cmdlines(sid: int) -> list[bytes]:
     return found
 
 
+def _staged(pid: int, folder: Path) -> int:
+    """The temporary files a process holds in `folder`: named ones, and unnamed ones (O_TMPFILE,
+    '/folder/#inode (deleted)' in /proc/PID/fd)."""
+    named = [p for p in folder.iterdir() if p.name.startswith(".sketchimo-")]
+    unnamed = []
+    with contextlib.suppress(OSError):
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            with contextlib.suppress(OSError):
+                link = os.readlink(f"/proc/{pid}/fd/{fd}")
+                if link.startswith(f"{folder}/#") and link.endswith(" (deleted)"):
+                    unnamed.append(link)
+    return len(named) + len(unnamed)
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_a_signal_while_the_outputs_are_written_leaves_no_temporary_file(tmp_path, signum):
     """The run is held in its commit (its report is a FIFO no one reads yet) with the BVH's
@@ -589,9 +604,9 @@ def test_a_signal_while_the_outputs_are_written_leaves_no_temporary_file(tmp_pat
     proc = subprocess.Popen(_script() + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             cwd=tmp_path, start_new_session=True)
     deadline = time.time() + 120
-    while time.time() < deadline and proc.poll() is None and \
-            len([p for p in out.iterdir() if p.name.startswith(".sketchimo-")]) < 2:
+    while time.time() < deadline and proc.poll() is None and _staged(proc.pid, out) < 2:
         time.sleep(0.02)
+    assert _staged(proc.pid, out) == 2
     time.sleep(0.1)  # into the FIFO's open (it waits there for a reader)
     proc.send_signal(signum)
     try:
@@ -602,4 +617,27 @@ def test_a_signal_while_the_outputs_are_written_leaves_no_temporary_file(tmp_pat
     assert proc.returncode == 128 + signum, (proc.returncode, err)
     assert err.decode() == (f"sketchimo: interrupted ({signal.Signals(signum).name}): outputs "
                             "not completed were not written\n")
+    assert sorted(p.name for p in out.iterdir()) == ["r.fifo"]
+
+
+def test_a_sigkill_while_the_outputs_are_written_leaves_no_temporary_file(tmp_path):
+    """SIGKILL cannot be handled, but the files being written have no name until the commit
+    links each one just before its rename (O_TMPFILE): killed with both staged, the run
+    leaves no '.sketchimo-*.tmp' beside the outputs (it left both, named, before)."""
+    if not hasattr(os, "O_TMPFILE"):
+        pytest.skip("no O_TMPFILE here: the temporary files are named while written")
+    out = tmp_path / "out"
+    out.mkdir()
+    fifo = out / "r.fifo"
+    os.mkfifo(fifo)
+    args = ["edit", str(CLIP), str(SPEC), "-o", str(out / "e.bvh"), "--html",
+            str(out / "r.html"), "--report", str(fifo), "-q"]
+    proc = subprocess.Popen(_script() + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            cwd=tmp_path, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None and _staged(proc.pid, out) < 2:
+        time.sleep(0.02)
+    assert _staged(proc.pid, out) == 2
+    proc.kill()
+    proc.communicate(timeout=30)
     assert sorted(p.name for p in out.iterdir()) == ["r.fifo"]
