@@ -160,12 +160,14 @@ class OutputSet:
 
     def _rename_all(self) -> None:
         done: list[tuple[_Staged, str | None]] = []
+        files = [s for s in self._staged if not s.stream]
         try:
-            for item in [s for s in self._staged if not s.stream]:
+            for k, item in enumerate(files):
                 if item.fd is not None:
                     item.temp = _name_unnamed(item.fd, item.path)
                     item.fd = None
-                backup = _backup(item.path)
+                # the last rename is never undone (nothing after it can fail): no backup
+                backup = _backup(item.path) if k < len(files) - 1 else None
                 try:
                     os.replace(item.temp, item.path)
                 except BaseException:

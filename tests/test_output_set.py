@@ -270,3 +270,27 @@ def test_a_file_system_without_unnamed_files_gets_named_temporary_files(tmp_path
         out.add(tmp_path / "b.json", "new b")
     assert _listing(tmp_path) == {"a.bvh": b"new a", "b.json": b"new b"}
     assert len(seen) == 2 and not fileio._LIVE and not fileio._LIVE_FDS
+
+
+def test_only_files_a_later_rename_could_undo_are_backed_up(tmp_path, monkeypatch):
+    """A replaced file is hard-linked aside until the set is in, to be put back if a later
+    rename fails; the last file has no later rename, so it gets no such link (one link less
+    that a SIGKILL could leave behind, and its unlink, ~1 ms for a file written long ago)."""
+    backed_up = []
+    real = fileio._backup
+
+    def recording(target):
+        backed_up.append(os.path.basename(target))
+        return real(target)
+
+    monkeypatch.setattr(fileio, "_backup", recording)
+    for name in ("a.bvh", "b.json", "c.html"):
+        (tmp_path / name).write_text("old")
+    with output_set() as out:
+        for name in ("a.bvh", "b.json", "c.html"):
+            out.add(tmp_path / name, "new " + name)
+    assert backed_up == ["a.bvh", "b.json"]
+    assert _listing(tmp_path) == {n: b"new " + n.encode() for n in ("a.bvh", "b.json", "c.html")}
+    with output_set() as out:
+        out.add(tmp_path / "a.bvh", "alone")
+    assert backed_up == ["a.bvh", "b.json"]
