@@ -65,7 +65,7 @@ class Outcome:
     """A job's answer: the result plus the files this process is to write."""
 
     result: JobResult
-    files: list[tuple[str, str]] | None = None
+    files: list[tuple[str, bytes]] | None = None  # encoded where the job ran (`_encoded`)
 
 
 def read_job_inputs(job: Job) -> dict[str, bytes]:
@@ -135,7 +135,20 @@ def _edit_job(job: Job, data: dict[str, bytes]) -> Outcome:
                        thumbnail=outcome.thumbnail)
     if outcome.check is not None:
         result.golden = _compact_diff(outcome.check)
-    return Outcome(result, outcome.files)
+    return Outcome(result, _encoded(outcome.files))
+
+
+def _encoded(files: list[tuple[str, str | bytes]] | None) -> list[tuple[str, bytes]] | None:
+    """The files' text as the bytes to write, encoded by the process that ran the job (a
+    worker, in parallel): a result then crosses the pipe as bytes, which the batch's own
+    process neither decodes from pickle's UTF-8 nor encodes again (~6 ms a job of a 2 MB
+    clip, in the one process every worker waits on)."""
+    if files is None:
+        return None
+    from .fileio import TEXT_ENCODING, TEXT_ERRORS
+
+    return [(path, text.encode(TEXT_ENCODING, TEXT_ERRORS) if isinstance(text, str) else text)
+            for path, text in files]
 
 
 def warned(result: JobResult) -> None:

@@ -238,7 +238,8 @@ def resolved_output(name: str) -> str:
         raise OutputError(name, f"cannot write: {CWD_GONE}") from None
 
 
-def write_files(files: list[tuple[str, str]], then: Callable[[], None] | None = None) -> None:
+def write_files(files: list[tuple[str, str | bytes]],
+                then: Callable[[], None] | None = None) -> None:
     """Write a job's files as one set: all of them, or on any failure or signal none (the
     previous files kept); `-` is stdout. `then` runs right after the renames, before a
     signal held during them is raised (so the caller can record that they happened).
