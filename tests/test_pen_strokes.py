@@ -11,7 +11,13 @@ import yaml
 
 from sketchimo_cli import api
 from sketchimo_cli.sketch.conditioning import condition_stroke
-from sketchimo_cli.sketch.matching import curve_distances, shape_distances
+from sketchimo_cli.sketch.matching import (
+    curve_distances,
+    register_ends,
+    sample_at,
+    shape_distances,
+)
+from sketchimo_cli.sketch.plan import _registration_notes
 
 from .handdrawn import CASES, available, clean_spec, figures, pen_drawn
 
@@ -49,6 +55,46 @@ def test_a_short_strokes_own_reversal_near_its_end_is_not_a_hook(seed, reverse):
                       reverse=reverse)
     cond = condition_stroke(drawn)
     assert max(cond.hooks_px) < 4.0, cond.hooks_px
+
+
+FAST_PEN = dict(rate_hz=60.0, top_speed=1500.0, jitter_px=1.2, wobble_px=2.5,
+                hooks_px=(0.0, 7.0), quantise=False)  # a fast pen: sparse, wobbly, a lift hook
+
+
+def _frames(length_px: float) -> np.ndarray:
+    """A path of 60 frames along a 75-degree arc `length_px` long (pixels)."""
+    return sample_at(_arc(length_px), np.linspace(0.0, 1.0, 60))
+
+
+@pytest.mark.parametrize("length,seed", [(250.0, 2), (250.0, 9), (250.0, 16), (120.0, 0),
+                                         (120.0, 10), (120.0, 23)])
+def test_a_wobbly_stroke_that_stops_short_says_so(length, seed):
+    """A fast pen stopping 4% short of a 250 or 120 px path, 2.5 px of wobble at its end,
+    its lift hook dropped: it reads as stopping 2.4-6.6% short and says so in one line
+    (before: its end, 1.5-2.5 px off the path, did not 'meet' it within 20% of the ends'
+    distance, about 2 px, so nothing was said: 6 of 30 such strokes at 250 px and 18 of 30
+    at 120 px went unwarned; now none and 8)."""
+    path = _frames(length)
+    cond = condition_stroke(pen_drawn(sample_at(path, np.linspace(0.0, 0.96, 400)), seed,
+                                      **FAST_PEN))
+    u_b, u_e, s_b, s_e = register_ends(path, cond.points)
+    assert (u_b, s_b, s_e) == (0.0, 0.0, 1.0) and 0.024 <= 1.0 - u_e <= 0.066, (u_e, s_e)
+    notes = _registration_notes(path, cond.points)
+    assert len(notes) == 1 and "short of its end" in notes[0], notes
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
+@pytest.mark.parametrize("pen", ["clean", "tablet", "fast"])
+def test_a_stroke_drawn_to_the_paths_ends_reads_no_gap(pen, seed):
+    """The same 250 px path drawn to both ends: exactly, by a tablet (hooks, 1 px
+    quantisation) and by the fast pen: no end reads short or past, nothing is said."""
+    path = _frames(250.0)
+    whole = sample_at(path, np.linspace(0.0, 1.0, 400))
+    drawn = whole if pen == "clean" else pen_drawn(whole, seed) if pen == "tablet" \
+        else pen_drawn(whole, seed, **FAST_PEN)
+    cond = condition_stroke(drawn)
+    assert register_ends(path, cond.points) == (0.0, 1.0, 0.0, 1.0)
+    assert _registration_notes(path, cond.points) == []
 
 
 PEN_CASES = ["jump_spine_line", "walk_hand_short", "elephant_neck_line", "mocapbank_wrist"]

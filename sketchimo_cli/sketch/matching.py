@@ -31,6 +31,8 @@ CORNER_DEG = 90.0        # a stroke turn this sharp gets the nearest frame on it
 END_GAP = 0.02           # of the length: a shorter gap at an end is left to the slide
 MEET_SHARE = 0.2         # ... and meets it nearer than this share of the ends' distance
 END_OFF_PX = 1.0         # ... the end left over lying at least this far off the other (px)
+WOBBLE_SHARE = 0.5       # or nearer than this share, a hand's end wobbling off the path ...
+WOBBLE_PX = 4.0          # ... where the end left over lies at least this far off the other (px)
 END_SHARE = 0.1          # of the length: how far a stroke may run past or stop short of an end
 TIMING_FLOOR_PX = 100.0  # the timing figure measures shorter paths against this length (px)
 SNAP_SAMPLES = 20000     # at most this many places along a stroke are looked at for turns
@@ -334,8 +336,11 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
     the two ends, inside the window, the end left over lying off the other curve (not
     meeting it by the same test, nor lying within END_OFF_PX of it: a hand's jitter, where
     the two ends already meet, is no gap, and a hips path looping back near its end passed
-    0.1 px from a stroke ending 0.8 px from the path's end, which read 8.5% short); where
-    both read so, the closer meeting. Gaps under
+    0.1 px from a stroke ending 0.8 px from the path's end, which read 8.5% short), or, a
+    hand's end wobbling off the path, nearer than WOBBLE_SHARE of it where the end left
+    over lies more than WOBBLE_PX off the other curve (a fast pen's end 2.5 px off a path
+    it stopped 10 px short of did not meet it within the fifth, 2 px); where both read
+    so, the closer meeting. Gaps under
     `least` of the length are no gap: a stroke drawn offset from a sloped end reads as a
     gap of about 1-1.5%, and 2% is the timing the issue keeps."""
     target = np.asarray(target_px, dtype=float)
@@ -352,8 +357,14 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
             # They meet there: much nearer than the ends are apart, inside the window, and
             # the end left over does not meet the other curve so (a looping path that
             # passes the stroke's end again is not a stroke that stops short).
-            met = 0 < k < len(cand) - 1 and dist[k] <= MEET_SHARE * apart \
-                and curve_distances(curve[:1], other)[0] > max(MEET_SHARE * apart, END_OFF_PX)
+            inside = 0 < k < len(cand) - 1
+            left = curve_distances(curve[:1], other)[0] if inside else 0.0
+            met = inside and dist[k] <= MEET_SHARE * apart \
+                and left > max(MEET_SHARE * apart, END_OFF_PX)
+            # A hand's end wobbling a few pixels off the path: a looser meeting, where
+            # the end left over lies clearly off the other curve.
+            met = met or (inside and dist[k] <= WOBBLE_SHARE * apart
+                          and left > max(MEET_SHARE * apart, WOBBLE_PX))
             gaps.append(float(cand[k]) if met and cand[k] > least else 0.0)
             meets.append(float(dist[k]))
         s, u = gaps
