@@ -161,6 +161,7 @@ class OutputSet:
     def _rename_all(self) -> None:
         done: list[tuple[_Staged, str | None]] = []
         files = [s for s in self._staged if not s.stream]
+        item = None
         try:
             for k, item in enumerate(files):
                 if item.fd is not None:
@@ -177,13 +178,14 @@ class OutputSet:
                 _LIVE.discard(item.temp)
                 done.append((item, backup))
         except OSError as exc:
+            failed = item  # (the loop below rebinds `item`)
             for item, backup in reversed(done):  # put the previous state back
                 if backup:
                     os.replace(backup, item.path)
                     _LIVE.discard(backup)
                 else:
                     Path(item.path).unlink(missing_ok=True)
-            raise _output_error(item.target, exc) from None
+            raise _output_error(failed.target, exc) from None
         for _item, backup in done:
             if backup:
                 _discard(backup)

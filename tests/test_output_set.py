@@ -294,3 +294,17 @@ def test_only_files_a_later_rename_could_undo_are_backed_up(tmp_path, monkeypatc
     with output_set() as out:
         out.add(tmp_path / "a.bvh", "alone")
     assert backed_up == ["a.bvh", "b.json"]
+
+
+def test_a_failed_later_rename_names_the_file_that_failed(tmp_path, monkeypatch):
+    """The error names the file whose commit failed, not the first file put back (the loop
+    that undid the earlier renames rebound the name; found by the faults2 probe: a deleted
+    --svg-dir folder was reported as 'edited.bvh: cannot write')."""
+    (tmp_path / "a.bvh").write_text("old a")
+    monkeypatch.setattr(fileio, "os", FaultyOS("replace", 3, errno.ENOENT))
+    with pytest.raises(OutputError) as info, output_set() as out:
+        out.add(tmp_path / "a.bvh", "new a")
+        out.add(tmp_path / "b.json", "new b")
+        out.add(tmp_path / "c.svg", "new c")
+    assert info.value.one_line().startswith(f"{tmp_path / 'c.svg'}: cannot write")
+    assert _listing(tmp_path) == {"a.bvh": b"old a"}
