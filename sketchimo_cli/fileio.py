@@ -168,11 +168,13 @@ class OutputSet:
                     item.temp = _name_unnamed(item.fd, item.path)
                     item.fd = None
                 # the last rename is never undone (nothing after it can fail): no backup
-                backup = _backup(item.path) if k < len(files) - 1 else None
+                backup, moved = _backup(item.path) if k < len(files) - 1 else (None, False)
                 try:
                     os.replace(item.temp, item.path)
                 except BaseException:
-                    if backup:
+                    if backup and moved:  # moved aside: put it back at once
+                        _put_back(backup, item.path)
+                    elif backup:  # a link: the target is still the previous file
                         _discard(backup)
                     raise
                 _LIVE.discard(item.temp)
@@ -181,10 +183,10 @@ class OutputSet:
             failed = item  # (the loop below rebinds `item`)
             for item, backup in reversed(done):  # put the previous state back
                 if backup:
-                    os.replace(backup, item.path)
-                    _LIVE.discard(backup)
+                    _put_back(backup, item.path)
                 else:
-                    Path(item.path).unlink(missing_ok=True)
+                    with contextlib.suppress(OSError):
+                        Path(item.path).unlink(missing_ok=True)
             raise _output_error(failed.target, exc) from None
         for _item, backup in done:
             if backup:
@@ -494,19 +496,33 @@ def _close_unnamed(fd: int) -> None:
             os.close(fd)
 
 
-def _backup(target: str) -> str | None:
-    """A hard link to the file about to be replaced (None when there is none or links do
-    not work here), so a failed commit can put it back."""
+def _backup(target: str) -> tuple[str | None, bool]:
+    """Keep the file about to be replaced, so a failed commit can put it back: a hard link
+    beside it, or where links do not work (exFAT, FAT, some FUSE file systems; a tmpfs out
+    of inodes) the file itself renamed aside (then True). (None, False) for a new file."""
     if not os.path.isfile(target):
-        return None
+        return None, False
     backup = _temp_name(target)
     _LIVE.add(backup)
     try:
         os.link(target, backup)
+        return backup, False
+    except OSError:
+        pass
+    try:  # the target is missing for the microseconds until the new file is renamed in
+        os.replace(target, backup)
     except OSError:
         _LIVE.discard(backup)
-        return None
-    return backup
+        raise
+    return backup, True
+
+
+def _put_back(backup: str, target: str) -> None:
+    """Rename a kept previous file over its target again (best effort: the error that
+    stopped the commit is the one reported)."""
+    with contextlib.suppress(OSError):
+        os.replace(backup, target)
+    _LIVE.discard(backup)
 
 
 def write_stdout(data: bytes | str) -> None:

@@ -308,3 +308,52 @@ def test_a_failed_later_rename_names_the_file_that_failed(tmp_path, monkeypatch)
         out.add(tmp_path / "c.svg", "new c")
     assert info.value.one_line().startswith(f"{tmp_path / 'c.svg'}: cannot write")
     assert _listing(tmp_path) == {"a.bvh": b"old a"}
+
+
+class NoLinksOS:
+    """`os` on a file system without hard links or O_TMPFILE (exFAT, FAT: link() is EPERM),
+    where renaming a file over `fail_at` fails (its folder is gone)."""
+
+    def __init__(self, fail_at: str | None):
+        self.fail_at = fail_at
+
+    def __getattr__(self, attr):
+        if attr == "link":
+            def link(*args, **kwargs):
+                raise OSError(errno.EPERM, os.strerror(errno.EPERM))
+            return link
+        if attr == "open":
+            def no_tmpfile(path, flags, *rest, **kwargs):
+                if flags & os.O_TMPFILE == os.O_TMPFILE:
+                    raise OSError(errno.EOPNOTSUPP, os.strerror(errno.EOPNOTSUPP))
+                return os.open(path, flags, *rest, **kwargs)
+            return no_tmpfile
+        if attr == "replace":
+            def replace(src, dst):
+                if self.fail_at is not None and os.fspath(dst) == self.fail_at:
+                    raise OSError(errno.ENOENT, os.strerror(errno.ENOENT))
+                return os.replace(src, dst)
+            return replace
+        return getattr(os, attr)
+
+
+@pytest.mark.skipif(not hasattr(os, "O_TMPFILE"), reason="Linux only (O_TMPFILE)")
+def test_without_hard_links_a_failed_commit_puts_the_previous_files_back(tmp_path,
+                                                                        monkeypatch):
+    """Where no backup link can be made, the replaced file is renamed aside instead: a later
+    failure puts it back (it deleted the files already renamed, so on exFAT the previous BVH
+    and report were lost when the --svg-dir folder was gone at the commit; faults2 probe)."""
+    for name in ("a.bvh", "b.json", "c.svg"):
+        (tmp_path / name).write_text("old " + name)
+    monkeypatch.setattr(fileio, "os", NoLinksOS(str(tmp_path / "c.svg")))
+    with pytest.raises(OutputError) as info, output_set() as out:
+        for name in ("a.bvh", "b.json", "c.svg"):
+            out.add(tmp_path / name, "new " + name)
+    assert _listing(tmp_path) == {n: b"old " + n.encode() for n in ("a.bvh", "b.json", "c.svg")}
+    assert "c.svg: cannot write" in info.value.one_line()
+    assert not fileio._LIVE
+    monkeypatch.setattr(fileio, "os", NoLinksOS(None))
+    with output_set() as out:  # and with nothing failing, the new set, no file left aside
+        for name in ("a.bvh", "b.json", "c.svg"):
+            out.add(tmp_path / name, "new " + name)
+    assert _listing(tmp_path) == {n: b"new " + n.encode() for n in ("a.bvh", "b.json", "c.svg")}
