@@ -437,6 +437,7 @@ def _write_temp(target: str, data: bytes) -> str | int:
 
 _unnamed_works: bool | None = None  # O_TMPFILE and /proc/self/fd: known at the first use
 _NO_UNNAMED = {errno.EOPNOTSUPP, errno.EISDIR, errno.EINVAL}  # this file system: no O_TMPFILE
+_DIR_FD_FLAGS = getattr(os, "O_PATH", os.O_RDONLY) | os.O_DIRECTORY
 
 
 def _write_unnamed(target: str, data: bytes) -> int | None:
@@ -474,8 +475,9 @@ def _name_unnamed(fd: int, target: str) -> str:
     target next), and close it."""
     temp = _temp_name(target)
     _LIVE.add(temp)
-    try:  # linkat(AT_SYMLINK_FOLLOW): os.link calls it only with a dir_fd (else link())
-        folder = os.open(os.path.dirname(temp) or ".", os.O_RDONLY | os.O_DIRECTORY)
+    try:  # linkat(AT_SYMLINK_FOLLOW): os.link calls it only with a dir_fd (else link());
+        # O_PATH: a folder we may write but not list (-wx, a drop box) opens as well
+        folder = os.open(os.path.dirname(temp) or ".", _DIR_FD_FLAGS)
         try:
             os.link(f"/proc/self/fd/{fd}", os.path.basename(temp), dst_dir_fd=folder)
         finally:

@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import errno
 import os
+import shutil
 import stat
+import subprocess
+import sys
 import threading
 
 import pytest
@@ -357,3 +360,38 @@ def test_without_hard_links_a_failed_commit_puts_the_previous_files_back(tmp_pat
         for name in ("a.bvh", "b.json", "c.svg"):
             out.add(tmp_path / name, "new " + name)
     assert _listing(tmp_path) == {n: b"new " + n.encode() for n in ("a.bvh", "b.json", "c.svg")}
+
+
+def _without_capabilities() -> list[str] | None:
+    """A command prefix under which root's permission checks apply (no capabilities)."""
+    if os.geteuid() != 0:
+        return []
+    if shutil.which("setpriv") is None:
+        return None
+    prefix = ["setpriv", "--bounding-set=-all", "--inh-caps=-all"]
+    ok = subprocess.run(prefix + ["true"], capture_output=True).returncode == 0
+    return prefix if ok else None
+
+
+def test_a_folder_that_can_be_written_but_not_listed_takes_the_set(tmp_path):
+    """A drop-box folder (-wx: files can be made, not listed) takes the set: the commit
+    opened the folder to read (O_RDONLY) to link the unnamed files, so every command
+    failed there 'cannot write: Permission denied' (named temporary files worked;
+    faults2 probe)."""
+    prefix = _without_capabilities()
+    if prefix is None:
+        pytest.skip("root, and no setpriv to run without capabilities")
+    drop = tmp_path / "drop"
+    drop.mkdir()
+    if prefix:  # root without capabilities is 'others' of a folder it does not own
+        os.chown(drop, 65534, 65534)
+    drop.chmod(0o333)
+    files = [(str(drop / "a.bvh"), "new a"), (str(drop / "b.json"), "new b")]
+    script = f"from sketchimo_cli import fileio; fileio.write_files({files!r})"
+    try:
+        proc = subprocess.run(prefix + [sys.executable, "-c", script], capture_output=True,
+                              text=True, timeout=60)
+    finally:
+        drop.chmod(0o755)
+    assert proc.returncode == 0, proc.stderr
+    assert _listing(drop) == {"a.bvh": b"new a", "b.json": b"new b"}
