@@ -24,7 +24,9 @@ def run() -> None:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, signals.HANDLED)
         from .backends import start_early
 
-        start_early(sys.argv[1:])  # `batch --jobs N`: the workers start before the CLI loads
+        with contextlib.suppress(OSError):  # a guess: where it cannot (no fd or process
+            # left, `ulimit -n`/`-u`), the batch starts them itself and says what failed
+            start_early(sys.argv[1:])  # `batch --jobs N`: the workers start before the CLI
         from .cli import main
 
         signals.raise_pending()  # one lost inside the import machinery (signals._unraisable)

@@ -1180,3 +1180,28 @@ def test_batch_html_dir_on_a_full_disk_still_prints_the_summary(tmp_path, roomy_
     else:
         assert left == ["filler", "job-000-e.html"]
         assert (tmp_path / "e.bvh").is_file() and (tmp_path / "r.json").is_file()
+
+
+def test_batch_pool_under_a_tiny_open_file_limit_is_one_line(tmp_path):
+    """`ulimit -n 16` and `batch --jobs 2`: the workers' pipes do not fit. The early start
+    (before the CLI loads) raised EMFILE out of the console script: a 20-line traceback,
+    exit 1 (faults2 probe). Now the batch's own start fails the same way: one line, exit 2,
+    nothing written."""
+    import resource
+
+    if not SCRIPT.exists():
+        pytest.skip(f"console script {SCRIPT} not installed")
+    (tmp_path / "out").mkdir()
+    jobs = "".join(f"  - {{clip: {WAVE_PATH}, spec: {ROOT}/stroke_specs/examples/"
+                   f"wave_hand_path.yaml, output: out/e{k}.bvh}}\n" for k in range(2))
+    (tmp_path / "m.yaml").write_text(f"sketchimo_batch: 1\njobs:\n{jobs}")
+
+    def few_files():
+        resource.setrlimit(resource.RLIMIT_NOFILE, (16, 16))
+
+    proc = subprocess.run([str(SCRIPT), "batch", "m.yaml", "--jobs", "2", "-q"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=60,
+                          preexec_fn=few_files)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == "sketchimo: error: Too many open files\n"
+    assert list((tmp_path / "out").iterdir()) == []
