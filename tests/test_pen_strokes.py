@@ -12,6 +12,7 @@ import yaml
 from sketchimo_cli import api
 from sketchimo_cli.sketch.conditioning import condition_stroke
 from sketchimo_cli.sketch.matching import (
+    WOBBLE_JITTER_PX,
     curve_distances,
     register_ends,
     sample_at,
@@ -95,6 +96,42 @@ def test_a_stroke_drawn_to_the_paths_ends_reads_no_gap(pen, seed):
     cond = condition_stroke(drawn)
     assert register_ends(path, cond.points) == (0.0, 1.0, 0.0, 1.0)
     assert _registration_notes(path, cond.points) == []
+
+
+@pytest.mark.parametrize("seed", [2, 9, 16])
+def test_only_a_stroke_with_a_hands_jitter_is_read_as_wobbling_at_its_end(seed):
+    """The wobbling-end meeting is for a hand's stroke: pen strokes read their jitter at
+    0.6 px or more, over WOBBLE_JITTER_PX; a stroke read smoother (an SVG's cubic path
+    flattened, 0.05-0.23 px on the strokes probe) keeps the strict meeting, its end as
+    drawn (a MocapBank wrist SVG whose curve ends 5.6 px before the path's start read
+    'stops 6.9% short' with it: that end is the curve's own)."""
+    path = _frames(250.0)
+    cond = condition_stroke(pen_drawn(sample_at(path, np.linspace(0.0, 0.96, 400)), seed,
+                                      **FAST_PEN))
+    assert cond.jitter_px >= WOBBLE_JITTER_PX
+    assert register_ends(path, cond.points)[1] < 0.98
+    assert register_ends(path, cond.points, wobble=False) == (0.0, 1.0, 0.0, 1.0)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+@pytest.mark.parametrize("share", [0.96, 1.0])
+def test_a_wave_drawn_fast_says_when_it_stops_short(share, seed, tmp_path):
+    """The wave's hand path (dynamic space) redrawn by the fast pen: stopping 4% short, the
+    edit says so in one line ('stops 4.5-5.4% short'; before: nothing, the end wobbled 2 px
+    off the path); drawn to the end, nothing is said. Both exit ok."""
+    draft, _ = clean_spec("wave_hand_dynamic")
+    clean = np.asarray(draft["edits"][0]["stroke"], dtype=float)
+    drawn = pen_drawn(sample_at(clean, np.linspace(0.0, share, 400)), seed, **FAST_PEN)
+    draft["edits"][0]["stroke"] = drawn.tolist()
+    spec = tmp_path / "wave.yaml"
+    spec.write_text(yaml.safe_dump(draft, default_flow_style=None, width=100))
+    outcome = api.edit_clip(CASES["wave_hand_dynamic"].path, spec)
+    assert outcome.report["edits"][0]["status"] == "ok"
+    said = [w for w in outcome.report["warnings"] if "short of" in w or "past the path" in w]
+    if share < 1.0:
+        assert len(said) == 1 and "short of its end" in said[0], said
+    else:
+        assert said == [], said
 
 
 PEN_CASES = ["jump_spine_line", "walk_hand_short", "elephant_neck_line", "mocapbank_wrist"]

@@ -33,6 +33,7 @@ MEET_SHARE = 0.2         # ... and meets it nearer than this share of the ends' 
 END_OFF_PX = 1.0         # ... the end left over lying at least this far off the other (px)
 WOBBLE_SHARE = 0.5       # or nearer than this share, a hand's end wobbling off the path ...
 WOBBLE_PX = 4.0          # ... where the end left over lies at least this far off the other (px)
+WOBBLE_JITTER_PX = 0.4   # ... on a stroke whose jitter reads at least this (px: a hand's)
 END_SHARE = 0.1          # of the length: how far a stroke may run past or stop short of an end
 TIMING_FLOOR_PX = 100.0  # the timing figure measures shorter paths against this length (px)
 SNAP_SAMPLES = 20000     # at most this many places along a stroke are looked at for turns
@@ -95,11 +96,11 @@ def correspond(target_px: np.ndarray, stroke_px: np.ndarray, reverse: bool) -> n
 
 
 def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reverse: bool,
-                              method: str = "timing", slack: float = TIMING_SLACK
-                              ) -> np.ndarray:
+                              method: str = "timing", slack: float = TIMING_SLACK,
+                              wobble: bool = True) -> np.ndarray:
     """Each target vertex's parameter along the stroke (drawn in its own direction when
     `reverse`), by `method` (see the module docstring); `slack` is how far (of the stroke's
-    length) `timing` may slide a vertex."""
+    length) `timing` may slide a vertex; `wobble`: see register_ends."""
     u = arc_parameters(target_px)
     stroke = np.asarray(stroke_px, dtype=float)
     if reverse:
@@ -113,7 +114,7 @@ def correspondence_parameters(target_px: np.ndarray, stroke_px: np.ndarray, reve
     most = SNAP_SHARE * max(total, TIMING_FLOOR_PX) / max(total, 1e-12)
     if slack <= 0:  # an exact polyline: arc length, but a sharp turn still gets its frame
         return snap_to_corners(u, stroke, most=most)
-    u_b, u_e, s_b, s_e = register_ends(target_px, stroke)
+    u_b, u_e, s_b, s_e = register_ends(target_px, stroke, wobble=wobble)
     # Frames the stroke covers keep their place along the part of the stroke that meets
     # the target; frames past a stroke that stops short sit at its end (see covered_frames).
     base = s_b + (s_e - s_b) * np.clip((u - u_b) / max(u_e - u_b, 1e-9), 0.0, 1.0)
@@ -326,7 +327,8 @@ def _local_max(values: np.ndarray, half: int = 8) -> np.ndarray:
 
 
 def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = END_SHARE,
-                  least: float = END_GAP) -> tuple[float, float, float, float]:
+                  least: float = END_GAP, wobble: bool = True
+                  ) -> tuple[float, float, float, float]:
     """Where a hand-drawn stroke and a target meet at their ends: (u_b, u_e) on the target
     and (s_b, s_e) on the stroke (arc-length parameters, stroke in the target's direction).
     A stroke that runs past the target's end ends there at s_e, the stroke point within the
@@ -339,8 +341,9 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
     0.1 px from a stroke ending 0.8 px from the path's end, which read 8.5% short), or, a
     hand's end wobbling off the path, nearer than WOBBLE_SHARE of it where the end left
     over lies more than WOBBLE_PX off the other curve (a fast pen's end 2.5 px off a path
-    it stopped 10 px short of did not meet it within the fifth, 2 px); where both read
-    so, the closer meeting. Gaps under
+    it stopped 10 px short of did not meet it within the fifth, 2 px; not with `wobble`
+    false: a stroke whose jitter reads under WOBBLE_JITTER_PX, a vector tool's bezier, whose
+    end is as drawn); where both read so, the closer meeting. Gaps under
     `least` of the length are no gap: a stroke drawn offset from a sloped end reads as a
     gap of about 1-1.5%, and 2% is the timing the issue keeps."""
     target = np.asarray(target_px, dtype=float)
@@ -363,7 +366,7 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
                 and left > max(MEET_SHARE * apart, END_OFF_PX)
             # A hand's end wobbling a few pixels off the path: a looser meeting, where
             # the end left over lies clearly off the other curve.
-            met = met or (inside and dist[k] <= WOBBLE_SHARE * apart
+            met = met or (wobble and inside and dist[k] <= WOBBLE_SHARE * apart
                           and left > max(MEET_SHARE * apart, WOBBLE_PX))
             gaps.append(float(cand[k]) if met and cand[k] > least else 0.0)
             meets.append(float(dist[k]))
@@ -376,7 +379,8 @@ def register_ends(target_px: np.ndarray, stroke_px: np.ndarray, share: float = E
 
 
 def covered_vertices(target_px: np.ndarray, stroke_px: np.ndarray, reverse: bool,
-                     method: str = "timing", slack: float = TIMING_SLACK) -> np.ndarray:
+                     method: str = "timing", slack: float = TIMING_SLACK,
+                     wobble: bool = True) -> np.ndarray:
     """Which target vertices the stroke reaches (all, but with `timing` on a hand-drawn
     stroke that stops short of an end: not the vertices past its end; see register_ends)."""
     u = arc_parameters(target_px)
@@ -384,7 +388,8 @@ def covered_vertices(target_px: np.ndarray, stroke_px: np.ndarray, reverse: bool
     if method == "arc_length" or len(u) < 3 or slack <= 0 \
             or spread_still(target_px, stroke) is not None:
         return np.ones(len(u), dtype=bool)
-    u_b, u_e, _, _ = register_ends(target_px, stroke[::-1] if reverse else stroke)
+    u_b, u_e, _, _ = register_ends(target_px, stroke[::-1] if reverse else stroke,
+                                   wobble=wobble)
     return (u >= u_b - 1e-12) & (u <= u_e + 1e-12)
 
 

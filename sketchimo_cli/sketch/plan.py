@@ -35,6 +35,7 @@ from .conditioning import (
 )
 from .matching import (
     TIMING_SLACK,
+    WOBBLE_JITTER_PX,
     choose_target,
     correspondence_parameters,
     covered_vertices,
@@ -207,19 +208,21 @@ def plan_edit(motion: Motion, edit: EditSpec, camera: Camera, settings: Settings
         sk, target.joints, rotating, top))
     method = edit.correspondence or settings.correspondence
     # Line targets are rigid chains of bones: they take the paper's arc-length parameters.
+    wobble = conditioned.jitter_px >= WOBBLE_JITTER_PX  # a hand's end may wobble off
     params = correspondence_parameters(
         target.px, stroke, target.reverse,
         method if target_kind(target.kind).is_path else "arc_length",
-        TIMING_SLACK if conditioned.sigma_px > 0 else 0.0)
+        TIMING_SLACK if conditioned.sigma_px > 0 else 0.0, wobble)
     oriented = stroke[::-1] if target.reverse else stroke
     covered = covered_vertices(
         target.px, stroke, target.reverse,
         method if target_kind(target.kind).is_path else "arc_length",
-        TIMING_SLACK if conditioned.sigma_px > 0 else 0.0)
+        TIMING_SLACK if conditioned.sigma_px > 0 else 0.0, wobble)
     points = stroke_points(target.px, oriented, params, covered)
     params, points = target_kind(target.kind).stroke_goals(target.px, oriented, params, points)
     if target_kind(target.kind).is_path and method == "timing" and conditioned.sigma_px > 0:
-        warnings.extend(f"{edit.path}: {w}" for w in _registration_notes(target.px, oriented))
+        notes = _registration_notes(target.px, oriented, wobble)
+        warnings.extend(f"{edit.path}: {w}" for w in notes)
     line_ends = None
     if target_kind(target.kind).rigid and top in target.joints:
         turned = [j for j in rotating if len(sk.joints[j].rotation_order) == 3 and (
@@ -282,11 +285,12 @@ def _ends_note(fit, target: Candidate, skeleton) -> str:
             "settings.stroke.line_length: as_drawn gates the stroke as drawn")
 
 
-def _registration_notes(target_px: np.ndarray, oriented: np.ndarray) -> list[str]:
+def _registration_notes(target_px: np.ndarray, oriented: np.ndarray, wobble: bool = True
+                        ) -> list[str]:
     """What the timing correspondence read at the stroke's ends, in words: where it runs
     past or stops short of the path (sketch.matching.register_ends), so that frames placed
     along only part of the stroke or of the path are never so silently."""
-    u_b, u_e, s_b, s_e = register_ends(target_px, oriented)
+    u_b, u_e, s_b, s_e = register_ends(target_px, oriented, wobble=wobble)
     notes = []
     for end, past, short in (("start", s_b, u_b), ("end", 1.0 - s_e, 1.0 - u_e)):
         if past > 0:

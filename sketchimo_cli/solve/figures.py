@@ -13,6 +13,7 @@ from ..motion.motion import Motion
 from ..motion.profiles import limit_excess_deg
 from ..motion.rotations import rotvec_from_matrix
 from ..sketch.matching import (
+    WOBBLE_JITTER_PX,
     arc_parameters,
     curve_distances,
     register_ends,
@@ -140,7 +141,9 @@ def timing_figure(plan: EditPlan, edited_px: np.ndarray, full: np.ndarray, fps: 
         plan.stroke.points[::-1] if plan.target.reverse else plan.stroke.points
     registered = plan.correspondence == "timing" and plan.stroke.sigma_px > 0 \
         and len(plan.target.px) >= 3
-    ends = register_ends(plan.target.px, stroke) if registered else (0.0, 1.0, 0.0, 1.0)
+    ends = register_ends(plan.target.px, stroke,
+                         wobble=plan.stroke.jitter_px >= WOBBLE_JITTER_PX) \
+        if registered else (0.0, 1.0, 0.0, 1.0)
     first, last = plan.frame_range
     ease = ease_in_out(plan.target.frames, first, last, longest=EASE_MAX_S * fps)
     return TimingShift(*timing_shift(plan.target.px, edited_px, full, stroke, ends,
