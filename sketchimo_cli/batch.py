@@ -159,6 +159,8 @@ def run_batch(manifest: Manifest, jobs: int = 1, keep_going: bool = False,
             atomic_write_text(index, index_html(result))
         except OutputError as exc:  # the jobs ran and wrote their files: keep their results
             raise IndexWriteError(exc, result) from None
+        except signals.Interrupted as exc:  # the same: the summary says so, no index
+            result.interrupted = exc.signum
     return result
 
 

@@ -9,6 +9,7 @@ import sys
 
 import click
 
+from . import signals
 from .backends import BACKENDS
 from .cli_common import (
     api,
@@ -80,13 +81,30 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
                                          scheduler, html_dir=html_dir, backend=backend)
         except batch_mod.IndexWriteError as exc:  # raised below, after the summary
             result, index_error = exc.result, exc
+    if result.interrupted is None and signals.pending() is not None:
+        result.interrupted = signals.pending()  # came as the batch ended
+    try:  # the jobs have run: a signal from here on is held until their summary is out
+        with signals.deferred():
+            code = _report(result, index_error, junit_path, quiet)
+    except signals.Interrupted as exc:
+        if result.interrupted is None:  # came while reporting: the summary is printed
+            interrupted_line(exc.args[0], "the batch had run, its summary is printed")
+        sys.exit(exc.exit_code)
+    sys.exit(code)
+
+
+def _report(result, index_error, junit_path: str | None, quiet: bool) -> int:
+    """Print a finished (or interrupted) batch's lines and its JSON summary; write --junit.
+    Returns the exit code."""
+    from . import batch as batch_mod
+
     if result.interrupted is not None:  # one line; the summary says which jobs completed
         done = sum(job.status != "skipped" for job in result.jobs)
         interrupted_line(signal.Signals(result.interrupted).name,
                          f"{done} of {len(result.jobs)} jobs completed, the rest not run")
         with contextlib.suppress(OutputError):  # stdout gone too: the exit code says it
             write_stdout(batch_mod.summary_json_text(result))
-        sys.exit(result.exit_code)
+        return result.exit_code
     for job in result.jobs:  # -q: only a failed job's warnings (they may say why), as edit -q
         if job.failed or not quiet:
             warn_lines([f"jobs[{job.index}]: {line}" for line in job.warnings])
@@ -103,7 +121,7 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
     finally:  # the jobs have run: their summary is printed even when --junit or the HTML
         # index fails (exit 2)
         write_stdout(batch_mod.summary_json_text(result))
-    sys.exit(result.exit_code)
+    return result.exit_code
 
 
 def _check_junit_path(junit_path: str, manifest_path: str, jobs: list) -> None:

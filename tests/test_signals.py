@@ -641,3 +641,40 @@ def test_a_sigkill_while_the_outputs_are_written_leaves_no_temporary_file(tmp_pa
     proc.kill()
     proc.communicate(timeout=30)
     assert sorted(p.name for p in out.iterdir()) == ["r.fifo"]
+
+
+@pytest.mark.parametrize("where", ["index", "report"])
+def test_a_signal_after_the_batch_jobs_ran_still_prints_their_summary(tmp_path, monkeypatch,
+                                                                      where):
+    """A signal after every job wrote its files, while the HTML index is made ('index') or
+    the batch's lines are printed ('report'), escaped the batch: exit 143 with edit's line
+    'outputs not completed were not written' and no JSON summary, though every job's files
+    were there (faults2 probe: 21 of 240 SIGTERM/SIGINT/SIGHUP at random moments of a
+    6-job batch --jobs 2). Now the summary is printed (the index is not written), one line,
+    exit 143."""
+    from sketchimo_cli import batch as batch_mod
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (tmp_path / "html").mkdir()
+    manifest = _batch_manifest(tmp_path, 2)
+    target = (batch_mod, "index_html") if where == "index" else (batch_mod, "summary_table")
+    real = getattr(*target)
+
+    def then_signal(result):
+        _raise_signal(signal.SIGTERM)
+        return real(result)
+
+    monkeypatch.setattr(*target, then_signal)
+    args = ["batch", str(manifest), "--html-dir", str(tmp_path / "html")]
+    result = CliRunner().invoke(main, args + (["-q"] if where == "index" else []))
+    assert result.exit_code == 143, result.output
+    lines = [line for line in result.stderr.splitlines() if line.startswith("sketchimo: ")]
+    assert lines == [line for line in result.stderr.splitlines() if "interrupted" in line]
+    assert len(lines) == 1 and "interrupted (SIGTERM)" in lines[0], result.stderr
+    summary = json.loads(result.stdout)
+    assert [j["status"] for j in summary["jobs"]] == ["ok", "ok"]
+    assert _state(out) == ["e0.bvh", "e1.bvh", "r0.json", "r1.json"]
+    if where == "index":
+        assert sorted(p.name for p in (tmp_path / "html").iterdir()) == [
+            "job-000-e0.html", "job-001-e1.html"]
