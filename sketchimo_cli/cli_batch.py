@@ -83,45 +83,51 @@ def batch_command(manifest_path: str, jobs: int, keep_going: bool, dry_run: bool
             result, index_error = exc.result, exc
     if result.interrupted is None and signals.pending() is not None:
         result.interrupted = signals.pending()  # came as the batch ended
-    try:  # the jobs have run: a signal from here on is held until their summary is out
-        with signals.deferred():
-            code = _report(result, index_error, junit_path, quiet)
-    except signals.Interrupted as exc:
-        if result.interrupted is None:  # came while reporting: the summary is printed
-            interrupted_line(exc.args[0], "the batch had run, its summary is printed")
-        sys.exit(exc.exit_code)
-    sys.exit(code)
-
-
-def _report(result, index_error, junit_path: str | None, quiet: bool) -> int:
-    """Print a finished (or interrupted) batch's lines and its JSON summary; write --junit.
-    Returns the exit code."""
-    from . import batch as batch_mod
-
+    failure = None
+    if result.interrupted is None:
+        try:  # the jobs have run: a signal now waits for these lines, then the summary says it
+            with signals.deferred():
+                failure = _lines_and_junit(result, index_error, junit_path, quiet)
+        except signals.Interrupted as exc:
+            result.interrupted = exc.signum
+        except Exception:  # (a bug) the jobs' summary still comes first
+            with contextlib.suppress(OutputError):
+                write_stdout(batch_mod.summary_json_text(result))
+            raise
+    summary = batch_mod.summary_json_text(result)
     if result.interrupted is not None:  # one line; the summary says which jobs completed
         done = sum(job.status != "skipped" for job in result.jobs)
         interrupted_line(signal.Signals(result.interrupted).name,
                          f"{done} of {len(result.jobs)} jobs completed, the rest not run")
         with contextlib.suppress(OutputError):  # stdout gone too: the exit code says it
-            write_stdout(batch_mod.summary_json_text(result))
-        return result.exit_code
+            write_stdout(summary)
+        sys.exit(result.exit_code)
+    write_stdout(summary)  # printed even when --junit or the HTML index failed (exit 2)
+    if failure is not None:
+        raise failure
+    sys.exit(result.exit_code)
+
+
+def _lines_and_junit(result, index_error, junit_path: str | None,
+                     quiet: bool) -> OutputError | None:
+    """A finished batch's warnings and table on stderr and its --junit file; returns the
+    error to raise once the summary is printed (--junit or the HTML index not written)."""
+    from . import batch as batch_mod
+
     for job in result.jobs:  # -q: only a failed job's warnings (they may say why), as edit -q
         if job.failed or not quiet:
             warn_lines([f"jobs[{job.index}]: {line}" for line in job.warnings])
     if not quiet:
         note(batch_mod.summary_table(result), nl=False)
-    try:
-        if junit_path is not None:
-            from .report.junit import junit_xml
+    if junit_path is not None:
+        from .report.junit import junit_xml
 
+        try:
             with output_set() as out:
                 out.add(junit_path, junit_xml(result))
-        if index_error is not None:
-            raise index_error
-    finally:  # the jobs have run: their summary is printed even when --junit or the HTML
-        # index fails (exit 2)
-        write_stdout(batch_mod.summary_json_text(result))
-    return result.exit_code
+        except OutputError as exc:
+            return exc
+    return index_error
 
 
 def _check_junit_path(junit_path: str, manifest_path: str, jobs: list) -> None:

@@ -678,3 +678,25 @@ def test_a_signal_after_the_batch_jobs_ran_still_prints_their_summary(tmp_path, 
     if where == "index":
         assert sorted(p.name for p in (tmp_path / "html").iterdir()) == [
             "job-000-e0.html", "job-001-e1.html"]
+
+
+def test_the_batch_summary_write_is_not_held_against_signals(tmp_path, monkeypatch):
+    """The lines before the summary hold a signal (so the summary still comes), but the
+    summary's own write does not: into a pipe nobody reads (a summary over 64 KiB, ~80
+    jobs), a held SIGTERM would wait for the reader instead of stopping the run."""
+    from sketchimo_cli import cli_batch
+
+    (tmp_path / "out").mkdir()
+    manifest = _batch_manifest(tmp_path, 1)
+    depths = []
+    real = cli_batch.write_stdout
+
+    def recording(data):
+        depths.append(signals._defer_depth)
+        real(data)
+
+    monkeypatch.setattr(cli_batch, "write_stdout", recording)
+    result = CliRunner().invoke(main, ["batch", str(manifest), "-q"])
+    assert result.exit_code == 0, result.stderr
+    assert depths == [0]
+    assert [j["status"] for j in json.loads(result.stdout)["jobs"]] == ["ok"]
