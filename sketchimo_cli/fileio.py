@@ -144,6 +144,7 @@ class OutputSet:
                     _write_stream(item.target, item.data or b"")
             with signals.deferred():
                 self._rename_all()
+                self._staged = []  # all renamed: no temporary name is left for abort
                 if then is not None:
                     then()
         finally:

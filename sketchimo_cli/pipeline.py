@@ -43,8 +43,9 @@ class RunResult:
 
 def choose_profile(spec: Spec, motion: Motion) -> Profile:
     """The spec's profile override, else the built-in one that matches the joint names."""
-    if spec.profile:
-        return load_profile(spec.profile, motion.skeleton)
+    profile = spec.profile  # (resolved beside the spec: a stat or two)
+    if profile:
+        return load_profile(profile, motion.skeleton)
     return detect_profile(motion.skeleton)
 
 

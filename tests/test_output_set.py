@@ -395,3 +395,16 @@ def test_a_folder_that_can_be_written_but_not_listed_takes_the_set(tmp_path):
         drop.chmod(0o755)
     assert proc.returncode == 0, proc.stderr
     assert _listing(drop) == {"a.bvh": b"new a", "b.json": b"new b"}
+
+
+def test_a_committed_set_removes_nothing_after_its_renames(tmp_path, monkeypatch):
+    """Once every file is renamed in, no temporary name is unlinked again (the clean-up after
+    the commit tried each renamed name once more: ENOENT, one call per file)."""
+    unlinked = []
+    real = os.unlink
+    monkeypatch.setattr(os, "unlink", lambda path, *a, **k: (unlinked.append(path),
+                                                             real(path, *a, **k))[1])
+    with output_set() as out:
+        out.add(tmp_path / "a.bvh", "new a")
+        out.add(tmp_path / "b.json", "new b")
+    assert unlinked == [] and _listing(tmp_path) == {"a.bvh": b"new a", "b.json": b"new b"}

@@ -589,12 +589,9 @@ def _staged(pid: int, folder: Path) -> int:
     return len(named) + len(unnamed)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
-def test_a_signal_while_the_outputs_are_written_leaves_no_temporary_file(tmp_path, signum):
-    """The run is held in its commit (its report is a FIFO no one reads yet) with the BVH's
-    and the page's temporary files written beside their targets: a signal then removes them,
-    one line, exit 128 + signal. SIGHUP (a closed terminal, an ssh session that dropped)
-    killed the run there and left both temporary files."""
+def _edit_held_in_its_commit(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
+    """An edit held in its commit (its report is a FIFO no one reads yet) with the BVH's and
+    the page's temporary files written: the process and its output folder."""
     out = tmp_path / "out"
     out.mkdir()
     fifo = out / "r.fifo"
@@ -607,6 +604,16 @@ def test_a_signal_while_the_outputs_are_written_leaves_no_temporary_file(tmp_pat
     while time.time() < deadline and proc.poll() is None and _staged(proc.pid, out) < 2:
         time.sleep(0.02)
     assert _staged(proc.pid, out) == 2
+    return proc, out
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_while_the_outputs_are_written_leaves_no_temporary_file(tmp_path, signum):
+    """The run is held in its commit (its report is a FIFO no one reads yet) with the BVH's
+    and the page's temporary files written beside their targets: a signal then removes them,
+    one line, exit 128 + signal. SIGHUP (a closed terminal, an ssh session that dropped)
+    killed the run there and left both temporary files."""
+    proc, out = _edit_held_in_its_commit(tmp_path)
     time.sleep(0.1)  # into the FIFO's open (it waits there for a reader)
     proc.send_signal(signum)
     try:
@@ -626,18 +633,7 @@ def test_a_sigkill_while_the_outputs_are_written_leaves_no_temporary_file(tmp_pa
     leaves no '.sketchimo-*.tmp' beside the outputs (it left both, named, before)."""
     if not hasattr(os, "O_TMPFILE"):
         pytest.skip("no O_TMPFILE here: the temporary files are named while written")
-    out = tmp_path / "out"
-    out.mkdir()
-    fifo = out / "r.fifo"
-    os.mkfifo(fifo)
-    args = ["edit", str(CLIP), str(SPEC), "-o", str(out / "e.bvh"), "--html",
-            str(out / "r.html"), "--report", str(fifo), "-q"]
-    proc = subprocess.Popen(_script() + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            cwd=tmp_path, start_new_session=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and proc.poll() is None and _staged(proc.pid, out) < 2:
-        time.sleep(0.02)
-    assert _staged(proc.pid, out) == 2
+    proc, out = _edit_held_in_its_commit(tmp_path)
     proc.kill()
     proc.communicate(timeout=30)
     assert sorted(p.name for p in out.iterdir()) == ["r.fifo"]
